@@ -1,0 +1,641 @@
+//! The figure: Sky's joints, limits, poses and left-arm kinematics, as data.
+//!
+//! A figure file (`shows/figures/sky.yaml`) lists every degree of freedom by
+//! name and group with its position limits (rad), maximum velocity (rad/s)
+//! and acceleration (rad/s^2) and rest pose, plus the left arm's kinematic
+//! chain and the hand's geometry. [`Figure::load`] reads and validates it;
+//! every problem is a [`Diagnostic`] at `file:line:col`.
+//!
+//! Everything downstream indexes joints by [`JointId`] (the order of the
+//! file) and carries joint vectors as [`Pose`] (radians).
+
+pub mod kinematics;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::diag::{Diagnostic, Diagnostics, PathSeg, YamlLocator};
+use crate::yaml_path;
+
+pub use kinematics::{ArmChain, HandPose};
+
+/// Errors from loading a figure file.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    #[error("{0}")]
+    Invalid(Diagnostics),
+}
+
+/// Index of a joint in the figure's joint list.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct JointId(pub usize);
+
+/// The body part a joint belongs to. Animation layers blend by group.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum JointGroup {
+    LeftArm,
+    LeftFingers,
+    RightArm,
+    RightFingers,
+    Pelvis,
+    Torso,
+    Shoulders,
+    Neck,
+    Eyes,
+    Face,
+}
+
+/// What drives a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Actuator {
+    #[default]
+    Hydraulic,
+    Electric,
+}
+
+/// One degree of freedom.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub group: JointGroup,
+    pub actuator: Actuator,
+    pub min_rad: f64,
+    pub max_rad: f64,
+    pub max_velocity_rad_s: f64,
+    pub max_accel_rad_s2: f64,
+    pub rest_rad: f64,
+}
+
+impl Joint {
+    /// `value` clamped into the joint's position limits.
+    pub fn clamp(&self, value_rad: f64) -> f64 {
+        value_rad.clamp(self.min_rad, self.max_rad)
+    }
+}
+
+/// A value for every joint of a figure, in radians, in the figure's order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pose {
+    pub rad: Vec<f64>,
+}
+
+impl Pose {
+    pub fn get(&self, j: JointId) -> f64 {
+        self.rad[j.0]
+    }
+    pub fn set(&mut self, j: JointId, value_rad: f64) {
+        self.rad[j.0] = value_rad;
+    }
+    pub fn len(&self) -> usize {
+        self.rad.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.rad.is_empty()
+    }
+}
+
+/// The valve controllers' model parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServoParams {
+    pub inner_rate_hz: f64,
+    pub lag_s: f64,
+}
+
+/// The catching hand.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandGeometry {
+    pub palm_size_m: f64,
+    pub rim_m: f64,
+    pub fingers: Vec<JointId>,
+    pub grip_fraction: f64,
+    pub block_fraction: f64,
+    pub grip_window_s: f64,
+    pub bounce_speed_mps: f64,
+    pub restitution: f64,
+}
+
+/// Where the head is, for gaze.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadGeometry {
+    pub neck_m: Vector3<f64>,
+    pub eyes_m: Vector3<f64>,
+}
+
+/// A validated figure.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub name: String,
+    pub model: String,
+    pub source: PathBuf,
+    pub base_height_m: f64,
+    pub control_rate_hz: f64,
+    pub servo: ServoParams,
+    pub hand_speed_max_mps: f64,
+    pub joints: Vec<Joint>,
+    pub poses: BTreeMap<String, Pose>,
+    pub left_arm: ArmChain,
+    pub hand: HandGeometry,
+    pub head: HeadGeometry,
+    pub catch_plane_z_m: f64,
+    by_name: BTreeMap<String, JointId>,
+}
+
+impl Figure {
+    /// Reads and validates a figure file.
+    pub fn load(path: &Path) -> Result<Figure, FigureError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            FigureError::Invalid(Diagnostics(vec![Diagnostic::file_error(
+                path,
+                format!("cannot read figure file: {e}"),
+            )]))
+        })?;
+        Figure::from_str(path, &text)
+    }
+
+    /// Parses and validates figure text; `path` is used in diagnostics.
+    pub fn from_str(path: &Path, text: &str) -> Result<Figure, FigureError> {
+        let file: FigureFile = serde_yaml::from_str(text).map_err(|e| {
+            FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
+        })?;
+        let loc = YamlLocator::new(path, text);
+        build(path, file, &loc).map_err(FigureError::Invalid)
+    }
+
+    /// The joint called `name`.
+    pub fn joint_id(&self, name: &str) -> Option<JointId> {
+        self.by_name.get(name).copied()
+    }
+
+    pub fn joint(&self, id: JointId) -> &Joint {
+        &self.joints[id.0]
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Every joint at its rest value.
+    pub fn rest_pose(&self) -> Pose {
+        Pose {
+            rad: self.joints.iter().map(|j| j.rest_rad).collect(),
+        }
+    }
+
+    /// A named pose from the file.
+    pub fn pose(&self, name: &str) -> Option<&Pose> {
+        self.poses.get(name)
+    }
+
+    /// The control period in seconds (1/30 s for Sky).
+    pub fn control_period_s(&self) -> f64 {
+        1.0 / self.control_rate_hz
+    }
+
+    /// Joints of one group, in file order.
+    pub fn group(&self, group: JointGroup) -> impl Iterator<Item = JointId> + '_ {
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, j)| j.group == group)
+            .map(|(i, _)| JointId(i))
+    }
+
+    /// The path of the figure file that ships with skyshow.
+    pub fn default_path() -> PathBuf {
+        PathBuf::from("shows/figures/sky.yaml")
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The file format. `JsonSchema` gives editors autocompletion.
+
+/// A figure file.
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FigureFile {
+    pub name: String,
+    #[serde(default)]
+    pub model: String,
+    pub base_height_m: f64,
+    pub control_rate_hz: f64,
+    pub servo: ServoFile,
+    pub hand_speed_max_mps: f64,
+    pub joints: Vec<JointFile>,
+    #[serde(default)]
+    pub poses: BTreeMap<String, BTreeMap<String, f64>>,
+    pub left_arm: ArmFile,
+    pub hand: HandFile,
+    pub head: HeadFile,
+    pub catch_plane_z_m: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ServoFile {
+    pub inner_rate_hz: f64,
+    pub lag_s: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct JointFile {
+    pub name: String,
+    pub group: JointGroup,
+    #[serde(default)]
+    pub actuator: Actuator,
+    pub min_rad: f64,
+    pub max_rad: f64,
+    pub max_velocity_rad_s: f64,
+    pub max_accel_rad_s2: f64,
+    pub rest_rad: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ArmFile {
+    pub root_m: [f64; 3],
+    pub links: Vec<LinkFile>,
+    pub palm_m: [f64; 3],
+    pub palm_normal: [f64; 3],
+    pub palm_width_axis: [f64; 3],
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LinkFile {
+    pub joint: String,
+    pub offset_m: [f64; 3],
+    pub axis: [f64; 3],
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct HandFile {
+    pub palm_size_m: f64,
+    pub rim_m: f64,
+    pub fingers: Vec<String>,
+    pub grip_fraction: f64,
+    pub block_fraction: f64,
+    pub grip_window_s: f64,
+    pub bounce_speed_mps: f64,
+    pub restitution: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct HeadFile {
+    pub neck_m: [f64; 3],
+    pub eyes_m: [f64; 3],
+}
+
+/// Collects validation errors against the source text.
+struct Checker<'a> {
+    loc: &'a YamlLocator<'a>,
+    diags: Diagnostics,
+}
+
+impl Checker<'_> {
+    fn fail(&mut self, path: Vec<PathSeg>, message: String) {
+        self.diags.push(self.loc.error(&path, message));
+    }
+
+    fn positive(&mut self, path: Vec<PathSeg>, value: f64) {
+        if !(value.is_finite() && value > 0.0) {
+            let name = match path.last() {
+                Some(PathSeg::Key(k)) => k.clone(),
+                _ => "value".to_string(),
+            };
+            self.fail(
+                path,
+                format!("{name} must be a positive number, got {value}"),
+            );
+        }
+    }
+
+    fn finite(&mut self, path: Vec<PathSeg>, value: f64) {
+        if !value.is_finite() {
+            self.fail(path, format!("expected a finite number, got {value}"));
+        }
+    }
+}
+
+fn vec3(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Diagnostics> {
+    let mut c = Checker {
+        loc,
+        diags: Diagnostics::default(),
+    };
+    c.positive(yaml_path!["base_height_m"], file.base_height_m);
+    c.positive(yaml_path!["control_rate_hz"], file.control_rate_hz);
+    c.positive(
+        yaml_path!["servo", "inner_rate_hz"],
+        file.servo.inner_rate_hz,
+    );
+    c.positive(yaml_path!["servo", "lag_s"], file.servo.lag_s);
+    c.positive(yaml_path!["hand_speed_max_mps"], file.hand_speed_max_mps);
+    c.finite(yaml_path!["catch_plane_z_m"], file.catch_plane_z_m);
+
+    let mut by_name = BTreeMap::new();
+    let mut joints = Vec::with_capacity(file.joints.len());
+    for (i, j) in file.joints.iter().enumerate() {
+        if by_name.insert(j.name.clone(), JointId(i)).is_some() {
+            c.fail(
+                yaml_path!["joints", i, "name"],
+                format!("joint `{}` is listed twice", j.name),
+            );
+        }
+        for (key, v) in [
+            ("min_rad", j.min_rad),
+            ("max_rad", j.max_rad),
+            ("rest_rad", j.rest_rad),
+        ] {
+            c.finite(yaml_path!["joints", i, key], v);
+        }
+        c.positive(
+            yaml_path!["joints", i, "max_velocity_rad_s"],
+            j.max_velocity_rad_s,
+        );
+        c.positive(
+            yaml_path!["joints", i, "max_accel_rad_s2"],
+            j.max_accel_rad_s2,
+        );
+        if j.min_rad >= j.max_rad {
+            c.fail(
+                yaml_path!["joints", i, "max_rad"],
+                format!(
+                    "joint `{}`: max_rad ({}) must be greater than min_rad ({})",
+                    j.name, j.max_rad, j.min_rad
+                ),
+            );
+        } else if !(j.min_rad..=j.max_rad).contains(&j.rest_rad) {
+            c.fail(
+                yaml_path!["joints", i, "rest_rad"],
+                format!(
+                    "joint `{}`: rest_rad ({}) is outside its limits [{}, {}]",
+                    j.name, j.rest_rad, j.min_rad, j.max_rad
+                ),
+            );
+        }
+        joints.push(Joint {
+            name: j.name.clone(),
+            group: j.group,
+            actuator: j.actuator,
+            min_rad: j.min_rad,
+            max_rad: j.max_rad,
+            max_velocity_rad_s: j.max_velocity_rad_s,
+            max_accel_rad_s2: j.max_accel_rad_s2,
+            rest_rad: j.rest_rad,
+        });
+    }
+
+    let rest = Pose {
+        rad: joints.iter().map(|j| j.rest_rad).collect(),
+    };
+    let mut poses = BTreeMap::new();
+    for (pose_name, values) in &file.poses {
+        let mut pose = rest.clone();
+        for (joint_name, &v) in values {
+            match by_name.get(joint_name) {
+                None => c.fail(
+                    yaml_path!["poses", pose_name, joint_name],
+                    format!("pose `{pose_name}` names an unknown joint `{joint_name}`"),
+                ),
+                Some(&id) => {
+                    let j = &joints[id.0];
+                    if !(v.is_finite() && (j.min_rad..=j.max_rad).contains(&v)) {
+                        c.fail(
+                            yaml_path!["poses", pose_name, joint_name],
+                            format!(
+                                "pose `{pose_name}`: {joint_name} = {v} is outside its limits [{}, {}]",
+                                j.min_rad, j.max_rad
+                            ),
+                        );
+                    }
+                    pose.set(id, v);
+                }
+            }
+        }
+        poses.insert(pose_name.clone(), pose);
+    }
+
+    let mut links = Vec::with_capacity(file.left_arm.links.len());
+    for (i, l) in file.left_arm.links.iter().enumerate() {
+        let Some(&id) = by_name.get(&l.joint) else {
+            c.fail(
+                yaml_path!["left_arm", "links", i, "joint"],
+                format!("link {i} names an unknown joint `{}`", l.joint),
+            );
+            continue;
+        };
+        let axis = vec3(l.axis);
+        if !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite())) {
+            c.fail(
+                yaml_path!["left_arm", "links", i, "axis"],
+                "a link's axis must be a non-zero vector".to_string(),
+            );
+            continue;
+        }
+        links.push(kinematics::Link {
+            joint: id,
+            offset_m: vec3(l.offset_m),
+            axis: axis.normalize(),
+        });
+    }
+    let normal = vec3(file.left_arm.palm_normal);
+    let width = vec3(file.left_arm.palm_width_axis);
+    if normal.norm() < 1e-9
+        || width.norm() < 1e-9
+        || normal.normalize().dot(&width.normalize()).abs() > 1e-6
+    {
+        c.fail(
+            yaml_path!["left_arm", "palm_width_axis"],
+            "palm_normal and palm_width_axis must be non-zero and perpendicular".to_string(),
+        );
+    }
+
+    let mut fingers = Vec::new();
+    for (i, name) in file.hand.fingers.iter().enumerate() {
+        match by_name.get(name) {
+            Some(&id) => fingers.push(id),
+            None => c.fail(
+                yaml_path!["hand", "fingers", i],
+                format!("hand names an unknown finger joint `{name}`"),
+            ),
+        }
+    }
+    if file.hand.fingers.is_empty() {
+        c.fail(
+            yaml_path!["hand", "fingers"],
+            "the hand needs at least one finger".to_string(),
+        );
+    }
+    c.positive(yaml_path!["hand", "palm_size_m"], file.hand.palm_size_m);
+    c.positive(
+        yaml_path!["hand", "bounce_speed_mps"],
+        file.hand.bounce_speed_mps,
+    );
+    if !(file.hand.rim_m >= 0.0) {
+        c.fail(
+            yaml_path!["hand", "rim_m"],
+            "rim_m must be zero or more".to_string(),
+        );
+    }
+    if !(file.hand.grip_fraction > 0.0 && file.hand.grip_fraction <= 1.0) {
+        c.fail(
+            yaml_path!["hand", "grip_fraction"],
+            format!(
+                "grip_fraction must be in (0, 1], got {}",
+                file.hand.grip_fraction
+            ),
+        );
+    }
+    if !(file.hand.block_fraction > file.hand.grip_fraction && file.hand.block_fraction <= 1.0) {
+        c.fail(
+            yaml_path!["hand", "block_fraction"],
+            "block_fraction must be above grip_fraction and at most 1".to_string(),
+        );
+    }
+    c.positive(yaml_path!["hand", "grip_window_s"], file.hand.grip_window_s);
+    if !(0.0..=1.0).contains(&file.hand.restitution) {
+        c.fail(
+            yaml_path!["hand", "restitution"],
+            "restitution must be in [0, 1]".to_string(),
+        );
+    }
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
+
+    Ok(Figure {
+        name: file.name,
+        model: file.model,
+        source: path.to_path_buf(),
+        base_height_m: file.base_height_m,
+        control_rate_hz: file.control_rate_hz,
+        servo: ServoParams {
+            inner_rate_hz: file.servo.inner_rate_hz,
+            lag_s: file.servo.lag_s,
+        },
+        hand_speed_max_mps: file.hand_speed_max_mps,
+        poses,
+        left_arm: ArmChain {
+            root_m: vec3(file.left_arm.root_m),
+            links,
+            palm_m: vec3(file.left_arm.palm_m),
+            palm_normal: normal.normalize(),
+            palm_width_axis: width.normalize(),
+        },
+        hand: HandGeometry {
+            palm_size_m: file.hand.palm_size_m,
+            rim_m: file.hand.rim_m,
+            fingers,
+            grip_fraction: file.hand.grip_fraction,
+            block_fraction: file.hand.block_fraction,
+            grip_window_s: file.hand.grip_window_s,
+            bounce_speed_mps: file.hand.bounce_speed_mps,
+            restitution: file.hand.restitution,
+        },
+        head: HeadGeometry {
+            neck_m: vec3(file.head.neck_m),
+            eyes_m: vec3(file.head.eyes_m),
+        },
+        catch_plane_z_m: file.catch_plane_z_m,
+        joints,
+        by_name,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sky_text() -> String {
+        std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/shows/figures/sky.yaml"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn sky_has_39_joints_in_the_papers_groups() {
+        let f = Figure::from_str(Path::new("sky.yaml"), &sky_text()).unwrap();
+        assert_eq!(f.dof(), 39);
+        assert_eq!(f.group(JointGroup::LeftArm).count(), 7);
+        assert_eq!(f.group(JointGroup::LeftFingers).count(), 5);
+        let hydraulic = f
+            .joints
+            .iter()
+            .filter(|j| j.actuator == Actuator::Hydraulic)
+            .count();
+        assert_eq!(hydraulic, 38);
+        assert_eq!(f.base_height_m, 0.6);
+        assert!(f.pose("ready").is_some());
+    }
+
+    #[test]
+    fn inverted_limits_are_reported_at_the_key() {
+        let text = sky_text().replacen(
+            "min_rad: -0.70, max_rad: 2.60",
+            "min_rad: 2.70, max_rad: 2.60",
+            1,
+        );
+        let err = Figure::from_str(Path::new("sky.yaml"), &text).unwrap_err();
+        let msg = err.to_string();
+        let line = text
+            .lines()
+            .position(|l| l.contains("min_rad: 2.70"))
+            .unwrap()
+            + 1;
+        assert!(msg.starts_with(&format!("sky.yaml:{line}:")), "{msg}");
+        assert!(
+            msg.contains("max_rad (2.6) must be greater than min_rad (2.7)"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn unknown_joint_in_a_pose_is_named() {
+        let text = sky_text().replacen("    l_elbow_flex: 1.05", "    l_elbo_flex: 1.05", 1);
+        let err = Figure::from_str(Path::new("sky.yaml"), &text)
+            .unwrap_err()
+            .to_string();
+        let line = text
+            .lines()
+            .position(|l| l.contains("l_elbo_flex"))
+            .unwrap()
+            + 1;
+        assert_eq!(
+            err,
+            format!("sky.yaml:{line}:5: error: pose `ready` names an unknown joint `l_elbo_flex`")
+        );
+    }
+
+    #[test]
+    fn unknown_fields_and_syntax_errors_have_positions() {
+        let text = sky_text().replacen("base_height_m: 0.60", "base_hieght_m: 0.60", 1);
+        let err = Figure::from_str(Path::new("sky.yaml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("unknown field `base_hieght_m`"), "{err}");
+        assert!(err.starts_with("sky.yaml:"), "{err}");
+        let err = Figure::from_str(Path::new("sky.yaml"), "name: Sky\n  model: x\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "sky.yaml:2:8: error: mapping values are not allowed in this context"
+        );
+    }
+}

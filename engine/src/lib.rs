@@ -1,0 +1,19 @@
+//! skyshow: a behaviour-authoring engine for an animatronic figure that plays
+//! catch and juggles with people (after Kober, Glisson and Mistry, "Playing
+//! Catch and Juggling with a Humanoid Robot", Humanoids 2012).
+//!
+//! The data's way through the engine, one folder per stage (see
+//! `docs/ARCHITECTURE.md` and `engine/README.md`):
+//!
+//! camera frames → perception → prediction → ik → show → animation →
+//! [`envelope`] → [`output`] → the figure,
+//!
+//! with [`sim`] standing in for the camera's world and the figure, and
+//! [`runtime`] holding the one 30 Hz loop that calls the stages in order.
+
+pub mod diag;
+pub mod envelope;
+pub mod figure;
+pub mod output;
+pub mod runtime;
+pub mod sim;

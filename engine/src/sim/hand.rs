@@ -1,0 +1,313 @@
+//! The catching hand: a 10 cm palm with a foam rim and five curling fingers.
+//!
+//! The paper's hand (II-A, Fig. 3) cannot enclose the ball: the fingers curl
+//! about 90 degrees. The model, per 1 ms step and per free ball:
+//!
+//! - A ball whose centre comes down onto the palm (within the palm square
+//!   widened by the rim) lands, unless it comes too fast relative to the
+//!   hand (`bounce_speed_mps`), the palm does not face up, or the fingers are
+//!   already closed past `block_fraction` (they are in the way): then it
+//!   bounces off the foam with `restitution`.
+//! - A landed ball is *cradled*. If the fingers reach `grip_fraction` within
+//!   `grip_window_s` it is *held*; otherwise the landing's momentum pops it
+//!   out again.
+//! - A held ball follows the hand. When the fingers open it is cradled again
+//!   and stays in the palm while the palm pushes it (the contact force along
+//!   the normal is positive); when the hand brakes harder than gravity pulls
+//!   the ball onto the palm, the ball leaves with the palm's velocity. That
+//!   is how the figure throws (paper II-F).
+//!
+//! A ball passing outside the rim misses the hand (no edge collisions).
+
+use nalgebra::Vector3;
+
+use crate::figure::{HandGeometry, HandPose};
+
+use super::ball::BallState;
+
+/// Where the hand is and how it moves, for one step.
+#[derive(Debug, Clone, Copy)]
+pub struct HandKinematics {
+    pub pose: HandPose,
+    pub vel_mps: Vector3<f64>,
+    pub accel_mps2: Vector3<f64>,
+    /// Mean finger curl as a fraction of travel, 0 open, 1 closed.
+    pub closure: f64,
+}
+
+/// A ball's relation to the hand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Grip {
+    /// Lying in the palm, not gripped. `landed_s` is the time since it landed
+    /// (`None` once it has been held: it no longer pops out).
+    Cradled {
+        offset: PalmOffset,
+        landed_s: Option<f64>,
+    },
+    /// Trapped by the fingers.
+    Held { offset: PalmOffset },
+}
+
+/// A point in the palm's frame: across (`width_m`) and along (`length_m`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PalmOffset {
+    pub width_m: f64,
+    pub length_m: f64,
+}
+
+/// What a step of contact did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactEvent {
+    Landed,
+    Bounced,
+    Gripped,
+    PoppedOut,
+    Released,
+}
+
+/// Checks a free ball against the hand. Returns the new grip, or a bounce
+/// (the ball's new velocity) if it hit the hand and flew off.
+pub fn free_ball_contact(
+    hand: &HandGeometry,
+    kin: &HandKinematics,
+    ball: &mut BallState,
+    radius_m: f64,
+) -> Option<(ContactEvent, Option<Grip>)> {
+    let p = &kin.pose;
+    let r = ball.pos_m - p.position_m;
+    let height_m = r.dot(&p.normal);
+    let rel = ball.vel_mps - kin.vel_mps;
+    let closing_mps = -rel.dot(&p.normal);
+    if !(height_m <= radius_m && height_m > -radius_m && closing_mps > 0.0) {
+        return None;
+    }
+    let half = 0.5 * hand.palm_size_m + hand.rim_m;
+    let w = r.dot(&p.width_axis);
+    let l = r.dot(&p.length_axis());
+    if w.abs() > half || l.abs() > half {
+        return None;
+    }
+    // Put the ball back on the palm's surface.
+    ball.pos_m += p.normal * (radius_m - height_m);
+    let blocked = kin.closure >= hand.block_fraction;
+    if closing_mps > hand.bounce_speed_mps || p.normal.z < 0.5 || blocked {
+        ball.vel_mps = kin.vel_mps + rel + p.normal * ((1.0 + hand.restitution) * closing_mps);
+        return Some((ContactEvent::Bounced, None));
+    }
+    let offset = PalmOffset {
+        width_m: w.clamp(-0.5 * hand.palm_size_m, 0.5 * hand.palm_size_m),
+        length_m: l.clamp(-0.5 * hand.palm_size_m, 0.5 * hand.palm_size_m),
+    };
+    ball.vel_mps = kin.vel_mps;
+    Some((
+        ContactEvent::Landed,
+        Some(Grip::Cradled {
+            offset,
+            landed_s: Some(0.0),
+        }),
+    ))
+}
+
+/// Where a ball in the hand sits, in the world.
+pub fn ball_in_hand(kin: &HandKinematics, offset: &PalmOffset, radius_m: f64) -> Vector3<f64> {
+    let p = &kin.pose;
+    p.position_m
+        + p.width_axis * offset.width_m
+        + p.length_axis() * offset.length_m
+        + p.normal * radius_m
+}
+
+/// Advances a ball that is in the hand by `dt_s`. Returns the new grip
+/// (`None`: the ball left the hand, with `ball` set to its free state).
+pub fn step_in_hand(
+    hand: &HandGeometry,
+    kin: &HandKinematics,
+    grip: Grip,
+    ball: &mut BallState,
+    radius_m: f64,
+    gravity_mps2: &Vector3<f64>,
+    dt_s: f64,
+) -> (Option<Grip>, Option<ContactEvent>) {
+    match grip {
+        Grip::Held { offset } => {
+            ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+            ball.vel_mps = kin.vel_mps;
+            if kin.closure < hand.grip_fraction {
+                (
+                    Some(Grip::Cradled {
+                        offset,
+                        landed_s: None,
+                    }),
+                    Some(ContactEvent::Released),
+                )
+            } else {
+                (Some(grip), None)
+            }
+        }
+        Grip::Cradled { offset, landed_s } => {
+            // The palm must push the ball along its normal to keep it:
+            // (a_hand - g) . n >= 0, and must face up enough to carry it.
+            let push = (kin.accel_mps2 - gravity_mps2).dot(&kin.pose.normal);
+            if push < 0.0 || kin.pose.normal.z < 0.2 {
+                ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+                ball.vel_mps = kin.vel_mps;
+                return (None, None);
+            }
+            if kin.closure >= hand.grip_fraction {
+                ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+                ball.vel_mps = kin.vel_mps;
+                return (Some(Grip::Held { offset }), Some(ContactEvent::Gripped));
+            }
+            if let Some(t) = landed_s {
+                let t = t + dt_s;
+                if t > hand.grip_window_s {
+                    // Not trapped in time: the ball pops out of the palm.
+                    ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+                    ball.vel_mps = kin.vel_mps
+                        + kin.pose.normal * 0.6
+                        + kin.pose.length_axis() * (0.4 * offset.length_m.signum());
+                    return (None, Some(ContactEvent::PoppedOut));
+                }
+                ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+                ball.vel_mps = kin.vel_mps;
+                return (
+                    Some(Grip::Cradled {
+                        offset,
+                        landed_s: Some(t),
+                    }),
+                    None,
+                );
+            }
+            ball.pos_m = ball_in_hand(kin, &offset, radius_m);
+            ball.vel_mps = kin.vel_mps;
+            (Some(grip), None)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn geometry() -> HandGeometry {
+        HandGeometry {
+            palm_size_m: 0.10,
+            rim_m: 0.015,
+            fingers: vec![],
+            grip_fraction: 0.55,
+            block_fraction: 0.85,
+            grip_window_s: 0.15,
+            bounce_speed_mps: 6.0,
+            restitution: 0.35,
+        }
+    }
+
+    fn palm_up(closure: f64) -> HandKinematics {
+        HandKinematics {
+            pose: HandPose {
+                position_m: Vector3::new(0.5, 0.2, 1.7),
+                normal: Vector3::z(),
+                width_axis: Vector3::y(),
+            },
+            vel_mps: Vector3::zeros(),
+            accel_mps2: Vector3::zeros(),
+            closure,
+        }
+    }
+
+    fn falling_at(x: f64, y: f64, vz: f64) -> BallState {
+        BallState {
+            pos_m: Vector3::new(x, y, 1.7 + 0.034),
+            vel_mps: Vector3::new(-3.0, 0.0, vz),
+        }
+    }
+
+    #[test]
+    fn a_ball_on_the_palm_lands_and_a_ball_beside_it_misses() {
+        let g = geometry();
+        let mut b = falling_at(0.52, 0.2, -3.0);
+        let hit = free_ball_contact(&g, &palm_up(0.1), &mut b, 0.035);
+        assert!(matches!(
+            hit,
+            Some((ContactEvent::Landed, Some(Grip::Cradled { .. })))
+        ));
+        let mut b = falling_at(0.5, 0.2 + 0.07, -3.0);
+        assert!(free_ball_contact(&g, &palm_up(0.1), &mut b, 0.035).is_none());
+    }
+
+    #[test]
+    fn closed_fingers_or_a_fast_ball_bounce() {
+        let g = geometry();
+        let mut b = falling_at(0.5, 0.2, -3.0);
+        let hit = free_ball_contact(&g, &palm_up(0.9), &mut b, 0.035);
+        assert!(matches!(hit, Some((ContactEvent::Bounced, None))));
+        assert!(b.vel_mps.z > 0.0);
+        let mut b = falling_at(0.5, 0.2, -7.0);
+        let hit = free_ball_contact(&g, &palm_up(0.1), &mut b, 0.035);
+        assert!(matches!(hit, Some((ContactEvent::Bounced, None))));
+    }
+
+    #[test]
+    fn fingers_in_time_hold_and_late_fingers_lose_the_ball() {
+        let g = geometry();
+        let gravity = Vector3::new(0.0, 0.0, -9.81);
+        let grip = Grip::Cradled {
+            offset: PalmOffset {
+                width_m: 0.0,
+                length_m: 0.01,
+            },
+            landed_s: Some(0.0),
+        };
+        let mut b = falling_at(0.5, 0.2, 0.0);
+        let (g1, e) = step_in_hand(&g, &palm_up(0.6), grip, &mut b, 0.035, &gravity, 0.001);
+        assert_eq!(e, Some(ContactEvent::Gripped));
+        assert!(matches!(g1, Some(Grip::Held { .. })));
+
+        let mut state = Some(grip);
+        let mut last = None;
+        for _ in 0..200 {
+            let (next, e) = step_in_hand(
+                &g,
+                &palm_up(0.2),
+                state.unwrap(),
+                &mut b,
+                0.035,
+                &gravity,
+                0.001,
+            );
+            last = e.or(last);
+            state = next;
+            if state.is_none() {
+                break;
+            }
+        }
+        assert!(state.is_none());
+        assert_eq!(last, Some(ContactEvent::PoppedOut));
+    }
+
+    #[test]
+    fn braking_harder_than_gravity_releases_a_cradled_ball() {
+        let g = geometry();
+        let gravity = Vector3::new(0.0, 0.0, -9.81);
+        let grip = Grip::Cradled {
+            offset: PalmOffset {
+                width_m: 0.0,
+                length_m: 0.0,
+            },
+            landed_s: None,
+        };
+        let mut kin = palm_up(0.1);
+        kin.vel_mps = Vector3::new(2.0, 0.0, 2.0);
+        kin.accel_mps2 = Vector3::new(5.0, 0.0, 5.0);
+        let mut b = falling_at(0.5, 0.2, 0.0);
+        let (kept, _) = step_in_hand(&g, &kin, grip, &mut b, 0.035, &gravity, 0.001);
+        assert!(
+            kept.is_some(),
+            "the palm pushes the ball while accelerating"
+        );
+        kin.accel_mps2 = Vector3::new(-12.0, 0.0, -12.0);
+        let (kept, _) = step_in_hand(&g, &kin, grip, &mut b, 0.035, &gravity, 0.001);
+        assert!(kept.is_none(), "braking at 12 m/s^2 lets the ball go");
+        assert_eq!(b.vel_mps, kin.vel_mps);
+    }
+}

@@ -1,0 +1,21 @@
+//! The built-in simulator: the stand-in for the camera's world and the figure.
+//!
+//! Everything the engine would meet in the theatre, simulated from
+//! documented figures (docs/SIMULATION.md): the balls' flight ([`ball`]),
+//! the guest who throws them ([`guest`], [`thrower`]), the hydraulic figure
+//! ([`hydraulics`]) and its hand ([`hand`]), all stepped together at 1 kHz by
+//! [`world::World`]. The engine talks to it only through the same
+//! boundaries the real hardware uses: frames in, joint setpoints out.
+//!
+//! Seeded ([`rng`]) and stepped in integer nanoseconds: the same seed gives
+//! the same run, byte for byte.
+
+pub mod ball;
+pub mod guest;
+pub mod hand;
+pub mod hydraulics;
+pub mod rng;
+pub mod thrower;
+pub mod world;
+
+pub use world::{World, WorldConfig, WorldEvent, WorldSnapshot};
