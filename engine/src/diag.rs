@@ -467,6 +467,7 @@ fn find_inline(line: &str, from: usize, seg: &PathSeg) -> Option<usize> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::ptr_arg)]
     use super::*;
 
     const DOC: &str = "\
@@ -485,7 +486,7 @@ chain:
       axis: [0, -1, 0]
 ";
 
-    fn at(path: &[PathSeg]) -> (usize, usize) {
+    fn at(path: &Vec<PathSeg>) -> (usize, usize) {
         let loc = YamlLocator::new(Path::new("f.yaml"), DOC).locate(path);
         (loc.line, loc.col)
     }

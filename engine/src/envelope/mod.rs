@@ -1,1 +1,320 @@
+//! The safety envelope: the only way a setpoint reaches the figure.
+//!
+//! Everything upstream (shows, scripts, animations, the IK) produces a
+//! desired [`Pose`] each control tick; [`Envelope::apply`] turns it into one
+//! the figure can follow safely, and the output stage accepts nothing else
+//! (it takes a [`SafePose`], which only this module can make). Per joint
+//! and per tick it:
+//!
+//! 1. replaces a non-finite value (NaN, infinity) by the last safe one,
+//! 2. clamps the target into the joint's position limits,
+//! 3. picks the velocity closest to the one asked for that respects the
+//!    velocity limit, the acceleration limit (so a velocity can only change
+//!    by `max_accel * dt` per tick) and the braking distance to the limits
+//!    (so the joint can always stop before a hard stop),
+//! 4. scales the arm's velocities down if the palm would move faster than
+//!    `hand_speed_max_mps`.
+//!
+//! Every intervention is counted per joint ([`ClampCounts`]). Rate: the
+//! figure's control rate (30 Hz); `dt` is its period.
 
+use crate::figure::{Figure, JointId, Pose};
+
+/// A pose that has passed through the envelope. Only [`Envelope`] builds
+/// one, so nothing can reach the output without passing it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafePose(Pose);
+
+impl SafePose {
+    pub fn pose(&self) -> &Pose {
+        &self.0
+    }
+}
+
+/// How often each kind of limit stepped in, per joint.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ClampCounts {
+    pub non_finite: Vec<u64>,
+    pub position: Vec<u64>,
+    pub velocity: Vec<u64>,
+    pub acceleration: Vec<u64>,
+    /// Ticks on which the palm's speed was capped (for the whole arm).
+    pub hand_speed: u64,
+}
+
+impl ClampCounts {
+    fn new(n: usize) -> Self {
+        ClampCounts {
+            non_finite: vec![0; n],
+            position: vec![0; n],
+            velocity: vec![0; n],
+            acceleration: vec![0; n],
+            hand_speed: 0,
+        }
+    }
+
+    /// All interventions of all kinds.
+    pub fn total(&self) -> u64 {
+        let sum = |v: &Vec<u64>| v.iter().sum::<u64>();
+        sum(&self.non_finite)
+            + sum(&self.position)
+            + sum(&self.velocity)
+            + sum(&self.acceleration)
+            + self.hand_speed
+    }
+}
+
+/// The envelope's state: the last safe pose and velocity.
+#[derive(Debug, Clone)]
+pub struct Envelope {
+    dt_s: f64,
+    min_rad: Vec<f64>,
+    max_rad: Vec<f64>,
+    vmax_rad_s: Vec<f64>,
+    amax_rad_s2: Vec<f64>,
+    pos_rad: Vec<f64>,
+    vel_rad_s: Vec<f64>,
+    figure: std::sync::Arc<Figure>,
+    arm: Vec<JointId>,
+    counts: ClampCounts,
+}
+
+/// Fraction of `hand_speed_max_mps` the envelope aims at, so that the
+/// figure's own lag and the curvature of the path stay under the limit.
+const HAND_SPEED_MARGIN: f64 = 0.97;
+
+impl Envelope {
+    /// An envelope that starts with the figure standing still at `start`.
+    pub fn new(figure: std::sync::Arc<Figure>, start: &Pose) -> Envelope {
+        let n = figure.dof();
+        let pos_rad = start
+            .rad
+            .iter()
+            .zip(&figure.joints)
+            .map(|(&q, j)| {
+                if q.is_finite() {
+                    j.clamp(q)
+                } else {
+                    j.rest_rad
+                }
+            })
+            .collect();
+        Envelope {
+            dt_s: figure.control_period_s(),
+            min_rad: figure.joints.iter().map(|j| j.min_rad).collect(),
+            max_rad: figure.joints.iter().map(|j| j.max_rad).collect(),
+            vmax_rad_s: figure.joints.iter().map(|j| j.max_velocity_rad_s).collect(),
+            amax_rad_s2: figure.joints.iter().map(|j| j.max_accel_rad_s2).collect(),
+            pos_rad,
+            vel_rad_s: vec![0.0; n],
+            arm: figure.left_arm.joints().collect(),
+            figure,
+            counts: ClampCounts::new(n),
+        }
+    }
+
+    /// The last safe pose.
+    pub fn current(&self) -> SafePose {
+        SafePose(Pose {
+            rad: self.pos_rad.clone(),
+        })
+    }
+
+    /// The last safe velocities (rad/s).
+    pub fn velocity(&self) -> &[f64] {
+        &self.vel_rad_s
+    }
+
+    pub fn counts(&self) -> &ClampCounts {
+        &self.counts
+    }
+
+    /// One tick: the safe pose closest to `desired`.
+    pub fn apply(&mut self, desired: &Pose) -> SafePose {
+        let n = self.pos_rad.len();
+        let dt = self.dt_s;
+        let mut lo = vec![0.0; n];
+        let mut hi = vec![0.0; n];
+        let mut vel = vec![0.0; n];
+        for i in 0..n {
+            let mut target = desired.rad.get(i).copied().unwrap_or(self.pos_rad[i]);
+            if !target.is_finite() {
+                self.counts.non_finite[i] += 1;
+                target = self.pos_rad[i];
+            }
+            let clamped = target.clamp(self.min_rad[i], self.max_rad[i]);
+            if clamped != target {
+                self.counts.position[i] += 1;
+            }
+            (lo[i], hi[i]) = self.velocity_bounds(i);
+            let wanted = (clamped - self.pos_rad[i]) / dt;
+            let v = wanted.clamp(lo[i], hi[i]);
+            if v != wanted {
+                if wanted.abs() > self.vmax_rad_s[i] && v.abs() >= self.vmax_rad_s[i] - 1e-12 {
+                    self.counts.velocity[i] += 1;
+                } else {
+                    self.counts.acceleration[i] += 1;
+                }
+            }
+            vel[i] = v;
+        }
+        self.cap_hand_speed(&mut vel, &lo, &hi);
+        for (i, v) in vel.iter().enumerate() {
+            let q = (self.pos_rad[i] + v * dt).clamp(self.min_rad[i], self.max_rad[i]);
+            self.vel_rad_s[i] = (q - self.pos_rad[i]) / dt;
+            self.pos_rad[i] = q;
+        }
+        self.current()
+    }
+
+    /// The velocities joint `i` may take this tick: within the velocity
+    /// limit, one tick's acceleration from the last velocity, and slow
+    /// enough to stop before either position limit.
+    fn velocity_bounds(&self, i: usize) -> (f64, f64) {
+        let dt = self.dt_s;
+        let a = self.amax_rad_s2[i];
+        let vmax = self.vmax_rad_s[i];
+        let v0 = self.vel_rad_s[i];
+        let q = self.pos_rad[i];
+        // Braking: v <= sqrt(2 a d) - a dt keeps a stop possible within the
+        // remaining distance d, tick after tick (see docs/ARCHITECTURE.md).
+        let brake = |d: f64| ((2.0 * a * d.max(0.0)).sqrt() - a * dt).max(0.0);
+        let upper = vmax.min(v0 + a * dt).min(brake(self.max_rad[i] - q));
+        let lower = (-vmax).max(v0 - a * dt).max(-brake(q - self.min_rad[i]));
+        if lower <= upper {
+            (lower, upper)
+        } else {
+            // Only reachable from a state the envelope did not produce
+            // (never in practice): brake as hard as allowed.
+            let v = if v0 > 0.0 { v0 - a * dt } else { v0 + a * dt };
+            (v, v)
+        }
+    }
+
+    /// Scales the arm's velocities so the palm stays under the speed cap.
+    fn cap_hand_speed(&mut self, vel: &mut [f64], lo: &[f64], hi: &[f64]) {
+        let cap_mps = self.figure.hand_speed_max_mps * HAND_SPEED_MARGIN;
+        let chain = &self.figure.left_arm;
+        let mut capped = false;
+        for _ in 0..4 {
+            // The Jacobian at the middle of this tick's motion.
+            let mut mid = Pose {
+                rad: self.pos_rad.clone(),
+            };
+            for &j in &self.arm {
+                mid.rad[j.0] += 0.5 * vel[j.0] * self.dt_s;
+            }
+            let jac = chain.jacobian(&mid);
+            let mut palm = nalgebra::Vector3::zeros();
+            for (k, &j) in self.arm.iter().enumerate() {
+                palm += jac.column(k) * vel[j.0];
+            }
+            let speed = palm.norm();
+            if speed <= cap_mps {
+                break;
+            }
+            capped = true;
+            let scale = cap_mps / speed;
+            for &j in &self.arm {
+                vel[j.0] = (vel[j.0] * scale).clamp(lo[j.0], hi[j.0]);
+            }
+        }
+        if capped {
+            self.counts.hand_speed += 1;
+        }
+    }
+
+    /// Eases every joint toward `target` as fast as the limits allow: the
+    /// e-stop's path to the rest pose. Returns true when all joints are
+    /// within `tolerance_rad` of the target and still.
+    pub fn ease_toward(&mut self, target: &Pose) -> (SafePose, bool) {
+        let n = self.pos_rad.len();
+        let mut goal = target.clone();
+        for i in 0..n {
+            // Aim where a trapezoidal stop lands on the target: ask for the
+            // largest speed from which the joint can still brake in time.
+            let d = target.rad[i] - self.pos_rad[i];
+            let a = self.amax_rad_s2[i];
+            let v = ((2.0 * a * d.abs()).sqrt() - a * self.dt_s)
+                .max(0.0)
+                .min(self.vmax_rad_s[i]);
+            let step = (v * self.dt_s).min(d.abs());
+            goal.rad[i] = self.pos_rad[i] + step * d.signum();
+        }
+        let safe = self.apply(&goal);
+        let settled = (0..n).all(|i| {
+            (self.pos_rad[i] - target.rad[i]).abs() < 1e-3 && self.vel_rad_s[i].abs() < 1e-2
+        });
+        (safe, settled)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+    use std::sync::Arc;
+
+    fn sky() -> Arc<Figure> {
+        Arc::new(
+            Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml"))
+                .unwrap(),
+        )
+    }
+
+    #[test]
+    fn nan_holds_the_joint_and_is_counted() {
+        let f = sky();
+        let rest = f.rest_pose();
+        let mut env = Envelope::new(f.clone(), &rest);
+        let mut bad = rest.clone();
+        bad.rad[3] = f64::NAN;
+        bad.rad[4] = f64::INFINITY;
+        let out = env.apply(&bad);
+        assert_eq!(out.pose().rad[3], rest.rad[3]);
+        assert_eq!(out.pose().rad[4], rest.rad[4]);
+        assert_eq!(env.counts().non_finite[3], 1);
+        assert_eq!(env.counts().non_finite[4], 1);
+    }
+
+    #[test]
+    fn a_jump_becomes_a_ramp_within_limits() {
+        let f = sky();
+        let rest = f.rest_pose();
+        let mut env = Envelope::new(f.clone(), &rest);
+        let j = f.joint_id("neck_turn").unwrap();
+        let mut target = rest.clone();
+        target.set(j, 1.0);
+        let dt = f.control_period_s();
+        let mut last = rest.get(j);
+        let mut last_v = 0.0;
+        for _ in 0..60 {
+            let q = env.apply(&target).pose().get(j);
+            let v = (q - last) / dt;
+            assert!(v.abs() <= f.joint(j).max_velocity_rad_s + 1e-9);
+            assert!(((v - last_v) / dt).abs() <= f.joint(j).max_accel_rad_s2 + 1e-6);
+            last = q;
+            last_v = v;
+        }
+        assert!((last - 1.0).abs() < 1e-6, "{last}");
+        assert!(env.counts().acceleration[j.0] > 0);
+    }
+
+    #[test]
+    fn ease_toward_rest_settles() {
+        let f = sky();
+        let mut start = f.rest_pose();
+        start.set(f.joint_id("l_elbow_flex").unwrap(), 2.0);
+        let mut env = Envelope::new(f.clone(), &start);
+        let rest = f.rest_pose();
+        let mut ticks = 0;
+        loop {
+            let (_, done) = env.ease_toward(&rest);
+            ticks += 1;
+            if done || ticks > 100 {
+                break;
+            }
+        }
+        assert!(ticks <= 30, "took {ticks} ticks");
+    }
+}

@@ -485,7 +485,7 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
         yaml_path!["hand", "bounce_speed_mps"],
         file.hand.bounce_speed_mps,
     );
-    if !(file.hand.rim_m >= 0.0) {
+    if file.hand.rim_m.is_nan() || file.hand.rim_m < 0.0 {
         c.fail(
             yaml_path!["hand", "rim_m"],
             "rim_m must be zero or more".to_string(),

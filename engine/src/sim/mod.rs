@@ -11,9 +11,11 @@
 //! the same run, byte for byte.
 
 pub mod ball;
+pub mod driver;
 pub mod guest;
 pub mod hand;
 pub mod hydraulics;
+pub mod report;
 pub mod rng;
 pub mod thrower;
 pub mod world;

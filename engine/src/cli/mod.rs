@@ -1,0 +1,32 @@
+//! The command line: one subcommand per job, each in its own file.
+//!
+//! Flags are parsed by clap into the structs here, then each command turns
+//! them into ready library objects and runs. Errors are `anyhow` here and
+//! typed in the library.
+
+mod sim;
+
+use clap::{Parser, Subcommand};
+
+/// skyshow: an animatronic figure that plays catch and juggles with people.
+#[derive(Debug, Parser)]
+#[command(name = "skyshow", version, about)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the simulated world (a thrower and the figure holding its ready
+    /// pose) and print one JSON line per throw.
+    Sim(sim::SimArgs),
+}
+
+/// Runs the command line; the value is the exit code.
+pub fn run() -> anyhow::Result<i32> {
+    let args = Args::parse();
+    match args.command {
+        Command::Sim(a) => sim::run(a),
+    }
+}

@@ -1,0 +1,169 @@
+//! `skyshow sim`: the simulated world end to end, one JSON line per throw.
+//!
+//! The world runs on its own thread behind the camera and figure boundaries;
+//! the 30 Hz control loop holds the figure in its ready pose through the
+//! safety envelope and the chosen outputs. Each throw is printed when its
+//! ball comes to rest (in the hand or on the floor).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Args;
+
+use skyshow::envelope::Envelope;
+use skyshow::figure::Figure;
+use skyshow::figure::Pose;
+use skyshow::output::{self, OutputSpec};
+use skyshow::runtime::{
+    Clock, ControlLoop, Controller, LoopConfig, RealClock, SimClock, SimSensors, StopFlag,
+    TickInput,
+};
+use skyshow::sim::driver::{self, CameraTiming};
+use skyshow::sim::report::ThrowLog;
+use skyshow::sim::thrower::Profile;
+use skyshow::sim::{World, WorldConfig};
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Number of throws.
+    #[arg(long, default_value_t = 10)]
+    pub throws: usize,
+    /// Seed of the run: the same seed gives the same run.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Who throws: novice, expert or juggler.
+    #[arg(long, default_value = "novice")]
+    pub profile: Profile,
+    /// Run as fast as the CPU allows instead of in real time.
+    #[arg(long)]
+    pub fast: bool,
+    /// Seconds between throws (default: 5, a juggler 2).
+    #[arg(long)]
+    pub interval_s: Option<f64>,
+    /// Height of the catching plane (default: the figure's).
+    #[arg(long)]
+    pub plane_z_m: Option<f64>,
+    /// The figure file.
+    #[arg(long, default_value = "shows/figures/sky.yaml")]
+    pub figure: PathBuf,
+    /// Where setpoints go: `sim`, `log:FILE`, or both (`sim,log:FILE`).
+    #[arg(long, default_value = "sim")]
+    pub output: String,
+}
+
+/// Holds the ready pose and turns the world's events into throw records.
+struct Standby {
+    pose: Pose,
+    log: ThrowLog,
+    printed: usize,
+    throws: usize,
+}
+
+impl Standby {
+    fn print(&mut self, records: Vec<skyshow::sim::report::ThrowRecord>) {
+        let stdout = std::io::stdout();
+        let mut out = stdout.lock();
+        for r in records {
+            if let Ok(line) = serde_json::to_string(&r) {
+                let _ = writeln!(out, "{line}");
+            }
+            self.printed += 1;
+        }
+        let _ = out.flush();
+    }
+}
+
+impl Controller for Standby {
+    fn tick(&mut self, input: &TickInput) -> Pose {
+        for o in input.new {
+            self.log.observe(&o.events);
+        }
+        let done = self.log.take_done();
+        self.print(done);
+        self.pose.clone()
+    }
+    fn done(&self) -> bool {
+        self.printed >= self.throws
+    }
+}
+
+pub fn run(a: SimArgs) -> anyhow::Result<i32> {
+    let figure = Arc::new(Figure::load(&a.figure)?);
+    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+    config.max_throws = Some(a.throws);
+    if let Some(s) = a.interval_s {
+        anyhow::ensure!(
+            s.is_finite() && s > 0.3,
+            "--interval-s must be more than 0.3 s, got {s}"
+        );
+        config.throw_interval_s = s;
+    }
+    if let Some(z) = a.plane_z_m {
+        anyhow::ensure!(
+            z.is_finite() && z > 0.0,
+            "--plane-z-m must be a positive height, got {z}"
+        );
+        config.plane_z_m = z;
+    }
+    let log = ThrowLog::new(config.ball, config.plane_z_m);
+    let world = World::new(figure.clone(), config);
+    let clock: Arc<dyn Clock> = if a.fast {
+        Arc::new(SimClock::new())
+    } else {
+        Arc::new(RealClock::new())
+    };
+    let specs = output::parse_specs(&a.output)?;
+    let sim = driver::spawn(world, clock.clone(), CameraTiming::default());
+    let mut outputs =
+        output::build(&specs, &figure, Some(sim.cmds.clone())).context("setting up the outputs")?;
+    let ready = figure
+        .pose("ready")
+        .cloned()
+        .unwrap_or_else(|| figure.rest_pose());
+    let mut standby = Standby {
+        pose: ready,
+        log,
+        printed: 0,
+        throws: a.throws,
+    };
+    let stop = StopFlag::new();
+    stop.install_signal_handlers()?;
+    let mut sensors = SimSensors {
+        cmds: sim.cmds.clone(),
+        rx: sim.sensors.clone(),
+    };
+    let report = ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors: &mut sensors,
+        controller: &mut standby,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output: &mut outputs,
+        stop,
+        config: LoopConfig {
+            // Long enough for every throw and its ball to come down.
+            max_ticks: Some(((a.throws as f64 * 6.0 + 10.0) * figure.control_rate_hz) as u64),
+            ..LoopConfig::default()
+        },
+    }
+    .run()?;
+    drop(sensors);
+    sim.stop();
+    let open = standby.log.take_open();
+    standby.print(open);
+    if specs.contains(&OutputSpec::Sim) {
+        eprintln!(
+            "skyshow sim: {} ticks, {} overruns, max lateness {:.2} ms{}",
+            report.ticks,
+            report.overruns,
+            report.max_late_ns as f64 * 1e-6,
+            match report.estop {
+                Some(e) => format!(", e-stop: at rest after {:.2} s", e.settle_ns as f64 * 1e-9),
+                None => String::new(),
+            }
+        );
+    }
+    Ok(0)
+}
