@@ -1,1 +1,9 @@
+//! Integration tests, one module per area, sharing `util`.
 
+mod util;
+
+mod cli;
+mod determinism;
+mod envelope;
+mod estop;
+mod flight;

@@ -196,20 +196,24 @@ impl Envelope {
         let cap_mps = self.figure.hand_speed_max_mps * HAND_SPEED_MARGIN;
         let chain = &self.figure.left_arm;
         let mut capped = false;
-        for _ in 0..4 {
-            // The Jacobian at the middle of this tick's motion.
-            let mut mid = Pose {
-                rad: self.pos_rad.clone(),
-            };
-            for &j in &self.arm {
-                mid.rad[j.0] += 0.5 * vel[j.0] * self.dt_s;
+        for _ in 0..6 {
+            // The palm's speed at the start, middle and end of this tick's
+            // motion: the joint-space line bends in Cartesian space.
+            let mut speed: f64 = 0.0;
+            for f in [0.0, 0.5, 1.0] {
+                let mut at = Pose {
+                    rad: self.pos_rad.clone(),
+                };
+                for &j in &self.arm {
+                    at.rad[j.0] += f * vel[j.0] * self.dt_s;
+                }
+                let jac = chain.jacobian(&at);
+                let mut palm = nalgebra::Vector3::zeros();
+                for (k, &j) in self.arm.iter().enumerate() {
+                    palm += jac.column(k) * vel[j.0];
+                }
+                speed = speed.max(palm.norm());
             }
-            let jac = chain.jacobian(&mid);
-            let mut palm = nalgebra::Vector3::zeros();
-            for (k, &j) in self.arm.iter().enumerate() {
-                palm += jac.column(k) * vel[j.0];
-            }
-            let speed = palm.norm();
             if speed <= cap_mps {
                 break;
             }
@@ -238,7 +242,10 @@ impl Envelope {
             let v = ((2.0 * a * d.abs()).sqrt() - a * self.dt_s)
                 .max(0.0)
                 .min(self.vmax_rad_s[i]);
-            let step = (v * self.dt_s).min(d.abs());
+            // The last small steps: half a tick's acceleration at a time,
+            // so the joint creeps in instead of stalling short.
+            let creep = 0.5 * a * self.dt_s * self.dt_s;
+            let step = (v * self.dt_s).max(creep).min(d.abs());
             goal.rad[i] = self.pos_rad[i] + step * d.signum();
         }
         let safe = self.apply(&goal);

@@ -1,0 +1,89 @@
+//! The `skyshow` command as a user runs it.
+
+use std::process::Command;
+
+use crate::util::repo;
+
+fn skyshow() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
+    c.current_dir(repo());
+    c
+}
+
+#[test]
+fn sim_prints_one_json_line_per_throw() {
+    let out = skyshow()
+        .args([
+            "sim",
+            "--throws",
+            "4",
+            "--seed",
+            "2",
+            "--profile",
+            "expert",
+            "--fast",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r["throw"], i);
+        let t = r["flight_time_s"].as_f64().unwrap();
+        assert!((0.45..1.0).contains(&t), "flight {t}");
+        assert!(r["release_mps"].as_array().unwrap().len() == 3);
+        assert!(r["plane"]["x_m"].is_f64());
+    }
+}
+
+#[test]
+fn same_seed_same_throws() {
+    let run = || {
+        skyshow()
+            .args(["sim", "--throws", "3", "--seed", "5", "--fast"])
+            .output()
+            .unwrap()
+            .stdout
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn a_broken_figure_file_is_reported_with_its_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("shows/figures/sky.yaml")).unwrap();
+    let broken = text.replacen("max_velocity_rad_s: 2.6", "max_velocity_rad_s: -2.6", 1);
+    let path = dir.path().join("sky.yaml");
+    std::fs::write(&path, &broken).unwrap();
+    let out = skyshow()
+        .args(["sim", "--throws", "1", "--fast", "--figure"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    let line = broken.lines().position(|l| l.contains("-2.6")).unwrap() + 1;
+    let col = broken
+        .lines()
+        .nth(line - 1)
+        .unwrap()
+        .find("max_velocity_rad_s")
+        .unwrap()
+        + 1;
+    assert!(
+        err.contains(&format!(
+            "{}:{line}:{col}: error: max_velocity_rad_s must be a positive number, got -2.6",
+            path.display()
+        )),
+        "{err}"
+    );
+}

@@ -1,0 +1,112 @@
+//! Shared helpers: the shipped figure, a world thread, a controller that
+//! moves, and a loop runner in simulated time.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use skyshow::envelope::Envelope;
+use skyshow::figure::{Figure, Pose};
+use skyshow::output::{FigureOutput, LogOutput, SimOutput, Tee};
+use skyshow::runtime::{
+    Clock, ControlLoop, Controller, LoopConfig, RunReport, SimClock, SimSensors, StopFlag,
+    TickInput,
+};
+use skyshow::sim::driver::{self, CameraTiming};
+use skyshow::sim::thrower::Profile;
+use skyshow::sim::{World, WorldConfig};
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn sky() -> Arc<Figure> {
+    Arc::new(
+        Figure::load(&repo().join("shows/figures/sky.yaml")).expect("the shipped figure loads"),
+    )
+}
+
+/// A controller whose setpoints depend on what it sees: it reaches toward
+/// the newest ball (the shoulder and elbow follow the ball's height and
+/// side) and swings the head, so any change in the world shows in the log.
+pub struct Reacher {
+    pub figure: Arc<Figure>,
+    pub pose: Pose,
+    pub stop_at_tick: Option<(u64, StopFlag)>,
+}
+
+impl Reacher {
+    pub fn new(figure: Arc<Figure>) -> Self {
+        let pose = figure.pose("ready").unwrap().clone();
+        Reacher {
+            figure,
+            pose,
+            stop_at_tick: None,
+        }
+    }
+}
+
+impl Controller for Reacher {
+    fn tick(&mut self, input: &TickInput) -> Pose {
+        let f = &self.figure;
+        if let Some(o) = input.new.last()
+            && let Some(b) = o.truth.balls.last()
+        {
+            let sf = f.joint_id("l_shoulder_flex").unwrap();
+            let ab = f.joint_id("l_shoulder_abduct").unwrap();
+            let nt = f.joint_id("neck_turn").unwrap();
+            self.pose.set(sf, 0.55 + 0.8 * (b.pos_m.z - 1.7));
+            self.pose.set(ab, 0.2 + 1.5 * (b.pos_m.y - 0.25));
+            self.pose.set(nt, (b.pos_m.y).atan2(b.pos_m.x.max(0.1)));
+        }
+        if let Some((k, flag)) = &self.stop_at_tick
+            && input.tick == *k
+        {
+            flag.request();
+        }
+        self.pose.clone()
+    }
+}
+
+/// Runs `controller` against a seeded world in simulated time, logging to
+/// `log` (if given). Returns the report and the world as it ended.
+pub fn run_sim(
+    figure: &Arc<Figure>,
+    seed: u64,
+    profile: Profile,
+    ticks: u64,
+    controller: &mut dyn Controller,
+    log: Option<&Path>,
+    stop: StopFlag,
+) -> (RunReport, World) {
+    let mut config = WorldConfig::new(figure, seed, profile);
+    config.throw_interval_s = 2.5;
+    let world = World::new(figure.clone(), config);
+    let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
+    let sim = driver::spawn(world, clock.clone(), CameraTiming::default());
+    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(sim.cmds.clone()))];
+    if let Some(path) = log {
+        outs.push(Box::new(LogOutput::create(path, figure).unwrap()));
+    }
+    let mut output = Tee(outs);
+    let mut sensors = SimSensors {
+        cmds: sim.cmds.clone(),
+        rx: sim.sensors.clone(),
+    };
+    let report = ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors: &mut sensors,
+        controller,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output: &mut output,
+        stop,
+        config: LoopConfig {
+            max_ticks: Some(ticks),
+            ..LoopConfig::default()
+        },
+    }
+    .run()
+    .expect("the loop runs");
+    drop(sensors);
+    (report, sim.stop())
+}
