@@ -87,3 +87,15 @@ fn a_broken_figure_file_is_reported_with_its_position() {
         "{err}"
     );
 }
+
+#[test]
+fn the_committed_figure_schema_is_current() {
+    let out = skyshow().args(["schema", "figure"]).output().unwrap();
+    assert!(out.status.success());
+    let committed = std::fs::read_to_string(repo().join("docs/schema/figure.schema.json")).unwrap();
+    assert_eq!(
+        String::from_utf8(out.stdout).unwrap(),
+        committed,
+        "regenerate with: skyshow schema figure > docs/schema/figure.schema.json"
+    );
+}

@@ -4,6 +4,8 @@
 //! them into ready library objects and runs. Errors are `anyhow` here and
 //! typed in the library.
 
+mod experiment;
+mod schema;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +23,10 @@ pub enum Command {
     /// Run the simulated world (a thrower and the figure holding its ready
     /// pose) and print one JSON line per throw.
     Sim(sim::SimArgs),
+    /// Measurements behind docs/BENCHMARKS.md.
+    Experiment(experiment::ExperimentArgs),
+    /// Print the JSON schema of a file format (for editors).
+    Schema(schema::SchemaArgs),
 }
 
 /// Runs the command line; the value is the exit code.
@@ -28,5 +34,7 @@ pub fn run() -> anyhow::Result<i32> {
     let args = Args::parse();
     match args.command {
         Command::Sim(a) => sim::run(a),
+        Command::Schema(a) => schema::run(a),
+        Command::Experiment(a) => experiment::run(a),
     }
 }

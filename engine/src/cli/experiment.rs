@@ -1,0 +1,123 @@
+//! `skyshow experiment ...`: measurements that back the figures in
+//! docs/BENCHMARKS.md.
+//!
+//! `arm-speed` measures the left arm's top palm speeds from the figure file:
+//! for catching moves (horizontal directions, from poses around `ready`,
+//! with the smallest joint velocities that give the direction, scaled until
+//! one joint reaches its limit) and for the throwing arc (shoulder, elbow
+//! and wrist pitch all at their velocity limits, the same way).
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+use nalgebra::{DMatrix, Vector3};
+use serde_json::json;
+
+use skyshow::figure::{Figure, Pose};
+use skyshow::sim::rng::SimRng;
+
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    #[command(subcommand)]
+    pub which: Which,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Which {
+    /// Top palm speeds of catching moves and of the throwing arc.
+    ArmSpeed {
+        #[arg(long, default_value = "shows/figures/sky.yaml")]
+        figure: PathBuf,
+        /// Poses sampled around `ready`.
+        #[arg(long, default_value_t = 2000)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
+    match a.which {
+        Which::ArmSpeed {
+            figure,
+            samples,
+            seed,
+        } => arm_speed(&Figure::load(&figure)?, samples, seed),
+    }
+}
+
+fn arm_speed(f: &Figure, samples: usize, seed: u64) -> anyhow::Result<i32> {
+    let ready = f.pose("ready").cloned().unwrap_or_else(|| f.rest_pose());
+    let chain = &f.left_arm;
+    // Catching uses the arm and fingers only (paper II-E): the body joints
+    // of the chain stay still.
+    let arm: Vec<usize> = chain
+        .links
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| f.joint(l.joint).group == skyshow::figure::JointGroup::LeftArm)
+        .map(|(k, _)| k)
+        .collect();
+    let mut rng = SimRng::new(seed, "arm-speed");
+    let mut catching = Vec::with_capacity(samples);
+    for _ in 0..samples {
+        let mut pose = ready.clone();
+        for &k in &arm {
+            let j = chain.links[k].joint;
+            let lim = f.joint(j);
+            pose.set(j, lim.clamp(pose.get(j) + rng.range(-0.35, 0.35)));
+        }
+        let angle = rng.range(0.0, std::f64::consts::TAU);
+        let dir = Vector3::new(angle.cos(), angle.sin(), 0.0);
+        catching.push(max_speed_along(f, &pose, &arm, &dir));
+    }
+    catching.sort_by(f64::total_cmp);
+    let pct = |p: f64| catching[((catching.len() - 1) as f64 * p).round() as usize];
+
+    // The throwing arc: the pitch joints (axes along -y) all at their limits,
+    // turning the palm forward and up.
+    let jac = chain.jacobian(&ready);
+    let mut qdot = Pose {
+        rad: vec![0.0; f.dof()],
+    };
+    for &k in &arm {
+        let link = &chain.links[k];
+        if link.axis.y.abs() > 0.99 {
+            qdot.set(
+                link.joint,
+                f.joint(link.joint).max_velocity_rad_s * -link.axis.y.signum(),
+            );
+        }
+    }
+    let mut throw = Vector3::zeros();
+    for (k, link) in chain.links.iter().enumerate() {
+        throw += jac.column(k) * qdot.get(link.joint);
+    }
+    let report = json!({
+        "catching_moves_mps": {"samples": samples, "median": pct(0.5), "p90": pct(0.9), "max": pct(1.0)},
+        "throwing_arc_mps": throw.norm(),
+        "hand_speed_cap_mps": f.hand_speed_max_mps,
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
+}
+
+/// The fastest the palm can move along `dir` with the smallest joint
+/// velocities that produce that direction (pseudo-inverse), scaled until one
+/// joint reaches its velocity limit.
+fn max_speed_along(f: &Figure, pose: &Pose, arm: &[usize], dir: &Vector3<f64>) -> f64 {
+    let jac = f.left_arm.jacobian(pose);
+    let sub = DMatrix::from_fn(3, arm.len(), |r, c| jac[(r, arm[c])]);
+    let Ok(pinv) = sub.pseudo_inverse(1e-9) else {
+        return 0.0;
+    };
+    let q = pinv * nalgebra::DVector::from_column_slice(dir.as_slice());
+    let mut scale = f64::INFINITY;
+    for (c, &k) in arm.iter().enumerate() {
+        let vmax = f.joint(f.left_arm.links[k].joint).max_velocity_rad_s;
+        if q[c].abs() > 1e-12 {
+            scale = scale.min(vmax / q[c].abs());
+        }
+    }
+    scale
+}

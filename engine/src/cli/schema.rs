@@ -1,0 +1,24 @@
+//! `skyshow schema KIND`: JSON schemas generated from the Rust types, so
+//! editors autocomplete and flag mistakes in the files people write.
+
+use clap::{Args, ValueEnum};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Kind {
+    /// A figure file (shows/figures/*.yaml).
+    Figure,
+}
+
+#[derive(Debug, Args)]
+pub struct SchemaArgs {
+    /// Which format.
+    pub kind: Kind,
+}
+
+pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
+    let schema = match a.kind {
+        Kind::Figure => schemars::schema_for!(skyshow::figure::FigureFile),
+    };
+    println!("{}", serde_json::to_string_pretty(&schema)?);
+    Ok(0)
+}
