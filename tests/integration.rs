@@ -7,3 +7,4 @@ mod determinism;
 mod envelope;
 mod estop;
 mod flight;
+mod perception;

@@ -219,8 +219,8 @@ impl<'a> YamlLocator<'a> {
     }
 
     /// An error diagnostic at `path`.
-    pub fn error(&self, path: &[PathSeg], message: impl Into<String>) -> Diagnostic {
-        Diagnostic::error(self.locate(path), message)
+    pub fn error(&self, path: impl AsRef<[PathSeg]>, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(self.locate(path.as_ref()), message)
     }
 
     fn find(&self, path: &[PathSeg]) -> (usize, usize) {

@@ -15,5 +15,6 @@ pub mod diag;
 pub mod envelope;
 pub mod figure;
 pub mod output;
+pub mod perception;
 pub mod runtime;
 pub mod sim;

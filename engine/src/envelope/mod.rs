@@ -81,7 +81,7 @@ pub struct Envelope {
 
 /// Fraction of `hand_speed_max_mps` the envelope aims at, so that the
 /// figure's own lag and the curvature of the path stay under the limit.
-const HAND_SPEED_MARGIN: f64 = 0.97;
+const HAND_SPEED_MARGIN: f64 = 0.95;
 
 impl Envelope {
     /// An envelope that starts with the figure standing still at `start`.

@@ -83,6 +83,14 @@ impl ArmChain {
         v
     }
 
+    /// Where each link's joint sits in the world, root first (for drawing
+    /// the arm: the elbow and wrist are among them).
+    pub fn link_origins(&self, pose: &Pose) -> Vec<Vector3<f64>> {
+        let mut origins = Vec::with_capacity(self.links.len());
+        self.walk(pose, |_, origin, _| origins.push(origin));
+        origins
+    }
+
     /// The joints of the chain, root first.
     pub fn joints(&self) -> impl Iterator<Item = JointId> + '_ {
         self.links.iter().map(|l| l.joint)

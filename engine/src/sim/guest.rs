@@ -68,6 +68,15 @@ impl Guest {
         )
     }
 
+    /// The head's centre without the sway.
+    pub fn rest_head_m(&self) -> Vector3<f64> {
+        Vector3::new(
+            self.distance_m,
+            self.lateral_m,
+            self.stool_height_m + self.head_height_m,
+        )
+    }
+
     /// Where the right hand lets go of an underhand throw.
     pub fn release_point_m(&self, t_s: f64) -> Vector3<f64> {
         let head = self.head_m(t_s);

@@ -11,6 +11,7 @@
 //! the same run, byte for byte.
 
 pub mod ball;
+pub mod camera;
 pub mod driver;
 pub mod guest;
 pub mod hand;

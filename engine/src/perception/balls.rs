@@ -1,0 +1,504 @@
+//! The ball pipeline on one frame, with tracking windows for speed.
+//!
+//! For each active colour, [`BallDetector::detect`] works in a window of the
+//! image: around the ball's predicted pixel position while it is tracked
+//! (the last position plus the last motion), or around candidates from a
+//! half-resolution search of the whole frame when it is lost. In the window:
+//!
+//! 1. depth mask: `depth_near_m <= z <= depth_far_m` (0, no reading, fails),
+//! 2. colour mask: BGR to HSV, the colour's HSV boxes, or-ed,
+//! 3. both masks and-ed, then a 3x3 morphological opening,
+//! 4. Hough circles (HOUGH_GRADIENT_ALT) up to the radius a ball has at the
+//!    near limit: larger blobs (a red cushion) give no circle,
+//! 5. for the best circle: the centroid and mean depth of the pixels active
+//!    in both masks within it; too few pixels with depth, or a blob whose
+//!    size does not fit a ball at that depth, gives no detection,
+//! 6. back-projection of the centroid at the mean depth plus two thirds of
+//!    the ball's radius (the visible cap's mean depth lies that far in front
+//!    of the centre), then the camera-to-world transform.
+//!
+//! Buffers are reused from frame to frame.
+
+use nalgebra::Vector3;
+use opencv::core::{self, Mat, Point, Rect, Scalar, Size, ToInputArray, Vec3f, Vector};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+use super::{BallColor, CameraModel, PerceptionConfig, PerceptionError, RgbdFrame};
+
+/// A ball found in a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BallDetection {
+    pub color: String,
+    /// The ball's centre in the world frame, metres.
+    pub pos_m: Vector3<f64>,
+    pub u_px: f64,
+    pub v_px: f64,
+    pub radius_px: f64,
+    /// Pixels active in both masks that had a depth reading.
+    pub depth_pixels: u32,
+}
+
+/// Where a colour's ball was last seen, in pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Track {
+    u: f64,
+    v: f64,
+    du: f64,
+    dv: f64,
+    radius_px: f64,
+    lost: u32,
+}
+
+/// Frames a track survives without a detection before a full search.
+const TRACK_PATIENCE: u32 = 2;
+/// Fewest pixels with depth that make a detection.
+const MIN_DEPTH_PIXELS: u32 = 10;
+
+/// The pipeline's state: settings, camera, tracks and reusable buffers.
+pub struct BallDetector {
+    pub config: PerceptionConfig,
+    pub camera: CameraModel,
+    tracks: Vec<(String, Option<Track>)>,
+    kernel: Mat,
+    hsv: Mat,
+    mask_depth: Mat,
+    mask_color: Mat,
+    tmp: Mat,
+    both: Mat,
+    opened: Mat,
+    blurred: Mat,
+    small_color: Mat,
+    small_depth: Mat,
+    small_hsv: Mat,
+    small_mask_depth: Mat,
+    labels: Mat,
+    stats: Mat,
+    centroids: Mat,
+    circles: Vector<Vec3f>,
+    /// Windows searched in the last call (for the benchmark's accounting).
+    pub last_full_searches: u32,
+}
+
+impl BallDetector {
+    pub fn new(
+        config: PerceptionConfig,
+        camera: CameraModel,
+    ) -> Result<BallDetector, PerceptionError> {
+        let kernel = imgproc::get_structuring_element(
+            imgproc::MORPH_ELLIPSE,
+            Size::new(3, 3),
+            Point::new(-1, -1),
+        )?;
+        let tracks = config
+            .colors
+            .iter()
+            .map(|c| (c.name.clone(), None))
+            .collect();
+        Ok(BallDetector {
+            config,
+            camera,
+            tracks,
+            kernel,
+            hsv: Mat::default(),
+            mask_depth: Mat::default(),
+            mask_color: Mat::default(),
+            tmp: Mat::default(),
+            both: Mat::default(),
+            opened: Mat::default(),
+            blurred: Mat::default(),
+            small_color: Mat::default(),
+            small_depth: Mat::default(),
+            small_hsv: Mat::default(),
+            small_mask_depth: Mat::default(),
+            labels: Mat::default(),
+            stats: Mat::default(),
+            centroids: Mat::default(),
+            circles: Vector::new(),
+            last_full_searches: 0,
+        })
+    }
+
+    /// Forgets every track (the next frame is searched in full).
+    pub fn reset(&mut self) {
+        for t in &mut self.tracks {
+            t.1 = None;
+        }
+    }
+
+    /// The ball's radius in pixels at depth `z_m`.
+    fn radius_at(&self, z_m: f64) -> f64 {
+        self.camera.fx * 0.5 * self.config.ball_diameter_m / z_m
+    }
+
+    fn depth_window_raw(&self) -> (f64, f64) {
+        let unit = self.camera.depth_unit_m;
+        (
+            self.config.depth_near_m / unit,
+            self.config.depth_far_m / unit,
+        )
+    }
+
+    /// Finds the balls of the `active` colours (unknown names are ignored).
+    pub fn detect(
+        &mut self,
+        frame: &RgbdFrame,
+        active: &[String],
+    ) -> Result<Vec<BallDetection>, PerceptionError> {
+        let (w, h) = (self.camera.width, self.camera.height);
+        if frame.width != w || frame.height != h || !frame.is_consistent() {
+            return Err(PerceptionError::FrameSize {
+                got: format!(
+                    "{}x{} with {} colour bytes and {} depth values",
+                    frame.width,
+                    frame.height,
+                    frame.color_bgr.len(),
+                    frame.depth_raw.len()
+                ),
+                expected: format!("{w}x{h}"),
+            });
+        }
+        let flat = Mat::new_rows_cols_with_data::<u8>(h as i32, (w * 3) as i32, &frame.color_bgr)?;
+        let color = flat.reshape(3, h as i32)?;
+        let depth = Mat::new_rows_cols_with_data::<u16>(h as i32, w as i32, &frame.depth_raw)?;
+        self.last_full_searches = 0;
+        let mut found = Vec::new();
+        let mut searched = false;
+        for name in active {
+            let Some(ti) = self.tracks.iter().position(|(n, _)| n == name) else {
+                continue;
+            };
+            let Some(ball_color) = self.config.color(name).cloned() else {
+                continue;
+            };
+            let track = self.tracks[ti].1;
+            let mut detection = None;
+            if let Some(t) = track.filter(|t| t.lost <= TRACK_PATIENCE) {
+                let steps = f64::from(t.lost + 1);
+                let (pu, pv) = (t.u + t.du * steps, t.v + t.dv * steps);
+                let half = (3.0 * t.radius_px + 1.5 * t.du.hypot(t.dv) * steps).clamp(24.0, 120.0);
+                detection = self.detect_in(
+                    &color,
+                    &depth,
+                    frame,
+                    &ball_color,
+                    window(pu, pv, half, w, h),
+                )?;
+            }
+            if detection.is_none() {
+                if !searched {
+                    self.prepare_search(&color, &depth)?;
+                    searched = true;
+                }
+                self.last_full_searches += 1;
+                for (cu, cv, r) in self.search(&ball_color)? {
+                    let half = (3.0 * r).max(20.0);
+                    if let Some(d) = self.detect_in(
+                        &color,
+                        &depth,
+                        frame,
+                        &ball_color,
+                        window(cu, cv, half, w, h),
+                    )? {
+                        detection = Some(d);
+                        break;
+                    }
+                }
+            }
+            self.tracks[ti].1 = next_track(track, detection.as_ref());
+            found.extend(detection);
+        }
+        Ok(found)
+    }
+
+    /// Half-resolution HSV and depth mask of the whole frame, shared by the
+    /// searches of every lost colour.
+    fn prepare_search(
+        &mut self,
+        color: &(impl MatTraitConst + ToInputArray),
+        depth: &(impl MatTraitConst + ToInputArray),
+    ) -> Result<(), PerceptionError> {
+        let half = Size::new(color.cols() / 2, color.rows() / 2);
+        imgproc::resize(
+            color,
+            &mut self.small_color,
+            half,
+            0.0,
+            0.0,
+            imgproc::INTER_NEAREST,
+        )?;
+        imgproc::resize(
+            depth,
+            &mut self.small_depth,
+            half,
+            0.0,
+            0.0,
+            imgproc::INTER_NEAREST,
+        )?;
+        let (near, far) = self.depth_window_raw();
+        core::in_range(
+            &self.small_depth,
+            &Scalar::all(near.max(1.0)),
+            &Scalar::all(far),
+            &mut self.small_mask_depth,
+        )?;
+        imgproc::cvt_color(
+            &self.small_color,
+            &mut self.small_hsv,
+            imgproc::COLOR_BGR2HSV,
+            0,
+        )?;
+        Ok(())
+    }
+
+    /// Candidate blobs of `ball_color` in the prepared half-resolution frame:
+    /// (u, v, radius) in full-resolution pixels, largest first.
+    fn search(&mut self, ball_color: &BallColor) -> Result<Vec<(f64, f64, f64)>, PerceptionError> {
+        let hsv = std::mem::take(&mut self.small_hsv);
+        let depth_mask = std::mem::take(&mut self.small_mask_depth);
+        let r = self.select(&hsv, &depth_mask, ball_color);
+        self.small_hsv = hsv;
+        self.small_mask_depth = depth_mask;
+        r?;
+        let n = imgproc::connected_components_with_stats(
+            &self.opened,
+            &mut self.labels,
+            &mut self.stats,
+            &mut self.centroids,
+            8,
+            core::CV_32S,
+        )?;
+        // A ball spans a few half-resolution pixels at the far limit, and no
+        // more than its size at the near limit (with slack).
+        let r_near = self.radius_at(self.config.depth_near_m) / 2.0;
+        let max_area = (std::f64::consts::PI * (1.6 * r_near).powi(2)) as i32;
+        let mut out = Vec::new();
+        for i in 1..n {
+            let area = *self.stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)?;
+            if !(3..=max_area).contains(&area) {
+                continue;
+            }
+            let cu = *self.centroids.at_2d::<f64>(i, 0)?;
+            let cv = *self.centroids.at_2d::<f64>(i, 1)?;
+            out.push((
+                area,
+                2.0 * cu + 0.5,
+                2.0 * cv + 0.5,
+                2.0 * (f64::from(area) / std::f64::consts::PI).sqrt(),
+            ));
+        }
+        out.sort_by_key(|c| std::cmp::Reverse(c.0));
+        Ok(out
+            .into_iter()
+            .take(4)
+            .map(|(_, u, v, r)| (u, v, r))
+            .collect())
+    }
+
+    /// Steps 1-3 in a window: depth mask, HSV, then [`Self::select`].
+    fn masks(
+        &mut self,
+        color: &impl ToInputArray,
+        depth: &impl ToInputArray,
+        ball_color: &BallColor,
+    ) -> Result<(), PerceptionError> {
+        let (near, far) = self.depth_window_raw();
+        core::in_range(
+            depth,
+            &Scalar::all(near.max(1.0)),
+            &Scalar::all(far),
+            &mut self.mask_depth,
+        )?;
+        imgproc::cvt_color(color, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0)?;
+        let hsv = std::mem::take(&mut self.hsv);
+        let depth_mask = std::mem::take(&mut self.mask_depth);
+        let r = self.select(&hsv, &depth_mask, ball_color);
+        self.hsv = hsv;
+        self.mask_depth = depth_mask;
+        r
+    }
+
+    /// The colour's HSV boxes or-ed, and-ed with the depth mask, opened:
+    /// the result is in `opened`.
+    fn select(
+        &mut self,
+        hsv: &Mat,
+        depth_mask: &Mat,
+        ball_color: &BallColor,
+    ) -> Result<(), PerceptionError> {
+        for (k, r) in ball_color.ranges.iter().enumerate() {
+            let lo = Scalar::new(r.lo[0].into(), r.lo[1].into(), r.lo[2].into(), 0.0);
+            let hi = Scalar::new(r.hi[0].into(), r.hi[1].into(), r.hi[2].into(), 0.0);
+            if k == 0 {
+                core::in_range(hsv, &lo, &hi, &mut self.mask_color)?;
+            } else {
+                core::in_range(hsv, &lo, &hi, &mut self.tmp)?;
+                core::bitwise_or(
+                    &self.mask_color,
+                    &self.tmp,
+                    &mut self.both,
+                    &core::no_array(),
+                )?;
+                std::mem::swap(&mut self.mask_color, &mut self.both);
+            }
+        }
+        core::bitwise_and(
+            &self.mask_color,
+            depth_mask,
+            &mut self.both,
+            &core::no_array(),
+        )?;
+        imgproc::morphology_ex(
+            &self.both,
+            &mut self.opened,
+            imgproc::MORPH_OPEN,
+            &self.kernel,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            imgproc::morphology_default_border_value()?,
+        )?;
+        Ok(())
+    }
+
+    /// Steps 1-6 in the window `win`.
+    fn detect_in(
+        &mut self,
+        color: &impl MatTraitConst,
+        depth: &impl MatTraitConst,
+        frame: &RgbdFrame,
+        ball_color: &BallColor,
+        win: Option<Rect>,
+    ) -> Result<Option<BallDetection>, PerceptionError> {
+        let Some(win) = win else { return Ok(None) };
+        let color_roi = Mat::roi(color, win)?;
+        let depth_roi = Mat::roi(depth, win)?;
+        self.masks(&color_roi, &depth_roi, ball_color)?;
+        let max_r = self.radius_at(self.config.depth_near_m).ceil() as i32 + 2;
+        imgproc::gaussian_blur(
+            &self.opened,
+            &mut self.blurred,
+            Size::new(5, 5),
+            1.2,
+            1.2,
+            core::BORDER_DEFAULT,
+        )?;
+        self.circles.clear();
+        imgproc::hough_circles(
+            &self.blurred,
+            &mut self.circles,
+            imgproc::HOUGH_GRADIENT,
+            1.0,
+            f64::from(max_r),
+            100.0,
+            8.0,
+            2,
+            max_r,
+        )?;
+        let mask = self.opened.data_bytes()?;
+        let ww = win.width as usize;
+        let fw = frame.width as usize;
+        for c in self.circles.iter() {
+            let (cx, cy, r) = (f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+            // Pixels in both masks inside the circle (with a margin).
+            let reach = 1.3 * r + 1.0;
+            let (x0, x1) = (
+                (cx - reach).floor().max(0.0) as usize,
+                ((cx + reach).ceil() as usize).min(ww),
+            );
+            let (y0, y1) = (
+                (cy - reach).floor().max(0.0) as usize,
+                ((cy + reach).ceil() as usize).min(win.height as usize),
+            );
+            let (mut n, mut su, mut sv, mut sz) = (0u32, 0.0, 0.0, 0.0);
+            let mut active = 0u32;
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
+                    if dx * dx + dy * dy > reach * reach || mask[y * ww + x] == 0 {
+                        continue;
+                    }
+                    active += 1;
+                    let raw = frame.depth_raw[(win.y as usize + y) * fw + win.x as usize + x];
+                    if raw == 0 {
+                        continue;
+                    }
+                    n += 1;
+                    su += x as f64 + 0.5;
+                    sv += y as f64 + 0.5;
+                    sz += f64::from(raw);
+                }
+            }
+            if n < MIN_DEPTH_PIXELS {
+                continue;
+            }
+            let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
+            let radius_m = 0.5 * self.config.ball_diameter_m;
+            let z = z_surface + radius_m * 2.0 / 3.0;
+            // The blob must be the size of a ball at that depth: between a
+            // quarter of the disc (occluded by the hand) and 1.6 times it.
+            let expected_px = self.radius_at(z);
+            let disc = std::f64::consts::PI * expected_px * expected_px;
+            let ratio = f64::from(active) / disc;
+            if !(0.25..=1.6).contains(&ratio) {
+                continue;
+            }
+            let u = f64::from(win.x) + su / f64::from(n) - 0.5;
+            let v = f64::from(win.y) + sv / f64::from(n) - 0.5;
+            let pos_m = self.camera.back_project(u, v, z);
+            return Ok(Some(BallDetection {
+                color: ball_color.name.clone(),
+                pos_m,
+                u_px: u,
+                v_px: v,
+                radius_px: expected_px,
+                depth_pixels: n,
+            }));
+        }
+        Ok(None)
+    }
+}
+
+/// The track after a frame: moved to the detection (with the motion since
+/// the last sighting), or one more frame lost, or dropped.
+fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option<Track> {
+    match (detection, track) {
+        (Some(d), Some(t)) if t.lost <= TRACK_PATIENCE => {
+            let steps = f64::from(t.lost + 1);
+            Some(Track {
+                du: (d.u_px - t.u) / steps,
+                dv: (d.v_px - t.v) / steps,
+                u: d.u_px,
+                v: d.v_px,
+                radius_px: d.radius_px,
+                lost: 0,
+            })
+        }
+        (Some(d), _) => Some(Track {
+            u: d.u_px,
+            v: d.v_px,
+            du: 0.0,
+            dv: 0.0,
+            radius_px: d.radius_px,
+            lost: 0,
+        }),
+        (None, Some(t)) if t.lost < TRACK_PATIENCE => Some(Track {
+            lost: t.lost + 1,
+            ..t
+        }),
+        (None, _) => None,
+    }
+}
+
+/// A square window of half-size `half` around (u, v), clipped to the image;
+/// None if too little of it is inside.
+fn window(u: f64, v: f64, half: f64, w: u32, h: u32) -> Option<Rect> {
+    if !(u.is_finite() && v.is_finite()) {
+        return None;
+    }
+    let x0 = (u - half).floor().max(0.0) as i32;
+    let y0 = (v - half).floor().max(0.0) as i32;
+    let x1 = ((u + half).ceil() as i32).min(w as i32);
+    let y1 = ((v + half).ceil() as i32).min(h as i32);
+    (x1 - x0 >= 8 && y1 - y0 >= 8).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+}

@@ -1,0 +1,236 @@
+//! The RGB-D camera's geometry: intrinsics, pose, projection, back-projection.
+//!
+//! Camera frame as in OpenCV: x right, y down, z forward (the optical axis);
+//! depth images store z (not the ray's length) in `depth_unit_m` steps, 0
+//! meaning no reading. `camera_to_world` maps camera coordinates to the
+//! world frame (metres, z up). The same model serves the simulated camera,
+//! recorded sequences (`camera.yaml`) and the ball pipeline.
+
+use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Intrinsics and pose of a registered colour + depth camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraModel {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub depth_unit_m: f64,
+    pub fps: f64,
+    pub camera_to_world: nalgebra::Isometry3<f64>,
+}
+
+/// `camera.yaml` of a recorded sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub depth_unit_m: f64,
+    /// 4x4, row-major.
+    pub camera_to_world: Vec<f64>,
+    pub fps: f64,
+}
+
+impl CameraModel {
+    /// An ASUS Xtion PRO LIVE class camera (640x480, f about 570 px, 30 Hz;
+    /// REFERENCE.md) at `position_m`, looking at `target_m`, upright.
+    pub fn xtion_looking_at(position_m: Vector3<f64>, target_m: Vector3<f64>) -> CameraModel {
+        let forward = (target_m - position_m).normalize();
+        let right = forward.cross(&Vector3::z()).normalize();
+        let down = forward.cross(&right);
+        let rot = Matrix3::from_columns(&[right, down, forward]);
+        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        CameraModel {
+            width: 640,
+            height: 480,
+            fx: 570.0,
+            fy: 570.0,
+            cx: 319.5,
+            cy: 239.5,
+            depth_unit_m: 0.001,
+            fps: 30.0,
+            camera_to_world: nalgebra::Isometry3::from_parts(
+                Translation3::from(position_m),
+                rotation,
+            ),
+        }
+    }
+
+    /// The simulator's camera: to the figure's left, about 2.6 m from the
+    /// ball's path, seeing the thrower, the flight and the catching hand
+    /// (docs/PERCEPTION.md).
+    pub fn sim_default() -> CameraModel {
+        CameraModel::xtion_looking_at(Vector3::new(1.3, 2.75, 1.95), Vector3::new(1.25, 0.0, 1.55))
+    }
+
+    /// Tilts the camera by `angle_rad` about its optical axis (a camera not
+    /// aligned with gravity).
+    pub fn rolled(mut self, angle_rad: f64) -> CameraModel {
+        let roll = UnitQuaternion::from_axis_angle(&Unit::new_normalize(Vector3::z()), angle_rad);
+        self.camera_to_world.rotation *= roll;
+        self
+    }
+
+    /// A world point in camera coordinates.
+    pub fn to_camera(&self, p_world: &Vector3<f64>) -> Vector3<f64> {
+        self.camera_to_world
+            .inverse_transform_point(&Point3::from(*p_world))
+            .coords
+    }
+
+    /// A camera point in world coordinates.
+    pub fn to_world(&self, p_cam: &Vector3<f64>) -> Vector3<f64> {
+        self.camera_to_world
+            .transform_point(&Point3::from(*p_cam))
+            .coords
+    }
+
+    /// Pixel coordinates and depth of a world point (None behind the camera).
+    pub fn project(&self, p_world: &Vector3<f64>) -> Option<(f64, f64, f64)> {
+        let c = self.to_camera(p_world);
+        if c.z <= 1e-6 {
+            return None;
+        }
+        Some((
+            self.fx * c.x / c.z + self.cx,
+            self.fy * c.y / c.z + self.cy,
+            c.z,
+        ))
+    }
+
+    /// The world point seen at pixel (u, v) with depth `z_m`.
+    pub fn back_project(&self, u: f64, v: f64, z_m: f64) -> Vector3<f64> {
+        let c = Vector3::new(
+            (u - self.cx) / self.fx * z_m,
+            (v - self.cy) / self.fy * z_m,
+            z_m,
+        );
+        self.to_world(&c)
+    }
+
+    /// The unit ray through pixel (u, v), in camera coordinates.
+    pub fn ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        Vector3::new((u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0).normalize()
+    }
+
+    /// As written in `camera.yaml`.
+    pub fn to_file(&self) -> CameraFile {
+        let m = self.camera_to_world.to_homogeneous();
+        let mut rows = Vec::with_capacity(16);
+        for r in 0..4 {
+            for c in 0..4 {
+                rows.push(m[(r, c)]);
+            }
+        }
+        CameraFile {
+            width: self.width,
+            height: self.height,
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            depth_unit_m: self.depth_unit_m,
+            camera_to_world: rows,
+            fps: self.fps,
+        }
+    }
+
+    /// From `camera.yaml`; the message says what is wrong.
+    pub fn from_file(f: &CameraFile) -> Result<CameraModel, String> {
+        if f.camera_to_world.len() != 16 {
+            return Err(format!(
+                "camera_to_world must have 16 numbers (4x4, row-major), found {}",
+                f.camera_to_world.len()
+            ));
+        }
+        for (name, v) in [
+            ("fx", f.fx),
+            ("fy", f.fy),
+            ("depth_unit_m", f.depth_unit_m),
+            ("fps", f.fps),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be a positive number, got {v}"));
+            }
+        }
+        if f.width == 0 || f.height == 0 {
+            return Err("width and height must be positive".into());
+        }
+        let m = Matrix4::from_row_slice(&f.camera_to_world);
+        let rot = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let ortho = (rot.transpose() * rot - Matrix3::identity()).norm();
+        if !(ortho < 1e-4 && (rot.determinant() - 1.0).abs() < 1e-4) {
+            return Err("camera_to_world's upper-left 3x3 must be a rotation".into());
+        }
+        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        let t = Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+        Ok(CameraModel {
+            width: f.width,
+            height: f.height,
+            fx: f.fx,
+            fy: f.fy,
+            cx: f.cx,
+            cy: f.cy,
+            depth_unit_m: f.depth_unit_m,
+            fps: f.fps,
+            camera_to_world: nalgebra::Isometry3::from_parts(Translation3::from(t), rotation),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projection_and_back_projection_agree() {
+        let cam = CameraModel::sim_default();
+        let p = Vector3::new(0.5, 0.3, 1.7);
+        let (u, v, z) = cam.project(&p).unwrap();
+        assert!(
+            (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v),
+            "{u} {v}"
+        );
+        assert!((cam.back_project(u, v, z) - p).norm() < 1e-9);
+    }
+
+    #[test]
+    fn the_default_camera_sees_the_thrower_and_the_hand() {
+        let cam = CameraModel::sim_default();
+        for p in [
+            Vector3::new(2.25, 0.18, 1.42),
+            Vector3::new(0.45, 0.25, 1.7),
+            Vector3::new(1.3, 0.2, 2.3),
+        ] {
+            let (u, v, z) = cam.project(&p).unwrap();
+            assert!(
+                (20.0..620.0).contains(&u) && (20.0..460.0).contains(&v),
+                "{p:?} at {u} {v}"
+            );
+            assert!((2.0..3.2).contains(&z), "{p:?} at {z} m");
+        }
+    }
+
+    #[test]
+    fn the_file_form_round_trips() {
+        let cam = CameraModel::sim_default().rolled(0.1);
+        let back = CameraModel::from_file(&cam.to_file()).unwrap();
+        let p = Vector3::new(1.0, 0.2, 1.5);
+        assert!((cam.to_camera(&p) - back.to_camera(&p)).norm() < 1e-9);
+        let mut bad = cam.to_file();
+        bad.camera_to_world.pop();
+        assert!(
+            CameraModel::from_file(&bad)
+                .unwrap_err()
+                .contains("16 numbers")
+        );
+    }
+}

@@ -1,0 +1,180 @@
+//! Perception: balls (and the guest's head) found in registered RGB-D frames.
+//!
+//! The paper's pipeline (II-B, Fig. 4) with OpenCV: a depth window removes
+//! the foreground and background, an HSV threshold keeps the ball's colour,
+//! a morphological opening drops small false positives, a Hough circle
+//! detector rejects large ones, the ball's depth is the mean depth of the
+//! pixels active in both masks, and back-projection with the intrinsics and
+//! the camera's pose gives a 3D point in the world frame.
+//!
+//! Input: an [`RgbdFrame`] (30 Hz) and the active colours. Output: at most
+//! one [`BallDetection`] per active colour, world frame, metres. A frame with
+//! no usable depth where the ball is gives no detection rather than a wrong
+//! one; a lost ball is a value (an empty list), never an error.
+//!
+//! Files: [`camera`] (geometry), [`frame`] (the boundary's data),
+//! [`balls`] (the pipeline and its tracking windows), [`head`] (the
+//! guest's face on real images), [`sequence`] (recorded sequences on disk).
+
+pub mod balls;
+pub mod camera;
+pub mod frame;
+pub mod head;
+pub mod sequence;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
+use crate::yaml_path;
+
+pub use balls::{BallDetection, BallDetector};
+pub use camera::CameraModel;
+pub use frame::RgbdFrame;
+
+/// Errors from perception.
+#[derive(Debug, thiserror::Error)]
+pub enum PerceptionError {
+    #[error("OpenCV: {0}")]
+    OpenCv(#[from] opencv::Error),
+    #[error("frame is {got}, expected {expected}")]
+    FrameSize { got: String, expected: String },
+    #[error("{0}")]
+    Config(Diagnostics),
+}
+
+/// One HSV box (OpenCV scale: H 0-180, S and V 0-255), inclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HsvRange {
+    pub lo: [u8; 3],
+    pub hi: [u8; 3],
+}
+
+/// A named ball colour: the union of its HSV boxes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BallColor {
+    pub name: String,
+    pub ranges: Vec<HsvRange>,
+}
+
+/// The pipeline's settings (`shows/perception.yaml`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerceptionConfig {
+    pub ball_diameter_m: f64,
+    pub depth_near_m: f64,
+    pub depth_far_m: f64,
+    pub colors: Vec<BallColor>,
+}
+
+/// `shows/perception.yaml` as written.
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionFile {
+    pub ball_diameter_m: f64,
+    pub depth_near_m: f64,
+    pub depth_far_m: f64,
+    pub colors: BTreeMap<String, ColorFile>,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ColorFile {
+    /// `[h_lo, s_lo, v_lo, h_hi, s_hi, v_hi]` boxes.
+    pub hsv: Vec<[i64; 6]>,
+}
+
+impl PerceptionConfig {
+    pub fn load(path: &Path) -> Result<PerceptionConfig, PerceptionError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            PerceptionError::Config(Diagnostics(vec![Diagnostic::file_error(
+                path,
+                format!("cannot read perception settings: {e}"),
+            )]))
+        })?;
+        Self::from_str(path, &text)
+    }
+
+    pub fn from_str(path: &Path, text: &str) -> Result<PerceptionConfig, PerceptionError> {
+        let file: PerceptionFile = serde_yaml::from_str(text).map_err(|e| {
+            PerceptionError::Config(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
+        })?;
+        let loc = YamlLocator::new(path, text);
+        let mut diags = Diagnostics::default();
+        if !(file.ball_diameter_m > 0.0 && file.ball_diameter_m < 0.5) {
+            diags.push(loc.error(
+                yaml_path!["ball_diameter_m"],
+                "ball_diameter_m must be between 0 and 0.5",
+            ));
+        }
+        if !(file.depth_near_m > 0.0 && file.depth_far_m > file.depth_near_m) {
+            diags.push(loc.error(
+                yaml_path!["depth_far_m"],
+                format!(
+                    "the depth window must have 0 < depth_near_m < depth_far_m, got {} and {}",
+                    file.depth_near_m, file.depth_far_m
+                ),
+            ));
+        }
+        let mut colors = Vec::new();
+        for (name, c) in &file.colors {
+            let mut ranges = Vec::new();
+            for (i, r) in c.hsv.iter().enumerate() {
+                let limits = [180, 255, 255, 180, 255, 255];
+                if r.iter()
+                    .zip(limits)
+                    .any(|(&v, max)| !(0..=max).contains(&v))
+                    || r[0] > r[3]
+                    || r[1] > r[4]
+                    || r[2] > r[5]
+                {
+                    diags.push(loc.error(
+                        yaml_path!["colors", name, "hsv", i],
+                        format!(
+                            "colour `{name}`: an HSV box is [h_lo, s_lo, v_lo, h_hi, s_hi, v_hi] with H in 0-180, S and V in 0-255 and lo <= hi, got {r:?}"
+                        ),
+                    ));
+                    continue;
+                }
+                ranges.push(HsvRange {
+                    lo: [r[0] as u8, r[1] as u8, r[2] as u8],
+                    hi: [r[3] as u8, r[4] as u8, r[5] as u8],
+                });
+            }
+            if c.hsv.is_empty() {
+                diags.push(loc.error(
+                    yaml_path!["colors", name],
+                    format!("colour `{name}` has no HSV box"),
+                ));
+            }
+            colors.push(BallColor {
+                name: name.clone(),
+                ranges,
+            });
+        }
+        if !diags.is_empty() {
+            return Err(PerceptionError::Config(diags));
+        }
+        Ok(PerceptionConfig {
+            ball_diameter_m: file.ball_diameter_m,
+            depth_near_m: file.depth_near_m,
+            depth_far_m: file.depth_far_m,
+            colors,
+        })
+    }
+
+    /// The shipped settings' path.
+    pub fn default_path() -> &'static Path {
+        Path::new("shows/perception.yaml")
+    }
+
+    pub fn color(&self, name: &str) -> Option<&BallColor> {
+        self.colors.iter().find(|c| c.name == name)
+    }
+
+    pub fn color_names(&self) -> Vec<String> {
+        self.colors.iter().map(|c| c.name.clone()).collect()
+    }
+}

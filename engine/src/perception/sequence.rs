@@ -1,0 +1,1 @@
+//! Recorded sequences: see issue 3.

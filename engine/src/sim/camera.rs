@@ -1,0 +1,629 @@
+//! The simulated RGB-D camera: renders the world as an Xtion-class sensor sees it.
+//!
+//! Each 30 Hz frame is 640x480 8-bit BGR colour and 16-bit depth, ray-cast
+//! from the camera's pose (`perception::CameraModel`): the balls as shaded
+//! coloured spheres, the guest, the figure's body, arm, hand and fingers
+//! (which hide the ball), ball-sized and ball-coloured clutter, and walls with
+//! posters in the balls' colours. The depth channel has the sensor's faults
+//! (docs/SIMULATION.md):
+//!
+//! - axial noise `sigma_z = 0.0012 + 0.0019 (z - 0.4)^2` m (Nguyen, Izadi,
+//!   Lovell 2012), part per pixel and part shared by a whole object (real
+//!   structured-light noise is correlated, so averaging a ball's pixels does
+//!   not remove it all);
+//! - quantisation in 1/8-pixel disparity steps (baseline 7.5 cm, f 570 px),
+//!   about 1.8 cm at 2.5 m;
+//! - readings missing on grazing surfaces and silhouettes, and beyond range.
+//!
+//! The static background is ray-cast once; each frame copies it and draws
+//! the moving objects with a z-buffer. Noise comes from a seeded table read
+//! at a random offset per frame, so rendering stays cheap and deterministic.
+
+use nalgebra::Vector3;
+
+use crate::figure::Figure;
+use crate::perception::{CameraModel, RgbdFrame};
+
+use super::guest::Guest;
+use super::rng::SimRng;
+use super::world::WorldSnapshot;
+
+/// Depth-sensor faults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthModel {
+    pub sigma_base_m: f64,
+    pub sigma_quad_per_m: f64,
+    pub sigma_z0_m: f64,
+    /// Share of the noise variance that a whole object shares.
+    pub correlated_variance: f64,
+    pub baseline_m: f64,
+    pub disparity_step_px: f64,
+    /// Probability that a grazing pixel has no reading.
+    pub edge_dropout: f64,
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+}
+
+impl Default for DepthModel {
+    fn default() -> Self {
+        DepthModel {
+            sigma_base_m: 0.0012,
+            sigma_quad_per_m: 0.0019,
+            sigma_z0_m: 0.4,
+            correlated_variance: 0.64,
+            baseline_m: 0.075,
+            disparity_step_px: 0.125,
+            edge_dropout: 0.5,
+            min_range_m: 0.5,
+            max_range_m: 6.0,
+        }
+    }
+}
+
+impl DepthModel {
+    /// Axial standard deviation at depth `z_m` (Nguyen et al. 2012).
+    pub fn sigma_m(&self, z_m: f64) -> f64 {
+        self.sigma_base_m + self.sigma_quad_per_m * (z_m - self.sigma_z0_m).powi(2)
+    }
+}
+
+/// Albedo (BGR, 0-255) of a named ball colour.
+pub fn ball_albedo(color: &str) -> [f32; 3] {
+    match color {
+        "red" => [30.0, 30.0, 210.0],
+        "green" => [40.0, 170.0, 40.0],
+        "yellow" => [30.0, 200.0, 220.0],
+        "blue" => [200.0, 90.0, 30.0],
+        _ => [200.0, 200.0, 200.0],
+    }
+}
+
+const SKIN: [f32; 3] = [140.0, 172.0, 224.0];
+const FIGURE_CLOTH: [f32; 3] = [120.0, 104.0, 92.0];
+const FIGURE_SKIN: [f32; 3] = [128.0, 146.0, 178.0];
+
+#[derive(Debug, Clone, Copy)]
+enum Shape {
+    Sphere { c: [f32; 3], r: f32 },
+    Capsule { a: [f32; 3], b: [f32; 3], r: f32 },
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Object {
+    shape: Shape,
+    albedo: [f32; 3],
+}
+
+/// Static clutter inside the depth range: things the pipeline must not take
+/// for a ball (world frame, radius, BGR albedo).
+const CLUTTER: [([f64; 3], f64, [f32; 3]); 5] = [
+    // A red cushion: the right colour, far too big (Hough rejects it).
+    ([2.1, 0.9, 0.85], 0.15, [30.0, 30.0, 200.0]),
+    // An orange ball: ball-sized, hue between red and yellow.
+    ([0.95, 0.95, 1.25], 0.035, [20.0, 120.0, 230.0]),
+    // A teal ball, near green.
+    ([1.8, -0.35, 1.05], 0.05, [150.0, 160.0, 30.0]),
+    // A magenta ball, near red the other way round the hue circle.
+    ([0.1, 0.85, 1.15], 0.04, [180.0, 60.0, 220.0]),
+    // A brown post, between red and yellow, desaturated.
+    ([2.2, 1.0, 0.7], 0.06, [40.0, 70.0, 110.0]),
+];
+
+/// The simulated camera and its buffers.
+pub struct SimCamera {
+    pub model: CameraModel,
+    pub depth: DepthModel,
+    rays: Vec<[f32; 3]>,
+    bg_color: Vec<u8>,
+    bg_depth: Vec<Vec<u16>>,
+    zbuf: Vec<f32>,
+    noise: Vec<f32>,
+    light_cam: [f32; 3],
+    rng: SimRng,
+    /// Reused per object: (pixel, z, normal, grazing).
+    hits: Vec<(usize, f32, [f32; 3], bool)>,
+}
+
+const NOISE_LEN: usize = 1 << 18;
+
+fn dot(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn sub(a: &[f32; 3], b: &[f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn scale(a: &[f32; 3], s: f32) -> [f32; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+impl SimCamera {
+    /// A camera at `model`'s pose with noise seeded by `seed`, looking at
+    /// `figure` and `guest` (whose still parts are drawn once, into the
+    /// background).
+    pub fn new(model: CameraModel, figure: &Figure, guest: &Guest, seed: u64) -> SimCamera {
+        let mut rng = SimRng::new(seed, "camera");
+        let (w, h) = (model.width as usize, model.height as usize);
+        let mut rays = Vec::with_capacity(w * h);
+        for v in 0..h {
+            for u in 0..w {
+                let r = model.ray(u as f64, v as f64);
+                rays.push([r.x as f32, r.y as f32, r.z as f32]);
+            }
+        }
+        let noise = (0..NOISE_LEN).map(|_| rng.normal() as f32).collect();
+        let l = model
+            .camera_to_world
+            .rotation
+            .inverse_transform_vector(&Vector3::new(0.3, 0.45, 0.85).normalize());
+        let mut cam = SimCamera {
+            depth: DepthModel::default(),
+            rays,
+            bg_color: vec![0; w * h * 3],
+            bg_depth: Vec::new(),
+            zbuf: vec![f32::INFINITY; w * h],
+            noise,
+            light_cam: [l.x as f32, l.y as f32, l.z as f32],
+            rng,
+            hits: Vec::new(),
+            model,
+        };
+        let still = cam.still_objects(figure, guest);
+        cam.render_background(&still);
+        cam
+    }
+
+    /// What never moves in view: clutter, the figure's body, head and
+    /// right arm, the guest's body and stool.
+    fn still_objects(&self, figure: &Figure, guest: &Guest) -> Vec<Object> {
+        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+            shape: Shape::Sphere {
+                c: self.to_cam(p),
+                r: r as f32,
+            },
+            albedo,
+        };
+        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+            shape: Shape::Capsule {
+                a: self.to_cam(a),
+                b: self.to_cam(b),
+                r: r as f32,
+            },
+            albedo,
+        };
+        let mut out: Vec<Object> = CLUTTER
+            .iter()
+            .map(|&(p, r, albedo)| sphere(&Vector3::from(p), r, albedo))
+            .collect();
+        let head = guest.rest_head_m();
+        let chest = head - Vector3::new(0.0, 0.0, 0.30);
+        let hip = head - Vector3::new(0.0, 0.0, 0.75);
+        out.push(capsule(&chest, &hip, 0.17, [90.0, 50.0, 30.0]));
+        let seat = Vector3::new(hip.x, hip.y, guest.stool_height_m);
+        out.push(capsule(&hip, &seat, 0.13, [60.0, 60.0, 60.0]));
+        out.push(capsule(
+            &Vector3::new(hip.x, hip.y, 0.0),
+            &Vector3::new(hip.x, hip.y, guest.stool_height_m - 0.02),
+            0.18,
+            [40.0, 70.0, 110.0],
+        ));
+        out.push(capsule(
+            &Vector3::new(0.0, 0.0, 1.25),
+            &Vector3::new(0.0, 0.0, 1.95),
+            0.15,
+            FIGURE_CLOTH,
+        ));
+        out.push(capsule(
+            &Vector3::new(0.0, -0.19, 1.98),
+            &Vector3::new(0.0, 0.19, 1.98),
+            0.06,
+            FIGURE_CLOTH,
+        ));
+        out.push(sphere(
+            &(figure.head.neck_m + Vector3::new(0.0, 0.0, 0.1)),
+            0.11,
+            FIGURE_SKIN,
+        ));
+        out.push(capsule(
+            &Vector3::new(0.0, -0.19, 1.98),
+            &Vector3::new(0.05, -0.22, 1.40),
+            0.045,
+            FIGURE_CLOTH,
+        ));
+        out
+    }
+
+    fn to_cam(&self, p: &Vector3<f64>) -> [f32; 3] {
+        let c = self.model.to_camera(p);
+        [c.x as f32, c.y as f32, c.z as f32]
+    }
+
+    /// Floor, walls, ceiling, posters and the still objects, ray-cast once;
+    /// depth in four noisy versions drawn in turn.
+    fn render_background(&mut self, still: &[Object]) {
+        let (w, h) = (self.model.width as usize, self.model.height as usize);
+        let origin = self.model.camera_to_world.translation.vector;
+        let rot = self.model.camera_to_world.rotation;
+        let mut z_true = vec![0f32; w * h];
+        for (i, z_out) in z_true.iter_mut().enumerate() {
+            let r = self.rays[i];
+            let d = rot * Vector3::new(r[0] as f64, r[1] as f64, r[2] as f64);
+            // (t, albedo, normal) of the nearest plane.
+            let mut best: Option<(f64, [f32; 3], Vector3<f64>)> = None;
+            let mut consider = |t: f64, albedo: [f32; 3], n: Vector3<f64>| {
+                if t > 0.0 && best.is_none_or(|b| t < b.0) {
+                    best = Some((t, albedo, n));
+                }
+            };
+            if d.z < 0.0 {
+                consider(-origin.z / d.z, [105.0, 108.0, 112.0], Vector3::z());
+            }
+            if d.z > 0.0 {
+                consider((3.3 - origin.z) / d.z, [200.0, 200.0, 200.0], -Vector3::z());
+            }
+            if d.y < 0.0 {
+                let t = (-1.6 - origin.y) / d.y;
+                let p = origin + d * t;
+                consider(t, poster_albedo(p.x, p.z), Vector3::y());
+            }
+            if d.y > 0.0 {
+                consider((4.0 - origin.y) / d.y, [150.0, 165.0, 180.0], -Vector3::y());
+            }
+            if d.x < 0.0 {
+                consider((-1.6 - origin.x) / d.x, [160.0, 150.0, 140.0], Vector3::x());
+            }
+            if d.x > 0.0 {
+                consider((4.6 - origin.x) / d.x, [140.0, 160.0, 150.0], -Vector3::x());
+            }
+            let (t, albedo, n) = best.unwrap_or((10.0, [0.0; 3], Vector3::z()));
+            let n_cam = rot.inverse_transform_vector(&n);
+            let lambert = dot(
+                &self.light_cam,
+                &[n_cam.x as f32, n_cam.y as f32, n_cam.z as f32],
+            )
+            .max(0.0);
+            let shade = 0.45 + 0.55 * lambert;
+            for (c, a) in albedo.iter().enumerate() {
+                let v = a * shade + 2.0 * self.noise[(i * 3 + c) % NOISE_LEN];
+                self.bg_color[i * 3 + c] = v.clamp(0.0, 255.0) as u8;
+            }
+            *z_out = (t * r[2] as f64) as f32;
+        }
+        let mut grazing = vec![false; w * h];
+        for obj in still {
+            let light = self.light_cam;
+            let noise = &self.noise;
+            let bg_color = &mut self.bg_color;
+            raster(&self.model, &self.rays, obj, |i, z, n, rd| {
+                if z >= z_true[i] {
+                    return;
+                }
+                z_true[i] = z;
+                grazing[i] = -dot(&n, rd) < 0.3;
+                let shade = 0.35 + 0.65 * dot(&light, &n).max(0.0);
+                for (c, a) in obj.albedo.iter().enumerate() {
+                    let v = a * shade + 2.5 * noise[(i * 3 + c + 17) % NOISE_LEN];
+                    bg_color[i * 3 + c] = v.clamp(0.0, 255.0) as u8;
+                }
+            });
+        }
+        for _ in 0..4 {
+            let offset = self.rng.below(NOISE_LEN as u64) as usize;
+            let shared = self.rng.normal() as f32;
+            let depth: Vec<u16> = (0..w * h)
+                .map(|i| {
+                    let coin = self.noise[(offset + 104_729 + i) % NOISE_LEN];
+                    if grazing[i] && coin < 0.0 {
+                        0
+                    } else {
+                        self.noisy_depth(
+                            z_true[i] as f64,
+                            self.noise[(offset + i) % NOISE_LEN],
+                            shared,
+                        )
+                    }
+                })
+                .collect();
+            self.bg_depth.push(depth);
+        }
+    }
+
+    /// A depth reading for true depth `z_m`: noise, disparity quantisation,
+    /// range limits; 0 for no reading.
+    fn noisy_depth(&self, z_m: f64, n_pixel: f32, n_object: f32) -> u16 {
+        let d = &self.depth;
+        if !(z_m >= d.min_range_m && z_m <= d.max_range_m) {
+            return 0;
+        }
+        let c = d.correlated_variance;
+        let n = (1.0 - c).sqrt() * n_pixel as f64 + c.sqrt() * n_object as f64;
+        let z = z_m + d.sigma_m(z_m) * n;
+        let fb = self.model.fx * d.baseline_m;
+        let disparity = (fb / z / d.disparity_step_px).round() * d.disparity_step_px;
+        if disparity <= 0.0 {
+            return 0;
+        }
+        let zq = fb / disparity;
+        (zq / self.model.depth_unit_m).round().clamp(0.0, 65535.0) as u16
+    }
+
+    /// Renders what the camera sees of `snap`.
+    pub fn render(&mut self, snap: &WorldSnapshot, figure: &Figure) -> RgbdFrame {
+        let mut frame = RgbdFrame {
+            width: self.model.width,
+            height: self.model.height,
+            color_bgr: self.bg_color.clone(),
+            depth_raw: self.bg_depth[self.rng.below(4) as usize].clone(),
+        };
+        self.zbuf.fill(f32::INFINITY);
+        let objects = self.scene(snap, figure);
+        let noise_offset = self.rng.below(NOISE_LEN as u64) as usize;
+        for obj in &objects {
+            let shared = self.rng.normal() as f32;
+            self.draw(obj, &mut frame, noise_offset, shared);
+        }
+        frame
+    }
+
+    /// The moving objects (and the clutter), in camera coordinates.
+    fn scene(&self, snap: &WorldSnapshot, figure: &Figure) -> Vec<Object> {
+        let mut out = Vec::with_capacity(8 + snap.balls.len());
+        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+            shape: Shape::Sphere {
+                c: self.to_cam(p),
+                r: r as f32,
+            },
+            albedo,
+        };
+        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+            shape: Shape::Capsule {
+                a: self.to_cam(a),
+                b: self.to_cam(b),
+                r: r as f32,
+            },
+            albedo,
+        };
+        // The guest's head and throwing arm.
+        let head = snap.guest_head_m;
+        out.push(sphere(&head, 0.10, SKIN));
+        let shoulder = head + Vector3::new(0.0, 0.2, -0.25);
+        let hand = match snap.balls.iter().find(|b| b.in_guest_hand) {
+            Some(b) => b.pos_m + (shoulder - b.pos_m).normalize() * 0.05,
+            None => shoulder + Vector3::new(-0.05, 0.02, -0.6),
+        };
+        out.push(capsule(&shoulder, &hand, 0.04, SKIN));
+
+        // The figure's left arm, hand and fingers, from its joints.
+        let origins = figure.left_arm.link_origins(&snap.joints);
+        let at = |name: &str| {
+            figure
+                .left_arm
+                .links
+                .iter()
+                .position(|l| figure.joint(l.joint).name == name)
+                .map(|k| origins[k])
+        };
+        let pose = &snap.hand;
+        if let (Some(shoulder), Some(elbow), Some(wrist)) = (
+            at("l_shoulder_flex"),
+            at("l_elbow_flex"),
+            at("l_wrist_flex"),
+        ) {
+            out.push(capsule(&shoulder, &elbow, 0.045, FIGURE_CLOTH));
+            out.push(capsule(&elbow, &wrist, 0.038, FIGURE_SKIN));
+        }
+        let length = pose.length_axis();
+        let below = pose.position_m - pose.normal * 0.027;
+        out.push(capsule(
+            &(below - length * 0.045),
+            &(below + length * 0.035),
+            0.025,
+            FIGURE_SKIN,
+        ));
+        // The fingers: a bar across the palm's far edge that curls up over
+        // the ball as they close.
+        let c = snap.finger_closure;
+        let tip = pose.position_m + length * (0.055 - 0.04 * c) + pose.normal * (0.01 + 0.055 * c);
+        out.push(capsule(
+            &(tip - pose.width_axis * 0.04),
+            &(tip + pose.width_axis * 0.04),
+            0.014,
+            FIGURE_SKIN,
+        ));
+        for b in &snap.balls {
+            out.push(sphere(&b.pos_m, 0.035, ball_albedo(&b.color)));
+        }
+        out
+    }
+
+    /// Ray-casts one moving object into the frame (z-buffered).
+    fn draw(&mut self, obj: &Object, frame: &mut RgbdFrame, noise_offset: usize, shared: f32) {
+        let mut hits = std::mem::take(&mut self.hits);
+        hits.clear();
+        raster(&self.model, &self.rays, obj, |i, z, n, rd| {
+            hits.push((i, z, n, -dot(&n, rd) < 0.3));
+        });
+        for &(i, z, n, grazing) in &hits {
+            if z >= self.zbuf[i] {
+                continue;
+            }
+            self.zbuf[i] = z;
+            let shade = 0.35 + 0.65 * dot(&self.light_cam, &n).max(0.0);
+            for c in 0..3 {
+                let noisy = obj.albedo[c] * shade
+                    + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
+                frame.color_bgr[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
+            }
+            let dropped = grazing
+                && self.depth.edge_dropout > 0.0
+                && self.noise[(noise_offset + 104_729 + i) % NOISE_LEN] < 0.0;
+            frame.depth_raw[i] = if dropped {
+                0
+            } else {
+                self.noisy_depth(
+                    z as f64,
+                    self.noise[(noise_offset + 7919 + i) % NOISE_LEN],
+                    shared,
+                )
+            };
+        }
+        self.hits = hits;
+    }
+}
+
+/// Calls `hit(pixel index, z, normal, ray)` for every pixel whose ray hits
+/// `obj`, within the rectangle its projection can cover.
+fn raster(
+    model: &CameraModel,
+    rays: &[[f32; 3]],
+    obj: &Object,
+    mut hit: impl FnMut(usize, f32, [f32; 3], &[f32; 3]),
+) {
+    let (w, h) = (model.width as usize, model.height as usize);
+    let Some((u0, v0, u1, v1)) = bounds(model, &obj.shape, w, h) else {
+        return;
+    };
+    for v in v0..v1 {
+        for u in u0..u1 {
+            let i = v * w + u;
+            let rd = &rays[i];
+            if let Some((t, n)) = intersect(&obj.shape, rd) {
+                hit(i, t * rd[2], n, rd);
+            }
+        }
+    }
+}
+
+/// The pixel rectangle an object can cover, clipped to the image.
+fn bounds(
+    m: &CameraModel,
+    shape: &Shape,
+    w: usize,
+    h: usize,
+) -> Option<(usize, usize, usize, usize)> {
+    let project = |p: &[f32; 3], r: f32| -> Option<(f64, f64, f64, f64)> {
+        if p[2] <= r + 0.05 {
+            return None;
+        }
+        let z = (p[2] - r) as f64;
+        let u = m.fx * p[0] as f64 / p[2] as f64 + m.cx;
+        let v = m.fy * p[1] as f64 / p[2] as f64 + m.cy;
+        let rad = m.fx * r as f64 / z * 1.15 + 2.0;
+        Some((u - rad, v - rad, u + rad, v + rad))
+    };
+    let (a, b) = match shape {
+        Shape::Sphere { c, r } => (project(c, *r)?, project(c, *r)?),
+        Shape::Capsule { a, b, r } => (project(a, *r)?, project(b, *r)?),
+    };
+    let u0 = a.0.min(b.0).floor().max(0.0) as usize;
+    let v0 = a.1.min(b.1).floor().max(0.0) as usize;
+    let u1 = (a.2.max(b.2).ceil().max(0.0) as usize).min(w);
+    let v1 = (a.3.max(b.3).ceil().max(0.0) as usize).min(h);
+    (u0 < u1 && v0 < v1).then_some((u0, v0, u1, v1))
+}
+
+/// Where the back wall's posters are (beyond the depth mask's far limit):
+/// rectangles in the balls' own colours, and others.
+fn poster_albedo(x: f64, z: f64) -> [f32; 3] {
+    const POSTERS: [(f64, f64, f64, f64, [f32; 3]); 5] = [
+        (-0.8, -0.2, 1.2, 1.9, [30.0, 30.0, 200.0]),
+        (0.2, 0.7, 1.5, 2.2, [40.0, 170.0, 40.0]),
+        (1.0, 1.8, 0.9, 1.4, [30.0, 200.0, 220.0]),
+        (2.2, 2.9, 1.6, 2.4, [20.0, 120.0, 230.0]),
+        (3.2, 3.8, 1.0, 1.6, [150.0, 160.0, 30.0]),
+    ];
+    for (x0, x1, z0, z1, albedo) in POSTERS {
+        if (x0..x1).contains(&x) && (z0..z1).contains(&z) {
+            return albedo;
+        }
+    }
+    [150.0, 170.0, 190.0]
+}
+
+/// Ray (from the camera's origin, unit direction `rd`) against a shape:
+/// the distance and the unit normal there.
+fn intersect(shape: &Shape, rd: &[f32; 3]) -> Option<(f32, [f32; 3])> {
+    match *shape {
+        Shape::Sphere { c, r } => {
+            let b = dot(rd, &c);
+            let disc = b * b - (dot(&c, &c) - r * r);
+            if disc < 0.0 {
+                return None;
+            }
+            let t = b - disc.sqrt();
+            if t <= 0.0 {
+                return None;
+            }
+            let p = scale(rd, t);
+            Some((t, scale(&sub(&p, &c), 1.0 / r)))
+        }
+        Shape::Capsule { a, b, r } => {
+            let ba = sub(&b, &a);
+            let oa = scale(&a, -1.0);
+            let baba = dot(&ba, &ba);
+            let bard = dot(&ba, rd);
+            let baoa = dot(&ba, &oa);
+            let rdoa = dot(rd, &oa);
+            let oaoa = dot(&oa, &oa);
+            let qa = baba - bard * bard;
+            let qb = baba * rdoa - baoa * bard;
+            let qc = baba * oaoa - baoa * baoa - r * r * baba;
+            let hh = qb * qb - qa * qc;
+            if hh < 0.0 {
+                return None;
+            }
+            let mut t = (-qb - hh.sqrt()) / qa;
+            let y = baoa + t * bard;
+            if !(y > 0.0 && y < baba) {
+                // One of the caps.
+                let oc = if y <= 0.0 { oa } else { scale(&b, -1.0) };
+                let bb = dot(rd, &oc);
+                let cc = dot(&oc, &oc) - r * r;
+                let h2 = bb * bb - cc;
+                if h2 <= 0.0 {
+                    return None;
+                }
+                t = -bb - h2.sqrt();
+            }
+            if t <= 0.0 {
+                return None;
+            }
+            let p = scale(rd, t);
+            let k = (dot(&sub(&p, &a), &ba) / baba).clamp(0.0, 1.0);
+            let axis = [a[0] + ba[0] * k, a[1] + ba[1] * k, a[2] + ba[2] * k];
+            Some((t, scale(&sub(&p, &axis), 1.0 / r)))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_hit_spheres_and_capsules_where_expected() {
+        let rd = [0.0, 0.0, 1.0];
+        let (t, n) = intersect(
+            &Shape::Sphere {
+                c: [0.0, 0.0, 2.0],
+                r: 0.5,
+            },
+            &rd,
+        )
+        .unwrap();
+        assert!((t - 1.5).abs() < 1e-6 && (n[2] + 1.0).abs() < 1e-6);
+        let cap = Shape::Capsule {
+            a: [-1.0, 0.0, 3.0],
+            b: [1.0, 0.0, 3.0],
+            r: 0.2,
+        };
+        let (t, _) = intersect(&cap, &rd).unwrap();
+        assert!((t - 2.8).abs() < 1e-5, "{t}");
+        assert!(intersect(&cap, &[0.0, 0.6f32.sin(), 0.6f32.cos()]).is_none());
+    }
+
+    #[test]
+    fn depth_noise_follows_nguyen_at_two_and_a_half_metres() {
+        let d = DepthModel::default();
+        assert!((d.sigma_m(2.5) - 0.0096).abs() < 1e-4);
+    }
+}
