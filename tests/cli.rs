@@ -89,13 +89,88 @@ fn a_broken_figure_file_is_reported_with_its_position() {
 }
 
 #[test]
-fn the_committed_figure_schema_is_current() {
-    let out = skyshow().args(["schema", "figure"]).output().unwrap();
-    assert!(out.status.success());
-    let committed = std::fs::read_to_string(repo().join("docs/schema/figure.schema.json")).unwrap();
-    assert_eq!(
-        String::from_utf8(out.stdout).unwrap(),
-        committed,
-        "regenerate with: skyshow schema figure > docs/schema/figure.schema.json"
+fn the_committed_schemas_are_current() {
+    for kind in ["figure", "perception"] {
+        let out = skyshow().args(["schema", kind]).output().unwrap();
+        assert!(out.status.success());
+        let committed =
+            std::fs::read_to_string(repo().join(format!("docs/schema/{kind}.schema.json")))
+                .unwrap();
+        assert!(
+            String::from_utf8(out.stdout).unwrap() == committed,
+            "regenerate with: skyshow schema {kind} > docs/schema/{kind}.schema.json"
+        );
+    }
+}
+
+#[test]
+fn record_sim_then_perceive_prints_a_json_line_per_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let out = skyshow()
+        .args(["record-sim"])
+        .arg(&seq)
+        .args(["--throws", "1", "--seed", "4", "--interval-s", "1.0"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
+    let frames = std::fs::read_to_string(seq.join("frames.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(frames > 30, "{frames} frames");
+    let out = skyshow()
+        .arg("perceive")
+        .arg(&seq)
+        .args(["--colors", "red"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), frames);
+    let with_ball = rows
+        .iter()
+        .filter(|r| !r["balls"].as_array().unwrap().is_empty())
+        .count();
+    assert!(
+        with_ball >= 10,
+        "the ball was seen in only {with_ball} frames"
+    );
+    let first = rows
+        .iter()
+        .find(|r| !r["balls"].as_array().unwrap().is_empty())
+        .unwrap();
+    assert!(first["t_s"].is_f64());
+    assert_eq!(first["balls"][0]["color"], "red");
+    assert!(first["balls"][0]["radius_px"].as_f64().unwrap() > 3.0);
+    assert!(first["head"].is_null(), "the simulated head has no face");
+    // An unknown colour and a missing folder are errors that say so.
+    let out = skyshow()
+        .arg("perceive")
+        .arg(&seq)
+        .args(["--colors", "purple"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown colour `purple`"));
+    let out = skyshow()
+        .arg("perceive")
+        .arg(dir.path().join("none"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("none: not a folder"));
 }

@@ -7,8 +7,10 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 
 use skyshow::figure::Figure;
+use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
 use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
 use skyshow::sim::camera::SimCamera;
+use skyshow::sim::guest::Guest;
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::world::{BallTruth, World, WorldConfig, WorldSnapshot};
 
@@ -39,57 +41,277 @@ pub fn scene(figure: &Arc<Figure>, balls: &[(&str, Vector3<f64>)]) -> WorldSnaps
     snap
 }
 
-pub fn save(frame: &RgbdFrame, path: &Path) {
-    use opencv::prelude::*;
-    let flat = opencv::core::Mat::new_rows_cols_with_data::<u8>(
-        frame.height as i32,
-        frame.width as i32 * 3,
-        &frame.color_bgr,
-    )
-    .unwrap();
-    let color = flat.reshape(3, frame.height as i32).unwrap();
-    opencv::imgcodecs::imwrite(path.to_str().unwrap(), &color, &opencv::core::Vector::new())
-        .unwrap();
+fn colors(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+fn camera(f: &Arc<Figure>) -> SimCamera {
+    SimCamera::new(CameraModel::sim_default(), f, &Guest::new(1), 1)
+}
+
+fn detector() -> BallDetector {
+    BallDetector::new(config(), CameraModel::sim_default()).unwrap()
 }
 
 #[test]
-fn debug_render() {
+fn balls_two_to_three_metres_away_are_found_to_a_centimetre() {
     let f = sky();
-    let cam = CameraModel::sim_default();
-    let mut sc = SimCamera::new(cam.clone(), &f, &skyshow::sim::guest::Guest::new(1), 1);
-    let ball = Vector3::new(1.3, 0.2, 1.9);
-    let snap = scene(
-        &f,
-        &[
-            ("red", ball),
-            ("green", Vector3::new(2.0, 0.1, 1.6)),
-            ("yellow", Vector3::new(0.6, 0.3, 1.8)),
-        ],
-    );
-    let t = std::time::Instant::now();
-    let frame = sc.render(&snap, &f);
-    eprintln!("render {:?}", t.elapsed());
-    save(&frame, Path::new("/tmp/pv/frame.png"));
-    let mut det = BallDetector::new(config(), cam).unwrap();
-    let colors = vec!["red".to_string(), "green".to_string(), "yellow".to_string()];
-    for _ in 0..3 {
-        let t = std::time::Instant::now();
-        let found = det.detect(&frame, &colors).unwrap();
-        eprintln!("detect {:?} full={}", t.elapsed(), det.last_full_searches);
-        for d in &found {
-            eprintln!(
-                "{} {:?} err {:.4}",
-                d.color,
-                d.pos_m,
-                (d.pos_m
-                    - snap
-                        .balls
-                        .iter()
-                        .find(|b| b.color == d.color)
-                        .unwrap()
-                        .pos_m)
-                    .norm()
+    let mut cam = camera(&f);
+    let model = CameraModel::sim_default();
+    let mut errors = Vec::new();
+    // Points along a throw's path, each colour, fresh noise every frame.
+    for k in 0..30 {
+        // From the release to 15 cm short of the figure's hand.
+        let s = 0.9 * k as f64 / 29.0;
+        let p = Vector3::new(
+            2.2 - 1.7 * s,
+            0.18 + 0.1 * s,
+            1.45 + 1.6 * s * (1.0 - s) + 0.25 * s,
+        );
+        let z = model.project(&p).unwrap().2;
+        assert!((2.0..=3.2).contains(&z), "{p:?} is {z} m away");
+        for color in ["red", "green", "yellow"] {
+            let frame = cam.render(&scene(&f, &[(color, p)]), &f).frame;
+            let mut det = detector();
+            let found = det.detect(&frame, &colors(&[color])).unwrap();
+            assert_eq!(found.len(), 1, "{color} ball at {p:?} not found");
+            errors.push((found[0].pos_m - p).norm());
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let median = errors[errors.len() / 2];
+    let worst = errors[errors.len() - 1];
+    assert!(median <= 0.015, "median error {median} m");
+    assert!(worst <= 0.05, "worst error {worst} m");
+}
+
+#[test]
+fn only_the_active_colour_is_seen_and_switching_is_immediate() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let red = Vector3::new(1.3, 0.2, 1.9);
+    let green = Vector3::new(1.8, 0.1, 1.7);
+    let frame = cam
+        .render(&scene(&f, &[("red", red), ("green", green)]), &f)
+        .frame;
+    let mut det = detector();
+    let g = det.detect(&frame, &colors(&["green"])).unwrap();
+    assert_eq!(g.len(), 1);
+    assert_eq!(g[0].color, "green");
+    assert!((g[0].pos_m - green).norm() < 0.03);
+    let r = det.detect(&frame, &colors(&["red"])).unwrap();
+    assert_eq!(r.len(), 1);
+    assert_eq!(r[0].color, "red");
+    assert!((r[0].pos_m - red).norm() < 0.03);
+    assert!(det.detect(&frame, &colors(&["yellow"])).unwrap().is_empty());
+}
+
+#[test]
+fn clutter_and_an_empty_scene_give_no_detections() {
+    // The red cushion (ball colour, too big), orange, teal and magenta balls
+    // (ball-sized, near hues), a brown post, posters in every ball colour
+    // behind the depth window, the guest's skin.
+    let f = sky();
+    let mut cam = camera(&f);
+    let mut det = detector();
+    let snap = scene(&f, &[]);
+    let mut false_detections = 0;
+    for _ in 0..60 {
+        let frame = cam.render(&snap, &f).frame;
+        false_detections += det
+            .detect(&frame, &colors(&["red", "green", "yellow"]))
+            .unwrap()
+            .len();
+    }
+    assert_eq!(false_detections, 0);
+}
+
+#[test]
+fn a_ball_in_the_closed_hand_is_never_misplaced() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let mut world = World::new(f.clone(), WorldConfig::new(&f, 1, Profile::Novice));
+    let mut pose = f.pose("ready").unwrap().clone();
+    for &j in &f.hand.fingers {
+        pose.set(j, 1.5);
+    }
+    world.command(&pose);
+    world.advance_to(1_500_000_000);
+    let mut snap = world.snapshot();
+    let h = snap.hand;
+    let in_palm = h.position_m + h.normal * 0.035;
+    snap.balls = vec![BallTruth {
+        id: 0,
+        color: "red".into(),
+        pos_m: in_palm,
+        vel_mps: Vector3::zeros(),
+        in_figure_hand: true,
+        in_guest_hand: false,
+    }];
+    let mut det = detector();
+    for _ in 0..20 {
+        let r = cam.render(&snap, &f);
+        assert!(
+            r.ball_visible[0] < 0.95,
+            "the fingers should hide part of the ball: {}",
+            r.ball_visible[0]
+        );
+        // Partly hidden: found or not, but never somewhere else.
+        for d in det.detect(&r.frame, &colors(&["red"])).unwrap() {
+            assert!(
+                (d.pos_m - in_palm).norm() < 0.05,
+                "detection {:?} for a ball at {in_palm:?}",
+                d.pos_m
             );
         }
+    }
+}
+
+#[test]
+fn missing_or_corrupt_depth_gives_no_detection_and_bad_frames_an_error() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let p = Vector3::new(1.3, 0.2, 1.9);
+    let mut frame = cam.render(&scene(&f, &[("red", p)]), &f).frame;
+    let mut det = detector();
+    assert_eq!(det.detect(&frame, &colors(&["red"])).unwrap().len(), 1);
+    frame.depth_raw.iter_mut().for_each(|d| *d = 0);
+    det.reset();
+    assert!(det.detect(&frame, &colors(&["red"])).unwrap().is_empty());
+    // Saturated depth (65535 mm): outside the window, no detection.
+    frame.depth_raw.iter_mut().for_each(|d| *d = u16::MAX);
+    assert!(det.detect(&frame, &colors(&["red"])).unwrap().is_empty());
+    // A frame whose buffers do not match its size is an error, not a panic.
+    frame.depth_raw.truncate(100);
+    let err = det
+        .detect(&frame, &colors(&["red"]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("frame is 640x480 with 921600 colour bytes and 100 depth values"),
+        "{err}"
+    );
+    let small = RgbdFrame::blank(320, 240);
+    assert!(det.detect(&small, &colors(&["red"])).is_err());
+}
+
+#[test]
+fn the_face_detector_loads_debians_cascade_and_finds_no_face_on_a_sphere() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let frame = cam.render(&scene(&f, &[]), &f).frame;
+    let mut heads = HeadDetector::new(Path::new(DEFAULT_CASCADE)).expect("opencv-data's cascade");
+    assert_eq!(
+        heads.detect(&frame, &CameraModel::sim_default()).unwrap(),
+        None
+    );
+    assert!(HeadDetector::new(Path::new("/nonexistent.xml")).is_err());
+}
+
+mod sequences {
+    use super::*;
+    use opencv::core::{Mat, Scalar, Vector};
+    use skyshow::perception::sequence::{Sequence, SequenceWriter};
+
+    /// Writes a 6-frame sequence with a red ball moving across.
+    fn record(dir: &Path) -> Vec<Vector3<f64>> {
+        let f = sky();
+        let mut cam = camera(&f);
+        let model = CameraModel::sim_default();
+        let mut w = SequenceWriter::create(dir, &model).unwrap();
+        let mut truth = Vec::new();
+        for k in 0..6 {
+            let p = Vector3::new(2.0 - 0.2 * k as f64, 0.2, 1.8);
+            let snap = scene(&f, &[("red", p)]);
+            let frame = cam.render(&snap, &f).frame;
+            w.push(
+                k as f64 / 30.0,
+                &frame,
+                &[("red".into(), p), ("head".into(), snap.guest_head_m)],
+            )
+            .unwrap();
+            truth.push(p);
+        }
+        assert_eq!(w.finish().unwrap(), 6);
+        truth
+    }
+
+    #[test]
+    fn a_recorded_sequence_reads_back_and_its_balls_are_found() {
+        let dir = tempfile::tempdir().unwrap();
+        let truth = record(dir.path());
+        let seq = Sequence::open(dir.path()).unwrap();
+        assert_eq!(seq.frames.len(), 6);
+        assert_eq!(seq.truth.len(), 12);
+        let mut det = BallDetector::new(config(), seq.camera.clone()).unwrap();
+        for (i, p) in truth.iter().enumerate() {
+            let frame = seq.load(i).unwrap();
+            let found = det.detect(&frame, &colors(&["red"])).unwrap();
+            assert_eq!(found.len(), 1);
+            assert!((found[0].pos_m - p).norm() < 0.03);
+            let t = seq.frames[i].t_s;
+            assert!(
+                seq.truth_at(t)
+                    .any(|r| r.color == "red" && (r.pos_m - p).norm() < 1e-5)
+            );
+        }
+    }
+
+    fn err(dir: &Path) -> String {
+        match Sequence::open(dir).and_then(|s| s.load(0)) {
+            Ok(_) => panic!("{} should not load", dir.display()),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn bad_folders_name_the_file_at_fault() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        record(d);
+        // A depth image saved as 8-bit.
+        let depth0 = d.join("depth/000000.png");
+        let eight =
+            Mat::new_rows_cols_with_default(480, 640, opencv::core::CV_8UC1, Scalar::all(7.0))
+                .unwrap();
+        opencv::imgcodecs::imwrite(&depth0, &eight, &Vector::new()).unwrap();
+        let e = err(d);
+        assert!(
+            e.contains("depth/000000.png") && e.contains("expected a 16-bit 1-channel depth PNG"),
+            "{e}"
+        );
+        // A colour image of the wrong size.
+        let small =
+            Mat::new_rows_cols_with_default(240, 320, opencv::core::CV_8UC3, Scalar::all(7.0))
+                .unwrap();
+        opencv::imgcodecs::imwrite(d.join("color/000000.png"), &small, &Vector::new()).unwrap();
+        let e = err(d);
+        assert!(
+            e.contains("color/000000.png: image is 320x240, camera.yaml says 640x480"),
+            "{e}"
+        );
+        // A missing image.
+        std::fs::remove_file(d.join("color/000000.png")).unwrap();
+        let e = err(d);
+        assert!(e.contains("color/000000.png: missing image"), "{e}");
+        // A broken header.
+        let text = std::fs::read_to_string(d.join("frames.csv")).unwrap();
+        std::fs::write(
+            d.join("frames.csv"),
+            text.replacen("t_s,color,depth", "time,rgb,depth", 1),
+        )
+        .unwrap();
+        let e = err(d);
+        assert!(
+            e.contains("frames.csv: line 1: expected the header `t_s,color,depth`"),
+            "{e}"
+        );
+        // No camera.yaml.
+        std::fs::remove_file(d.join("camera.yaml")).unwrap();
+        let e = err(d);
+        assert!(e.contains("camera.yaml"), "{e}");
+        // Not a folder.
+        let e = err(&d.join("nothing"));
+        assert!(e.contains("nothing: not a folder"), "{e}");
     }
 }

@@ -8,10 +8,10 @@ use skyshow::envelope::Envelope;
 use skyshow::figure::{Figure, Pose};
 use skyshow::output::{FigureOutput, LogOutput, SimOutput, Tee};
 use skyshow::runtime::{
-    Clock, ControlLoop, Controller, LoopConfig, RunReport, SimClock, SimSensors, StopFlag,
-    TickInput,
+    Clock, ControlLoop, Controller, LoopConfig, RunReport, SimClock, StopFlag, TickInput,
+    TickOutput,
 };
-use skyshow::sim::driver::{self, CameraTiming};
+use skyshow::sim::rig::{Sensing, SimRig};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
@@ -26,8 +26,9 @@ pub fn sky() -> Arc<Figure> {
 }
 
 /// A controller whose setpoints depend on what it sees: it reaches toward
-/// the newest ball (the shoulder and elbow follow the ball's height and
-/// side) and swings the head, so any change in the world shows in the log.
+/// the ball perception found last (the shoulder follows its height and
+/// side) and turns the head to it, so any change in the world or in
+/// perception shows in the log.
 pub struct Reacher {
     pub figure: Arc<Figure>,
     pub pose: Pose,
@@ -46,10 +47,10 @@ impl Reacher {
 }
 
 impl Controller for Reacher {
-    fn tick(&mut self, input: &TickInput) -> Pose {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
         let f = &self.figure;
         if let Some(o) = input.new.last()
-            && let Some(b) = o.truth.balls.last()
+            && let Some(b) = o.balls.last()
         {
             let sf = f.joint_id("l_shoulder_flex").unwrap();
             let ab = f.joint_id("l_shoulder_abduct").unwrap();
@@ -63,7 +64,7 @@ impl Controller for Reacher {
         {
             flag.request();
         }
-        self.pose.clone()
+        self.pose.clone().into()
     }
 }
 
@@ -82,16 +83,15 @@ pub fn run_sim(
     config.throw_interval_s = 2.5;
     let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
-    let sim = driver::spawn(world, clock.clone(), CameraTiming::default());
-    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(sim.cmds.clone()))];
+    let sensing =
+        Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+    let rig = SimRig::start(world, clock.clone(), sensing).unwrap();
+    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(rig.setpoints()))];
     if let Some(path) = log {
         outs.push(Box::new(LogOutput::create(path, figure).unwrap()));
     }
     let mut output = Tee(outs);
-    let mut sensors = SimSensors {
-        cmds: sim.cmds.clone(),
-        rx: sim.sensors.clone(),
-    };
+    let mut sensors = rig.sensors();
     let report = ControlLoop {
         clock,
         figure: figure.clone(),
@@ -108,5 +108,5 @@ pub fn run_sim(
     .run()
     .expect("the loop runs");
     drop(sensors);
-    (report, sim.stop())
+    (report, rig.stop().0)
 }

@@ -1,9 +1,10 @@
 //! How much faster than real time the simulated world runs.
 //!
 //! `cargo bench --bench world`: one simulated second of the world alone
-//! (1000 physics steps with a throw in flight), and one simulated second of
-//! the whole lockstep pipeline (world thread, camera observations, the 30 Hz
-//! loop, envelope and output). Real-time factor = 1 s / the time shown.
+//! (1000 physics steps with balls in flight), and one simulated second of
+//! the whole lockstep pipeline (world thread, 30 observations, the 30 Hz
+//! loop, envelope and output), without and with the camera (rendering and
+//! the ball pipeline on every frame). Real-time factor = 1 s / the time.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -13,16 +14,17 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use skyshow::envelope::Envelope;
 use skyshow::figure::Figure;
 use skyshow::output::{SimOutput, Tee};
-use skyshow::runtime::{Clock, ControlLoop, HoldPose, LoopConfig, SimClock, SimSensors, StopFlag};
-use skyshow::sim::driver::{self, CameraTiming};
+use skyshow::runtime::{Clock, ControlLoop, HoldPose, LoopConfig, SimClock, StopFlag};
+use skyshow::sim::rig::{Sensing, SimRig};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
 fn sky() -> Arc<Figure> {
-    Arc::new(
-        Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml"))
-            .unwrap(),
-    )
+    Arc::new(Figure::load(&repo().join("shows/figures/sky.yaml")).unwrap())
 }
 
 fn world_one_second(c: &mut Criterion) {
@@ -45,44 +47,52 @@ fn world_one_second(c: &mut Criterion) {
     );
 }
 
+fn one_second_of(figure: &Arc<Figure>, camera: bool) -> u64 {
+    let mut config = WorldConfig::new(figure, 1, Profile::Novice);
+    config.first_throw_s = 0.3;
+    let world = World::new(figure.clone(), config);
+    let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
+    let sensing = if camera {
+        Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap()
+    } else {
+        Sensing::TruthOnly
+    };
+    let rig = SimRig::start(world, clock.clone(), sensing).unwrap();
+    let mut output = Tee(vec![Box::new(SimOutput::new(rig.setpoints()))]);
+    let mut sensors = rig.sensors();
+    let mut hold = HoldPose(figure.pose("ready").unwrap().clone());
+    let report = ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors: &mut sensors,
+        controller: &mut hold,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output: &mut output,
+        stop: StopFlag::new(),
+        config: LoopConfig {
+            max_ticks: Some(30),
+            ..LoopConfig::default()
+        },
+    }
+    .run()
+    .unwrap();
+    drop(sensors);
+    rig.stop();
+    report.ticks
+}
+
 fn pipeline_one_second(c: &mut Criterion) {
     let figure = sky();
-    c.bench_function(
-        "pipeline: 1 simulated second (world thread + 30 Hz loop)",
-        |b| {
-            b.iter(|| {
-                let mut config = WorldConfig::new(&figure, 1, Profile::Novice);
-                config.first_throw_s = 0.3;
-                let world = World::new(figure.clone(), config);
-                let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
-                let sim = driver::spawn(world, clock.clone(), CameraTiming::default());
-                let mut output = Tee(vec![Box::new(SimOutput::new(sim.cmds.clone()))]);
-                let mut sensors = SimSensors {
-                    cmds: sim.cmds.clone(),
-                    rx: sim.sensors.clone(),
-                };
-                let mut hold = HoldPose(figure.pose("ready").unwrap().clone());
-                let report = ControlLoop {
-                    clock,
-                    figure: figure.clone(),
-                    sensors: &mut sensors,
-                    controller: &mut hold,
-                    envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
-                    output: &mut output,
-                    stop: StopFlag::new(),
-                    config: LoopConfig {
-                        max_ticks: Some(30),
-                        ..LoopConfig::default()
-                    },
-                }
-                .run()
-                .unwrap();
-                drop(sensors);
-                sim.stop();
-                report.ticks
-            })
-        },
+    c.bench_function("pipeline: 1 simulated second, ground truth only", |b| {
+        b.iter(|| one_second_of(&figure, false))
+    });
+    let mut group = c.benchmark_group("pipeline with camera");
+    group.sample_size(10);
+    group.bench_function(
+        "1 simulated second, rendering + ball pipeline on 30 frames",
+        |b| b.iter(|| one_second_of(&figure, true)),
     );
+    group.finish();
 }
 
 criterion_group!(benches, world_one_second, pipeline_one_second);

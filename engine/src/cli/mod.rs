@@ -5,6 +5,7 @@
 //! typed in the library.
 
 mod experiment;
+mod perception;
 mod schema;
 mod sim;
 
@@ -23,6 +24,11 @@ pub enum Command {
     /// Run the simulated world (a thrower and the figure holding its ready
     /// pose) and print one JSON line per throw.
     Sim(sim::SimArgs),
+    /// Write a recorded RGB-D sequence from the simulator, with ground truth.
+    RecordSim(perception::RecordArgs),
+    /// Find the balls (and the guest's head) in a recorded sequence: one
+    /// JSON line per frame.
+    Perceive(perception::PerceiveArgs),
     /// Measurements behind docs/BENCHMARKS.md.
     Experiment(experiment::ExperimentArgs),
     /// Print the JSON schema of a file format (for editors).
@@ -36,5 +42,7 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Sim(a) => sim::run(a),
         Command::Schema(a) => schema::run(a),
         Command::Experiment(a) => experiment::run(a),
+        Command::RecordSim(a) => perception::record(a),
+        Command::Perceive(a) => perception::perceive(a),
     }
 }

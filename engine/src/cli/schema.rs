@@ -7,6 +7,8 @@ use clap::{Args, ValueEnum};
 pub enum Kind {
     /// A figure file (shows/figures/*.yaml).
     Figure,
+    /// The ball pipeline's settings (shows/perception.yaml).
+    Perception,
 }
 
 #[derive(Debug, Args)]
@@ -18,6 +20,7 @@ pub struct SchemaArgs {
 pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
     let schema = match a.kind {
         Kind::Figure => schemars::schema_for!(skyshow::figure::FigureFile),
+        Kind::Perception => schemars::schema_for!(skyshow::perception::PerceptionFile),
     };
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)

@@ -16,13 +16,14 @@ use skyshow::envelope::Envelope;
 use skyshow::figure::Figure;
 use skyshow::figure::Pose;
 use skyshow::output::{self, OutputSpec};
+use skyshow::perception::{CameraModel, PerceptionConfig};
 use skyshow::runtime::{
-    Clock, ControlLoop, Controller, LoopConfig, RealClock, SimClock, SimSensors, StopFlag,
-    TickInput,
+    Clock, ControlLoop, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput,
+    TickOutput,
 };
-use skyshow::sim::driver::{self, CameraTiming};
-use skyshow::sim::report::ThrowLog;
-use skyshow::sim::thrower::Profile;
+use skyshow::sim::report::{PerceptionScore, ThrowLog};
+use skyshow::sim::rig::{Sensing, SimRig};
+use skyshow::sim::thrower::{Profile, Thrower};
 use skyshow::sim::{World, WorldConfig};
 
 #[derive(Debug, Args)]
@@ -51,14 +52,19 @@ pub struct SimArgs {
     /// Where setpoints go: `sim`, `log:FILE`, or both (`sim,log:FILE`).
     #[arg(long, default_value = "sim")]
     pub output: String,
+    /// The ball pipeline's settings.
+    #[arg(long, default_value = "shows/perception.yaml")]
+    pub perception: PathBuf,
 }
 
-/// Holds the ready pose and turns the world's events into throw records.
+/// Holds the ready pose, turns the world's events into throw records, and
+/// scores perception against the ground truth.
 struct Standby {
     pose: Pose,
     log: ThrowLog,
     printed: usize,
     throws: usize,
+    score: PerceptionScore,
 }
 
 impl Standby {
@@ -76,13 +82,14 @@ impl Standby {
 }
 
 impl Controller for Standby {
-    fn tick(&mut self, input: &TickInput) -> Pose {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
             self.log.observe(&o.events);
+            self.score.observe(o);
         }
         let done = self.log.take_done();
         self.print(done);
-        self.pose.clone()
+        self.pose.clone().into()
     }
     fn done(&self) -> bool {
         self.printed >= self.throws
@@ -115,9 +122,17 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         Arc::new(RealClock::new())
     };
     let specs = output::parse_specs(&a.output)?;
-    let sim = driver::spawn(world, clock.clone(), CameraTiming::default());
+    let colors = match a.profile {
+        Profile::Juggler => Thrower::JUGGLING_COLORS
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
+        _ => vec!["red".to_string()],
+    };
+    let sensing = Sensing::camera(&a.perception, colors)?;
+    let rig = SimRig::start(world, clock.clone(), sensing)?;
     let mut outputs =
-        output::build(&specs, &figure, Some(sim.cmds.clone())).context("setting up the outputs")?;
+        output::build(&specs, &figure, Some(rig.setpoints())).context("setting up the outputs")?;
     let ready = figure
         .pose("ready")
         .cloned()
@@ -127,13 +142,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         log,
         printed: 0,
         throws: a.throws,
+        score: PerceptionScore::new(
+            CameraModel::sim_default(),
+            &PerceptionConfig::load(&a.perception)?,
+        ),
     };
     let stop = StopFlag::new();
     stop.install_signal_handlers()?;
-    let mut sensors = SimSensors {
-        cmds: sim.cmds.clone(),
-        rx: sim.sensors.clone(),
-    };
+    let mut sensors = rig.sensors();
     let report = ControlLoop {
         clock,
         figure: figure.clone(),
@@ -150,9 +166,24 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     }
     .run()?;
     drop(sensors);
-    sim.stop();
+    let (_, stats) = rig.stop();
     let open = standby.log.take_open();
     standby.print(open);
+    eprintln!("skyshow sim: {}", standby.score.summary());
+    if let Some(mut stats) = stats {
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        eprintln!(
+            "skyshow sim: perception took a median {:.0} µs a frame while tracking ({} frames), {:.0} µs with a full search ({} frames); {} unusable frames",
+            median(&mut stats.tracking_us),
+            stats.tracking_us.len(),
+            median(&mut stats.search_us),
+            stats.search_us.len(),
+            stats.bad_frames
+        );
+    }
     if specs.contains(&OutputSpec::Sim) {
         eprintln!(
             "skyshow sim: {} ticks, {} overruns, max lateness {:.2} ms{}",

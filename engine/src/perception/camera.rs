@@ -34,9 +34,37 @@ pub struct CameraFile {
     pub cx: f64,
     pub cy: f64,
     pub depth_unit_m: f64,
-    /// 4x4, row-major.
-    pub camera_to_world: Vec<f64>,
+    /// 4x4, row-major: four rows of four, or sixteen numbers.
+    pub camera_to_world: MatrixFile,
     pub fps: f64,
+}
+
+/// A 4x4 matrix as written: rows, or one flat row-major list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MatrixFile {
+    Rows(Vec<Vec<f64>>),
+    Flat(Vec<f64>),
+}
+
+impl MatrixFile {
+    fn values(&self) -> Result<Vec<f64>, String> {
+        match self {
+            MatrixFile::Flat(v) if v.len() == 16 => Ok(v.clone()),
+            MatrixFile::Rows(rows) if rows.len() == 4 && rows.iter().all(|r| r.len() == 4) => {
+                Ok(rows.iter().flatten().copied().collect())
+            }
+            MatrixFile::Flat(v) => Err(format!(
+                "camera_to_world must be 4x4 (four rows of four, or 16 numbers row-major), found {} numbers",
+                v.len()
+            )),
+            MatrixFile::Rows(rows) => Err(format!(
+                "camera_to_world must be 4x4 (four rows of four, or 16 numbers row-major), found {} rows of {:?}",
+                rows.len(),
+                rows.iter().map(Vec::len).collect::<Vec<_>>()
+            )),
+        }
+    }
 }
 
 impl CameraModel {
@@ -124,12 +152,9 @@ impl CameraModel {
     /// As written in `camera.yaml`.
     pub fn to_file(&self) -> CameraFile {
         let m = self.camera_to_world.to_homogeneous();
-        let mut rows = Vec::with_capacity(16);
-        for r in 0..4 {
-            for c in 0..4 {
-                rows.push(m[(r, c)]);
-            }
-        }
+        let rows = (0..4)
+            .map(|r| (0..4).map(|c| m[(r, c)]).collect())
+            .collect();
         CameraFile {
             width: self.width,
             height: self.height,
@@ -138,19 +163,39 @@ impl CameraModel {
             cx: self.cx,
             cy: self.cy,
             depth_unit_m: self.depth_unit_m,
-            camera_to_world: rows,
+            camera_to_world: MatrixFile::Rows(rows),
             fps: self.fps,
         }
     }
 
+    /// `camera.yaml`'s text, commented, one matrix row per line.
+    pub fn to_yaml(&self) -> String {
+        let f = self.to_file();
+        let mut s = String::from(
+            "# A recorded RGB-D sequence's camera (docs/PERCEPTION.md).\n\
+             # Pixels: x right, y down; depth: z along the optical axis in depth_unit_m steps.\n",
+        );
+        s += &format!(
+            "width: {}\nheight: {}\nfx: {}\nfy: {}\ncx: {}\ncy: {}\ndepth_unit_m: {}\nfps: {}\n",
+            f.width, f.height, f.fx, f.fy, f.cx, f.cy, f.depth_unit_m, f.fps
+        );
+        s += "# Camera (x right, y down, z forward) to world (metres, z up), row-major.\ncamera_to_world:\n";
+        let m = self.camera_to_world.to_homogeneous();
+        for r in 0..4 {
+            s += &format!(
+                "  - [{}, {}, {}, {}]\n",
+                m[(r, 0)],
+                m[(r, 1)],
+                m[(r, 2)],
+                m[(r, 3)]
+            );
+        }
+        s
+    }
+
     /// From `camera.yaml`; the message says what is wrong.
     pub fn from_file(f: &CameraFile) -> Result<CameraModel, String> {
-        if f.camera_to_world.len() != 16 {
-            return Err(format!(
-                "camera_to_world must have 16 numbers (4x4, row-major), found {}",
-                f.camera_to_world.len()
-            ));
-        }
+        let values = f.camera_to_world.values()?;
         for (name, v) in [
             ("fx", f.fx),
             ("fy", f.fy),
@@ -164,7 +209,7 @@ impl CameraModel {
         if f.width == 0 || f.height == 0 {
             return Err("width and height must be positive".into());
         }
-        let m = Matrix4::from_row_slice(&f.camera_to_world);
+        let m = Matrix4::from_row_slice(&values);
         let rot = m.fixed_view::<3, 3>(0, 0).into_owned();
         let ortho = (rot.transpose() * rot - Matrix3::identity()).norm();
         if !(ortho < 1e-4 && (rot.determinant() - 1.0).abs() < 1e-4) {
@@ -225,12 +270,16 @@ mod tests {
         let back = CameraModel::from_file(&cam.to_file()).unwrap();
         let p = Vector3::new(1.0, 0.2, 1.5);
         assert!((cam.to_camera(&p) - back.to_camera(&p)).norm() < 1e-9);
+        let text = cam.to_yaml();
+        let parsed: CameraFile = serde_yaml::from_str(&text).unwrap();
+        let again = CameraModel::from_file(&parsed).unwrap();
+        assert!((again.to_camera(&p) - cam.to_camera(&p)).norm() < 1e-9);
         let mut bad = cam.to_file();
-        bad.camera_to_world.pop();
+        bad.camera_to_world = MatrixFile::Flat(vec![1.0; 15]);
         assert!(
             CameraModel::from_file(&bad)
                 .unwrap_err()
-                .contains("16 numbers")
+                .contains("found 15 numbers")
         );
     }
 }

@@ -26,6 +26,7 @@ pub const DEFAULT_CASCADE: &str =
 pub struct HeadDetector {
     cascade: CascadeClassifier,
     gray: Mat,
+    small: Mat,
     equalized: Mat,
     faces: Vector<Rect>,
 }
@@ -42,6 +43,7 @@ impl HeadDetector {
         Ok(HeadDetector {
             cascade,
             gray: Mat::default(),
+            small: Mat::default(),
             equalized: Mat::default(),
             faces: Vector::new(),
         })
@@ -57,20 +59,36 @@ impl HeadDetector {
         let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
         let color = flat.reshape(3, h)?;
         imgproc::cvt_color(&color, &mut self.gray, imgproc::COLOR_BGR2GRAY, 0)?;
-        imgproc::equalize_hist(&self.gray, &mut self.equalized)?;
+        // Half resolution: a face 2-3 m away is still 30-40 px across there,
+        // and the cascade runs about four times faster.
+        imgproc::resize(
+            &self.gray,
+            &mut self.small,
+            Size::new(w / 2, h / 2),
+            0.0,
+            0.0,
+            imgproc::INTER_AREA,
+        )?;
+        imgproc::equalize_hist(&self.small, &mut self.equalized)?;
         self.faces.clear();
         self.cascade.detect_multi_scale(
             &self.equalized,
             &mut self.faces,
-            1.1,
+            1.2,
             4,
             0,
-            Size::new(24, 24),
+            Size::new(16, 16),
             Size::new(0, 0),
         )?;
-        let Some(face) = self.faces.iter().max_by_key(|r| r.area()) else {
+        let Some(small_face) = self.faces.iter().max_by_key(|r| r.area()) else {
             return Ok(None);
         };
+        let face = Rect::new(
+            small_face.x * 2,
+            small_face.y * 2,
+            small_face.width * 2,
+            small_face.height * 2,
+        );
         // The median depth of the face's central half.
         let mut zs: Vec<u16> = Vec::new();
         for y in (face.y + face.height / 4)..(face.y + 3 * face.height / 4) {

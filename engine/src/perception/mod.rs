@@ -21,6 +21,7 @@ pub mod camera;
 pub mod frame;
 pub mod head;
 pub mod sequence;
+pub mod stage;
 
 use std::collections::BTreeMap;
 use std::path::Path;

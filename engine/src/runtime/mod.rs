@@ -24,6 +24,7 @@ use crossbeam::channel::{Receiver, Sender};
 use crate::envelope::{ClampCounts, Envelope, SafePose};
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
+use crate::perception::stage::PerceptionCmd;
 use crate::sim::driver::{Observation, SensorMsg, WorldCmd};
 
 pub use clock::{Clock, RealClock, SimClock, deadline_ns};
@@ -49,15 +50,25 @@ pub trait SensorSource: Send {
         lockstep: bool,
         out: &mut Vec<Observation>,
     ) -> Result<(), RuntimeError>;
+    /// Looks only for balls of these colours from the next frame on.
+    fn set_active_colors(&mut self, colors: &[String]);
 }
 
-/// The simulated camera's channel (and the world's lockstep control).
+/// The simulated camera's observations, through the perception stage (and
+/// the world's lockstep control).
 pub struct SimSensors {
     pub cmds: Sender<WorldCmd>,
     pub rx: Receiver<SensorMsg>,
+    pub perception: Option<Sender<PerceptionCmd>>,
 }
 
 impl SensorSource for SimSensors {
+    fn set_active_colors(&mut self, colors: &[String]) {
+        if let Some(p) = &self.perception {
+            let _ = p.send(PerceptionCmd::SetColors(colors.to_vec()));
+        }
+    }
+
     fn collect(
         &mut self,
         now_ns: u64,
@@ -95,11 +106,28 @@ pub struct TickInput<'a> {
     pub commanded: &'a SafePose,
 }
 
+/// What the controller asks for this tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    /// The desired pose (any values: the envelope makes them safe).
+    pub pose: Pose,
+    /// Switch perception to these ball colours (juggling, paper II-H).
+    pub active_colors: Option<Vec<String>>,
+}
+
+impl From<Pose> for TickOutput {
+    fn from(pose: Pose) -> Self {
+        TickOutput {
+            pose,
+            active_colors: None,
+        }
+    }
+}
+
 /// Everything between the camera and the envelope: the show.
 pub trait Controller {
-    /// The desired pose for this tick (any values: the envelope makes them
-    /// safe).
-    fn tick(&mut self, input: &TickInput) -> Pose;
+    /// What the figure should do this tick.
+    fn tick(&mut self, input: &TickInput) -> TickOutput;
     /// True when the controller has nothing more to do (the run may end).
     fn done(&self) -> bool {
         false
@@ -229,8 +257,11 @@ impl ControlLoop<'_> {
                         new: &ready,
                         commanded: &commanded,
                     };
-                    let desired = self.controller.tick(&input);
-                    self.envelope.apply(&desired)
+                    let out = self.controller.tick(&input);
+                    if let Some(colors) = &out.active_colors {
+                        self.sensors.set_active_colors(colors);
+                    }
+                    self.envelope.apply(&out.pose)
                 }
                 Some(t0) => {
                     let (safe, settled) = self.envelope.ease_toward(&rest);
@@ -279,7 +310,7 @@ impl ControlLoop<'_> {
 pub struct HoldPose(pub Pose);
 
 impl Controller for HoldPose {
-    fn tick(&mut self, _input: &TickInput) -> Pose {
-        self.0.clone()
+    fn tick(&mut self, _input: &TickInput) -> TickOutput {
+        self.0.clone().into()
     }
 }

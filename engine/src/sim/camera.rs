@@ -109,6 +109,15 @@ const CLUTTER: [([f64; 3], f64, [f32; 3]); 5] = [
     ([2.2, 1.0, 0.7], 0.06, [40.0, 70.0, 110.0]),
 ];
 
+/// A rendered frame and its ground truth of visibility.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rendered {
+    pub frame: RgbdFrame,
+    /// Per ball of the snapshot, in order: the fraction of its disc in the
+    /// image that is not hidden (0 when out of view).
+    pub ball_visible: Vec<f64>,
+}
+
 /// The simulated camera and its buffers.
 pub struct SimCamera {
     pub model: CameraModel,
@@ -116,6 +125,8 @@ pub struct SimCamera {
     rays: Vec<[f32; 3]>,
     bg_color: Vec<u8>,
     bg_depth: Vec<Vec<u16>>,
+    /// The background's true depth (the z-buffer's starting point).
+    bg_z: Vec<f32>,
     zbuf: Vec<f32>,
     noise: Vec<f32>,
     light_cam: [f32; 3],
@@ -160,6 +171,7 @@ impl SimCamera {
             rays,
             bg_color: vec![0; w * h * 3],
             bg_depth: Vec::new(),
+            bg_z: Vec::new(),
             zbuf: vec![f32::INFINITY; w * h],
             noise,
             light_cam: [l.x as f32, l.y as f32, l.z as f32],
@@ -325,6 +337,7 @@ impl SimCamera {
                 .collect();
             self.bg_depth.push(depth);
         }
+        self.bg_z = z_true;
     }
 
     /// A depth reading for true depth `z_m`: noise, disparity quantisation,
@@ -347,21 +360,43 @@ impl SimCamera {
     }
 
     /// Renders what the camera sees of `snap`.
-    pub fn render(&mut self, snap: &WorldSnapshot, figure: &Figure) -> RgbdFrame {
+    pub fn render(&mut self, snap: &WorldSnapshot, figure: &Figure) -> Rendered {
         let mut frame = RgbdFrame {
             width: self.model.width,
             height: self.model.height,
             color_bgr: self.bg_color.clone(),
             depth_raw: self.bg_depth[self.rng.below(4) as usize].clone(),
         };
-        self.zbuf.fill(f32::INFINITY);
+        self.zbuf.copy_from_slice(&self.bg_z);
         let objects = self.scene(snap, figure);
         let noise_offset = self.rng.below(NOISE_LEN as u64) as usize;
         for obj in &objects {
             let shared = self.rng.normal() as f32;
             self.draw(obj, &mut frame, noise_offset, shared);
         }
-        frame
+        // The balls come last in the scene: how much of each is in view.
+        let first_ball = objects.len() - snap.balls.len();
+        let ball_visible = objects[first_ball..]
+            .iter()
+            .map(|obj| {
+                let (mut hit, mut seen) = (0u32, 0u32);
+                raster(&self.model, &self.rays, obj, |i, z, _, _| {
+                    hit += 1;
+                    if z <= self.zbuf[i] {
+                        seen += 1;
+                    }
+                });
+                if hit == 0 {
+                    0.0
+                } else {
+                    f64::from(seen) / f64::from(hit)
+                }
+            })
+            .collect();
+        Rendered {
+            frame,
+            ball_visible,
+        }
     }
 
     /// The moving objects (and the clutter), in camera coordinates.
@@ -429,6 +464,13 @@ impl SimCamera {
             0.014,
             FIGURE_SKIN,
         ));
+        // The thumb, on the palm's +width side, curling over the ball.
+        let thumb_base = pose.position_m + pose.width_axis * 0.055 - length * 0.02;
+        let thumb_tip = pose.position_m
+            + pose.width_axis * (0.055 - 0.035 * c)
+            + pose.normal * (0.015 + 0.05 * c)
+            + length * 0.015;
+        out.push(capsule(&thumb_base, &thumb_tip, 0.015, FIGURE_SKIN));
         for b in &snap.balls {
             out.push(sphere(&b.pos_m, 0.035, ball_albedo(&b.color)));
         }

@@ -22,9 +22,13 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
+use nalgebra::Vector3;
+
 use crate::figure::Pose;
+use crate::perception::{BallDetection, RgbdFrame};
 use crate::runtime::clock::Clock;
 
+use super::camera::SimCamera;
 use super::world::{World, WorldEvent, WorldSnapshot};
 
 /// When the camera takes frames and how late they arrive.
@@ -56,14 +60,27 @@ impl CameraTiming {
     }
 }
 
-/// What the camera saw at one instant.
+/// What the camera saw at one instant, and what perception made of it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
     pub capture_ns: u64,
     pub available_ns: u64,
+    /// The image pair (dropped by the perception stage once used).
+    pub frame: Option<Arc<RgbdFrame>>,
+    /// Balls found by the perception stage, world frame.
+    pub balls: Vec<BallDetection>,
+    /// The guest's head, world frame, if known.
+    pub head_m: Option<Vector3<f64>>,
+    /// Why the frame could not be used, if it could not.
+    pub frame_error: Option<String>,
+    /// Per ball of `truth`: the fraction of it the camera could see (empty
+    /// without a camera).
+    pub ball_visible: Vec<f64>,
+    /// Ground truth at the capture time (for reports and experiments; the
+    /// show never sees it).
     pub truth: WorldSnapshot,
     /// What happened in the world since the previous observation (ground
-    /// truth, for reports and experiments; the engine does not act on it).
+    /// truth, for reports and experiments).
     pub events: Vec<WorldEvent>,
 }
 
@@ -75,7 +92,7 @@ pub enum SensorMsg {
     Barrier(u64),
 }
 
-/// From the engine to the world thread.
+/// From the engine to the world thread (and on, to perception).
 #[derive(Debug, Clone, PartialEq)]
 pub enum WorldCmd {
     Setpoints(Pose),
@@ -102,8 +119,14 @@ impl SimHandle {
     }
 }
 
-/// Starts the world thread.
-pub fn spawn(world: World, clock: Arc<dyn Clock>, camera: CameraTiming) -> SimHandle {
+/// Starts the world thread. With a `camera`, every observation carries a
+/// rendered RGB-D frame.
+pub fn spawn(
+    world: World,
+    clock: Arc<dyn Clock>,
+    timing: CameraTiming,
+    camera: Option<SimCamera>,
+) -> SimHandle {
     let (cmd_tx, cmd_rx) = channel::unbounded::<WorldCmd>();
     let (sensor_tx, sensor_rx) = channel::unbounded::<SensorMsg>();
     let join = std::thread::Builder::new()
@@ -111,6 +134,7 @@ pub fn spawn(world: World, clock: Arc<dyn Clock>, camera: CameraTiming) -> SimHa
         .spawn(move || {
             let mut runner = Runner {
                 world,
+                timing,
                 camera,
                 next_frame: 0,
                 tx: sensor_tx,
@@ -132,7 +156,8 @@ pub fn spawn(world: World, clock: Arc<dyn Clock>, camera: CameraTiming) -> SimHa
 
 struct Runner {
     world: World,
-    camera: CameraTiming,
+    timing: CameraTiming,
+    camera: Option<SimCamera>,
     next_frame: u64,
     tx: Sender<SensorMsg>,
 }
@@ -171,15 +196,29 @@ impl Runner {
     /// Steps the world to `t_ns`, publishing every frame taken on the way.
     fn advance(&mut self, t_ns: u64) {
         loop {
-            let frame_ns = self.camera.frame_time_ns(self.next_frame);
+            let frame_ns = self.timing.frame_time_ns(self.next_frame);
             if frame_ns > t_ns {
                 break;
             }
             self.world.advance_to(frame_ns);
+            let truth = self.world.snapshot();
+            let rendered = self
+                .camera
+                .as_mut()
+                .map(|c| c.render(&truth, self.world.figure()));
+            let (frame, ball_visible) = match rendered {
+                Some(r) => (Some(Arc::new(r.frame)), r.ball_visible),
+                None => (None, Vec::new()),
+            };
             let obs = Observation {
                 capture_ns: self.world.t_ns(),
-                available_ns: self.world.t_ns() + self.camera.latency_ns,
-                truth: self.world.snapshot(),
+                available_ns: self.world.t_ns() + self.timing.latency_ns,
+                frame,
+                ball_visible,
+                balls: Vec::new(),
+                head_m: None,
+                frame_error: None,
+                truth,
                 events: self.world.drain_events(),
             };
             self.next_frame += 1;

@@ -17,6 +17,7 @@ pub mod guest;
 pub mod hand;
 pub mod hydraulics;
 pub mod report;
+pub mod rig;
 pub mod rng;
 pub mod thrower;
 pub mod world;

@@ -152,3 +152,89 @@ impl ThrowLog {
         std::mem::take(&mut self.open).into_values().collect()
     }
 }
+
+/// Detections against ground truth: how many visible balls in flight were
+/// found, how far off, and how many detections had no ball behind them.
+#[derive(Debug, Clone)]
+pub struct PerceptionScore {
+    camera: crate::perception::CameraModel,
+    depth_window_m: (f64, f64),
+    pub frames: u64,
+    /// Sightings of balls in flight, at least half visible.
+    pub balls_in_play: u64,
+    pub detected: u64,
+    pub false_detections: u64,
+    pub errors_m: Vec<f64>,
+}
+
+impl PerceptionScore {
+    /// Scores against `camera`'s view and the pipeline's depth window.
+    pub fn new(
+        camera: crate::perception::CameraModel,
+        config: &crate::perception::PerceptionConfig,
+    ) -> Self {
+        PerceptionScore {
+            camera,
+            depth_window_m: (config.depth_near_m, config.depth_far_m),
+            frames: 0,
+            balls_in_play: 0,
+            detected: 0,
+            false_detections: 0,
+            errors_m: Vec::new(),
+        }
+    }
+
+    /// Scores one observation's detections against its truth.
+    pub fn observe(&mut self, o: &super::driver::Observation) {
+        self.frames += 1;
+        // Balls in flight (not in a hand) that the camera could see at
+        // least half of, inside the depth window.
+        let (near, far) = self.depth_window_m;
+        for (k, b) in o.truth.balls.iter().enumerate() {
+            let in_window = self
+                .camera
+                .project(&b.pos_m)
+                .is_some_and(|(_, _, z)| (near..=far).contains(&z));
+            let seen = o.ball_visible.get(k).is_some_and(|&v| v >= 0.5);
+            if b.in_figure_hand || b.in_guest_hand || !in_window || !seen {
+                continue;
+            }
+            self.balls_in_play += 1;
+            if let Some(d) = o.balls.iter().find(|d| d.color == b.color) {
+                let err = (d.pos_m - b.pos_m).norm();
+                if err < 0.10 {
+                    self.detected += 1;
+                    self.errors_m.push(err);
+                }
+            }
+        }
+        for d in &o.balls {
+            let near_truth = o
+                .truth
+                .balls
+                .iter()
+                .any(|b| b.color == d.color && (d.pos_m - b.pos_m).norm() < 0.10);
+            if !near_truth {
+                self.false_detections += 1;
+            }
+        }
+    }
+
+    /// The median error in metres (NaN with no detection).
+    pub fn median_error_m(&mut self) -> f64 {
+        self.errors_m.sort_by(f64::total_cmp);
+        self.errors_m
+            .get(self.errors_m.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+
+    /// One line for the console.
+    pub fn summary(&mut self) -> String {
+        let median_cm = self.median_error_m() * 100.0;
+        format!(
+            "perception: {} frames, {} of {} sightings of visible balls in flight detected, median error {:.1} cm, {} false detections",
+            self.frames, self.detected, self.balls_in_play, median_cm, self.false_detections
+        )
+    }
+}

@@ -1,0 +1,147 @@
+//! `skyshow record-sim` and `skyshow perceive`: recorded RGB-D sequences.
+//!
+//! `record-sim OUT` writes a sequence folder from the simulator (the figure
+//! holding its ready pose, a thrower throwing), with ground truth.
+//! `perceive DIR` runs the ball pipeline (and the face detector for the
+//! head) on every frame of a sequence and prints one JSON line per frame.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Args;
+use serde_json::json;
+
+use skyshow::figure::Figure;
+use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
+use skyshow::perception::sequence::{Sequence, SequenceWriter};
+use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
+use skyshow::runtime::deadline_ns;
+use skyshow::sim::camera::SimCamera;
+use skyshow::sim::thrower::Profile;
+use skyshow::sim::{World, WorldConfig};
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// The folder to write (created if missing).
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 3)]
+    pub throws: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value = "novice")]
+    pub profile: Profile,
+    /// Seconds between throws.
+    #[arg(long, default_value_t = 2.5)]
+    pub interval_s: f64,
+    #[arg(long, default_value = "shows/figures/sky.yaml")]
+    pub figure: PathBuf,
+}
+
+pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
+    anyhow::ensure!(
+        a.interval_s.is_finite() && a.interval_s > 0.3,
+        "--interval-s must be more than 0.3 s"
+    );
+    let figure = Arc::new(Figure::load(&a.figure)?);
+    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+    config.max_throws = Some(a.throws);
+    config.throw_interval_s = a.interval_s;
+    let mut world = World::new(figure.clone(), config);
+    world.command(figure.pose("ready").unwrap_or(&figure.rest_pose()));
+    let model = CameraModel::sim_default();
+    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), a.seed);
+    let mut writer = SequenceWriter::create(&a.out, &model)?;
+    let fps = model.fps.round() as u64;
+    let limit_ns = ((a.throws as f64 * a.interval_s + 4.0) * 1e9) as u64;
+    let mut k = 0;
+    loop {
+        let t_ns = deadline_ns(k, fps);
+        if t_ns > limit_ns || (world.finished() && t_ns > 1_500_000_000) {
+            break;
+        }
+        world.advance_to(t_ns);
+        let snap = world.snapshot();
+        let rendered = camera.render(&snap, &figure);
+        let mut truth: Vec<(String, nalgebra::Vector3<f64>)> = snap
+            .balls
+            .iter()
+            .map(|b| (b.color.clone(), b.pos_m))
+            .collect();
+        truth.push(("head".to_string(), snap.guest_head_m));
+        writer.push(t_ns as f64 * 1e-9, &rendered.frame, &truth)?;
+        k += 1;
+    }
+    let n = writer.finish()?;
+    eprintln!(
+        "skyshow record-sim: wrote {n} frames to {}",
+        a.out.display()
+    );
+    Ok(0)
+}
+
+#[derive(Debug, Args)]
+pub struct PerceiveArgs {
+    /// A recorded sequence folder.
+    pub dir: PathBuf,
+    /// Only these colours (comma-separated); default: every colour.
+    #[arg(long, value_delimiter = ',')]
+    pub colors: Vec<String>,
+    /// The ball pipeline's settings.
+    #[arg(long, default_value = "shows/perception.yaml")]
+    pub perception: PathBuf,
+    /// The face detector's cascade file.
+    #[arg(long, default_value = DEFAULT_CASCADE)]
+    pub cascade: PathBuf,
+}
+
+pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
+    let config = PerceptionConfig::load(&a.perception)?;
+    let colors = if a.colors.is_empty() {
+        config.color_names()
+    } else {
+        a.colors.clone()
+    };
+    for c in &colors {
+        anyhow::ensure!(
+            config.color(c).is_some(),
+            "unknown colour `{c}` (known: {})",
+            config.color_names().join(", ")
+        );
+    }
+    let seq = Sequence::open(&a.dir)?;
+    let mut detector = BallDetector::new(config, seq.camera.clone())?;
+    let mut heads = match HeadDetector::new(&a.cascade) {
+        Ok(h) => Some(h),
+        Err(e) => {
+            eprintln!("skyshow perceive: warning: no head tracking: {e}");
+            None
+        }
+    };
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for (i, entry) in seq.frames.iter().enumerate() {
+        let frame = seq.load(i)?;
+        let balls = detector
+            .detect(&frame, &colors)
+            .with_context(|| format!("frame {} ({})", i, entry.color.display()))?;
+        let head = match heads.as_mut() {
+            Some(h) => h.detect(&frame, &seq.camera)?,
+            None => None,
+        };
+        let line = json!({
+            "t_s": entry.t_s,
+            "balls": balls.iter().map(|b| json!({
+                "color": b.color,
+                "x_m": b.pos_m.x,
+                "y_m": b.pos_m.y,
+                "z_m": b.pos_m.z,
+                "radius_px": b.radius_px,
+            })).collect::<Vec<_>>(),
+            "head": head.map(|p| json!({"x_m": p.x, "y_m": p.y, "z_m": p.z})),
+        });
+        writeln!(out, "{line}")?;
+    }
+    Ok(0)
+}

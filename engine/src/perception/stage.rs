@@ -1,0 +1,126 @@
+//! The perception stage: its own thread between the camera and the loop.
+//!
+//! [`spawn`] starts a thread that takes observations carrying RGB-D frames
+//! (from the simulated camera, a recorded sequence or a live camera), runs
+//! the ball pipeline on every frame with the active colours, fills in the
+//! guest's head, drops the images and passes the observation on. Barriers
+//! pass through in order, so in lockstep the control loop still waits for
+//! everything up to its deadline, perception included.
+//!
+//! The active colour mask is switched through [`PerceptionCmd`]; a switch
+//! applies from the next frame the stage takes (in lockstep: from the first
+//! frame captured after the tick that asked for it).
+
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crossbeam::channel::{self, Receiver, Sender};
+
+use crate::sim::driver::SensorMsg;
+
+use super::BallDetector;
+
+/// Requests to the perception stage.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerceptionCmd {
+    /// Look only for these colours from now on.
+    SetColors(Vec<String>),
+}
+
+/// Where the guest's head comes from.
+pub enum HeadSource {
+    /// The simulator's ground truth.
+    Truth,
+    /// Nowhere: the head is unknown.
+    None,
+}
+
+/// How the stage went.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageStats {
+    pub frames: u64,
+    pub bad_frames: u64,
+    /// Per-frame processing times, microseconds, of frames where every
+    /// active colour was found in its tracking window...
+    pub tracking_us: Vec<f64>,
+    /// ...and of frames that needed a full-frame search.
+    pub search_us: Vec<f64>,
+}
+
+/// The loop's end of the stage.
+pub struct PerceptionStage {
+    pub rx: Receiver<SensorMsg>,
+    pub cmds: Sender<PerceptionCmd>,
+    join: JoinHandle<StageStats>,
+}
+
+impl PerceptionStage {
+    /// Waits for the stage to end (its input closed) and returns its stats.
+    pub fn join(self) -> StageStats {
+        drop(self.cmds);
+        drop(self.rx);
+        match self.join.join() {
+            Ok(stats) => stats,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+}
+
+/// Starts the stage on `input`, looking for `colors`.
+pub fn spawn(
+    mut detector: BallDetector,
+    head: HeadSource,
+    input: Receiver<SensorMsg>,
+    colors: Vec<String>,
+) -> PerceptionStage {
+    let (tx, rx) = channel::unbounded::<SensorMsg>();
+    let (cmd_tx, cmd_rx) = channel::unbounded::<PerceptionCmd>();
+    let join = std::thread::Builder::new()
+        .name("perception".into())
+        .spawn(move || {
+            let mut colors = colors;
+            let mut stats = StageStats::default();
+            for msg in input {
+                let msg = match msg {
+                    SensorMsg::Observation(mut o) => {
+                        while let Ok(PerceptionCmd::SetColors(c)) = cmd_rx.try_recv() {
+                            colors = c;
+                        }
+                        if let Some(frame) = o.frame.take() {
+                            let start = Instant::now();
+                            match detector.detect(&frame, &colors) {
+                                Ok(balls) => o.balls = balls,
+                                Err(e) => {
+                                    stats.bad_frames += 1;
+                                    o.frame_error = Some(e.to_string());
+                                }
+                            }
+                            stats.frames += 1;
+                            let us = start.elapsed().as_secs_f64() * 1e6;
+                            if detector.last_full_searches == 0 {
+                                stats.tracking_us.push(us);
+                            } else {
+                                stats.search_us.push(us);
+                            }
+                        }
+                        o.head_m = match head {
+                            HeadSource::Truth => Some(o.truth.guest_head_m),
+                            HeadSource::None => None,
+                        };
+                        SensorMsg::Observation(o)
+                    }
+                    barrier => barrier,
+                };
+                if tx.send(msg).is_err() {
+                    break;
+                }
+            }
+            stats
+        })
+        .expect("spawning the perception thread");
+    PerceptionStage {
+        rx,
+        cmds: cmd_tx,
+        join,
+    }
+}
