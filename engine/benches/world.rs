@@ -3,8 +3,8 @@
 //! `cargo bench --bench world`: one simulated second of the world alone
 //! (1000 physics steps with balls in flight), and one simulated second of
 //! the whole lockstep pipeline (world thread, 30 observations, the 30 Hz
-//! loop, envelope and output), without and with the camera (rendering and
-//! the ball pipeline on every frame). Real-time factor = 1 s / the time.
+//! loop, envelope and output) without the camera, and ten simulated seconds
+//! with it (rendering and the ball pipeline on every frame).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -47,7 +47,7 @@ fn world_one_second(c: &mut Criterion) {
     );
 }
 
-fn one_second_of(figure: &Arc<Figure>, camera: bool) -> u64 {
+fn seconds_of(figure: &Arc<Figure>, camera: bool, seconds: u64) -> u64 {
     let mut config = WorldConfig::new(figure, 1, Profile::Novice);
     config.first_throw_s = 0.3;
     let world = World::new(figure.clone(), config);
@@ -70,7 +70,7 @@ fn one_second_of(figure: &Arc<Figure>, camera: bool) -> u64 {
         output: &mut output,
         stop: StopFlag::new(),
         config: LoopConfig {
-            max_ticks: Some(30),
+            max_ticks: Some(30 * seconds),
             ..LoopConfig::default()
         },
     }
@@ -84,13 +84,15 @@ fn one_second_of(figure: &Arc<Figure>, camera: bool) -> u64 {
 fn pipeline_one_second(c: &mut Criterion) {
     let figure = sky();
     c.bench_function("pipeline: 1 simulated second, ground truth only", |b| {
-        b.iter(|| one_second_of(&figure, false))
+        b.iter(|| seconds_of(&figure, false, 1))
     });
     let mut group = c.benchmark_group("pipeline with camera");
     group.sample_size(10);
+    // Ten seconds, so that setting the camera up (ray-casting the static
+    // background once) is a small part.
     group.bench_function(
-        "1 simulated second, rendering + ball pipeline on 30 frames",
-        |b| b.iter(|| one_second_of(&figure, true)),
+        "10 simulated seconds, rendering + ball pipeline on 300 frames",
+        |b| b.iter(|| seconds_of(&figure, true, 10)),
     );
     group.finish();
 }

@@ -14,7 +14,13 @@ use nalgebra::{DMatrix, Vector3};
 use serde_json::json;
 
 use skyshow::figure::{Figure, Pose};
+use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
+use skyshow::runtime::deadline_ns;
+use skyshow::sim::camera::SimCamera;
+use skyshow::sim::report::{PerceptionScore, quantile};
 use skyshow::sim::rng::SimRng;
+use skyshow::sim::thrower::{Profile, Thrower};
+use skyshow::sim::{World, WorldConfig};
 
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
@@ -24,6 +30,20 @@ pub struct ExperimentArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum Which {
+    /// The ball pipeline's accuracy on simulated throws: 3D error of balls
+    /// 2-3 m from the camera, detection rate, false detections.
+    Perception {
+        #[arg(long, default_value_t = 100)]
+        throws: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "novice")]
+        profile: Profile,
+        #[arg(long, default_value = "shows/figures/sky.yaml")]
+        figure: PathBuf,
+        #[arg(long, default_value = "shows/perception.yaml")]
+        perception: PathBuf,
+    },
     /// Top palm speeds of catching moves and of the throwing arc.
     ArmSpeed {
         #[arg(long, default_value = "shows/figures/sky.yaml")]
@@ -43,6 +63,13 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             samples,
             seed,
         } => arm_speed(&Figure::load(&figure)?, samples, seed),
+        Which::Perception {
+            throws,
+            seed,
+            profile,
+            figure,
+            perception,
+        } => perception_accuracy(&figure, &perception, throws, seed, profile),
     }
 }
 
@@ -120,4 +147,88 @@ fn max_speed_along(f: &Figure, pose: &Pose, arm: &[usize], dir: &Vector3<f64>) -
         }
     }
     scale
+}
+
+/// Renders every camera frame of `throws` simulated throws (the figure
+/// holding its ready pose), runs the ball pipeline on each and scores it
+/// against the ground truth.
+fn perception_accuracy(
+    figure_path: &std::path::Path,
+    perception_path: &std::path::Path,
+    throws: usize,
+    seed: u64,
+    profile: Profile,
+) -> anyhow::Result<i32> {
+    let figure = std::sync::Arc::new(Figure::load(figure_path)?);
+    let config = PerceptionConfig::load(perception_path)?;
+    let mut wc = WorldConfig::new(&figure, seed, profile);
+    wc.max_throws = Some(throws);
+    wc.throw_interval_s = if profile == Profile::Juggler {
+        1.0
+    } else {
+        2.5
+    };
+    let mut world = World::new(figure.clone(), wc);
+    world.command(figure.pose("ready").unwrap_or(&figure.rest_pose()));
+    let model = CameraModel::sim_default();
+    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
+    let mut detector = BallDetector::new(config.clone(), model.clone())?;
+    let mut score = PerceptionScore::new(model.clone(), &config);
+    let colors: Vec<String> = match profile {
+        Profile::Juggler => Thrower::JUGGLING_COLORS
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
+        _ => vec!["red".to_string()],
+    };
+    let fps = model.fps.round() as u64;
+    let mut k = 0;
+    let mut tracking_us = Vec::new();
+    let mut search_us = Vec::new();
+    while !(world.finished() && k > 0) {
+        world.advance_to(deadline_ns(k, fps));
+        let snap = world.snapshot();
+        let rendered = camera.render(&snap, &figure);
+        let start = std::time::Instant::now();
+        let found = detector.detect(&rendered.frame, &colors)?;
+        let us = start.elapsed().as_secs_f64() * 1e6;
+        if detector.last_full_searches == 0 {
+            tracking_us.push(us)
+        } else {
+            search_us.push(us)
+        }
+        score.observe(&snap, &rendered.ball_visible, &found);
+        k += 1;
+    }
+    tracking_us.sort_by(f64::total_cmp);
+    search_us.sort_by(f64::total_cmp);
+    let (n_all, all) = score.in_range(0.0, f64::INFINITY);
+    let (n_23, e_23) = score.in_range(2.0, 3.0);
+    let report = json!({
+        "throws": throws,
+        "profile": profile.to_string(),
+        "seed": seed,
+        "frames": score.frames,
+        "sightings": n_all,
+        "detected": all.len(),
+        "detection_rate": all.len() as f64 / n_all.max(1) as f64,
+        "error_cm": {"median": quantile(&all, 0.5) * 100.0, "p90": quantile(&all, 0.9) * 100.0},
+        "at_2_to_3_m": {
+            "sightings": n_23,
+            "detected": e_23.len(),
+            "median_error_cm": quantile(&e_23, 0.5) * 100.0,
+            "p90_error_cm": quantile(&e_23, 0.9) * 100.0,
+        },
+        "false_detections": score.false_detections,
+        "false_detection_frames": score.false_frames,
+        "false_detection_frame_rate": score.false_frames as f64 / score.frames.max(1) as f64,
+        "frame_us": {
+            "tracking_median": quantile(&tracking_us, 0.5),
+            "tracking_frames": tracking_us.len(),
+            "search_median": quantile(&search_us, 0.5),
+            "search_frames": search_us.len(),
+        },
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
 }

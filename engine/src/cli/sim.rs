@@ -85,7 +85,7 @@ impl Controller for Standby {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
             self.log.observe(&o.events);
-            self.score.observe(o);
+            self.score.observe(&o.truth, &o.ball_visible, &o.balls);
         }
         let done = self.log.take_done();
         self.print(done);

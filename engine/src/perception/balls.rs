@@ -211,6 +211,36 @@ impl BallDetector {
         Ok(found)
     }
 
+    /// The straightforward pipeline: every step on the whole frame at full
+    /// resolution, no tracking. The baseline the benchmark compares the
+    /// windowed pipeline with, and a cross-check for it in tests.
+    pub fn detect_full_frame(
+        &mut self,
+        frame: &RgbdFrame,
+        color_name: &str,
+    ) -> Result<Option<BallDetection>, PerceptionError> {
+        let (w, h) = (self.camera.width as i32, self.camera.height as i32);
+        if frame.width as i32 != w || frame.height as i32 != h || !frame.is_consistent() {
+            return Err(PerceptionError::FrameSize {
+                got: format!("{}x{}", frame.width, frame.height),
+                expected: format!("{w}x{h}"),
+            });
+        }
+        let Some(ball_color) = self.config.color(color_name).cloned() else {
+            return Ok(None);
+        };
+        let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
+        let color = flat.reshape(3, h)?;
+        let depth = Mat::new_rows_cols_with_data::<u16>(h, w, &frame.depth_raw)?;
+        self.detect_in(
+            &color,
+            &depth,
+            frame,
+            &ball_color,
+            Some(Rect::new(0, 0, w, h)),
+        )
+    }
+
     /// Half-resolution HSV and depth mask of the whole frame, shared by the
     /// searches of every lost colour.
     fn prepare_search(

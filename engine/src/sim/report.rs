@@ -160,12 +160,18 @@ pub struct PerceptionScore {
     camera: crate::perception::CameraModel,
     depth_window_m: (f64, f64),
     pub frames: u64,
-    /// Sightings of balls in flight, at least half visible.
-    pub balls_in_play: u64,
-    pub detected: u64,
+    /// One per sighting of a ball in flight, at least half visible, inside
+    /// the depth window: (distance from the camera, error if detected
+    /// within 10 cm).
+    pub sightings: Vec<(f64, Option<f64>)>,
+    /// Detections with no ball of their colour within 10 cm.
     pub false_detections: u64,
-    pub errors_m: Vec<f64>,
+    /// Frames with at least one such detection.
+    pub false_frames: u64,
 }
+
+/// A detection this far from every true ball of its colour is false.
+const MATCH_M: f64 = 0.10;
 
 impl PerceptionScore {
     /// Scores against `camera`'s view and the pipeline's depth window.
@@ -177,64 +183,83 @@ impl PerceptionScore {
             camera,
             depth_window_m: (config.depth_near_m, config.depth_far_m),
             frames: 0,
-            balls_in_play: 0,
-            detected: 0,
+            sightings: Vec::new(),
             false_detections: 0,
-            errors_m: Vec::new(),
+            false_frames: 0,
         }
     }
 
-    /// Scores one observation's detections against its truth.
-    pub fn observe(&mut self, o: &super::driver::Observation) {
+    /// Scores one frame's detections against its truth (`visible`: per
+    /// ball of `truth`, the fraction the camera could see).
+    pub fn observe(
+        &mut self,
+        truth: &super::world::WorldSnapshot,
+        visible: &[f64],
+        found: &[crate::perception::BallDetection],
+    ) {
         self.frames += 1;
-        // Balls in flight (not in a hand) that the camera could see at
-        // least half of, inside the depth window.
         let (near, far) = self.depth_window_m;
-        for (k, b) in o.truth.balls.iter().enumerate() {
-            let in_window = self
-                .camera
-                .project(&b.pos_m)
-                .is_some_and(|(_, _, z)| (near..=far).contains(&z));
-            let seen = o.ball_visible.get(k).is_some_and(|&v| v >= 0.5);
-            if b.in_figure_hand || b.in_guest_hand || !in_window || !seen {
+        for (k, b) in truth.balls.iter().enumerate() {
+            let Some((_, _, z)) = self.camera.project(&b.pos_m) else {
+                continue;
+            };
+            let seen = visible.get(k).is_some_and(|&v| v >= 0.5);
+            if b.in_figure_hand || b.in_guest_hand || !(near..=far).contains(&z) || !seen {
                 continue;
             }
-            self.balls_in_play += 1;
-            if let Some(d) = o.balls.iter().find(|d| d.color == b.color) {
-                let err = (d.pos_m - b.pos_m).norm();
-                if err < 0.10 {
-                    self.detected += 1;
-                    self.errors_m.push(err);
-                }
-            }
-        }
-        for d in &o.balls {
-            let near_truth = o
-                .truth
-                .balls
+            let dist = (b.pos_m - self.camera.camera_to_world.translation.vector).norm();
+            let err = found
                 .iter()
-                .any(|b| b.color == d.color && (d.pos_m - b.pos_m).norm() < 0.10);
-            if !near_truth {
-                self.false_detections += 1;
-            }
+                .find(|d| d.color == b.color)
+                .map(|d| (d.pos_m - b.pos_m).norm())
+                .filter(|&e| e < MATCH_M);
+            self.sightings.push((dist, err));
         }
+        let false_here = found
+            .iter()
+            .filter(|d| {
+                !truth
+                    .balls
+                    .iter()
+                    .any(|b| b.color == d.color && (d.pos_m - b.pos_m).norm() < MATCH_M)
+            })
+            .count() as u64;
+        self.false_detections += false_here;
+        self.false_frames += u64::from(false_here > 0);
     }
 
-    /// The median error in metres (NaN with no detection).
-    pub fn median_error_m(&mut self) -> f64 {
-        self.errors_m.sort_by(f64::total_cmp);
-        self.errors_m
-            .get(self.errors_m.len() / 2)
-            .copied()
-            .unwrap_or(f64::NAN)
+    /// Sightings and detections of balls between `lo_m` and `hi_m` from the
+    /// camera, and the sorted errors of the detections.
+    pub fn in_range(&self, lo_m: f64, hi_m: f64) -> (usize, Vec<f64>) {
+        let inside: Vec<_> = self
+            .sightings
+            .iter()
+            .filter(|(d, _)| (lo_m..=hi_m).contains(d))
+            .collect();
+        let mut errors: Vec<f64> = inside.iter().filter_map(|(_, e)| *e).collect();
+        errors.sort_by(f64::total_cmp);
+        (inside.len(), errors)
     }
 
     /// One line for the console.
-    pub fn summary(&mut self) -> String {
-        let median_cm = self.median_error_m() * 100.0;
+    pub fn summary(&self) -> String {
+        let (n, errors) = self.in_range(0.0, f64::INFINITY);
+        let median_cm = errors.get(errors.len() / 2).map_or(f64::NAN, |e| e * 100.0);
         format!(
             "perception: {} frames, {} of {} sightings of visible balls in flight detected, median error {:.1} cm, {} false detections",
-            self.frames, self.detected, self.balls_in_play, median_cm, self.false_detections
+            self.frames,
+            errors.len(),
+            n,
+            median_cm,
+            self.false_detections
         )
     }
+}
+
+/// The `p`-quantile of sorted values (NaN if empty).
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
