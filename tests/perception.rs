@@ -315,3 +315,90 @@ mod sequences {
         assert!(e.contains("nothing: not a folder"), "{e}");
     }
 }
+
+#[test]
+fn the_windowed_pipeline_agrees_with_the_naive_full_frame_one() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let mut det = detector();
+    for k in 0..8 {
+        let p = Vector3::new(2.0 - 0.2 * k as f64, 0.2, 1.7 + 0.05 * k as f64);
+        let frame = cam.render(&scene(&f, &[("yellow", p)]), &f).frame;
+        let windowed = det.detect(&frame, &colors(&["yellow"])).unwrap();
+        let naive = det.detect_full_frame(&frame, "yellow").unwrap().unwrap();
+        assert_eq!(windowed.len(), 1);
+        assert!(
+            (windowed[0].pos_m - naive.pos_m).norm() < 0.005,
+            "{:?} vs {:?}",
+            windowed[0].pos_m,
+            naive.pos_m
+        );
+    }
+}
+
+/// Asks for one colour until `switch_tick`, then another; records what
+/// perception reports.
+struct Switcher {
+    pose: skyshow::figure::Pose,
+    switch_tick: u64,
+    seen: Vec<(u64, String)>,
+}
+
+impl skyshow::runtime::Controller for Switcher {
+    fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
+        for o in input.new {
+            for b in &o.balls {
+                self.seen.push((input.tick, b.color.clone()));
+            }
+        }
+        let color = if input.tick < self.switch_tick {
+            "green"
+        } else {
+            "yellow"
+        };
+        skyshow::runtime::TickOutput {
+            pose: self.pose.clone(),
+            active_colors: Some(vec![color.to_string()]),
+        }
+    }
+}
+
+#[test]
+fn the_show_switches_the_active_colour_mask_in_the_running_loop() {
+    // A juggler throws green, red, yellow in turn; the controller asks for
+    // green only, then yellow only (paper II-H).
+    let f = sky();
+    let mut c = Switcher {
+        pose: f.pose("ready").unwrap().clone(),
+        switch_tick: 200,
+        seen: Vec::new(),
+    };
+    crate::util::run_sim(
+        &f,
+        6,
+        Profile::Juggler,
+        400,
+        &mut c,
+        None,
+        skyshow::runtime::StopFlag::new(),
+    );
+    let before: Vec<&str> = c
+        .seen
+        .iter()
+        .filter(|(t, _)| *t < 200)
+        .map(|(_, s)| s.as_str())
+        .collect();
+    // Frames in flight when the switch is made may still be green.
+    let after: Vec<&str> = c
+        .seen
+        .iter()
+        .filter(|(t, _)| *t >= 205)
+        .map(|(_, s)| s.as_str())
+        .collect();
+    assert!(
+        !before.is_empty() && !after.is_empty(),
+        "{before:?} {after:?}"
+    );
+    assert!(before.iter().all(|&s| s == "green"), "{before:?}");
+    assert!(after.iter().all(|&s| s == "yellow"), "{after:?}");
+}
