@@ -8,3 +8,4 @@ mod envelope;
 mod estop;
 mod flight;
 mod perception;
+mod prediction;

@@ -16,5 +16,6 @@ pub mod envelope;
 pub mod figure;
 pub mod output;
 pub mod perception;
+pub mod prediction;
 pub mod runtime;
 pub mod sim;

@@ -30,6 +30,24 @@ pub struct ExperimentArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum Which {
+    /// Catch-point and timing errors of both estimators at 300, 200, 100
+    /// and 66 ms before the crossing, on simulated throws seen through the
+    /// camera and the ball pipeline.
+    Prediction {
+        #[arg(long, default_value_t = 1000)]
+        throws: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "novice")]
+        profile: Profile,
+        /// Also write the measurements as a CSV for `skyshow predict`.
+        #[arg(long)]
+        write_csv: Option<PathBuf>,
+        #[arg(long, default_value = "shows/figures/sky.yaml")]
+        figure: PathBuf,
+        #[arg(long, default_value = "shows/perception.yaml")]
+        perception: PathBuf,
+    },
     /// The ball pipeline's accuracy on simulated throws: 3D error of balls
     /// 2-3 m from the camera, detection rate, false detections.
     Perception {
@@ -70,6 +88,21 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             figure,
             perception,
         } => perception_accuracy(&figure, &perception, throws, seed, profile),
+        Which::Prediction {
+            throws,
+            seed,
+            profile,
+            write_csv,
+            figure,
+            perception,
+        } => prediction_accuracy(
+            &figure,
+            &perception,
+            throws,
+            seed,
+            profile,
+            write_csv.as_deref(),
+        ),
     }
 }
 
@@ -228,6 +261,190 @@ fn perception_accuracy(
             "search_median": quantile(&search_us, 0.5),
             "search_frames": search_us.len(),
         },
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
+}
+
+/// One frame's measurement: capture and arrival times, the detection.
+struct Sample {
+    capture_s: f64,
+    arrival_s: f64,
+    z_m: Option<nalgebra::Vector3<f64>>,
+}
+
+/// Throws seen through the camera with the figure at rest (so every ball
+/// flies freely through the plane), then every estimator on the same
+/// measurements, scored against each throw's true crossing.
+fn prediction_accuracy(
+    figure_path: &std::path::Path,
+    perception_path: &std::path::Path,
+    throws: usize,
+    seed: u64,
+    profile: Profile,
+    csv: Option<&std::path::Path>,
+) -> anyhow::Result<i32> {
+    use skyshow::prediction::{BallisticConfig, EstimatorKind, Stamp, ThrowTracker, TrackerConfig};
+    use skyshow::sim::driver::CameraTiming;
+    use skyshow::sim::report::ThrowLog;
+    use std::io::Write as _;
+
+    let figure = std::sync::Arc::new(Figure::load(figure_path)?);
+    let config = PerceptionConfig::load(perception_path)?;
+    let plane_z = figure.catch_plane_z_m;
+    let mut wc = WorldConfig::new(&figure, seed, profile);
+    wc.max_throws = Some(throws);
+    wc.throw_interval_s = 2.0;
+    let mut log = ThrowLog::new(plane_z);
+    let mut world = World::new(figure.clone(), wc);
+    world.command(&figure.rest_pose());
+    let model = CameraModel::sim_default();
+    let timing = CameraTiming::default();
+    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
+    let mut detector = BallDetector::new(config, model.clone())?;
+    let color = match profile {
+        Profile::Juggler => Thrower::JUGGLING_COLORS[0],
+        _ => "red",
+    };
+    let colors = vec![color.to_string()];
+    let mut samples = Vec::new();
+    let mut records = Vec::new();
+    let mut k = 0u64;
+    while !(world.finished() && k > 0) {
+        let t_ns = timing.phase_ns + deadline_ns(k, timing.rate_hz);
+        world.advance_to(t_ns);
+        log.observe(&world.drain_events());
+        records.extend(log.take_done());
+        let snap = world.snapshot();
+        // Frames with nothing in the air are not worth rendering.
+        let in_air = snap
+            .balls
+            .iter()
+            .any(|b| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3);
+        let z_m = if in_air {
+            let r = camera.render(&snap, &figure);
+            detector.detect(&r.frame, &colors)?.first().map(|d| d.pos_m)
+        } else {
+            detector.reset();
+            None
+        };
+        samples.push(Sample {
+            capture_s: t_ns as f64 * 1e-9,
+            arrival_s: (t_ns + timing.latency_ns) as f64 * 1e-9,
+            z_m,
+        });
+        k += 1;
+    }
+    records.extend(log.take_open());
+    records.sort_by_key(|r| r.throw);
+    if let Some(path) = csv {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+        writeln!(f, "t_s,x_m,y_m,z_m")?;
+        for s in &samples {
+            match s.z_m {
+                Some(z) => writeln!(f, "{:.6},{:.6},{:.6},{:.6}", s.capture_s, z.x, z.y, z.z)?,
+                None => writeln!(f, "{:.6},,,", s.capture_s)?,
+            }
+        }
+    }
+
+    let horizons_ms = [300.0, 200.0, 100.0, 66.0];
+    let variants = [
+        ("paper", EstimatorKind::Paper, Stamp::Arrival),
+        (
+            "paper_capture_stamped",
+            EstimatorKind::Paper,
+            Stamp::Capture,
+        ),
+        ("skyshow", EstimatorKind::Skyshow, Stamp::Capture),
+    ];
+    let ballistic = BallisticConfig {
+        camera_m: Some(model.camera_to_world.translation.vector),
+        ..BallisticConfig::default()
+    };
+    let mut results = serde_json::Map::new();
+    for (name, kind, stamp) in variants {
+        let mut tracker = ThrowTracker::new(TrackerConfig::new(plane_z), kind.build(ballistic));
+        // (arrival time, throw number, prediction) after every frame.
+        let mut outs = Vec::with_capacity(samples.len());
+        let mut starts: Vec<(u32, f64)> = Vec::new();
+        let mut update_us = Vec::new();
+        for s in &samples {
+            let t = match stamp {
+                Stamp::Capture => s.capture_s,
+                Stamp::Arrival => s.arrival_s,
+            };
+            let clock = std::time::Instant::now();
+            let o = tracker.step(t, s.z_m);
+            if s.z_m.is_some() {
+                update_us.push(clock.elapsed().as_secs_f64() * 1e6);
+            }
+            if let Some(skyshow::prediction::ThrowEvent::Started { throw }) = o.event {
+                starts.push((throw, s.capture_s));
+            }
+
+            outs.push((
+                s.arrival_s,
+                o.throw.filter(|_| o.active || o.prediction.is_some()),
+                o.prediction,
+            ));
+        }
+        let mut per_h = serde_json::Map::new();
+        for h in horizons_ms {
+            let (mut point_cm, mut timing_ms, mut missing) = (Vec::new(), Vec::new(), 0usize);
+            for r in &records {
+                let Some(truth) = r.plane else { continue };
+                // The tracker's throw that started during this flight.
+                let Some(&(throw, _)) = starts
+                    .iter()
+                    .find(|(_, t)| *t >= r.t_release_s - 0.3 && *t <= truth.t_s)
+                else {
+                    missing += 1;
+                    continue;
+                };
+                let q = truth.t_s - h / 1000.0;
+                let pred = outs
+                    .iter()
+                    .take_while(|(arrival, _, _)| *arrival <= q)
+                    .filter(|(_, t, _)| *t == Some(throw))
+                    .filter_map(|(_, _, p)| *p)
+                    .last();
+                match pred {
+                    Some(p) => {
+                        point_cm.push(
+                            ((p.x_m - truth.x_m).powi(2) + (p.y_m - truth.y_m).powi(2)).sqrt()
+                                * 100.0,
+                        );
+                        timing_ms.push((p.t_catch_s - truth.t_s).abs() * 1000.0);
+                    }
+                    None => missing += 1,
+                }
+            }
+            point_cm.sort_by(f64::total_cmp);
+            timing_ms.sort_by(f64::total_cmp);
+            per_h.insert(
+                format!("{h:.0}_ms"),
+                json!({
+                    "throws": point_cm.len(),
+                    "no_prediction": missing,
+                    "point_error_cm": {"median": quantile(&point_cm, 0.5), "p90": quantile(&point_cm, 0.9)},
+                    "timing_error_ms": {"median": quantile(&timing_ms, 0.5), "p90": quantile(&timing_ms, 0.9)},
+                }),
+            );
+        }
+        update_us.sort_by(f64::total_cmp);
+        per_h.insert("update_us_median".into(), json!(quantile(&update_us, 0.5)));
+        results.insert(name.to_string(), serde_json::Value::Object(per_h));
+    }
+    let report = json!({
+        "throws": records.len(),
+        "profile": profile.to_string(),
+        "seed": seed,
+        "plane_z_m": plane_z,
+        "frames": samples.len(),
+        "frames_with_detection": samples.iter().filter(|s| s.z_m.is_some()).count(),
+        "camera_latency_ms": timing.latency_ns as f64 * 1e-6,
+        "estimators": results,
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)

@@ -6,6 +6,7 @@
 
 mod experiment;
 mod perception;
+mod predict;
 mod schema;
 mod sim;
 
@@ -29,6 +30,9 @@ pub enum Command {
     /// Find the balls (and the guest's head) in a recorded sequence: one
     /// JSON line per frame.
     Perceive(perception::PerceiveArgs),
+    /// Predict where and when each throw crosses the catching plane, from a
+    /// CSV of measurements: one JSON line per row.
+    Predict(predict::PredictArgs),
     /// Measurements behind docs/BENCHMARKS.md.
     Experiment(experiment::ExperimentArgs),
     /// Print the JSON schema of a file format (for editors).
@@ -44,5 +48,6 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Experiment(a) => experiment::run(a),
         Command::RecordSim(a) => perception::record(a),
         Command::Perceive(a) => perception::perceive(a),
+        Command::Predict(a) => predict::run(a),
     }
 }

@@ -114,7 +114,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         );
         config.plane_z_m = z;
     }
-    let log = ThrowLog::new(config.ball, config.plane_z_m);
+    let log = ThrowLog::new(config.plane_z_m);
     let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())

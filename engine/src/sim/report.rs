@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::ball::{BallParams, fly_to_height};
+use super::ball::fly_to_height;
 use super::hand::ContactEvent;
 use super::world::WorldEvent;
 
@@ -44,6 +44,8 @@ pub struct ThrowRecord {
     pub t_release_s: f64,
     pub release_m: [f64; 3],
     pub release_mps: [f64; 3],
+    /// This ball's drag coefficient.
+    pub drag_coefficient: f64,
     /// From release to crossing the catching plane while falling (the
     /// ball's own flight, as if nothing were in the way).
     pub flight_time_s: Option<f64>,
@@ -59,7 +61,6 @@ pub struct ThrowRecord {
 /// Follows throws through the world's events.
 #[derive(Debug)]
 pub struct ThrowLog {
-    ball: BallParams,
     plane_z_m: f64,
     open: BTreeMap<usize, ThrowRecord>,
     done: Vec<ThrowRecord>,
@@ -68,9 +69,8 @@ pub struct ThrowLog {
 impl ThrowLog {
     /// `plane` in each record is where the ball's own flight (drag
     /// included, nothing in the way) crosses `plane_z_m`.
-    pub fn new(ball: BallParams, plane_z_m: f64) -> Self {
+    pub fn new(plane_z_m: f64) -> Self {
         ThrowLog {
-            ball,
             plane_z_m,
             open: BTreeMap::new(),
             done: Vec::new(),
@@ -83,7 +83,7 @@ impl ThrowLog {
             match e {
                 WorldEvent::Released { ball, t_s, plan } => {
                     let p = &plan.release;
-                    let crossing = fly_to_height(&self.ball, p, self.plane_z_m, 0.001, 5.0);
+                    let crossing = fly_to_height(&plan.ball, p, self.plane_z_m, 0.001, 5.0);
                     self.open.insert(
                         *ball,
                         ThrowRecord {
@@ -93,6 +93,7 @@ impl ThrowLog {
                             t_release_s: *t_s,
                             release_m: [p.pos_m.x, p.pos_m.y, p.pos_m.z],
                             release_mps: [p.vel_mps.x, p.vel_mps.y, p.vel_mps.z],
+                            drag_coefficient: plan.ball.drag_coefficient,
                             flight_time_s: crossing.map(|c| c.t_s),
                             intended: PlanePoint {
                                 t_s: plan.t_release_s + plan.intended_flight_s,

@@ -26,6 +26,9 @@ use serde::{Deserialize, Serialize};
 use super::ball::{BallParams, BallState, rk4_step};
 use super::rng::SimRng;
 
+/// The range each ball's drag coefficient is drawn from.
+pub const DRAG_COEFFICIENT_RANGE: (f64, f64) = (0.40, 0.50);
+
 /// Duration of the underhand swing before the release.
 pub const SWING_S: f64 = 0.25;
 
@@ -74,6 +77,8 @@ pub struct ThrowPlan {
     /// Where the thrower meant the ball to cross the catching plane.
     pub intended_m: Vector3<f64>,
     pub intended_flight_s: f64,
+    /// This ball's own flight parameters.
+    pub ball: BallParams,
 }
 
 impl ThrowPlan {
@@ -142,7 +147,14 @@ impl Thrower {
             _ => "red",
         }
         .to_string();
-        let vel = solve_release(params, &release_m, &intended_m, flight_s);
+        // Balls differ: each throw's drag coefficient is drawn from the
+        // sphere's documented 0.40-0.50 (REFERENCE), and the thrower, who
+        // has practised with these balls, throws it accordingly.
+        let ball = BallParams {
+            drag_coefficient: r.range(DRAG_COEFFICIENT_RANGE.0, DRAG_COEFFICIENT_RANGE.1),
+            ..*params
+        };
+        let vel = solve_release(&ball, &release_m, &intended_m, flight_s);
         let plan = ThrowPlan {
             index: self.count,
             color,
@@ -155,6 +167,7 @@ impl Thrower {
             },
             intended_m,
             intended_flight_s: flight_s,
+            ball,
         };
         self.count += 1;
         plan
@@ -202,7 +215,7 @@ mod tests {
         let mut t = Thrower::new(Profile::Novice, aim, 9);
         for _ in 0..20 {
             let plan = t.plan(&params, 1.0, Vector3::new(2.25, 0.18, 1.42));
-            let c = fly_to_height(&params, &plan.release, aim.z, 0.001, 3.0).unwrap();
+            let c = fly_to_height(&plan.ball, &plan.release, aim.z, 0.001, 3.0).unwrap();
             let miss = (c.pos_m - plan.intended_m).norm();
             assert!(miss < 1e-3, "missed by {miss}");
             assert!((c.t_s - plan.intended_flight_s).abs() < 2e-3);

@@ -85,6 +85,8 @@ pub struct Ball {
     pub throw_index: Option<usize>,
     /// Thrown by the figure (the guest may catch it).
     pub from_figure: bool,
+    /// This ball's flight parameters (drag differs from ball to ball).
+    pub params: BallParams,
     crossed_plane: bool,
     landed: bool,
     resting_since_ns: Option<u64>,
@@ -320,7 +322,7 @@ impl World {
                 unreachable!("handled above")
             };
             let before = b.state;
-            b.state = ball::rk4_step(&self.config.ball, &b.state, dt_s);
+            b.state = ball::rk4_step(&b.params, &b.state, dt_s);
             if !b.crossed_plane
                 && before.pos_m.z >= self.config.plane_z_m
                 && b.state.pos_m.z < self.config.plane_z_m
@@ -335,7 +337,7 @@ impl World {
                     pos_m: before.pos_m + (b.state.pos_m - before.pos_m) * f,
                 });
             }
-            if ball::floor_contact(&self.config.ball, &mut b.state) && !b.landed {
+            if ball::floor_contact(&b.params, &mut b.state) && !b.landed {
                 b.landed = true;
                 self.events.push(WorldEvent::Landed {
                     ball: b.id,
@@ -395,6 +397,7 @@ impl World {
             color: plan.color.clone(),
             state: plan.swing_state(t_s),
             throw_index: Some(plan.index),
+            params: plan.ball,
             phase: BallPhase::Swing(Box::new(plan)),
             from_figure: false,
             crossed_plane: false,

@@ -1,0 +1,142 @@
+//! `skyshow predict MEAS.csv --plane-z-m Z`: the prediction stage on a file.
+//!
+//! Reads measurements (`t_s,x_m,y_m,z_m`, world frame, z up; empty position
+//! fields: no detection that frame; non-finite values count as none) and
+//! prints one JSON line per row: `t_s`, the current `throw`, and while a
+//! throw has a prediction, `t_catch_s` (absolute), `x_m`, `y_m` and
+//! `frozen`. Malformed rows are errors that give the line number.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use nalgebra::Vector3;
+use serde_json::json;
+
+use skyshow::perception::camera::{CameraFile, CameraModel};
+use skyshow::prediction::{BallisticConfig, EstimatorKind, ThrowTracker, TrackerConfig};
+
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    /// Measurements: a CSV with the header `t_s,x_m,y_m,z_m`.
+    pub meas: PathBuf,
+    /// Height of the catching plane.
+    #[arg(long)]
+    pub plane_z_m: f64,
+    /// `paper` (the paper's filter) or `skyshow` (the default).
+    #[arg(long, default_value = "skyshow")]
+    pub estimator: EstimatorKind,
+    /// The gravity vector in the measurements' frame, `x,y,z` (from
+    /// calibration; default `0,0,-9.81`).
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    pub gravity_mps2: Option<Vec<f64>>,
+    /// The camera (`camera.yaml`), to shape the measurement noise along its
+    /// rays; without it the noise is taken as the same in every direction.
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+}
+
+/// One parsed row: time and an optional position.
+fn parse_row(line: &str, line_no: usize) -> anyhow::Result<(f64, Option<Vector3<f64>>)> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != 4 {
+        bail!(
+            "line {line_no}: expected 4 fields (t_s,x_m,y_m,z_m), found {}",
+            fields.len()
+        );
+    }
+    let t_s: f64 = fields[0]
+        .parse()
+        .ok()
+        .filter(|t: &f64| t.is_finite())
+        .with_context(|| format!("line {line_no}: t_s `{}` is not a finite number", fields[0]))?;
+    if fields[1..].iter().all(|f| f.is_empty()) {
+        return Ok((t_s, None));
+    }
+    let mut p = [0.0f64; 3];
+    for (k, name) in ["x_m", "y_m", "z_m"].iter().enumerate() {
+        let f = fields[k + 1];
+        p[k] = f
+            .parse()
+            .with_context(|| format!("line {line_no}: {name} `{f}` is not a number (leave x_m, y_m and z_m all empty for a frame with no detection)"))?;
+    }
+    let z = Vector3::new(p[0], p[1], p[2]);
+    Ok((t_s, p.iter().all(|v| v.is_finite()).then_some(z)))
+}
+
+pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
+    anyhow::ensure!(
+        a.plane_z_m.is_finite(),
+        "--plane-z-m must be a finite height"
+    );
+    let mut ballistic = BallisticConfig::default();
+    if let Some(g) = &a.gravity_mps2 {
+        let g = Vector3::new(g[0], g[1], g[2]);
+        anyhow::ensure!(
+            g.iter().all(|v: &f64| v.is_finite()) && g.norm() > 1.0,
+            "--gravity-mps2 must be a finite vector of at least 1 m/s^2"
+        );
+        ballistic.gravity_mps2 = g;
+    }
+    if let Some(path) = &a.camera {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let file: CameraFile = serde_yaml::from_str(&text).map_err(|e| {
+            let d = skyshow::diag::Diagnostic::from_yaml(path, &e);
+            anyhow::anyhow!("{d}")
+        })?;
+        let cam = CameraModel::from_file(&file)
+            .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+        ballistic.camera_m = Some(cam.camera_to_world.translation.vector);
+    }
+    let file = std::fs::File::open(&a.meas)
+        .with_context(|| format!("cannot open {}", a.meas.display()))?;
+    let mut lines = BufReader::new(file).lines();
+    let header = lines.next().transpose()?.unwrap_or_default();
+    if header.trim() != "t_s,x_m,y_m,z_m" {
+        bail!(
+            "{}: line 1: expected the header `t_s,x_m,y_m,z_m`, found `{}`",
+            a.meas.display(),
+            header.trim()
+        );
+    }
+    let mut tracker = ThrowTracker::new(
+        TrackerConfig::new(a.plane_z_m),
+        a.estimator.build(ballistic),
+    );
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let mut last_t = f64::NEG_INFINITY;
+    for (i, line) in lines.enumerate() {
+        let line_no = i + 2;
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let (t_s, z) =
+            parse_row(&line, line_no).map_err(|e| anyhow::anyhow!("{}: {e}", a.meas.display()))?;
+        if t_s <= last_t {
+            bail!(
+                "{}: line {line_no}: t_s {t_s} is not after the previous row's {last_t}",
+                a.meas.display()
+            );
+        }
+        last_t = t_s;
+        let o = tracker.step(t_s, z);
+        let mut row = json!({"t_s": t_s});
+        if let Some(n) = o.throw {
+            row["throw"] = json!(n);
+        }
+        if o.active
+            && let Some(p) = o.prediction
+        {
+            row["t_catch_s"] = json!(p.t_catch_s);
+            row["x_m"] = json!(p.x_m);
+            row["y_m"] = json!(p.y_m);
+            row["frozen"] = json!(p.frozen);
+        }
+        writeln!(out, "{row}")?;
+    }
+    Ok(0)
+}

@@ -1,0 +1,484 @@
+//! Prediction: where and when the ball crosses the catching plane.
+//!
+//! The paper (II-C) predicts the crossing of a horizontal catching plane
+//! with a linear Kalman filter re-initialised for every throw. Two
+//! [`Estimator`]s implement that: [`paper::PaperKalman`], the faithful
+//! baseline, and [`ballistic::BallisticEkf`], skyshow's default (known
+//! gravity, drag, the camera's noise shape, outlier gating, capture-time
+//! stamps). [`ThrowTracker`] wraps either: it segments the stream of
+//! detections into throws, asks the estimator for the crossing, freezes the
+//! prediction when less than 66 ms remain (two control cycles, paper II-E),
+//! and raises the miss cues the shows need (ball below the plane, ball
+//! behind the figure).
+//!
+//! Input: one optional measurement per camera frame (time in seconds, world
+//! position in metres). Output: a [`TrackerOutput`] per frame. Rate: 30 Hz.
+
+pub mod ballistic;
+pub mod calibrate;
+pub mod paper;
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+pub use ballistic::{BallisticConfig, BallisticEkf};
+pub use paper::{PaperConfig, PaperKalman};
+
+/// What a measurement did to an estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Update {
+    /// Kept until there are enough to start.
+    Initialising,
+    Accepted,
+    /// Out of order, or an outlier.
+    Rejected,
+}
+
+/// A filter of one throw's flight.
+pub trait Estimator: Send {
+    /// Forgets the throw (the next measurements start a new one).
+    fn reset(&mut self);
+    /// Feeds a measurement taken at `t_s`.
+    fn update(&mut self, t_s: f64, z_m: Vector3<f64>) -> Update;
+    /// True once it has a state.
+    fn ready(&self) -> bool;
+    /// Position and velocity predicted for `t_s`.
+    fn state_at(&self, t_s: f64) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    /// When (absolute seconds) and where the ball falls through `z = plane_z_m`.
+    fn crossing(&self, plane_z_m: f64) -> Option<(f64, Vector3<f64>)>;
+    fn name(&self) -> &'static str;
+}
+
+/// Which estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    Paper,
+    Skyshow,
+}
+
+impl FromStr for EstimatorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(EstimatorKind::Paper),
+            "skyshow" => Ok(EstimatorKind::Skyshow),
+            _ => Err(format!(
+                "unknown estimator `{s}` (expected paper or skyshow)"
+            )),
+        }
+    }
+}
+
+impl fmt::Display for EstimatorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            EstimatorKind::Paper => "paper",
+            EstimatorKind::Skyshow => "skyshow",
+        })
+    }
+}
+
+impl EstimatorKind {
+    /// A fresh estimator of this kind (`ballistic` configures skyshow's).
+    pub fn build(self, ballistic: BallisticConfig) -> Box<dyn Estimator> {
+        match self {
+            EstimatorKind::Paper => Box::new(PaperKalman::new(PaperConfig::default())),
+            EstimatorKind::Skyshow => Box::new(BallisticEkf::new(ballistic)),
+        }
+    }
+}
+
+/// Where the ball will cross the catching plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CatchPrediction {
+    /// Absolute time of the crossing, seconds.
+    pub t_catch_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+    /// No longer updated (less than `freeze_s` remained).
+    pub frozen: bool,
+}
+
+/// Why a throw ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThrowEnd {
+    /// Seen below the catching plane after the predicted catch.
+    BelowPlane,
+    /// Seen behind the figure.
+    Behind,
+    /// Came to rest (in the hand, most likely) after the catch time.
+    Stopped,
+    /// Not seen for `lost_after_s`.
+    Lost,
+}
+
+/// The tracker's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerConfig {
+    pub plane_z_m: f64,
+    /// Predictions stop changing when less than this remains (paper: 66 ms).
+    pub freeze_s: f64,
+    /// A ball is behind the figure when its x is below this.
+    pub behind_x_m: f64,
+    /// A ball this far below the plane after the catch time is a miss.
+    pub below_margin_m: f64,
+    /// A throw ends when its ball is not seen for this long.
+    pub lost_after_s: f64,
+    /// A throw starts when a ball moves toward the figure at least this fast...
+    pub start_speed_mps: f64,
+    /// ...on the thrower's side: at least this far from the figure (x).
+    pub start_min_x_m: f64,
+    /// The direction toward the figure (world frame): -x.
+    pub toward_figure: Vector3<f64>,
+}
+
+impl TrackerConfig {
+    pub fn new(plane_z_m: f64) -> Self {
+        TrackerConfig {
+            plane_z_m,
+            freeze_s: 0.066,
+            behind_x_m: -0.05,
+            below_margin_m: 0.10,
+            lost_after_s: 0.30,
+            start_speed_mps: 1.5,
+            start_min_x_m: 1.2,
+            toward_figure: -Vector3::x(),
+        }
+    }
+}
+
+/// The miss cues of the current (or last) throw, latched until the next.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Cues {
+    pub ball_below_plane: bool,
+    pub ball_behind: bool,
+}
+
+/// Something that happened to a throw this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum ThrowEvent {
+    Started { throw: u32 },
+    Ended { throw: u32, reason: ThrowEnd },
+}
+
+/// The tracker's answer for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerOutput {
+    /// The current throw, or the last one once it ended (None before any).
+    pub throw: Option<u32>,
+    /// True while a throw is in flight.
+    pub active: bool,
+    pub prediction: Option<CatchPrediction>,
+    pub cues: Cues,
+    pub event: Option<ThrowEvent>,
+}
+
+/// The highest vertical acceleration (from three sightings) that still
+/// looks like free fall when a throw starts.
+const MAX_START_ACCEL_Z_MPS2: f64 = -3.0;
+
+/// A prediction only freezes when the ball is this close (horizontally) to
+/// the predicted catch point: "less than 66 ms to go" is only believable for
+/// a ball that is nearly there.
+const FREEZE_NEAR_M: f64 = 0.6;
+
+/// Segments detections into throws and predicts each throw's catch.
+pub struct ThrowTracker {
+    pub config: TrackerConfig,
+    estimator: Box<dyn Estimator>,
+    throws: u32,
+    active: bool,
+    /// The latest measurements (for starting a throw).
+    recent: Vec<(f64, Vector3<f64>)>,
+    last_seen_s: f64,
+    prediction: Option<CatchPrediction>,
+    cues: Cues,
+}
+
+impl ThrowTracker {
+    pub fn new(config: TrackerConfig, estimator: Box<dyn Estimator>) -> Self {
+        ThrowTracker {
+            config,
+            estimator,
+            throws: 0,
+            active: false,
+            recent: Vec::new(),
+            last_seen_s: f64::NEG_INFINITY,
+            prediction: None,
+            cues: Cues::default(),
+        }
+    }
+
+    pub fn estimator_name(&self) -> &'static str {
+        self.estimator.name()
+    }
+
+    /// The throw number of the current or last throw.
+    pub fn throws(&self) -> u32 {
+        self.throws
+    }
+
+    /// One camera frame: `z_m` is the detection, if any, taken at `t_s`.
+    /// Non-finite positions count as no detection.
+    pub fn step(&mut self, t_s: f64, z_m: Option<Vector3<f64>>) -> TrackerOutput {
+        let z_m = z_m.filter(|z| z.iter().all(|v| v.is_finite()));
+        let mut event = None;
+        if let Some(z) = z_m {
+            if self.recent.last().is_some_and(|&(t, _)| t_s - t > 0.1) {
+                self.recent.clear();
+            }
+            self.recent.push((t_s, z));
+            if self.recent.len() > 3 {
+                self.recent.remove(0);
+            }
+            self.last_seen_s = t_s;
+        }
+        if !self.active {
+            if let Some(z) = z_m
+                && self.starting()
+            {
+                self.throws += 1;
+                self.active = true;
+                self.prediction = None;
+                self.cues = Cues::default();
+                self.estimator.reset();
+                let start = self.recent.clone();
+                for (t, p) in start {
+                    self.estimator.update(t, p);
+                }
+                let _ = z;
+                event = Some(ThrowEvent::Started { throw: self.throws });
+            }
+        } else if let Some(z) = z_m {
+            self.estimator.update(t_s, z);
+        }
+        if self.active {
+            self.refresh_prediction(t_s);
+            if let Some(reason) = self.ended(t_s, z_m) {
+                self.active = false;
+                event = Some(ThrowEvent::Ended {
+                    throw: self.throws,
+                    reason,
+                });
+            }
+        }
+        TrackerOutput {
+            throw: (self.throws > 0).then_some(self.throws),
+            active: self.active,
+            prediction: self.prediction,
+            cues: self.cues,
+            event,
+        }
+    }
+
+    /// A throw starts when three consecutive sightings on the thrower's side
+    /// move toward the figure fast enough and fall freely: an underhand
+    /// swing accelerates the ball upward (about +16 m/s^2), a free flight
+    /// downward (-9.8).
+    fn starting(&self) -> bool {
+        let [(t0, p0), (t1, p1), (t2, p2)] = match self.recent[..] {
+            [a, b, c] => [a, b, c],
+            _ => return false,
+        };
+        let v1 = (p1 - p0) / (t1 - t0);
+        let v2 = (p2 - p1) / (t2 - t1);
+        let accel = (v2 - v1) / (0.5 * (t2 - t0));
+        v2.dot(&self.config.toward_figure) >= self.config.start_speed_mps
+            && accel.z < MAX_START_ACCEL_Z_MPS2
+            && p2.x > self.config.start_min_x_m
+    }
+
+    fn refresh_prediction(&mut self, t_s: f64) {
+        if self.prediction.is_some_and(|p| p.frozen) {
+            return;
+        }
+        let Some((t_catch, at)) = self.estimator.crossing(self.config.plane_z_m) else {
+            return;
+        };
+        let near = self.recent.last().is_some_and(|(_, p)| {
+            ((p.x - at.x).powi(2) + (p.y - at.y).powi(2)).sqrt() < FREEZE_NEAR_M
+        });
+        let frozen = t_catch - t_s < self.config.freeze_s && near;
+        self.prediction = Some(CatchPrediction {
+            t_catch_s: t_catch,
+            x_m: at.x,
+            y_m: at.y,
+            frozen,
+        });
+    }
+
+    fn ended(&mut self, t_s: f64, z_m: Option<Vector3<f64>>) -> Option<ThrowEnd> {
+        if let Some(z) = z_m {
+            if z.x < self.config.behind_x_m {
+                self.cues.ball_behind = true;
+                return Some(ThrowEnd::Behind);
+            }
+            let after_catch = self.prediction.is_some_and(|p| t_s >= p.t_catch_s - 0.02);
+            if after_catch && z.z < self.config.plane_z_m - self.config.below_margin_m {
+                self.cues.ball_below_plane = true;
+                return Some(ThrowEnd::BelowPlane);
+            }
+            if after_catch
+                && let [.., (ta, pa), (tb, pb)] = self.recent[..]
+                && tb > ta
+                && ((pb - pa) / (tb - ta)).norm() < 1.0
+                && t_s > self.prediction.map_or(f64::INFINITY, |p| p.t_catch_s) + 0.1
+            {
+                return Some(ThrowEnd::Stopped);
+            }
+        }
+        if t_s - self.last_seen_s > self.config.lost_after_s {
+            return Some(ThrowEnd::Lost);
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::ball::{BallParams, BallState, fly_to_height, rk4_step};
+
+    /// Timed measurements of one flight.
+    type Samples = Vec<(f64, Vector3<f64>)>;
+
+    /// Measurements every 1/30 s of a throw, with `noise(k)` added, and the
+    /// true crossing's time and place.
+    fn throw_samples(
+        params: &BallParams,
+        noise: impl Fn(usize) -> Vector3<f64>,
+    ) -> (Samples, f64, Vector3<f64>) {
+        let from = Vector3::new(2.25, 0.18, 1.42);
+        let to = Vector3::new(0.45, 0.28, 1.7);
+        let start = BallState {
+            pos_m: from,
+            vel_mps: crate::sim::thrower::solve_release(params, &from, &to, 0.7),
+        };
+        let c = fly_to_height(params, &start, 1.7, 0.0005, 3.0).unwrap();
+        let mut s = start;
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        let mut k = 0;
+        while t < c.t_s + 0.3 {
+            out.push((t + 1.0, s.pos_m + noise(k)));
+            for _ in 0..33 {
+                s = rk4_step(params, &s, 0.001);
+            }
+            s = rk4_step(params, &s, 1.0 / 30.0 - 0.033);
+            t += 1.0 / 30.0;
+            k += 1;
+        }
+        (out, c.t_s + 1.0, c.pos_m)
+    }
+
+    fn track(
+        kind: EstimatorKind,
+        samples: &[(f64, Vector3<f64>)],
+        cfg: BallisticConfig,
+    ) -> Vec<TrackerOutput> {
+        let mut t = ThrowTracker::new(TrackerConfig::new(1.7), kind.build(cfg));
+        samples.iter().map(|&(ts, z)| t.step(ts, Some(z))).collect()
+    }
+
+    #[test]
+    fn without_noise_or_drag_both_estimators_find_the_closed_form_crossing() {
+        let params = BallParams::default().without_drag();
+        let (samples, t_true, p_true) = throw_samples(&params, |_| Vector3::zeros());
+        for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
+            let cfg = BallisticConfig {
+                drag_k_per_m: 0.0,
+                ..BallisticConfig::default()
+            };
+            let outs = track(kind, &samples, cfg);
+            // The last prediction made before the freeze.
+            let p = outs
+                .iter()
+                .filter_map(|o| o.prediction)
+                .find(|p| p.frozen)
+                .unwrap();
+            assert!(
+                (p.t_catch_s - t_true).abs() < 0.002,
+                "{kind}: {} vs {t_true}",
+                p.t_catch_s
+            );
+            assert!(
+                (p.x_m - p_true.x).abs() < 0.003 && (p.y_m - p_true.y).abs() < 0.003,
+                "{kind}: {p:?} vs {p_true:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_prediction_freezes_66_ms_before_the_catch() {
+        let params = BallParams::default();
+        let (samples, _, _) = throw_samples(&params, |k| {
+            Vector3::new(0.0, 0.0, if k % 2 == 0 { 0.004 } else { -0.004 })
+        });
+        let outs = track(EstimatorKind::Skyshow, &samples, BallisticConfig::default());
+        let first_frozen = outs
+            .iter()
+            .position(|o| o.prediction.is_some_and(|p| p.frozen))
+            .unwrap();
+        let frozen = outs[first_frozen].prediction.unwrap();
+        let t_frozen = samples[first_frozen].0;
+        assert!(frozen.t_catch_s - t_frozen < 0.066 && frozen.t_catch_s - t_frozen > 0.0);
+        for o in &outs[first_frozen..] {
+            if let Some(p) = o.prediction {
+                assert_eq!(p, frozen, "a frozen prediction never changes");
+            }
+        }
+    }
+}
+
+/// Which time a measurement is stamped with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stamp {
+    /// When the camera took the frame (latency compensated).
+    Capture,
+    /// When the detection reached the engine (the paper's system).
+    Arrival,
+}
+
+/// The prediction stage as the engine runs it: a tracker fed with the
+/// active ball's detections from each observation, stamped as configured.
+pub struct Predictor {
+    pub tracker: ThrowTracker,
+    pub stamp: Stamp,
+    pub kind: EstimatorKind,
+}
+
+impl Predictor {
+    /// `paper` stamps with arrival times, as the paper's system did;
+    /// `skyshow` with capture times.
+    pub fn new(kind: EstimatorKind, plane_z_m: f64, ballistic: BallisticConfig) -> Self {
+        Predictor {
+            tracker: ThrowTracker::new(TrackerConfig::new(plane_z_m), kind.build(ballistic)),
+            stamp: match kind {
+                EstimatorKind::Paper => Stamp::Arrival,
+                EstimatorKind::Skyshow => Stamp::Capture,
+            },
+            kind,
+        }
+    }
+
+    /// One observation: the first detection of `color` (if any).
+    pub fn observe(
+        &mut self,
+        capture_s: f64,
+        arrival_s: f64,
+        detection: Option<Vector3<f64>>,
+    ) -> TrackerOutput {
+        let t = match self.stamp {
+            Stamp::Capture => capture_s,
+            Stamp::Arrival => arrival_s,
+        };
+        self.tracker.step(t, detection)
+    }
+}

@@ -1,0 +1,320 @@
+//! The prediction stage: re-initialisation between throws, missing
+//! detections, outliers, a tilted camera, and `skyshow predict`.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+
+use skyshow::prediction::calibrate::estimate_gravity;
+use skyshow::prediction::{
+    BallisticConfig, EstimatorKind, ThrowEvent, ThrowTracker, TrackerConfig, TrackerOutput,
+};
+use skyshow::sim::ball::{BallParams, BallState, fly_to_height, rk4_step};
+use skyshow::sim::rng::SimRng;
+use skyshow::sim::thrower::solve_release;
+
+const PLANE_Z_M: f64 = 1.7;
+
+/// A throw from the thrower's hand to `to` in `flight_s`, sampled at 30 Hz
+/// from `t0_s`, with 6 mm of noise; and its true crossing (t, x, y).
+struct Throw {
+    samples: Vec<(f64, Vector3<f64>)>,
+    t_cross_s: f64,
+    cross_m: Vector3<f64>,
+}
+
+fn throw(t0_s: f64, to: Vector3<f64>, flight_s: f64, rng: &mut SimRng) -> Throw {
+    let params = BallParams::default();
+    let from = Vector3::new(2.25, 0.18, 1.42);
+    let start = BallState {
+        pos_m: from,
+        vel_mps: solve_release(&params, &from, &to, flight_s),
+    };
+    let c = fly_to_height(&params, &start, PLANE_Z_M, 0.0005, 3.0).unwrap();
+    let mut s = start;
+    let mut samples = Vec::new();
+    let mut t = 0.0;
+    while t < c.t_s + 0.25 {
+        let noise = Vector3::new(
+            rng.gaussian(0.0, 0.006),
+            rng.gaussian(0.0, 0.006),
+            rng.gaussian(0.0, 0.006),
+        );
+        samples.push((t0_s + t, s.pos_m + noise));
+        for _ in 0..33 {
+            s = rk4_step(&params, &s, 0.001);
+        }
+        s = rk4_step(&params, &s, 1.0 / 30.0 - 0.033);
+        t += 1.0 / 30.0;
+    }
+    Throw {
+        samples,
+        t_cross_s: t0_s + c.t_s,
+        cross_m: c.pos_m,
+    }
+}
+
+fn tracker(kind: EstimatorKind, cfg: BallisticConfig) -> ThrowTracker {
+    ThrowTracker::new(TrackerConfig::new(PLANE_Z_M), kind.build(cfg))
+}
+
+/// The prediction in force `before_s` ahead of the crossing.
+fn prediction_before(
+    outs: &[(f64, TrackerOutput)],
+    t_cross_s: f64,
+    before_s: f64,
+) -> skyshow::prediction::CatchPrediction {
+    outs.iter()
+        .filter(|(t, o)| *t <= t_cross_s - before_s && o.active)
+        .filter_map(|(_, o)| o.prediction)
+        .last()
+        .expect("a prediction in time")
+}
+
+fn point_error_m(p: &skyshow::prediction::CatchPrediction, truth: &Vector3<f64>) -> f64 {
+    ((p.x_m - truth.x).powi(2) + (p.y_m - truth.y).powi(2)).sqrt()
+}
+
+#[test]
+fn each_throw_starts_a_fresh_filter() {
+    let mut rng = SimRng::new(1, "reinit");
+    let a = throw(1.0, Vector3::new(0.45, 0.1, PLANE_Z_M), 0.6, &mut rng);
+    let b = throw(4.0, Vector3::new(0.60, 0.45, PLANE_Z_M), 0.85, &mut rng);
+    for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
+        let mut t = tracker(kind, BallisticConfig::default());
+        let mut outs = Vec::new();
+        let mut started = Vec::new();
+        for &(ts, z) in a.samples.iter().chain(&b.samples) {
+            let o = t.step(ts, Some(z));
+            if let Some(ThrowEvent::Started { throw }) = o.event {
+                started.push((throw, ts));
+            }
+            outs.push((ts, o));
+        }
+        assert_eq!(
+            started.iter().map(|s| s.0).collect::<Vec<_>>(),
+            [1, 2],
+            "{kind}: {started:?}"
+        );
+        assert!(
+            started[1].1 >= 4.0,
+            "{kind}: the second throw starts with its own ball"
+        );
+        let p = prediction_before(&outs, b.t_cross_s, 0.1);
+        assert!(
+            point_error_m(&p, &b.cross_m) < 0.03,
+            "{kind}: {p:?} vs {:?}",
+            b.cross_m
+        );
+    }
+}
+
+#[test]
+fn missing_detections_leave_the_prediction_on_track() {
+    let mut rng = SimRng::new(2, "gaps");
+    let a = throw(1.0, Vector3::new(0.5, 0.3, PLANE_Z_M), 0.75, &mut rng);
+    let mut t = tracker(EstimatorKind::Skyshow, BallisticConfig::default());
+    let mut outs = Vec::new();
+    for (k, &(ts, z)) in a.samples.iter().enumerate() {
+        // Every third frame lost, and four in a row mid-flight.
+        let seen = k % 3 != 2 && !(9..13).contains(&k);
+        outs.push((ts, t.step(ts, seen.then_some(z))));
+    }
+    let p = prediction_before(&outs, a.t_cross_s, 0.1);
+    assert!(
+        point_error_m(&p, &a.cross_m) < 0.02,
+        "{p:?} vs {:?}",
+        a.cross_m
+    );
+    assert!((p.t_catch_s - a.t_cross_s).abs() < 0.01);
+}
+
+#[test]
+fn outliers_are_gated_out() {
+    let mut rng = SimRng::new(3, "outliers");
+    let a = throw(1.0, Vector3::new(0.45, 0.25, PLANE_Z_M), 0.7, &mut rng);
+    let mut errors = Vec::new();
+    for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
+        let mut t = tracker(kind, BallisticConfig::default());
+        let mut outs = Vec::new();
+        for (k, &(ts, z)) in a.samples.iter().enumerate() {
+            // Two wrong detections (say, a red shirt) 40 cm off.
+            let z = if k == 8 || k == 12 {
+                z + Vector3::new(0.0, 0.4, -0.2)
+            } else {
+                z
+            };
+            outs.push((ts, t.step(ts, Some(z))));
+        }
+        let p = prediction_before(&outs, a.t_cross_s, 0.2);
+        errors.push(point_error_m(&p, &a.cross_m));
+    }
+    assert!(errors[1] < 0.02, "skyshow off by {} m", errors[1]);
+    assert!(
+        errors[1] < errors[0],
+        "gating should beat the paper's filter: {errors:?}"
+    );
+}
+
+#[test]
+fn a_tilted_camera_is_handled_by_calibrated_gravity() {
+    // The camera's world frame is tilted 8 degrees from gravity: every
+    // measurement and the catching plane live in that frame.
+    let tilt = Rotation3::from_axis_angle(
+        &Unit::new_normalize(Vector3::new(1.0, 1.0, 0.0)),
+        8f64.to_radians(),
+    );
+    let mut rng = SimRng::new(4, "tilt");
+    let tilted = |th: Throw| -> Vec<(f64, Vector3<f64>)> {
+        th.samples
+            .iter()
+            .map(|&(t, z)| (t, tilt.inverse() * z))
+            .collect()
+    };
+    // Calibration: ten recorded throws.
+    let calibration: Vec<_> = (0..10)
+        .map(|i| {
+            let th = throw(
+                0.0,
+                Vector3::new(0.3 + 0.05 * i as f64, 0.1 + 0.03 * i as f64, PLANE_Z_M),
+                0.6 + 0.03 * i as f64,
+                &mut rng,
+            );
+            tilted(th)
+        })
+        .collect();
+    let fit = estimate_gravity(&calibration, BallParams::default().drag_k_per_m()).unwrap();
+    let g_true = tilt.inverse() * Vector3::new(0.0, 0.0, -9.81);
+    assert!(fit.gravity_mps2.angle(&g_true).to_degrees() < 0.5);
+
+    // Throws seen through the tilted camera, predicted on a plane of the
+    // tilted frame: with calibrated gravity, and with the untilted default.
+    let plane_z = 1.55;
+    let mut calibrated = Vec::new();
+    let mut naive = Vec::new();
+    for i in 0..8 {
+        let to = Vector3::new(0.35 + 0.04 * i as f64, 0.15 + 0.03 * i as f64, PLANE_Z_M);
+        let flight = 0.6 + 0.04 * i as f64;
+        let samples = tilted(throw(1.0, to, flight, &mut rng));
+        // The noise-free flight's crossing of the tilted plane.
+        let params = BallParams {
+            gravity_mps2: g_true,
+            ..BallParams::default()
+        };
+        let from = Vector3::new(2.25, 0.18, 1.42);
+        let v = solve_release(&BallParams::default(), &from, &to, flight);
+        let start = BallState {
+            pos_m: tilt.inverse() * from,
+            vel_mps: tilt.inverse() * v,
+        };
+        let truth = fly_to_height(&params, &start, plane_z, 0.0005, 3.0).unwrap();
+        let run = |g: Vector3<f64>| {
+            let cfg = BallisticConfig {
+                gravity_mps2: g,
+                ..BallisticConfig::default()
+            };
+            let mut t = ThrowTracker::new(
+                TrackerConfig {
+                    toward_figure: tilt.inverse() * -Vector3::x(),
+                    ..TrackerConfig::new(plane_z)
+                },
+                EstimatorKind::Skyshow.build(cfg),
+            );
+            let outs: Vec<_> = samples
+                .iter()
+                .map(|&(ts, z)| (ts, t.step(ts, Some(z))))
+                .collect();
+            let p = prediction_before(&outs, 1.0 + truth.t_s, 0.2);
+            point_error_m(&p, &truth.pos_m)
+        };
+        calibrated.push(run(fit.gravity_mps2));
+        naive.push(run(Vector3::new(0.0, 0.0, -9.81)));
+    }
+    calibrated.sort_by(f64::total_cmp);
+    naive.sort_by(f64::total_cmp);
+    let (c, n) = (calibrated[4], naive[4]);
+    assert!(c < 0.02, "calibrated gravity: median error {c} m");
+    assert!(
+        n > 2.0 * c,
+        "assuming untilted gravity should be worse: {n} vs {c} m"
+    );
+}
+
+mod cli {
+    use std::process::Command;
+
+    fn predict(csv: &str, extra: &[&str]) -> std::process::Output {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("meas.csv");
+        std::fs::write(&path, csv).unwrap();
+        Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("predict")
+            .arg(&path)
+            .args(["--plane-z-m", "1.7"])
+            .args(extra)
+            .output()
+            .unwrap()
+    }
+
+    #[test]
+    fn predict_prints_a_line_per_row_and_treats_nan_as_no_detection() {
+        let mut csv = String::from("t_s,x_m,y_m,z_m\n");
+        csv += "0.000,,,\n";
+        // A throw toward the figure at 30 Hz (no drag, no noise).
+        for k in 0..22 {
+            let t = k as f64 / 30.0;
+            let (x, y, z) = (
+                2.2 - 2.8 * t,
+                0.2 + 0.05 * t,
+                1.45 + 4.3 * t - 4.905 * t * t,
+            );
+            if k == 5 {
+                csv += &format!("{:.4},nan,{y},{z}\n", t + 0.1);
+            } else {
+                csv += &format!("{:.4},{x},{y},{z}\n", t + 0.1);
+            }
+        }
+        for kind in ["paper", "skyshow"] {
+            let out = predict(&csv, &["--estimator", kind]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let rows: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+                .unwrap()
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect();
+            assert_eq!(rows.len(), 23);
+            assert!(rows[0].get("throw").is_none() && rows[0].get("t_catch_s").is_none());
+            let with: Vec<_> = rows
+                .iter()
+                .filter(|r| r.get("t_catch_s").is_some())
+                .collect();
+            assert!(
+                with.len() > 10,
+                "{kind}: {} rows with a prediction",
+                with.len()
+            );
+            assert_eq!(with[0]["throw"], 1);
+            let last = with.last().unwrap();
+            assert!(last["x_m"].is_f64() && last["y_m"].is_f64());
+        }
+    }
+
+    #[test]
+    fn malformed_rows_give_their_line_number() {
+        let out = predict("t_s,x_m,y_m,z_m\n0.0,1,2,3\n0.033,1,oops,3\n", &[]);
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("line 3: y_m `oops` is not a number"), "{err}");
+        let out = predict("t,x,y,z\n", &[]);
+        assert!(
+            String::from_utf8_lossy(&out.stderr)
+                .contains("line 1: expected the header `t_s,x_m,y_m,z_m`")
+        );
+        let out = predict("t_s,x_m,y_m,z_m\n0.0,1,2\n", &[]);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("line 2: expected 4 fields"));
+        let out = predict("t_s,x_m,y_m,z_m\n0.1,1,2,3\n0.05,1,2,3\n", &[]);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("line 3: t_s 0.05 is not after"));
+    }
+}
