@@ -63,9 +63,9 @@ fn prediction_before(
     before_s: f64,
 ) -> skyshow::prediction::CatchPrediction {
     outs.iter()
+        .rev()
         .filter(|(t, o)| *t <= t_cross_s - before_s && o.active)
-        .filter_map(|(_, o)| o.prediction)
-        .last()
+        .find_map(|(_, o)| o.prediction)
         .expect("a prediction in time")
 }
 
