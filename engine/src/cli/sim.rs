@@ -17,6 +17,7 @@ use skyshow::figure::Figure;
 use skyshow::figure::Pose;
 use skyshow::output::{self, OutputSpec};
 use skyshow::perception::{CameraModel, PerceptionConfig};
+use skyshow::prediction::{BallisticConfig, CatchPrediction, EstimatorKind, Predictor, ThrowEvent};
 use skyshow::runtime::{
     Clock, ControlLoop, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput,
     TickOutput,
@@ -55,6 +56,9 @@ pub struct SimArgs {
     /// The ball pipeline's settings.
     #[arg(long, default_value = "shows/perception.yaml")]
     pub perception: PathBuf,
+    /// The prediction stage's estimator: `paper` or `skyshow`.
+    #[arg(long, default_value = "skyshow")]
+    pub estimator: EstimatorKind,
 }
 
 /// Holds the ready pose, turns the world's events into throw records, and
@@ -65,16 +69,34 @@ struct Standby {
     printed: usize,
     throws: usize,
     score: PerceptionScore,
+    predictor: Predictor,
+    /// Per predicted throw: when it started (capture time) and its last
+    /// prediction.
+    predicted: Vec<(f64, Option<CatchPrediction>)>,
+    /// Catch-point errors of the frozen predictions, metres.
+    prediction_errors_m: Vec<f64>,
 }
 
 impl Standby {
+    /// Prints each record with what the running prediction stage said
+    /// about its throw.
     fn print(&mut self, records: Vec<skyshow::sim::report::ThrowRecord>) {
         let stdout = std::io::stdout();
         let mut out = stdout.lock();
         for r in records {
-            if let Ok(line) = serde_json::to_string(&r) {
-                let _ = writeln!(out, "{line}");
+            let mut row = serde_json::to_value(&r).unwrap_or_default();
+            let end = r.plane.map_or(f64::INFINITY, |p| p.t_s);
+            let predicted = self
+                .predicted
+                .iter()
+                .find(|(t, _)| *t >= r.t_release_s - 0.3 && *t <= end)
+                .and_then(|(_, p)| *p);
+            if let (Some(p), Some(truth)) = (predicted, r.plane) {
+                self.prediction_errors_m
+                    .push(((p.x_m - truth.x_m).powi(2) + (p.y_m - truth.y_m).powi(2)).sqrt());
             }
+            row["predicted"] = serde_json::to_value(predicted).unwrap_or_default();
+            let _ = writeln!(out, "{row}");
             self.printed += 1;
         }
         let _ = out.flush();
@@ -86,6 +108,18 @@ impl Controller for Standby {
         for o in input.new {
             self.log.observe(&o.events);
             self.score.observe(&o.truth, &o.ball_visible, &o.balls);
+            let capture_s = o.capture_ns as f64 * 1e-9;
+            let out = self.predictor.observe(
+                capture_s,
+                o.available_ns as f64 * 1e-9,
+                o.balls.first().map(|b| b.pos_m),
+            );
+            if let Some(ThrowEvent::Started { .. }) = out.event {
+                self.predicted.push((capture_s, None));
+            }
+            if let (true, Some(last)) = (out.active, self.predicted.last_mut()) {
+                last.1 = out.prediction.or(last.1);
+            }
         }
         let done = self.log.take_done();
         self.print(done);
@@ -115,6 +149,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         config.plane_z_m = z;
     }
     let log = ThrowLog::new(config.plane_z_m);
+    let config_plane_z = config.plane_z_m;
     let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())
@@ -142,6 +177,21 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         log,
         printed: 0,
         throws: a.throws,
+        predictor: Predictor::new(
+            a.estimator,
+            config_plane_z,
+            BallisticConfig {
+                camera_m: Some(
+                    CameraModel::sim_default()
+                        .camera_to_world
+                        .translation
+                        .vector,
+                ),
+                ..BallisticConfig::default()
+            },
+        ),
+        predicted: Vec::new(),
+        prediction_errors_m: Vec::new(),
         score: PerceptionScore::new(
             CameraModel::sim_default(),
             &PerceptionConfig::load(&a.perception)?,
@@ -170,6 +220,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let open = standby.log.take_open();
     standby.print(open);
     eprintln!("skyshow sim: {}", standby.score.summary());
+    let errors = &mut standby.prediction_errors_m;
+    errors.sort_by(f64::total_cmp);
+    eprintln!(
+        "skyshow sim: prediction ({}): {} throws predicted, median catch-point error of the last prediction {:.1} cm",
+        a.estimator,
+        errors.len(),
+        skyshow::sim::report::quantile(errors, 0.5) * 100.0
+    );
     if let Some(mut stats) = stats {
         let median = |v: &mut Vec<f64>| {
             v.sort_by(f64::total_cmp);
