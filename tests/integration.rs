@@ -7,5 +7,6 @@ mod determinism;
 mod envelope;
 mod estop;
 mod flight;
+mod ik;
 mod perception;
 mod prediction;

@@ -14,6 +14,7 @@
 pub mod diag;
 pub mod envelope;
 pub mod figure;
+pub mod ik;
 pub mod output;
 pub mod perception;
 pub mod prediction;

@@ -135,6 +135,26 @@ head:
   neck_m: [0.02, 0.0, 2.10]
   eyes_m: [0.11, 0.0, 2.20]
 
-# The horizontal plane the figure catches on (paper II-C); `skyshow calibrate`
-# finds the height with the most coverage.
+# The horizontal plane the figure catches on (paper II-C) until a
+# calibration file says otherwise: `skyshow calibrate` finds the height with
+# the most coverage.
 catch_plane_z_m: 1.70
+
+# The inverse kinematics the engine uses: `linear` (the paper's one linear
+# model, II-E-1) or `local` (locally weighted linear models, the default).
+ik: local
+
+# The predetermined calibration trajectory (paper II-E-1): with a ball on
+# the open palm, the arm steps through a grid of postures, each the `pose`
+# plus, per axis, a value between `from` and `to` times the axis's joint
+# offsets (rad). It spans the catching area on the plane and a little above
+# and below it. At each posture the figure holds still for `settle_s`, then
+# the camera watches the ball for `measure_s`.
+calibration:
+  pose: ready
+  settle_s: 0.30
+  measure_s: 0.10
+  axes:
+    - {name: reach,  from: -1.8, to: 1.6, steps: 10, joints: {l_shoulder_flex: 0.35, l_elbow_flex: -0.55, l_wrist_flex: 0.20}}
+    - {name: side,   from: -1.0, to: 2.0, steps: 10, joints: {l_shoulder_abduct: 0.45, l_shoulder_rotate: -0.25, l_forearm_roll: 0.25}}
+    - {name: height, from: -1.0, to: 1.0, steps: 3, joints: {l_shoulder_flex: 0.12, l_elbow_flex: 0.15, l_wrist_flex: -0.27}}

@@ -4,6 +4,7 @@
 //! them into ready library objects and runs. Errors are `anyhow` here and
 //! typed in the library.
 
+mod calibrate;
 mod experiment;
 mod perception;
 mod predict;
@@ -33,6 +34,9 @@ pub enum Command {
     /// Predict where and when each throw crosses the catching plane, from a
     /// CSV of measurements: one JSON line per row.
     Predict(predict::PredictArgs),
+    /// Calibrate the data-driven IK on the simulated figure: a calibration
+    /// file, error maps, and the catching plane with the most coverage.
+    Calibrate(calibrate::CalibrateArgs),
     /// Measurements behind docs/BENCHMARKS.md.
     Experiment(experiment::ExperimentArgs),
     /// Print the JSON schema of a file format (for editors).
@@ -49,5 +53,6 @@ pub fn run() -> anyhow::Result<i32> {
         Command::RecordSim(a) => perception::record(a),
         Command::Perceive(a) => perception::perceive(a),
         Command::Predict(a) => predict::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     }
 }

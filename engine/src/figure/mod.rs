@@ -145,7 +145,79 @@ pub struct Figure {
     pub hand: HandGeometry,
     pub head: HeadGeometry,
     pub catch_plane_z_m: f64,
+    pub ik: IkKind,
+    pub calibration: CalibrationPlan,
     by_name: BTreeMap<String, JointId>,
+}
+
+/// Which inverse kinematics the engine uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum IkKind {
+    /// The paper's single linear model per joint.
+    Linear,
+    /// Locally weighted linear models.
+    #[default]
+    Local,
+}
+
+/// One axis of the calibration grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationAxis {
+    pub name: String,
+    pub from: f64,
+    pub to: f64,
+    pub steps: usize,
+    pub joints: Vec<(JointId, f64)>,
+}
+
+/// The predetermined calibration trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationPlan {
+    pub pose: Pose,
+    pub settle_s: f64,
+    pub measure_s: f64,
+    pub axes: Vec<CalibrationAxis>,
+}
+
+impl CalibrationPlan {
+    /// Every posture of the grid, in a serpentine order (each step moves
+    /// one axis by one step).
+    pub fn postures(&self) -> Vec<Pose> {
+        let mut out = Vec::new();
+        let mut index = vec![0usize; self.axes.len()];
+        let total: usize = self.axes.iter().map(|a| a.steps).product();
+        let mut forward = vec![true; self.axes.len()];
+        for n in 0..total {
+            let mut pose = self.pose.clone();
+            for (a, &i) in self.axes.iter().zip(&index) {
+                let value = a.from + (a.to - a.from) * i as f64 / (a.steps - 1) as f64;
+                for &(j, d) in &a.joints {
+                    pose.set(j, pose.get(j) + value * d);
+                }
+            }
+            out.push(pose);
+            if n + 1 == total {
+                break;
+            }
+            // Advance the first axis; at its end turn back and step the next.
+            let mut k = 0;
+            loop {
+                let a = &self.axes[k];
+                if forward[k] && index[k] + 1 < a.steps {
+                    index[k] += 1;
+                    break;
+                }
+                if !forward[k] && index[k] > 0 {
+                    index[k] -= 1;
+                    break;
+                }
+                forward[k] = !forward[k];
+                k += 1;
+            }
+        }
+        out
+    }
 }
 
 impl Figure {
@@ -235,6 +307,30 @@ pub struct FigureFile {
     pub hand: HandFile,
     pub head: HeadFile,
     pub catch_plane_z_m: f64,
+    #[serde(default)]
+    pub ik: IkKind,
+    pub calibration: CalibrationFile,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// The named pose the axes are added to.
+    pub pose: String,
+    pub settle_s: f64,
+    pub measure_s: f64,
+    pub axes: Vec<CalibrationAxisFile>,
+}
+
+#[derive(Debug, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationAxisFile {
+    pub name: String,
+    pub from: f64,
+    pub to: f64,
+    pub steps: usize,
+    /// Joint offsets (rad) per unit of the axis.
+    pub joints: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Deserialize, Serialize, JsonSchema)]
@@ -513,11 +609,14 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "restitution must be in [0, 1]".to_string(),
         );
     }
+    let calibration = build_calibration(&mut c, &file.calibration, &poses, &by_name, &joints);
     if !c.diags.is_empty() {
         return Err(c.diags);
     }
 
     Ok(Figure {
+        ik: file.ik,
+        calibration,
         name: file.name,
         model: file.model,
         source: path.to_path_buf(),
@@ -554,6 +653,88 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
         joints,
         by_name,
     })
+}
+
+fn build_calibration(
+    c: &mut Checker,
+    f: &CalibrationFile,
+    poses: &BTreeMap<String, Pose>,
+    by_name: &BTreeMap<String, JointId>,
+    joints: &[Joint],
+) -> CalibrationPlan {
+    let rest = Pose {
+        rad: joints.iter().map(|j| j.rest_rad).collect(),
+    };
+    let pose = match poses.get(&f.pose) {
+        Some(p) => p.clone(),
+        None => {
+            c.fail(
+                yaml_path!["calibration", "pose"],
+                format!(
+                    "calibration pose `{}` is not among the figure's poses",
+                    f.pose
+                ),
+            );
+            rest
+        }
+    };
+    c.positive(yaml_path!["calibration", "settle_s"], f.settle_s);
+    c.positive(yaml_path!["calibration", "measure_s"], f.measure_s);
+    let mut axes = Vec::new();
+    for (i, a) in f.axes.iter().enumerate() {
+        if a.steps < 2 {
+            c.fail(
+                yaml_path!["calibration", "axes", i, "steps"],
+                format!("calibration axis `{}` needs at least 2 steps", a.name),
+            );
+        }
+        let mut offsets = Vec::new();
+        for (name, &d) in &a.joints {
+            match by_name.get(name) {
+                Some(&id) => offsets.push((id, d)),
+                None => c.fail(
+                    yaml_path!["calibration", "axes", i, "joints", name],
+                    format!(
+                        "calibration axis `{}` names an unknown joint `{name}`",
+                        a.name
+                    ),
+                ),
+            }
+        }
+        axes.push(CalibrationAxis {
+            name: a.name.clone(),
+            from: a.from,
+            to: a.to,
+            steps: a.steps.max(2),
+            joints: offsets,
+        });
+    }
+    let plan = CalibrationPlan {
+        pose,
+        settle_s: f.settle_s,
+        measure_s: f.measure_s,
+        axes,
+    };
+    if c.diags.is_empty() {
+        // Every posture must be inside the joint limits.
+        for p in plan.postures() {
+            if let Some((j, joint)) = joints
+                .iter()
+                .enumerate()
+                .find(|(i, j)| p.rad[*i] < j.min_rad - 1e-9 || p.rad[*i] > j.max_rad + 1e-9)
+            {
+                c.fail(
+                    yaml_path!["calibration", "axes"],
+                    format!(
+                        "the calibration grid puts {} at {:.3} rad, outside its limits [{}, {}]",
+                        joint.name, p.rad[j], joint.min_rad, joint.max_rad
+                    ),
+                );
+                break;
+            }
+        }
+    }
+    plan
 }
 
 #[cfg(test)]

@@ -108,3 +108,53 @@ impl SimRig {
         (world, stats)
     }
 }
+
+/// Runs `controller` in the 30 Hz loop against a fresh world of `config`,
+/// in simulated time (as fast as the CPU allows), until it is done or
+/// `max_ticks` pass; setpoints also go to `extra_output` if given.
+pub fn run_in_sim(
+    figure: &Arc<crate::figure::Figure>,
+    config: super::WorldConfig,
+    sensing: Sensing,
+    controller: &mut dyn crate::runtime::Controller,
+    max_ticks: u64,
+    extra_output: Option<Box<dyn crate::output::FigureOutput>>,
+) -> Result<(crate::runtime::RunReport, World), RigError> {
+    use crate::envelope::Envelope;
+    use crate::output::{FigureOutput, SimOutput, Tee};
+    use crate::runtime::{ControlLoop, LoopConfig, SimClock, StopFlag};
+
+    let world = World::new(figure.clone(), config);
+    let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
+    let rig = SimRig::start(world, clock.clone(), sensing)?;
+    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(rig.setpoints()))];
+    outs.extend(extra_output);
+    let mut output = Tee(outs);
+    let mut sensors = rig.sensors();
+    let report = ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors: &mut sensors,
+        controller,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output: &mut output,
+        stop: StopFlag::new(),
+        config: LoopConfig {
+            max_ticks: Some(max_ticks),
+            ..LoopConfig::default()
+        },
+    }
+    .run();
+    drop(sensors);
+    let (world, _) = rig.stop();
+    Ok((report?, world))
+}
+
+/// Errors from running the rig.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error(transparent)]
+    Perception(#[from] PerceptionError),
+    #[error(transparent)]
+    Runtime(#[from] crate::runtime::RuntimeError),
+}

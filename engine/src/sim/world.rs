@@ -39,6 +39,9 @@ pub struct WorldConfig {
     pub ball: BallParams,
     /// Height of the catching plane, for the crossing events.
     pub plane_z_m: f64,
+    /// A ball of this colour fixed to the open palm (the calibration rig,
+    /// paper II-E-1).
+    pub ball_on_palm: Option<String>,
 }
 
 impl WorldConfig {
@@ -57,6 +60,7 @@ impl WorldConfig {
             max_throws: None,
             ball: BallParams::default(),
             plane_z_m: figure.catch_plane_z_m,
+            ball_on_palm: None,
         }
     }
 }
@@ -70,6 +74,8 @@ pub enum BallPhase {
     Free { ignore_hand_until_ns: u64 },
     /// In the figure's hand.
     InHand(Grip),
+    /// Fixed to the palm's centre whatever the fingers do (calibration).
+    Attached,
     /// Caught by the guest: out of play.
     WithGuest,
 }
@@ -175,6 +181,28 @@ impl World {
             accel_mps2: Vector3::zeros(),
             closure: finger_closure(&figure, &start),
         };
+        let mut balls = Vec::new();
+        if let Some(color) = &config.ball_on_palm {
+            let centre = hand::PalmOffset {
+                width_m: 0.0,
+                length_m: 0.0,
+            };
+            balls.push(Ball {
+                id: 0,
+                color: color.clone(),
+                state: BallState {
+                    pos_m: hand::ball_in_hand(&kin, &centre, config.ball.radius_m()),
+                    vel_mps: Vector3::zeros(),
+                },
+                phase: BallPhase::Attached,
+                throw_index: None,
+                from_figure: false,
+                params: config.ball,
+                crossed_plane: false,
+                landed: false,
+                resting_since_ns: None,
+            });
+        }
         World {
             next_release_s: config.first_throw_s,
             figure,
@@ -184,8 +212,8 @@ impl World {
             kin,
             guest,
             thrower,
-            balls: Vec::new(),
-            next_ball_id: 0,
+            next_ball_id: balls.len(),
+            balls,
             throws_started: 0,
             events: Vec::new(),
         }
@@ -221,10 +249,10 @@ impl World {
         self.config
             .max_throws
             .is_some_and(|n| self.throws_started >= n)
-            && self
-                .balls
-                .iter()
-                .all(|b| b.resting_since_ns.is_some() || b.phase == BallPhase::WithGuest)
+            && self.balls.iter().all(|b| {
+                b.resting_since_ns.is_some()
+                    || matches!(b.phase, BallPhase::WithGuest | BallPhase::Attached)
+            })
     }
 
     /// New joint setpoints for the valve loops (at the control rate).
@@ -262,6 +290,15 @@ impl World {
         for b in &mut self.balls {
             match &b.phase {
                 BallPhase::WithGuest => continue,
+                BallPhase::Attached => {
+                    let centre = hand::PalmOffset {
+                        width_m: 0.0,
+                        length_m: 0.0,
+                    };
+                    b.state.pos_m = hand::ball_in_hand(&self.kin, &centre, radius_m);
+                    b.state.vel_mps = self.kin.vel_mps;
+                    continue;
+                }
                 BallPhase::Swing(plan) => {
                     if t_s >= plan.t_release_s {
                         b.state = plan.swing_state(plan.t_release_s);
@@ -425,7 +462,7 @@ impl World {
                     color: b.color.clone(),
                     pos_m: b.state.pos_m,
                     vel_mps: b.state.vel_mps,
-                    in_figure_hand: matches!(b.phase, BallPhase::InHand(_)),
+                    in_figure_hand: matches!(b.phase, BallPhase::InHand(_) | BallPhase::Attached),
                     in_guest_hand: matches!(b.phase, BallPhase::Swing(_)),
                 })
                 .collect(),

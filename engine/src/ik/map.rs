@@ -1,0 +1,372 @@
+//! Error maps over the catching plane (the paper's Fig. 6) and their PNG.
+//!
+//! A reference grid over the plane; for each point, whether the model's
+//! joints stay inside their limits and how far from the commanded point the
+//! camera saw the ball. The feasible region is where the hand reaches
+//! without a joint limit and the error is below the size of the hand
+//! (5 cm, paper II-E-1); next to it, points reached within the limits but
+//! with a larger error (the paper's cyan region).
+
+use nalgebra::Vector3;
+use opencv::core::{Mat, Point, Rect, Scalar, Vector};
+use opencv::imgcodecs;
+use opencv::imgproc;
+use serde::Serialize;
+
+/// Errors below this are "on target": the hand's size (paper II-E-1).
+pub const FEASIBLE_ERROR_M: f64 = 0.05;
+
+/// A rectangular grid over a horizontal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Grid {
+    pub x0_m: f64,
+    pub y0_m: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub cell_m: f64,
+    pub z_m: f64,
+}
+
+impl Grid {
+    /// The grid covering `[x0, x1] x [y0, y1]` at `cell_m`, on `z_m`.
+    pub fn covering(x: (f64, f64), y: (f64, f64), cell_m: f64, z_m: f64) -> Grid {
+        Grid {
+            x0_m: x.0,
+            y0_m: y.0,
+            nx: ((x.1 - x.0) / cell_m).floor() as usize + 1,
+            ny: ((y.1 - y.0) / cell_m).floor() as usize + 1,
+            cell_m,
+            z_m,
+        }
+    }
+
+    /// The points, row by row in a serpentine (neighbours follow each other).
+    pub fn points(&self) -> Vec<(usize, usize, Vector3<f64>)> {
+        let mut out = Vec::with_capacity(self.nx * self.ny);
+        for j in 0..self.ny {
+            for k in 0..self.nx {
+                let i = if j % 2 == 0 { k } else { self.nx - 1 - k };
+                out.push((
+                    i,
+                    j,
+                    Vector3::new(
+                        self.x0_m + i as f64 * self.cell_m,
+                        self.y0_m + j as f64 * self.cell_m,
+                        self.z_m,
+                    ),
+                ));
+            }
+        }
+        out
+    }
+}
+
+/// What happened at one grid point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub within_limits: bool,
+    /// Distance from the target to where the camera saw the ball.
+    pub error_m: Option<f64>,
+}
+
+impl Cell {
+    pub fn feasible(&self) -> bool {
+        self.within_limits && self.error_m.is_some_and(|e| e < FEASIBLE_ERROR_M)
+    }
+}
+
+/// A model's error map.
+#[derive(Debug, Clone)]
+pub struct ErrorMap {
+    pub grid: Grid,
+    /// `nx * ny`, index `j * nx + i`.
+    pub cells: Vec<Cell>,
+}
+
+/// The map's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MapSummary {
+    pub feasible_area_m2: f64,
+    pub mean_error_feasible_m: f64,
+    /// Reached within the joint limits but 5 cm or more off.
+    pub inaccurate_area_m2: f64,
+    pub mean_error_inaccurate_m: f64,
+    pub points: usize,
+}
+
+impl ErrorMap {
+    pub fn new(grid: Grid) -> ErrorMap {
+        ErrorMap {
+            cells: vec![
+                Cell {
+                    within_limits: false,
+                    error_m: None
+                };
+                grid.nx * grid.ny
+            ],
+            grid,
+        }
+    }
+
+    pub fn set(&mut self, i: usize, j: usize, cell: Cell) {
+        self.cells[j * self.grid.nx + i] = cell;
+    }
+
+    pub fn cell(&self, i: usize, j: usize) -> Cell {
+        self.cells[j * self.grid.nx + i]
+    }
+
+    pub fn summary(&self) -> MapSummary {
+        self.summary_within(|_, _| true)
+    }
+
+    /// The figures over the cells where `inside(i, j)`.
+    pub fn summary_within(&self, inside: impl Fn(usize, usize) -> bool) -> MapSummary {
+        let area = self.grid.cell_m * self.grid.cell_m;
+        let (mut nf, mut ef, mut ni, mut ei) = (0usize, 0.0, 0usize, 0.0);
+        for j in 0..self.grid.ny {
+            for i in 0..self.grid.nx {
+                if !inside(i, j) {
+                    continue;
+                }
+                let c = self.cell(i, j);
+                match (c.within_limits, c.error_m) {
+                    (true, Some(e)) if e < FEASIBLE_ERROR_M => {
+                        nf += 1;
+                        ef += e;
+                    }
+                    (true, Some(e)) => {
+                        ni += 1;
+                        ei += e;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        MapSummary {
+            feasible_area_m2: nf as f64 * area,
+            mean_error_feasible_m: if nf > 0 { ef / nf as f64 } else { f64::NAN },
+            inaccurate_area_m2: ni as f64 * area,
+            mean_error_inaccurate_m: if ni > 0 { ei / ni as f64 } else { f64::NAN },
+            points: self.cells.len(),
+        }
+    }
+}
+
+/// Colour (BGR) for an error: green on target, through yellow at 5 cm, to
+/// red at 15 cm and beyond.
+fn error_color(e: f64) -> Scalar {
+    let t = (e / 0.15).clamp(0.0, 1.0);
+    let (r, g) = if t < 1.0 / 3.0 {
+        (t * 3.0 * 255.0, 200.0)
+    } else {
+        (255.0, 200.0 * (1.0 - (t - 1.0 / 3.0) * 1.5))
+    };
+    Scalar::new(40.0, g, r, 0.0)
+}
+
+/// Draws maps side by side, top-down (x up the image, y to the left, as a
+/// figure at the origin facing its guest sees it), with a legend, the
+/// feasible region outlined and the default hand position marked.
+pub fn write_png(
+    path: &std::path::Path,
+    maps: &[(&str, &ErrorMap)],
+    default_hand: Option<Vector3<f64>>,
+) -> opencv::Result<()> {
+    let px = 12;
+    let Some((_, first)) = maps.first() else {
+        return Ok(());
+    };
+    let g = first.grid;
+    let (w_map, h_map) = (g.ny as i32 * px, g.nx as i32 * px);
+    let margin = 40;
+    let legend_h = 70;
+    let width = maps.len() as i32 * (w_map + margin) + margin;
+    let height = h_map + 2 * margin + legend_h;
+    let mut img =
+        Mat::new_rows_cols_with_default(height, width, opencv::core::CV_8UC3, Scalar::all(255.0))?;
+    for (m, (title, map)) in maps.iter().enumerate() {
+        let ox = margin + m as i32 * (w_map + margin);
+        let oy = margin;
+        // Image column from y (left = +y), row from x (up = +x).
+        let at = |i: usize, j: usize| {
+            Point::new(
+                ox + (g.ny - 1 - j) as i32 * px,
+                oy + (g.nx - 1 - i) as i32 * px,
+            )
+        };
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let c = map.cell(i, j);
+                let color = match (c.within_limits, c.error_m) {
+                    (false, _) => Scalar::new(200.0, 150.0, 110.0, 0.0),
+                    (true, None) => Scalar::all(170.0),
+                    (true, Some(e)) => error_color(e),
+                };
+                let p = at(i, j);
+                imgproc::rectangle(
+                    &mut img,
+                    Rect::new(p.x, p.y, px, px),
+                    color,
+                    -1,
+                    imgproc::LINE_8,
+                    0,
+                )?;
+            }
+        }
+        // Outline the feasible region: edges between feasible and not.
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                if !map.cell(i, j).feasible() {
+                    continue;
+                }
+                let p = at(i, j);
+                let black = Scalar::all(0.0);
+                let edge = |di: i64, dj: i64| {
+                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                    ii < 0
+                        || jj < 0
+                        || ii >= g.nx as i64
+                        || jj >= g.ny as i64
+                        || !map.cell(ii as usize, jj as usize).feasible()
+                };
+                if edge(1, 0) {
+                    imgproc::line(
+                        &mut img,
+                        p,
+                        Point::new(p.x + px, p.y),
+                        black,
+                        2,
+                        imgproc::LINE_8,
+                        0,
+                    )?;
+                }
+                if edge(-1, 0) {
+                    imgproc::line(
+                        &mut img,
+                        Point::new(p.x, p.y + px),
+                        Point::new(p.x + px, p.y + px),
+                        black,
+                        2,
+                        imgproc::LINE_8,
+                        0,
+                    )?;
+                }
+                if edge(0, 1) {
+                    imgproc::line(
+                        &mut img,
+                        p,
+                        Point::new(p.x, p.y + px),
+                        black,
+                        2,
+                        imgproc::LINE_8,
+                        0,
+                    )?;
+                }
+                if edge(0, -1) {
+                    imgproc::line(
+                        &mut img,
+                        Point::new(p.x + px, p.y),
+                        Point::new(p.x + px, p.y + px),
+                        black,
+                        2,
+                        imgproc::LINE_8,
+                        0,
+                    )?;
+                }
+            }
+        }
+        if let Some(h) = default_hand {
+            let i = (h.x - g.x0_m) / g.cell_m;
+            let j = (h.y - g.y0_m) / g.cell_m;
+            let c = Point::new(
+                ox + ((g.ny - 1) as f64 - j) as i32 * px + px / 2,
+                oy + ((g.nx - 1) as f64 - i) as i32 * px + px / 2,
+            );
+            imgproc::draw_marker(
+                &mut img,
+                c,
+                Scalar::all(0.0),
+                imgproc::MARKER_STAR,
+                18,
+                2,
+                imgproc::LINE_8,
+            )?;
+        }
+        let s = map.summary();
+        let text = format!(
+            "{title}: feasible {:.3} m2, mean {:.1} cm",
+            s.feasible_area_m2,
+            s.mean_error_feasible_m * 100.0
+        );
+        imgproc::put_text(
+            &mut img,
+            &text,
+            Point::new(ox, oy - 12),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.45,
+            Scalar::all(0.0),
+            1,
+            imgproc::LINE_AA,
+            false,
+        )?;
+    }
+    // Legend: the error scale and the other colours.
+    let ly = height - legend_h + 10;
+    for k in 0..150 {
+        let e = k as f64 / 1000.0;
+        imgproc::rectangle(
+            &mut img,
+            Rect::new(margin + k * 2, ly, 2, 14),
+            error_color(e),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )?;
+    }
+    let small = |img: &mut Mat, s: &str, x: i32, y: i32| {
+        imgproc::put_text(
+            img,
+            s,
+            Point::new(x, y),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.4,
+            Scalar::all(0.0),
+            1,
+            imgproc::LINE_AA,
+            false,
+        )
+    };
+    small(&mut img, "0", margin, ly + 28)?;
+    small(&mut img, "5 cm", margin + 90, ly + 28)?;
+    small(&mut img, "15+ cm error", margin + 260, ly + 28)?;
+    imgproc::rectangle(
+        &mut img,
+        Rect::new(margin + 380, ly, 14, 14),
+        Scalar::new(200.0, 150.0, 110.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    small(&mut img, "joint limit", margin + 398, ly + 12)?;
+    imgproc::rectangle(
+        &mut img,
+        Rect::new(margin + 490, ly, 14, 14),
+        Scalar::all(170.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    small(&mut img, "not seen", margin + 508, ly + 12)?;
+    small(
+        &mut img,
+        &format!(
+            "top view of the plane z = {:.2} m; up: +x (toward the guest), left: +y; black line: feasible region; star: default hand",
+            g.z_m
+        ),
+        margin,
+        ly + 48,
+    )?;
+    imgcodecs::imwrite(path, &img, &Vector::new())?;
+    Ok(())
+}
