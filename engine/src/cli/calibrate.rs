@@ -9,7 +9,9 @@
 //!    the catching plane.
 //! 3. On that plane both models (linear, local) send the hand over the fine
 //!    grid: their error maps, feasible areas and mean errors.
-//! 4. The calibration file and (with `--map`) the PNG are written; a JSON
+//! 4. Twelve throws watched by the camera give gravity's vector in the
+//!    camera's frame, for the prediction stage.
+//! 5. The calibration file and (with `--map`) the PNG are written; a JSON
 //!    summary is printed.
 
 use std::path::PathBuf;
@@ -24,7 +26,10 @@ use skyshow::figure::{Figure, Pose};
 use skyshow::ik::map::{self, Cell, ErrorMap, Grid};
 use skyshow::ik::procedure::{CalibrationRun, GridRun};
 use skyshow::ik::{Calibration, DEFAULT_LAMBDA, IkKind};
+use skyshow::perception::{CameraModel, PerceptionConfig};
+use skyshow::prediction::calibrate::estimate_gravity;
 use skyshow::sim::WorldConfig;
+use skyshow::sim::observe::{observe_throws, segment_flights};
 use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 
@@ -54,6 +59,8 @@ pub struct CalibrateArgs {
 }
 
 const BALL: &str = "red";
+/// Throws watched to estimate gravity.
+const GRAVITY_THROWS: usize = 12;
 const SETTLE_S: f64 = 0.2;
 const MEASURE_S: f64 = 0.07;
 
@@ -197,6 +204,26 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
         },
         "area_ratio_local_to_linear": os.feasible_area_m2 / ls.feasible_area_m2,
     });
+    // 4. Gravity in the camera's frame, for the prediction stage: fitted to
+    //    throws the camera saw (docs/PREDICTION.md).
+    let (measurements, _) = observe_throws(
+        &figure,
+        PerceptionConfig::load(&a.perception)?,
+        CameraModel::sim_default(),
+        Profile::Novice,
+        GRAVITY_THROWS,
+        2.0,
+        a.seed,
+    )?;
+    let flights = segment_flights(&measurements, cal.plane_z_m);
+    let drag = skyshow::sim::ball::BallParams::default().drag_k_per_m();
+    let gravity = estimate_gravity(&flights, drag)
+        .context("no throw was seen well enough to estimate gravity")?;
+    cal.gravity_mps2 = Some([
+        gravity.gravity_mps2.x,
+        gravity.gravity_mps2.y,
+        gravity.gravity_mps2.z,
+    ]);
     cal.evaluation = Some(evaluation.clone());
     cal.save(&a.out)?;
     if let Some(path) = &a.map {
@@ -221,6 +248,13 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
             "mean_error_in_linear_feasible_m": local_in_linear.mean_error_feasible_m,
         },
         "linear_inaccurate": {"area_m2": ls.inaccurate_area_m2, "mean_error_m": ls.mean_error_inaccurate_m},
+        "gravity": {
+            "gravity_mps2": [gravity.gravity_mps2.x, gravity.gravity_mps2.y, gravity.gravity_mps2.z],
+            "magnitude_mps2": gravity.gravity_mps2.norm(),
+            "tilt_deg": gravity.gravity_mps2.angle(&-Vector3::z()).to_degrees(),
+            "throws": gravity.throws,
+            "rms_m": gravity.rms_m,
+        },
         "out": a.out.display().to_string(),
     });
     println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -266,13 +266,6 @@ fn perception_accuracy(
     Ok(0)
 }
 
-/// One frame's measurement: capture and arrival times, the detection.
-struct Sample {
-    capture_s: f64,
-    arrival_s: f64,
-    z_m: Option<nalgebra::Vector3<f64>>,
-}
-
 /// Throws seen through the camera with the figure at rest (so every ball
 /// flies freely through the plane), then every estimator on the same
 /// measurements, scored against each throw's true crossing.
@@ -286,57 +279,16 @@ fn prediction_accuracy(
 ) -> anyhow::Result<i32> {
     use skyshow::prediction::{BallisticConfig, EstimatorKind, Stamp, ThrowTracker, TrackerConfig};
     use skyshow::sim::driver::CameraTiming;
-    use skyshow::sim::report::ThrowLog;
+    use skyshow::sim::observe::observe_throws;
     use std::io::Write as _;
 
     let figure = std::sync::Arc::new(Figure::load(figure_path)?);
     let config = PerceptionConfig::load(perception_path)?;
     let plane_z = figure.catch_plane_z_m;
-    let mut wc = WorldConfig::new(&figure, seed, profile);
-    wc.max_throws = Some(throws);
-    wc.throw_interval_s = 2.0;
-    let mut log = ThrowLog::new(plane_z);
-    let mut world = World::new(figure.clone(), wc);
-    world.command(&figure.rest_pose());
     let model = CameraModel::sim_default();
     let timing = CameraTiming::default();
-    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
-    let mut detector = BallDetector::new(config, model.clone())?;
-    let color = match profile {
-        Profile::Juggler => Thrower::JUGGLING_COLORS[0],
-        _ => "red",
-    };
-    let colors = vec![color.to_string()];
-    let mut samples = Vec::new();
-    let mut records = Vec::new();
-    let mut k = 0u64;
-    while !(world.finished() && k > 0) {
-        let t_ns = timing.phase_ns + deadline_ns(k, timing.rate_hz);
-        world.advance_to(t_ns);
-        log.observe(&world.drain_events());
-        records.extend(log.take_done());
-        let snap = world.snapshot();
-        // Frames with nothing in the air are not worth rendering.
-        let in_air = snap
-            .balls
-            .iter()
-            .any(|b| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3);
-        let z_m = if in_air {
-            let r = camera.render(&snap, &figure);
-            detector.detect(&r.frame, &colors)?.first().map(|d| d.pos_m)
-        } else {
-            detector.reset();
-            None
-        };
-        samples.push(Sample {
-            capture_s: t_ns as f64 * 1e-9,
-            arrival_s: (t_ns + timing.latency_ns) as f64 * 1e-9,
-            z_m,
-        });
-        k += 1;
-    }
-    records.extend(log.take_open());
-    records.sort_by_key(|r| r.throw);
+    let (samples, records) =
+        observe_throws(&figure, config, model.clone(), profile, throws, 2.0, seed)?;
     if let Some(path) = csv {
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
         writeln!(f, "t_s,x_m,y_m,z_m")?;

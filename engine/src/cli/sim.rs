@@ -59,6 +59,10 @@ pub struct SimArgs {
     /// The prediction stage's estimator: `paper` or `skyshow`.
     #[arg(long, default_value = "skyshow")]
     pub estimator: EstimatorKind,
+    /// The calibration file (its gravity estimate feeds the prediction
+    /// stage; without one, gravity is taken as 9.81 m/s^2 straight down).
+    #[arg(long, default_value = "shows/calibration.yaml")]
+    pub calibration: PathBuf,
 }
 
 /// Holds the ready pose, turns the world's events into throw records, and
@@ -148,6 +152,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         );
         config.plane_z_m = z;
     }
+    let gravity = if a.calibration.exists() {
+        let cal = skyshow::ik::Calibration::load(&a.calibration, &figure)?;
+        cal.gravity_mps2.map_or(
+            BallisticConfig::default().gravity_mps2,
+            nalgebra::Vector3::from,
+        )
+    } else {
+        BallisticConfig::default().gravity_mps2
+    };
     let log = ThrowLog::new(config.plane_z_m);
     let config_plane_z = config.plane_z_m;
     let world = World::new(figure.clone(), config);

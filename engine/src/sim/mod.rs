@@ -16,6 +16,7 @@ pub mod driver;
 pub mod guest;
 pub mod hand;
 pub mod hydraulics;
+pub mod observe;
 pub mod report;
 pub mod rig;
 pub mod rng;
