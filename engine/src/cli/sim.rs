@@ -200,6 +200,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
                         .translation
                         .vector,
                 ),
+                gravity_mps2: gravity,
                 ..BallisticConfig::default()
             },
         ),
