@@ -11,6 +11,7 @@
 //! with [`sim`] standing in for the camera's world and the figure, and
 //! [`runtime`] holding the one 30 Hz loop that calls the stages in order.
 
+pub mod animation;
 pub mod diag;
 pub mod envelope;
 pub mod figure;
@@ -19,4 +20,5 @@ pub mod output;
 pub mod perception;
 pub mod prediction;
 pub mod runtime;
+pub mod show;
 pub mod sim;

@@ -9,6 +9,7 @@ mod experiment;
 mod perception;
 mod predict;
 mod schema;
+mod show;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,13 @@ pub struct Args {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run a show against the simulated figure (real time; `--fast` for as
+    /// fast as the CPU allows). The show's files reload when edited.
+    Run(show::RunArgs),
+    /// Check shows, their animations and scripts without running them.
+    Check(show::CheckArgs),
+    /// Print a show's state graph (Graphviz dot or Mermaid).
+    Graph(show::GraphArgs),
     /// Run the simulated world (a thrower and the figure holding its ready
     /// pose) and print one JSON line per throw.
     Sim(sim::SimArgs),
@@ -48,6 +56,9 @@ pub fn run() -> anyhow::Result<i32> {
     let args = Args::parse();
     match args.command {
         Command::Sim(a) => sim::run(a),
+        Command::Run(a) => show::run(a),
+        Command::Check(a) => show::check(a),
+        Command::Graph(a) => show::graph(a),
         Command::Schema(a) => schema::run(a),
         Command::Experiment(a) => experiment::run(a),
         Command::RecordSim(a) => perception::record(a),

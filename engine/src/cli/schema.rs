@@ -9,6 +9,10 @@ pub enum Kind {
     Figure,
     /// The ball pipeline's settings (shows/perception.yaml).
     Perception,
+    /// A show file (shows/*.yaml).
+    Show,
+    /// A keyframe animation (animations/*.yaml).
+    Animation,
 }
 
 #[derive(Debug, Args)]
@@ -21,6 +25,8 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
     let schema = match a.kind {
         Kind::Figure => schemars::schema_for!(skyshow::figure::FigureFile),
         Kind::Perception => schemars::schema_for!(skyshow::perception::PerceptionFile),
+        Kind::Show => schemars::schema_for!(skyshow::show::ShowFile),
+        Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
     };
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)

@@ -53,7 +53,9 @@ pub trait Estimator: Send {
 }
 
 /// Which estimator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorKind {
     Paper,

@@ -1,0 +1,370 @@
+//! Animations: keyframe clips in YAML, layered playback, and the gaze.
+//!
+//! A clip (`animations/*.yaml`) gives, per joint, keyframes (time, value,
+//! easing into it) over a duration; values are absolute (radians) or
+//! relative to the pose the clip starts from. The [`Player`] runs clips on
+//! four layers, `arm`, `body`, `head` and `eyes` (a clip's layer is where
+//! its joints are), so a shrug on the body layer plays while the eyes keep
+//! tracking. Within a layer, a newly started clip replaces the running one;
+//! a clip blends in from the pose underneath over `blend_s`. [`gaze`] moves the eyes at
+//! their top speed and the head and body through low-pass filters
+//! (paper II-G-1).
+
+pub mod gaze;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
+use crate::figure::{Figure, JointGroup, JointId, Pose};
+use crate::yaml_path;
+
+/// How a keyframe is approached from the previous one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Ease {
+    #[default]
+    Linear,
+    In,
+    Out,
+    InOut,
+    /// Hold the previous value, then jump.
+    Step,
+}
+
+impl Ease {
+    fn apply(self, t: f64) -> f64 {
+        match self {
+            Ease::Linear => t,
+            Ease::In => t * t,
+            Ease::Out => 1.0 - (1.0 - t) * (1.0 - t),
+            Ease::InOut => t * t * (3.0 - 2.0 * t),
+            Ease::Step => {
+                if t >= 1.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+/// Absolute values, or offsets from the pose at the clip's start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    #[default]
+    Absolute,
+    Relative,
+}
+
+/// The four playback layers.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Layer {
+    Arm,
+    Body,
+    Head,
+    Eyes,
+}
+
+impl Layer {
+    /// The layer a joint group plays on.
+    pub fn of(group: JointGroup) -> Layer {
+        match group {
+            JointGroup::LeftArm
+            | JointGroup::LeftFingers
+            | JointGroup::RightArm
+            | JointGroup::RightFingers => Layer::Arm,
+            JointGroup::Pelvis | JointGroup::Torso | JointGroup::Shoulders => Layer::Body,
+            JointGroup::Neck | JointGroup::Face => Layer::Head,
+            JointGroup::Eyes => Layer::Eyes,
+        }
+    }
+}
+
+/// One keyframe as written.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct KeyFile {
+    pub t_s: f64,
+    pub value_rad: f64,
+    #[serde(default)]
+    pub ease: Ease,
+}
+
+/// A clip file.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ClipFile {
+    pub duration_s: f64,
+    #[serde(default)]
+    pub mode: Mode,
+    /// Seconds to blend in from the pose underneath (0: cut).
+    #[serde(default)]
+    pub blend_s: f64,
+    /// Per joint, keyframes in time order.
+    pub tracks: BTreeMap<String, Vec<KeyFile>>,
+}
+
+/// A validated clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    pub name: String,
+    pub duration_s: f64,
+    pub mode: Mode,
+    pub blend_s: f64,
+    pub layers: Vec<Layer>,
+    pub tracks: Vec<(JointId, Vec<KeyFile>)>,
+}
+
+impl Clip {
+    pub fn load(name: &str, path: &Path, figure: &Figure) -> Result<Clip, Diagnostics> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Diagnostics(vec![Diagnostic::file_error(
+                path,
+                format!("cannot read animation: {e}"),
+            )])
+        })?;
+        Self::from_str(name, path, &text, figure)
+    }
+
+    pub fn from_str(
+        name: &str,
+        path: &Path,
+        text: &str,
+        figure: &Figure,
+    ) -> Result<Clip, Diagnostics> {
+        let file: ClipFile = serde_yaml::from_str(text)
+            .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+        let loc = YamlLocator::new(path, text);
+        let mut diags = Diagnostics::default();
+        if !(file.duration_s > 0.0 && file.duration_s.is_finite()) {
+            diags.push(loc.error(
+                yaml_path!["duration_s"],
+                "duration_s must be a positive number of seconds",
+            ));
+        }
+        if !(file.blend_s >= 0.0 && file.blend_s.is_finite()) {
+            diags.push(loc.error(yaml_path!["blend_s"], "blend_s must be zero or more"));
+        }
+        let mut tracks = Vec::new();
+        let mut layers = Vec::new();
+        for (joint_name, keys) in &file.tracks {
+            let Some(j) = figure.joint_id(joint_name) else {
+                diags.push(loc.error(
+                    yaml_path!["tracks", joint_name],
+                    format!("animation `{name}` moves an unknown joint `{joint_name}`"),
+                ));
+                continue;
+            };
+            let joint = figure.joint(j);
+            let mut last_t = -1.0;
+            for (k, key) in keys.iter().enumerate() {
+                if !(key.t_s >= 0.0 && key.t_s <= file.duration_s + 1e-9) || key.t_s <= last_t {
+                    diags.push(loc.error(
+                        yaml_path!["tracks", joint_name, k, "t_s"],
+                        format!(
+                            "keyframe times must increase within [0, duration_s = {}], got {}",
+                            file.duration_s, key.t_s
+                        ),
+                    ));
+                }
+                last_t = key.t_s;
+                let absolute = file.mode == Mode::Absolute;
+                if !key.value_rad.is_finite()
+                    || (absolute && !(joint.min_rad..=joint.max_rad).contains(&key.value_rad))
+                {
+                    diags.push(loc.error(
+                        yaml_path!["tracks", joint_name, k, "value_rad"],
+                        format!(
+                            "{joint_name} = {} rad is outside its limits [{}, {}]",
+                            key.value_rad, joint.min_rad, joint.max_rad
+                        ),
+                    ));
+                }
+            }
+            if keys.is_empty() {
+                diags.push(loc.error(
+                    yaml_path!["tracks", joint_name],
+                    "a track needs at least one keyframe",
+                ));
+            }
+            let layer = Layer::of(joint.group);
+            if !layers.contains(&layer) {
+                layers.push(layer);
+            }
+            tracks.push((j, keys.clone()));
+        }
+        if !diags.is_empty() {
+            return Err(diags);
+        }
+        layers.sort();
+        Ok(Clip {
+            name: name.to_string(),
+            duration_s: file.duration_s,
+            mode: file.mode,
+            blend_s: file.blend_s,
+            layers,
+            tracks,
+        })
+    }
+
+    /// A track's value at `t_s` (held before the first and after the last
+    /// keyframe).
+    fn sample(keys: &[KeyFile], t_s: f64) -> f64 {
+        let Some(first) = keys.first() else {
+            return 0.0;
+        };
+        if t_s <= first.t_s {
+            return first.value_rad;
+        }
+        for w in keys.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if t_s <= b.t_s {
+                let u = (t_s - a.t_s) / (b.t_s - a.t_s);
+                return a.value_rad + (b.value_rad - a.value_rad) * b.ease.apply(u);
+            }
+        }
+        keys.last().map_or(0.0, |k| k.value_rad)
+    }
+}
+
+/// A clip playing.
+#[derive(Debug, Clone)]
+struct Playing {
+    clip: Clip,
+    started_s: f64,
+    /// The pose when the clip started (for relative clips).
+    start_pose: Pose,
+}
+
+/// Plays clips on layers over a base pose.
+#[derive(Debug, Clone, Default)]
+pub struct Player {
+    playing: Vec<Playing>,
+    /// Clips that finished since the last call to `take_finished`.
+    finished: Vec<String>,
+}
+
+impl Player {
+    /// Starts `clip` at `now_s`; it replaces whatever plays on its layers.
+    pub fn play(&mut self, clip: &Clip, now_s: f64, current: &Pose) {
+        self.playing
+            .retain(|p| !p.clip.layers.iter().any(|l| clip.layers.contains(l)));
+        self.playing.push(Playing {
+            clip: clip.clone(),
+            started_s: now_s,
+            start_pose: current.clone(),
+        });
+    }
+
+    /// Stops the clip called `name`.
+    pub fn stop(&mut self, name: &str) {
+        self.playing.retain(|p| p.clip.name != name);
+    }
+
+    pub fn stop_all(&mut self) {
+        self.playing.clear();
+    }
+
+    /// True while a clip called `name` plays.
+    pub fn is_playing(&self, name: &str) -> bool {
+        self.playing.iter().any(|p| p.clip.name == name)
+    }
+
+    /// Names of the clips playing.
+    pub fn playing(&self) -> Vec<String> {
+        self.playing.iter().map(|p| p.clip.name.clone()).collect()
+    }
+
+    /// Layers some clip is playing on.
+    pub fn busy_layers(&self) -> Vec<Layer> {
+        let mut v: Vec<Layer> = self
+            .playing
+            .iter()
+            .flat_map(|p| p.clip.layers.clone())
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// Clips that ended since the last call.
+    pub fn take_finished(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.finished)
+    }
+
+    /// Applies every playing clip to `pose` at `now_s`; ends finished ones.
+    pub fn apply(&mut self, now_s: f64, pose: &mut Pose) {
+        let mut done = Vec::new();
+        for p in &self.playing {
+            let t = now_s - p.started_s;
+            let c = &p.clip;
+            // Blend in over blend_s from the pose underneath. (No blend
+            // out: a clip ends where the next one, or the base pose, starts.)
+            let w = if c.blend_s > 0.0 {
+                (t / c.blend_s).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            for (j, keys) in &c.tracks {
+                let v = Clip::sample(keys, t);
+                let target = match c.mode {
+                    Mode::Absolute => v,
+                    Mode::Relative => p.start_pose.get(*j) + v,
+                };
+                let base = pose.get(*j);
+                pose.set(*j, base + (target - base) * w);
+            }
+            if t >= c.duration_s {
+                done.push(c.name.clone());
+            }
+        }
+        self.playing
+            .retain(|p| now_s - p.started_s < p.clip.duration_s);
+        self.finished.extend(done);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn easing_and_sampling() {
+        let keys = [
+            KeyFile {
+                t_s: 0.0,
+                value_rad: 0.0,
+                ease: Ease::Linear,
+            },
+            KeyFile {
+                t_s: 1.0,
+                value_rad: 1.0,
+                ease: Ease::InOut,
+            },
+            KeyFile {
+                t_s: 2.0,
+                value_rad: 0.0,
+                ease: Ease::Step,
+            },
+        ];
+        assert_eq!(Clip::sample(&keys, -1.0), 0.0);
+        assert!((Clip::sample(&keys, 0.5) - 0.5).abs() < 1e-12);
+        assert!(
+            (Clip::sample(&keys, 1.5) - 1.0).abs() < 1e-12,
+            "step holds until its time"
+        );
+        assert_eq!(Clip::sample(&keys, 2.0), 0.0);
+        assert_eq!(Clip::sample(&keys, 3.0), 0.0);
+        assert!((Ease::InOut.apply(0.5) - 0.5).abs() < 1e-12);
+        assert!(Ease::In.apply(0.5) < 0.5 && Ease::Out.apply(0.5) > 0.5);
+    }
+}

@@ -1,0 +1,300 @@
+//! `skyshow run`, `skyshow check`, `skyshow graph`: shows from the command line.
+//!
+//! `run SHOW` runs a show against the simulator (real time, or `--fast`),
+//! printing every transition, script log line, error and reload as it
+//! happens, and a status line (state, last transition and why, throws,
+//! catches and misses) every few seconds. `check SHOW...` validates shows
+//! with everything they use and prints `file:line:col: error: message`
+//! lines. `graph SHOW` prints the state graph for Graphviz or Mermaid.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use clap::{Args, ValueEnum};
+
+use skyshow::envelope::Envelope;
+use skyshow::output;
+use skyshow::runtime::{
+    Clock, ControlLoop, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput,
+    TickOutput,
+};
+use skyshow::show::Show;
+use skyshow::show::reload::Reloader;
+use skyshow::show::runtime::ShowRuntime;
+use skyshow::sim::report::{HandOutcome, ThrowLog};
+use skyshow::sim::rig::{Sensing, SimRig};
+use skyshow::sim::thrower::Profile;
+use skyshow::sim::{World, WorldConfig};
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The show file.
+    pub show: PathBuf,
+    /// Run as fast as the CPU allows instead of in real time.
+    #[arg(long)]
+    pub fast: bool,
+    /// Stop after this many throws (default: run until Ctrl-C).
+    #[arg(long)]
+    pub throws: Option<usize>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value = "novice")]
+    pub profile: Profile,
+    /// Seconds between the guest's throws.
+    #[arg(long)]
+    pub interval_s: Option<f64>,
+    /// Where setpoints go: `sim`, `log:FILE`, or both.
+    #[arg(long, default_value = "sim")]
+    pub output: String,
+    /// Do not watch the show's files for changes.
+    #[arg(long)]
+    pub no_reload: bool,
+    /// Seconds between status lines (0: none).
+    #[arg(long, default_value_t = 5.0)]
+    pub status_s: f64,
+}
+
+/// The show plus the console: messages, status, reloads, the sim's truth.
+struct Console {
+    rt: ShowRuntime,
+    reloader: Option<Reloader>,
+    log: ThrowLog,
+    caught: usize,
+    missed: usize,
+    done_throws: usize,
+    max_throws: Option<usize>,
+    status_s: f64,
+    next_status_s: f64,
+}
+
+impl Console {
+    fn print(&mut self) {
+        let out = std::io::stdout();
+        let mut out = out.lock();
+        for m in self.rt.messages.drain(..) {
+            let _ = writeln!(out, "[{:8.2} s] {}", m.t_s, m.text);
+        }
+        let _ = out.flush();
+    }
+}
+
+impl Controller for Console {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        let now_s = input.t_ns as f64 * 1e-9;
+        if let Some(r) = &mut self.reloader {
+            for event in r.poll() {
+                match event {
+                    Ok(show) => self.rt.swap(*show, now_s),
+                    Err(text) => self.rt.messages.push(skyshow::show::runtime::ShowMessage {
+                        t_s: now_s,
+                        text: format!(
+                            "reload refused, the last good version keeps running:\n{text}"
+                        ),
+                    }),
+                }
+            }
+        }
+        for o in input.new {
+            self.log.observe(&o.events);
+        }
+        for r in self.log.take_done() {
+            self.done_throws += 1;
+            let verdict = if r.hand == HandOutcome::Held {
+                self.caught += 1;
+                "caught"
+            } else {
+                self.missed += 1;
+                "missed"
+            };
+            self.rt.messages.push(skyshow::show::runtime::ShowMessage {
+                t_s: now_s,
+                text: format!("sim: throw {} {verdict} ({:?})", r.throw, r.hand),
+            });
+        }
+        let out = self.rt.tick(input);
+        if self.status_s > 0.0 && now_s >= self.next_status_s {
+            self.next_status_s = now_s + self.status_s;
+            let last = self
+                .rt
+                .last_transition
+                .as_ref()
+                .map(|t| format!("{} -> {} ({}) at {:.1} s", t.from, t.to, t.why, t.t_s))
+                .unwrap_or_default();
+            self.rt.messages.push(skyshow::show::runtime::ShowMessage {
+                t_s: now_s,
+                text: format!(
+                    "status: state {}, last {last}; throws {}, caught {}, missed {}, script errors {}",
+                    self.rt.state(),
+                    self.done_throws,
+                    self.caught,
+                    self.missed,
+                    self.rt.script_errors
+                ),
+            });
+        }
+        self.print();
+        out
+    }
+
+    fn done(&self) -> bool {
+        self.max_throws.is_some_and(|n| self.done_throws >= n)
+    }
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<i32> {
+    let show = match Show::load(&a.show) {
+        Ok(s) => s,
+        Err(d) => {
+            eprintln!("{d}");
+            return Ok(1);
+        }
+    };
+    let figure = show.figure.clone();
+    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+    config.max_throws = a.throws;
+    config.plane_z_m = show.calibration.plane_z_m;
+    if let Some(s) = a.interval_s {
+        anyhow::ensure!(
+            s.is_finite() && s > 0.5,
+            "--interval-s must be more than 0.5 s"
+        );
+        config.throw_interval_s = s;
+    }
+    let log = ThrowLog::new(config.plane_z_m);
+    let world = World::new(figure.clone(), config);
+    let clock: Arc<dyn Clock> = if a.fast {
+        Arc::new(SimClock::new())
+    } else {
+        Arc::new(RealClock::new())
+    };
+    let sensing = Sensing::camera(&show.perception_path, show.colors.clone())?;
+    let rig = SimRig::start(world, clock.clone(), sensing)?;
+    let specs = output::parse_specs(&a.output)?;
+    let mut outputs = output::build(&specs, &figure, Some(rig.setpoints()))?;
+    let reloader = if a.no_reload {
+        None
+    } else {
+        Some(Reloader::watch(&show)?)
+    };
+    println!(
+        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}; Ctrl-C stops{}",
+        show.name,
+        show.states.len(),
+        if a.fast {
+            "as fast as the CPU allows"
+        } else {
+            "in real time"
+        },
+        show.ik,
+        show.estimator,
+        if reloader.is_some() {
+            "; edit the show's files to reload them"
+        } else {
+            ""
+        }
+    );
+    let mut console = Console {
+        rt: ShowRuntime::new(show, a.seed),
+        reloader,
+        log,
+        caught: 0,
+        missed: 0,
+        done_throws: 0,
+        max_throws: a.throws,
+        status_s: a.status_s,
+        next_status_s: a.status_s,
+    };
+    console.print();
+    let stop = StopFlag::new();
+    stop.install_signal_handlers()?;
+    let mut sensors = rig.sensors();
+    let report = ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors: &mut sensors,
+        controller: &mut console,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output: &mut outputs,
+        stop,
+        config: LoopConfig::default(),
+    }
+    .run()?;
+    drop(sensors);
+    rig.stop();
+    console.print();
+    println!(
+        "skyshow run: {} ticks, {} overruns; throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
+        report.ticks,
+        report.overruns,
+        console.done_throws,
+        console.caught,
+        console.missed,
+        console.rt.transitions,
+        console.rt.script_errors,
+        match report.estop {
+            Some(e) => format!("; e-stop: at rest after {:.2} s", e.settle_ns as f64 * 1e-9),
+            None => String::new(),
+        }
+    );
+    Ok(0)
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Show files.
+    #[arg(required = true)]
+    pub shows: Vec<PathBuf>,
+}
+
+pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
+    let mut failed = false;
+    for path in &a.shows {
+        match Show::load(path) {
+            Ok(s) => println!(
+                "{}: ok: show `{}`, {} states, {} animations",
+                path.display(),
+                s.name,
+                s.states.len(),
+                s.clips.len()
+            ),
+            Err(d) => {
+                println!("{d}");
+                failed = true;
+            }
+        }
+    }
+    Ok(i32::from(failed))
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum GraphFormat {
+    Dot,
+    Mermaid,
+}
+
+#[derive(Debug, Args)]
+pub struct GraphArgs {
+    pub show: PathBuf,
+    #[arg(long, default_value = "dot")]
+    pub format: GraphFormat,
+}
+
+pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
+    match Show::load(&a.show) {
+        Ok(s) => {
+            print!(
+                "{}",
+                match a.format {
+                    GraphFormat::Dot => s.to_dot(),
+                    GraphFormat::Mermaid => s.to_mermaid(),
+                }
+            );
+            Ok(0)
+        }
+        Err(d) => {
+            eprintln!("{d}");
+            Ok(1)
+        }
+    }
+}

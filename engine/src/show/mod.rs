@@ -1,0 +1,610 @@
+//! Shows: game modes and behaviours as YAML state graphs with Rhai scripts.
+//!
+//! A show file (`shows/*.yaml`, schema `docs/schema/show.schema.json`)
+//! names its figure, script, parameters (units in their names), the
+//! animations it uses, its states and its initial and fallback states. A
+//! state has `enter`, `tick` and `exit` script functions, the animations it
+//! plays on entry (one at random with `play_one_of`), its gaze, and its
+//! transitions, checked in order each tick: on an engine event, after a time
+//! in the state (`after_s`), at a time relative to the predicted catch
+//! (`after_catch_s`), each optionally guarded by a Rhai expression, to a
+//! state or to one of several at random. `use:` copies another state's
+//! settings, so similar states stay short.
+//!
+//! [`Show::load`] parses, validates and compiles everything and reports
+//! every problem as `file:line:col: error: ...`. [`runtime::ShowRuntime`]
+//! runs a loaded show as the loop's controller.
+
+pub mod reload;
+pub mod runtime;
+pub mod script;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::animation::Clip;
+use crate::animation::gaze::GazeTarget;
+use crate::diag::{Diagnostic, Diagnostics, PathSeg, YamlLocator};
+use crate::figure::{Figure, IkKind};
+use crate::ik::Calibration;
+use crate::prediction::EstimatorKind;
+use crate::yaml_path;
+
+use script::ScriptHost;
+
+/// The events the engine raises for transitions.
+pub const EVENTS: [(&str, &str); 6] = [
+    (
+        "ball_incoming",
+        "a throw toward the figure has a predicted catch",
+    ),
+    ("catch_time", "the predicted catch time has come"),
+    (
+        "ball_below_plane",
+        "the ball was seen below the catching plane after the catch time",
+    ),
+    ("ball_behind", "the ball was seen behind the figure"),
+    (
+        "throw_ended",
+        "the throw's ball is no longer in flight (caught, dropped, lost)",
+    ),
+    (
+        "animation_done",
+        "an animation the state played has finished",
+    ),
+];
+
+/// Units a parameter's name may end with.
+pub const PARAM_UNITS: [&str; 9] = [
+    "_s", "_m", "_rad", "_mps", "_mps2", "_hz", "_frac", "_deg", "_count",
+];
+
+/// A show file as written.
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ShowFile {
+    /// The show's name.
+    pub show: String,
+    /// The figure file, relative to the show file.
+    pub figure: String,
+    /// The IK calibration, relative to the show file.
+    pub calibration: String,
+    /// The ball pipeline's settings, relative to the show file.
+    #[serde(default = "default_perception")]
+    pub perception: String,
+    /// The Rhai script, relative to the show file.
+    pub script: String,
+    /// Which IK (default: the figure's).
+    #[serde(default)]
+    pub ik: Option<IkKind>,
+    /// Which estimator (default: skyshow).
+    #[serde(default)]
+    pub estimator: Option<EstimatorKind>,
+    /// Ball colours perception looks for at the start.
+    #[serde(default = "default_colors")]
+    pub colors: Vec<String>,
+    pub initial: String,
+    /// Where the show goes when a script fails.
+    pub fallback: String,
+    /// Numbers for the script (constants there) and the transitions; each
+    /// name ends with its unit (`_s`, `_m`, `_rad`, `_mps`, ...).
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// Animation name to file, relative to the show file.
+    #[serde(default)]
+    pub animations: BTreeMap<String, String>,
+    pub states: BTreeMap<String, StateFile>,
+}
+
+fn default_perception() -> String {
+    "perception.yaml".into()
+}
+fn default_colors() -> Vec<String> {
+    vec!["red".into()]
+}
+
+/// A state as written.
+#[derive(Debug, Clone, Default, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StateFile {
+    /// Copy every unset field from this state.
+    #[serde(default, rename = "use")]
+    pub use_: Option<String>,
+    pub enter: Option<String>,
+    pub tick: Option<String>,
+    pub exit: Option<String>,
+    /// Animations started on entry.
+    #[serde(default)]
+    pub play: Vec<String>,
+    /// One of these, at random, on entry.
+    #[serde(default)]
+    pub play_one_of: Vec<String>,
+    pub gaze: Option<GazeTarget>,
+    /// Let the body turn toward the gaze target (waiting).
+    #[serde(default)]
+    pub body_follows: Option<bool>,
+    #[serde(default)]
+    pub on: Vec<TransitionFile>,
+}
+
+/// A number, or the name of a parameter.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Number {
+    Value(f64),
+    Param(String),
+}
+
+/// One or several target states.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Targets {
+    One(String),
+    /// One of these at random.
+    AnyOf(Vec<String>),
+}
+
+/// A transition as written.
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TransitionFile {
+    pub event: Option<String>,
+    pub after_s: Option<Number>,
+    pub after_catch_s: Option<Number>,
+    /// A Rhai expression that must be true.
+    pub guard: Option<String>,
+    pub to: Targets,
+}
+
+/// What fires a transition.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Trigger {
+    Event(String),
+    AfterS(f64),
+    AfterCatchS(f64),
+    /// Only the guard.
+    Always,
+}
+
+/// A validated transition.
+#[derive(Debug, Clone)]
+pub struct Transition {
+    pub trigger: Trigger,
+    pub guard: Option<(String, rhai::AST)>,
+    pub to: Vec<String>,
+    /// Where it is written, for messages.
+    pub at: String,
+}
+
+/// A validated state.
+#[derive(Debug, Clone)]
+pub struct State {
+    pub name: String,
+    pub enter: Option<String>,
+    pub tick: Option<String>,
+    pub exit: Option<String>,
+    pub play: Vec<String>,
+    pub play_one_of: Vec<String>,
+    pub gaze: GazeTarget,
+    pub body_follows: bool,
+    pub on: Vec<Transition>,
+}
+
+/// A loaded, validated show.
+pub struct Show {
+    pub name: String,
+    pub path: PathBuf,
+    pub figure: Arc<Figure>,
+    pub calibration: Arc<Calibration>,
+    pub perception_path: PathBuf,
+    pub ik: IkKind,
+    pub estimator: EstimatorKind,
+    pub colors: Vec<String>,
+    pub initial: String,
+    pub fallback: String,
+    pub params: Vec<(String, f64)>,
+    pub clips: BTreeMap<String, Clip>,
+    pub states: BTreeMap<String, State>,
+    pub script: ScriptHost,
+    /// Every file the show was built from (for hot reload).
+    pub sources: Vec<PathBuf>,
+}
+
+impl Show {
+    /// Loads and checks a show and everything it uses.
+    pub fn load(path: &Path) -> Result<Show, Diagnostics> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Diagnostics(vec![Diagnostic::file_error(
+                path,
+                format!("cannot read show file: {e}"),
+            )])
+        })?;
+        let file: ShowFile = serde_yaml::from_str(&text)
+            .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+        let loc = YamlLocator::new(path, &text);
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut d = Diagnostics::default();
+        let mut sources = vec![path.to_path_buf()];
+
+        // The figure and calibration.
+        let figure_path = dir.join(&file.figure);
+        sources.push(figure_path.clone());
+        let figure = match Figure::load(&figure_path) {
+            Ok(f) => Arc::new(f),
+            Err(crate::figure::FigureError::Invalid(ds)) => {
+                d.push(loc.error(
+                    yaml_path!["figure"],
+                    format!("the figure file {} has errors:", figure_path.display()),
+                ));
+                d.0.extend(ds.0);
+                return Err(d);
+            }
+        };
+        let calibration_path = dir.join(&file.calibration);
+        sources.push(calibration_path.clone());
+        let calibration = match Calibration::load(&calibration_path, &figure) {
+            Ok(c) => Arc::new(c),
+            Err(e) => {
+                d.push(loc.error(
+                    yaml_path!["calibration"],
+                    format!("the calibration cannot be used: {e}"),
+                ));
+                return Err(d);
+            }
+        };
+
+        // Parameters: units in their names, finite values.
+        let mut params = Vec::new();
+        for (name, &v) in &file.params {
+            if !PARAM_UNITS.iter().any(|u| name.ends_with(u)) {
+                d.push(loc.error(
+                    yaml_path!["params", name],
+                    format!(
+                        "parameter `{name}` has no unit in its name (end it with one of {})",
+                        PARAM_UNITS.join(", ")
+                    ),
+                ));
+            }
+            if !v.is_finite() {
+                d.push(loc.error(
+                    yaml_path!["params", name],
+                    format!("parameter `{name}` must be a finite number"),
+                ));
+            } else if (name.ends_with("_s") || name.ends_with("_m") || name.ends_with("_hz"))
+                && v < 0.0
+            {
+                d.push(loc.error(
+                    yaml_path!["params", name],
+                    format!("parameter `{name}` must not be negative, got {v}"),
+                ));
+            } else if name.ends_with("_frac") && !(0.0..=1.0).contains(&v) {
+                d.push(loc.error(
+                    yaml_path!["params", name],
+                    format!("parameter `{name}` is a fraction: 0 to 1, got {v}"),
+                ));
+            }
+            params.push((name.clone(), v));
+        }
+
+        // Animations.
+        let mut clips = BTreeMap::new();
+        for (name, rel) in &file.animations {
+            let p = dir.join(rel);
+            sources.push(p.clone());
+            match Clip::load(name, &p, &figure) {
+                Ok(c) => {
+                    clips.insert(name.clone(), c);
+                }
+                Err(ds) => d.0.extend(ds.0),
+            }
+        }
+
+        // The script.
+        let script_path = dir.join(&file.script);
+        sources.push(script_path.clone());
+        let script = match std::fs::read_to_string(&script_path) {
+            Err(e) => {
+                d.push(loc.error(
+                    yaml_path!["script"],
+                    format!("cannot read script {}: {e}", script_path.display()),
+                ));
+                return Err(d);
+            }
+            Ok(src) => match ScriptHost::compile(&script_path, &src, &params) {
+                Ok(h) => h,
+                Err(e) => {
+                    d.push(Diagnostic::error(
+                        crate::diag::SourceLoc {
+                            file: e.file.clone(),
+                            line: e.line,
+                            col: e.col,
+                        },
+                        e.message.clone(),
+                    ));
+                    return Err(d);
+                }
+            },
+        };
+
+        for c in &file.colors {
+            let _ = c;
+        }
+        let states = build_states(&file, &loc, &text, &script, &clips, &params, &mut d);
+        for (key, name) in [("initial", &file.initial), ("fallback", &file.fallback)] {
+            if !file.states.contains_key(name) {
+                d.push(loc.error(
+                    yaml_path![key],
+                    format!("{key} state `{name}` is not defined"),
+                ));
+            }
+        }
+        // Every state must be reachable from the initial or fallback state.
+        let mut reached: BTreeSet<&str> = BTreeSet::new();
+        let mut todo = vec![file.initial.as_str(), file.fallback.as_str()];
+        while let Some(s) = todo.pop() {
+            if !reached.insert(s) {
+                continue;
+            }
+            if let Some(st) = states.get(s) {
+                for t in &st.on {
+                    todo.extend(t.to.iter().map(String::as_str));
+                }
+            }
+        }
+        for name in file.states.keys() {
+            if !reached.contains(name.as_str()) {
+                d.push(loc.error(
+                    yaml_path!["states", name],
+                    format!("state `{name}` is unreachable: no transition leads to it"),
+                ));
+            }
+        }
+        if !d.is_empty() {
+            return Err(d);
+        }
+        Ok(Show {
+            name: file.show.clone(),
+            path: path.to_path_buf(),
+            ik: file.ik.unwrap_or(figure.ik),
+            figure,
+            calibration,
+            perception_path: dir.join(&file.perception),
+            estimator: file.estimator.unwrap_or(EstimatorKind::Skyshow),
+            colors: file.colors.clone(),
+            initial: file.initial.clone(),
+            fallback: file.fallback.clone(),
+            params,
+            clips,
+            states,
+            script,
+            sources,
+        })
+    }
+
+    /// The state graph in Graphviz's dot language.
+    pub fn to_dot(&self) -> String {
+        let mut s = format!(
+            "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, style=rounded];\n",
+            self.name
+        );
+        s += &format!("  \"{}\" [penwidth=2];\n", self.initial);
+        for st in self.states.values() {
+            for t in &st.on {
+                for to in &t.to {
+                    s += &format!(
+                        "  \"{}\" -> \"{}\" [label=\"{}\"];\n",
+                        st.name,
+                        to,
+                        label(t).replace('"', "'")
+                    );
+                }
+            }
+        }
+        s + "}\n"
+    }
+
+    /// The state graph as a Mermaid diagram.
+    pub fn to_mermaid(&self) -> String {
+        let mut s = format!("stateDiagram-v2\n  [*] --> {}\n", self.initial);
+        for st in self.states.values() {
+            for t in &st.on {
+                for to in &t.to {
+                    s += &format!("  {} --> {}: {}\n", st.name, to, label(t).replace(':', " "));
+                }
+            }
+        }
+        s
+    }
+}
+
+fn label(t: &Transition) -> String {
+    let mut l = match &t.trigger {
+        Trigger::Event(e) => e.clone(),
+        Trigger::AfterS(s) => format!("after {s} s"),
+        Trigger::AfterCatchS(s) => format!("catch {s:+} s"),
+        Trigger::Always => "when".to_string(),
+    };
+    if let Some((g, _)) = &t.guard {
+        l += &format!(" [{g}]");
+    }
+    if t.to.len() > 1 {
+        l += " (random)";
+    }
+    l
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_states(
+    file: &ShowFile,
+    loc: &YamlLocator,
+    text: &str,
+    script: &ScriptHost,
+    clips: &BTreeMap<String, Clip>,
+    params: &[(String, f64)],
+    d: &mut Diagnostics,
+) -> BTreeMap<String, State> {
+    let mut out = BTreeMap::new();
+    let events: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
+    for (name, raw) in &file.states {
+        // `use:` fills unset fields from another state (one level).
+        let mut st = raw.clone();
+        if let Some(base) = &raw.use_ {
+            match file.states.get(base) {
+                Some(b) => {
+                    st.enter = st.enter.or(b.enter.clone());
+                    st.tick = st.tick.or(b.tick.clone());
+                    st.exit = st.exit.or(b.exit.clone());
+                    if st.play.is_empty() {
+                        st.play = b.play.clone();
+                    }
+                    if st.play_one_of.is_empty() {
+                        st.play_one_of = b.play_one_of.clone();
+                    }
+                    st.gaze = st.gaze.or(b.gaze);
+                    st.body_follows = st.body_follows.or(b.body_follows);
+                    if st.on.is_empty() {
+                        st.on = b.on.clone();
+                    }
+                }
+                None => d.push(loc.error(
+                    yaml_path!["states", name, "use"],
+                    format!("state `{name}` uses `{base}`, which is not defined"),
+                )),
+            }
+        }
+        for (key, f) in [("enter", &st.enter), ("tick", &st.tick), ("exit", &st.exit)] {
+            if let Some(f) = f
+                && !script.has_fn(f)
+            {
+                d.push(loc.error(
+                    yaml_path!["states", name, key],
+                    format!(
+                        "state `{name}`: the script {} has no function `{f}()`",
+                        script.path.display()
+                    ),
+                ));
+            }
+        }
+        for (key, list) in [("play", &st.play), ("play_one_of", &st.play_one_of)] {
+            for (i, a) in list.iter().enumerate() {
+                if !clips.contains_key(a) && !file.animations.contains_key(a) {
+                    d.push(loc.error(
+                        yaml_path!["states", name, key, i],
+                        format!(
+                            "state `{name}` plays an unknown animation `{a}` (not in `animations`)"
+                        ),
+                    ));
+                }
+            }
+        }
+        let mut on = Vec::new();
+        for (i, t) in st.on.iter().enumerate() {
+            let at: Vec<PathSeg> = yaml_path!["states", name, "on", i];
+            let number = |n: &Number, key: &str, d: &mut Diagnostics| -> f64 {
+                match n {
+                    Number::Value(v) => *v,
+                    Number::Param(p) => match params.iter().find(|(n, _)| n == p) {
+                        Some((_, v)) => *v,
+                        None => {
+                            let mut path = at.clone();
+                            path.push(PathSeg::Key(key.into()));
+                            d.push(loc.error(path, format!("unknown parameter `{p}`")));
+                            0.0
+                        }
+                    },
+                }
+            };
+            let mut triggers = Vec::new();
+            if let Some(e) = &t.event {
+                if !events.contains(&e.as_str()) {
+                    let mut path = at.clone();
+                    path.push(PathSeg::Key("event".into()));
+                    d.push(loc.error(
+                        path,
+                        format!("unknown event `{e}` (known: {})", events.join(", ")),
+                    ));
+                }
+                triggers.push(Trigger::Event(e.clone()));
+            }
+            if let Some(n) = &t.after_s {
+                let v = number(n, "after_s", d);
+                if v < 0.0 {
+                    let mut path = at.clone();
+                    path.push(PathSeg::Key("after_s".into()));
+                    d.push(loc.error(path, format!("after_s must not be negative, got {v}")));
+                }
+                triggers.push(Trigger::AfterS(v));
+            }
+            if let Some(n) = &t.after_catch_s {
+                triggers.push(Trigger::AfterCatchS(number(n, "after_catch_s", d)));
+            }
+            if triggers.len() > 1 {
+                d.push(loc.error(
+                    at.clone(),
+                    "a transition has one trigger: `event`, `after_s` or `after_catch_s`",
+                ));
+            }
+            let trigger = triggers.into_iter().next().unwrap_or(Trigger::Always);
+            if trigger == Trigger::Always && t.guard.is_none() {
+                d.push(loc.error(at.clone(), "a transition needs a trigger (`event`, `after_s`, `after_catch_s`) or a `guard`"));
+            }
+            let guard = match &t.guard {
+                None => None,
+                Some(g) => match script.compile_guard(g) {
+                    Ok(ast) => Some((g.clone(), ast)),
+                    Err((col, msg)) => {
+                        let mut path = at.clone();
+                        path.push(PathSeg::Key("guard".into()));
+                        let mut l = loc.locate(&path);
+                        // Point into the expression where the error is.
+                        let line = text.lines().nth(l.line - 1).unwrap_or("");
+                        if let Some(off) = line.find(g.as_str()) {
+                            l.col = off + col;
+                        }
+                        d.push(Diagnostic::error(l, format!("guard `{g}`: {msg}")));
+                        None
+                    }
+                },
+            };
+            let to = match &t.to {
+                Targets::One(s) => vec![s.clone()],
+                Targets::AnyOf(v) => v.clone(),
+            };
+            for (k, s) in to.iter().enumerate() {
+                if !file.states.contains_key(s) {
+                    let mut path = at.clone();
+                    path.push(PathSeg::Key("to".into()));
+                    if to.len() > 1 {
+                        path.push(PathSeg::Index(k));
+                    }
+                    d.push(loc.error(path, format!("transition to an unknown state `{s}`")));
+                }
+            }
+            on.push(Transition {
+                trigger,
+                guard,
+                to,
+                at: loc.locate(&at).to_string(),
+            });
+        }
+        out.insert(
+            name.clone(),
+            State {
+                name: name.clone(),
+                enter: st.enter,
+                tick: st.tick,
+                exit: st.exit,
+                play: st.play,
+                play_one_of: st.play_one_of,
+                gaze: st.gaze.unwrap_or(GazeTarget::User),
+                body_follows: st.body_follows.unwrap_or(false),
+                on,
+            },
+        );
+    }
+    out
+}

@@ -1,0 +1,162 @@
+//! Hot reload: watch a show's files, rebuild off the control thread, swap
+//! on a tick boundary.
+//!
+//! [`Reloader::watch`] watches the *folders* of every file the show was
+//! built from (editors replace files on save: vim writes a backup and
+//! renames, others write a temporary file and rename it over, some truncate
+//! and write in place), with notify's debouncer (50 ms). A change to one of
+//! the show's files starts a rebuild on a worker thread: it waits until the
+//! file has stopped changing and is not empty (a half-written file is not
+//! an error to act on), then loads, validates and compiles the whole show.
+//! The control loop calls [`Reloader::poll`] once per tick and gets either
+//! the new show (to swap in) or the diagnostics (the last good version
+//! keeps running). Nothing blocks the tick.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crossbeam::channel::{self, Receiver, Sender};
+use notify_debouncer_full::notify::RecursiveMode;
+use notify_debouncer_full::{DebounceEventResult, Debouncer, RecommendedCache, new_debouncer};
+
+use super::Show;
+
+/// Errors from setting up the watch.
+#[derive(Debug, thiserror::Error)]
+pub enum ReloadError {
+    #[error("cannot watch {path}: {source}")]
+    Watch {
+        path: PathBuf,
+        source: notify_debouncer_full::notify::Error,
+    },
+}
+
+/// The debounce: changes closer together than this are one change.
+pub const DEBOUNCE: Duration = Duration::from_millis(50);
+
+/// A reload's outcome: the new show, or what is wrong with the edit.
+pub type ReloadResult = Result<Box<Show>, String>;
+
+/// Watches a show's files and rebuilds it when they change.
+pub struct Reloader {
+    _debouncer: Debouncer<notify_debouncer_full::notify::RecommendedWatcher, RecommendedCache>,
+    results: Receiver<(Instant, ReloadResult)>,
+    /// When the last change was seen, for the latency report.
+    pub last_latency: Option<Duration>,
+}
+
+fn canonical(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+impl Reloader {
+    /// Starts watching the folders of `show`'s sources.
+    pub fn watch(show: &Show) -> Result<Reloader, ReloadError> {
+        let files: BTreeSet<PathBuf> = show.sources.iter().map(|p| canonical(p)).collect();
+        let folders: BTreeSet<PathBuf> = files
+            .iter()
+            .filter_map(|p| p.parent().map(Path::to_path_buf))
+            .collect();
+        let show_path = show.path.clone();
+        let (change_tx, change_rx) = channel::unbounded::<(Instant, PathBuf)>();
+        let (result_tx, result_rx) = channel::unbounded();
+        let watched = files.clone();
+        let mut debouncer = new_debouncer(
+            DEBOUNCE,
+            Some(Duration::from_millis(10)),
+            move |r: DebounceEventResult| {
+                let Ok(events) = r else { return };
+                for e in events {
+                    for p in &e.paths {
+                        let p = canonical(p);
+                        if watched.contains(&p) {
+                            let _ = change_tx.send((Instant::now(), p));
+                        }
+                    }
+                }
+            },
+        )
+        .map_err(|source| ReloadError::Watch {
+            path: show_path.clone(),
+            source,
+        })?;
+        for f in &folders {
+            debouncer
+                .watch(f, RecursiveMode::NonRecursive)
+                .map_err(|source| ReloadError::Watch {
+                    path: f.clone(),
+                    source,
+                })?;
+        }
+        std::thread::Builder::new()
+            .name("show-reload".into())
+            .spawn(move || rebuild_loop(&show_path, &change_rx, &result_tx))
+            .expect("spawning the reload thread");
+        Ok(Reloader {
+            _debouncer: debouncer,
+            results: result_rx,
+            last_latency: None,
+        })
+    }
+
+    /// Rebuilt shows (or refusals) since the last call; never blocks.
+    pub fn poll(&mut self) -> Vec<ReloadResult> {
+        let mut out = Vec::new();
+        while let Ok((seen, r)) = self.results.try_recv() {
+            self.last_latency = Some(seen.elapsed());
+            out.push(r);
+        }
+        out
+    }
+
+    /// Waits up to `timeout` for the next rebuild (for tests and tools).
+    pub fn wait(&mut self, timeout: Duration) -> Option<(Duration, ReloadResult)> {
+        let (seen, r) = self.results.recv_timeout(timeout).ok()?;
+        let latency = seen.elapsed();
+        self.last_latency = Some(latency);
+        Some((latency, r))
+    }
+}
+
+/// Waits for changes, lets the files settle, rebuilds the show.
+fn rebuild_loop(
+    show: &Path,
+    changes: &Receiver<(Instant, PathBuf)>,
+    results: &Sender<(Instant, ReloadResult)>,
+) {
+    while let Ok((mut first_seen, mut path)) = changes.recv() {
+        // Take every change already queued: one rebuild for a burst.
+        while let Ok((t, p)) = changes.try_recv() {
+            first_seen = first_seen.min(t);
+            path = p;
+        }
+        settle(&path);
+        let r = match Show::load(show) {
+            Ok(s) => Ok(Box::new(s)),
+            Err(d) => Err(d.to_string()),
+        };
+        if results.send((first_seen, r)).is_err() {
+            return;
+        }
+    }
+}
+
+/// Waits (up to half a second) until `path` exists, is not empty, and reads
+/// the same twice 15 ms apart: a truncate-then-write save is finished.
+fn settle(path: &Path) {
+    let deadline = Instant::now() + Duration::from_millis(500);
+    let mut last: Option<Vec<u8>> = None;
+    while Instant::now() < deadline {
+        match std::fs::read(path) {
+            Ok(now) if !now.is_empty() => {
+                if last.as_ref() == Some(&now) {
+                    return;
+                }
+                last = Some(now);
+            }
+            _ => last = None,
+        }
+        std::thread::sleep(Duration::from_millis(15));
+    }
+}

@@ -1,0 +1,473 @@
+//! A running show: the loop's controller.
+//!
+//! Each tick, in order: the prediction stage takes the new observations;
+//! the engine's events are raised (`ball_incoming`, `catch_time`,
+//! `ball_below_plane`, `ball_behind`, `throw_ended`, `animation_done`); the
+//! current state's transitions are tried in order (the first that fires
+//! wins: `exit()`, then the new state's animations, gaze and `enter()`); the
+//! state's `tick()` runs; then the pose is built: the base pose, the arm from
+//! the IK for the script's hand target, the fingers, the animation layers,
+//! and the gaze on the eyes, neck and body where no animation plays. The
+//! envelope comes after, in the loop.
+//!
+//! A script that fails or runs away sends the show to its fallback state and
+//! the error, with its file:line:col, to the console; the tick completes.
+//! [`ShowRuntime::swap`] replaces the show on a tick boundary (hot reload),
+//! keeping the active state by name, and timers and animations running.
+
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+
+use crate::animation::gaze::{Gaze, GazeConfig, GazeTarget};
+use crate::animation::{Layer, Player};
+use crate::figure::Pose;
+use crate::prediction::{BallisticConfig, Predictor, ThrowEvent};
+use crate::runtime::{Controller, TickInput, TickOutput};
+use crate::sim::rng::SimRng;
+
+use super::{Show, Trigger};
+
+/// A line for the console and the log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShowMessage {
+    pub t_s: f64,
+    pub text: String,
+}
+
+/// The last transition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LastTransition {
+    pub t_s: f64,
+    pub from: String,
+    pub to: String,
+    pub why: String,
+}
+
+/// Runs a [`Show`].
+pub struct ShowRuntime {
+    pub show: Show,
+    predictor: Predictor,
+    player: Player,
+    gaze: Gaze,
+    gaze_target: GazeTarget,
+    state: String,
+    state_since_s: f64,
+    hand_target: Option<Vector3<f64>>,
+    fingers: f64,
+    base: Pose,
+    rng: SimRng,
+    colors: Vec<String>,
+    colors_changed: bool,
+    // What the world looks like to the show this tick.
+    ball_m: Option<Vector3<f64>>,
+    guest_m: Option<Vector3<f64>>,
+    catch: Option<crate::prediction::CatchPrediction>,
+    throw_active: bool,
+    incoming_raised: bool,
+    catch_time_raised: bool,
+    cues: crate::prediction::Cues,
+    /// Console lines not yet taken.
+    pub messages: Vec<ShowMessage>,
+    pub last_transition: Option<LastTransition>,
+    pub script_errors: u64,
+    pub transitions: u64,
+}
+
+impl ShowRuntime {
+    pub fn new(show: Show, seed: u64) -> ShowRuntime {
+        let figure = show.figure.clone();
+        let mut ballistic = BallisticConfig {
+            camera_m: Some(
+                crate::perception::CameraModel::sim_default()
+                    .camera_to_world
+                    .translation
+                    .vector,
+            ),
+            ..BallisticConfig::default()
+        };
+        if let Some(g) = show.calibration.gravity_mps2 {
+            ballistic.gravity_mps2 = Vector3::from(g);
+        }
+        let predictor = Predictor::new(show.estimator, show.calibration.plane_z_m, ballistic);
+        let base = figure
+            .pose("ready")
+            .cloned()
+            .unwrap_or_else(|| figure.rest_pose());
+        let state = show.initial.clone();
+        let colors = show.colors.clone();
+        let mut rt = ShowRuntime {
+            predictor,
+            player: Player::default(),
+            gaze: Gaze::new(&figure, GazeConfig::default()),
+            gaze_target: GazeTarget::User,
+            state: state.clone(),
+            state_since_s: 0.0,
+            hand_target: None,
+            fingers: 0.1,
+            base,
+            rng: SimRng::new(seed, "show"),
+            colors,
+            colors_changed: true,
+            ball_m: None,
+            guest_m: None,
+            catch: None,
+            throw_active: false,
+            incoming_raised: false,
+            catch_time_raised: false,
+            cues: Default::default(),
+            messages: Vec::new(),
+            last_transition: None,
+            script_errors: 0,
+            transitions: 0,
+            show,
+        };
+        rt.enter(&state, 0.0, "start");
+        rt
+    }
+
+    /// The current state's name.
+    pub fn state(&self) -> &str {
+        &self.state
+    }
+
+    /// Replaces the show (a hot reload) between ticks: the state is kept by
+    /// name (or the fallback, if it is gone), timers and animations go on.
+    pub fn swap(&mut self, show: Show, now_s: f64) {
+        let keep = show.states.contains_key(&self.state);
+        let note = if keep {
+            format!("show reloaded; staying in `{}`", self.state)
+        } else {
+            format!(
+                "show reloaded; state `{}` is gone, going to the fallback `{}`",
+                self.state, show.fallback
+            )
+        };
+        let fallback = show.fallback.clone();
+        self.show = show;
+        self.say(now_s, note);
+        if !keep {
+            self.enter(&fallback, now_s, "reload");
+        }
+    }
+
+    fn say(&mut self, t_s: f64, text: String) {
+        self.messages.push(ShowMessage { t_s, text });
+    }
+
+    /// Fills the script's inputs.
+    fn prime(&mut self, now_s: f64) {
+        let mut c = self.show.script.ctx();
+        c.now_s = now_s;
+        c.state = self.state.clone();
+        c.state_time_s = now_s - self.state_since_s;
+        c.ball_m = self.ball_m;
+        c.catch_m = self
+            .catch
+            .filter(|_| self.throw_active)
+            .map(|p| Vector3::new(p.x_m, p.y_m, self.show.calibration.plane_z_m));
+        c.time_to_catch_s = self
+            .catch
+            .filter(|_| self.throw_active)
+            .map(|p| p.t_catch_s - now_s);
+        c.catch_frozen = self.catch.is_some_and(|p| p.frozen);
+        c.catch_reachable = c.catch_m.is_some_and(|p| {
+            self.show
+                .calibration
+                .model(self.show.ik)
+                .within_limits(&self.show.figure, &p)
+        });
+        c.below_plane = self.cues.ball_below_plane;
+        c.behind = self.cues.ball_behind;
+        c.guest_m = self.guest_m;
+        c.throws = i64::from(self.predictor.tracker.throws());
+        c.params = self.show.params.clone();
+        c.playing = self.player.playing();
+        if c.rng.is_none() {
+            c.rng = Some(self.rng.clone());
+        }
+    }
+
+    /// Takes the script's requests.
+    fn collect(&mut self, now_s: f64, current: &Pose) {
+        let (target, fingers, play, stop, gaze, colors, logs) = {
+            let mut c = self.show.script.ctx();
+            (
+                c.hand_target.take(),
+                c.fingers.take(),
+                std::mem::take(&mut c.play),
+                std::mem::take(&mut c.stop),
+                c.gaze.take(),
+                c.colors.take(),
+                std::mem::take(&mut c.logs),
+            )
+        };
+        if let Some(t) = target {
+            self.hand_target = t;
+        }
+        if let Some(f) = fingers {
+            self.fingers = f;
+        }
+        for name in stop {
+            self.player.stop(&name);
+        }
+        for name in play {
+            match self.show.clips.get(&name) {
+                Some(clip) => self.player.play(clip, now_s, current),
+                None => self.say(
+                    now_s,
+                    format!("play(\"{name}\"): no such animation in the show"),
+                ),
+            }
+        }
+        if let Some(g) = gaze {
+            self.gaze_target = g;
+        }
+        if let Some(c) = colors {
+            self.colors = c;
+            self.colors_changed = true;
+        }
+        for l in logs {
+            self.say(now_s, format!("script: {l}"));
+        }
+    }
+
+    /// Calls a script function; a failure goes to the fallback state.
+    fn call(&mut self, f: Option<String>, now_s: f64, current: &Pose) -> bool {
+        let Some(f) = f else { return true };
+        self.prime(now_s);
+        let r = self.show.script.call(&f);
+        self.collect(now_s, current);
+        match r {
+            Ok(_) => true,
+            Err(e) => {
+                self.script_errors += 1;
+                let fallback = self.show.fallback.clone();
+                self.say(
+                    now_s,
+                    format!("{e}; going to the fallback state `{fallback}`"),
+                );
+                if self.state != fallback {
+                    self.switch(&fallback, now_s, "script error", current, false);
+                }
+                false
+            }
+        }
+    }
+
+    fn enter(&mut self, name: &str, now_s: f64, _why: &str) {
+        let current = self.base.clone();
+        self.switch(name, now_s, "start", &current, false);
+    }
+
+    /// Leaves the current state (`exit()` if `run_exit`) and enters `to`.
+    fn switch(&mut self, to: &str, now_s: f64, why: &str, current: &Pose, run_exit: bool) {
+        if run_exit {
+            let exit = self
+                .show
+                .states
+                .get(&self.state)
+                .and_then(|s| s.exit.clone());
+            self.call(exit, now_s, current);
+        }
+        let from = std::mem::replace(&mut self.state, to.to_string());
+        self.state_since_s = now_s;
+        self.transitions += 1;
+        self.last_transition = Some(LastTransition {
+            t_s: now_s,
+            from: from.clone(),
+            to: to.to_string(),
+            why: why.to_string(),
+        });
+        let Some(st) = self.show.states.get(to).cloned() else {
+            return;
+        };
+        self.gaze_target = st.gaze;
+        if st.gaze == GazeTarget::User
+            && let Some(g) = self.guest_m
+        {
+            self.gaze.reset_to(&g);
+        }
+        let mut names = st.play.clone();
+        if !st.play_one_of.is_empty() {
+            let k = self.rng.below(st.play_one_of.len() as u64) as usize;
+            names.push(st.play_one_of[k].clone());
+        }
+        for n in names {
+            if let Some(c) = self.show.clips.get(&n) {
+                self.player.play(c, now_s, current);
+            }
+        }
+        self.say(now_s, format!("{from} -> {to} ({why})"));
+        self.call(st.enter, now_s, current);
+    }
+
+    /// This tick's engine events.
+    fn events(&mut self, input: &TickInput, now_s: f64, finished: &[String]) -> Vec<&'static str> {
+        let mut ev = Vec::new();
+        for o in input.new {
+            if let Some(h) = o.head_m {
+                self.guest_m = Some(h);
+            }
+            let det = o
+                .balls
+                .iter()
+                .find(|b| self.colors.contains(&b.color))
+                .map(|b| b.pos_m);
+            self.ball_m = det;
+            let out = self.predictor.observe(
+                o.capture_ns as f64 * 1e-9,
+                o.available_ns as f64 * 1e-9,
+                det,
+            );
+            match out.event {
+                Some(ThrowEvent::Started { .. }) => {
+                    self.incoming_raised = false;
+                    self.catch_time_raised = false;
+                    self.cues = Default::default();
+                }
+                Some(ThrowEvent::Ended { .. }) => ev.push("throw_ended"),
+                None => {}
+            }
+            if out.cues.ball_below_plane && !self.cues.ball_below_plane {
+                ev.push("ball_below_plane");
+            }
+            if out.cues.ball_behind && !self.cues.ball_behind {
+                ev.push("ball_behind");
+            }
+            self.cues = out.cues;
+            self.throw_active = out.active;
+            if out.active {
+                self.catch = out.prediction;
+            }
+        }
+        if self.throw_active && self.catch.is_some() && !self.incoming_raised {
+            self.incoming_raised = true;
+            ev.push("ball_incoming");
+        }
+        if let Some(p) = self.catch
+            && !self.catch_time_raised
+            && self.incoming_raised
+            && now_s >= p.t_catch_s
+        {
+            self.catch_time_raised = true;
+            ev.push("catch_time");
+        }
+        if !finished.is_empty() {
+            ev.push("animation_done");
+        }
+        ev
+    }
+}
+
+impl Controller for ShowRuntime {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        let now_s = input.t_ns as f64 * 1e-9;
+        let current = input.commanded.pose().clone();
+        let finished = self.player.take_finished();
+        let events = self.events(input, now_s, &finished);
+
+        // Transitions, in order; the first that fires wins.
+        if let Some(st) = self.show.states.get(&self.state).cloned() {
+            for t in &st.on {
+                let fired = match &t.trigger {
+                    Trigger::Event(e) => events.contains(&e.as_str()),
+                    Trigger::AfterS(s) => now_s - self.state_since_s >= *s,
+                    Trigger::AfterCatchS(s) => self.catch.is_some_and(|p| now_s >= p.t_catch_s + s),
+                    Trigger::Always => true,
+                };
+                if !fired {
+                    continue;
+                }
+                if let Some((text, guard)) = &t.guard {
+                    self.prime(now_s);
+                    match self.show.script.eval_guard(guard) {
+                        Ok(true) => {}
+                        Ok(false) => continue,
+                        Err(e) => {
+                            self.script_errors += 1;
+                            self.say(
+                                now_s,
+                                format!(
+                                    "{}: error: guard `{text}`: {e}; the transition is skipped",
+                                    t.at
+                                ),
+                            );
+                            continue;
+                        }
+                    }
+                }
+                let to = if t.to.len() == 1 {
+                    t.to[0].clone()
+                } else {
+                    t.to[self.rng.below(t.to.len() as u64) as usize].clone()
+                };
+                let why = match &t.trigger {
+                    Trigger::Event(e) => e.clone(),
+                    Trigger::AfterS(s) => format!("after {s} s"),
+                    Trigger::AfterCatchS(s) => format!("catch time {s:+} s"),
+                    Trigger::Always => "guard".to_string(),
+                };
+                self.switch(&to, now_s, &why, &current, true);
+                break;
+            }
+        }
+
+        // The state's tick.
+        let tick = self
+            .show
+            .states
+            .get(&self.state)
+            .and_then(|s| s.tick.clone());
+        self.call(tick, now_s, &current);
+
+        // The pose: base, IK arm, fingers, animations, gaze.
+        let mut pose = self.base.clone();
+        if let Some(t) = self.hand_target {
+            pose = self
+                .show
+                .calibration
+                .model(self.show.ik)
+                .pose_for(&t, &pose);
+        }
+        let fig = &self.show.figure;
+        for &f in &fig.hand.fingers {
+            let j = fig.joint(f);
+            pose.set(f, j.min_rad + (j.max_rad - j.min_rad) * self.fingers);
+        }
+        self.player.apply(now_s, &mut pose);
+        let busy = self.player.busy_layers();
+        let target = match self.gaze_target {
+            GazeTarget::User => self.guest_m,
+            GazeTarget::Ball => self.ball_m.or(self
+                .catch
+                .map(|p| Vector3::new(p.x_m, p.y_m, self.show.calibration.plane_z_m))),
+            GazeTarget::None => None,
+        };
+        if !busy.contains(&Layer::Head) && !busy.contains(&Layer::Eyes) {
+            let body = self
+                .show
+                .states
+                .get(&self.state)
+                .is_some_and(|s| s.body_follows)
+                && !busy.contains(&Layer::Body);
+            self.gaze
+                .apply(target, body, fig.control_period_s(), &mut pose);
+        }
+        let active_colors = if self.colors_changed {
+            self.colors_changed = false;
+            Some(self.colors.clone())
+        } else {
+            None
+        };
+        TickOutput {
+            pose,
+            active_colors,
+        }
+    }
+}
+
+/// For tests and tools: run a show on an `Arc` figure.
+pub fn figure_of(rt: &ShowRuntime) -> Arc<crate::figure::Figure> {
+    rt.show.figure.clone()
+}

@@ -1,0 +1,87 @@
+# yaml-language-server: $schema=../docs/schema/show.schema.json
+#
+# Playing catch (Kober, Glisson, Mistry 2012, section II-D to II-G, Fig. 5):
+# wait for a ball, catch it, move to the throwing position, throw it back,
+# return; a missed ball plays one of three animations at random, a ball
+# behind the figure a look backwards. Edit it while `skyshow run` runs: the
+# engine reloads it on save (docs/TUTORIAL.md).
+
+show: catch
+figure: figures/sky.yaml
+calibration: calibration.yaml
+perception: perception.yaml
+script: catch.rhai
+colors: [red]
+initial: wait
+fallback: wait
+
+params:
+  # Close the fingers this long before the predicted catch.
+  finger_lead_s: 0.03
+  # The figure stops briefly after the catch before looking for a miss (II-G-2).
+  settle_s: 0.25
+  # How long after the predicted catch a ball is still awaited.
+  catch_timeout_s: 0.6
+
+animations:
+  shrug: ../animations/shrug.yaml
+  head_shake: ../animations/head_shake.yaml
+  look_down: ../animations/look_down.yaml
+  look_behind: ../animations/look_behind.yaml
+  to_throw: ../animations/to_throw.yaml
+  throw: ../animations/throw.yaml
+  from_throw: ../animations/from_throw.yaml
+
+states:
+  wait:
+    enter: on_wait
+    gaze: user
+    body_follows: true
+    on:
+      - {event: ball_incoming, to: catch}
+
+  catch:
+    enter: on_catch
+    tick: catch_tick
+    gaze: ball
+    on:
+      - {event: ball_behind, to: missed_behind}
+      - {after_catch_s: 0.0, to: settle}
+      - {event: throw_ended, to: settle}
+
+  settle:
+    on:
+      - {event: ball_behind, to: missed_behind}
+      - {after_s: settle_s, guard: "ball_below_plane()", to: missed}
+      - {after_s: settle_s, guard: "ball_behind()", to: missed_behind}
+      - {after_s: settle_s, to: to_throw}
+
+  to_throw:
+    play: [to_throw]
+    gaze: user
+    on:
+      - {event: animation_done, to: throw}
+
+  throw:
+    enter: on_throw
+    play: [throw]
+    gaze: user
+    on:
+      - {event: animation_done, to: back}
+
+  back:
+    play: [from_throw]
+    on:
+      - {event: animation_done, to: wait}
+
+  missed:
+    enter: on_missed
+    play_one_of: [shrug, head_shake, look_down]
+    on:
+      - {event: animation_done, to: wait}
+
+  missed_behind:
+    enter: on_missed
+    play: [look_behind]
+    on:
+      - {event: animation_done, to: wait}
