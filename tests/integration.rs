@@ -10,3 +10,4 @@ mod flight;
 mod ik;
 mod perception;
 mod prediction;
+mod shows;

@@ -396,7 +396,12 @@ impl ScriptHost {
         self.engine
             .call_fn_with_options::<Dynamic>(options, &mut self.scope, ast, name, ())
             .map_err(|e| {
-                let pos = e.position();
+                // The innermost error's position; failing that, the
+                // function's definition.
+                let mut pos = innermost_position(&e);
+                if pos.is_none() {
+                    pos = self.fn_position(name);
+                }
                 ScriptError {
                     file: self.path.clone(),
                     line: pos.line().unwrap_or(1),
@@ -404,6 +409,20 @@ impl ScriptHost {
                     message: format!("in {name}(): {}", e.unwrap_inner_message()),
                 }
             })
+    }
+
+    /// Where `fn name(` is written in the script.
+    fn fn_position(&self, name: &str) -> Position {
+        let Ok(src) = std::fs::read_to_string(&self.path) else {
+            return Position::NONE;
+        };
+        let needle = format!("fn {name}(");
+        for (i, line) in src.lines().enumerate() {
+            if let Some(c) = line.find(&needle) {
+                return Position::new((i + 1) as u16, (c + 1) as u16);
+            }
+        }
+        Position::NONE
     }
 
     fn error(&self, e: &EvalAltResult) -> ScriptError {
@@ -418,6 +437,17 @@ impl ScriptHost {
 
     pub fn ctx(&self) -> MutexGuard<'_, ScriptCtx> {
         lock(&self.ctx)
+    }
+}
+
+/// The position of the innermost error that has one.
+fn innermost_position(e: &EvalAltResult) -> Position {
+    match e {
+        EvalAltResult::ErrorInFunctionCall(_, _, inner, pos) => {
+            let p = innermost_position(inner);
+            if p.is_none() { *pos } else { p }
+        }
+        other => other.position(),
     }
 }
 

@@ -1,0 +1,446 @@
+//! The behaviour engine: show validation with exact messages, scripts that
+//! fail or run away, hot reload under three editors' save styles, and the
+//! catch show end to end.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use skyshow::show::Show;
+use skyshow::show::reload::Reloader;
+
+use crate::util::repo;
+
+/// A copy of `shows/` and `animations/` in a temporary folder.
+pub struct Sandbox {
+    pub dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    pub fn new() -> Sandbox {
+        let dir = tempfile::tempdir().unwrap();
+        for sub in ["shows", "shows/figures", "animations"] {
+            std::fs::create_dir_all(dir.path().join(sub)).unwrap();
+            for e in std::fs::read_dir(repo().join(sub)).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_file() {
+                    std::fs::copy(&p, dir.path().join(sub).join(p.file_name().unwrap())).unwrap();
+                }
+            }
+        }
+        Sandbox { dir }
+    }
+
+    pub fn path(&self, rel: &str) -> PathBuf {
+        self.dir.path().join(rel)
+    }
+
+    pub fn edit(&self, rel: &str, from: &str, to: &str) {
+        let p = self.path(rel);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.contains(from), "{rel} has no `{from}`");
+        std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+    }
+
+    pub fn show(&self) -> PathBuf {
+        self.path("shows/catch.yaml")
+    }
+}
+
+/// The diagnostics of loading the sandbox's show after `edit`.
+fn errors_after(rel: &str, from: &str, to: &str) -> (String, Sandbox) {
+    let s = Sandbox::new();
+    s.edit(rel, from, to);
+    let err = match Show::load(&s.show()) {
+        Ok(_) => panic!("the edit `{to}` should not load"),
+        Err(d) => d.to_string(),
+    };
+    (err, s)
+}
+
+fn line_of(s: &Sandbox, rel: &str, needle: &str) -> usize {
+    std::fs::read_to_string(s.path(rel))
+        .unwrap()
+        .lines()
+        .position(|l| l.contains(needle))
+        .unwrap()
+        + 1
+}
+
+#[test]
+fn the_shipped_show_loads() {
+    let show = Show::load(&repo().join("shows/catch.yaml")).unwrap();
+    assert_eq!(show.initial, "wait");
+    assert!(show.states.len() >= 8);
+    assert!(
+        show.to_dot()
+            .contains("\"wait\" -> \"catch\" [label=\"ball_incoming\"]")
+    );
+    assert!(
+        show.to_mermaid()
+            .contains("settle --> missed: after 0.25 s [ball_below_plane()]")
+    );
+}
+
+#[test]
+fn a_transition_to_an_unknown_state() {
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "{event: ball_incoming, to: catch}",
+        "{event: ball_incoming, to: catsh}",
+    );
+    let line = line_of(&s, "shows/catch.yaml", "to: catsh");
+    let file = s.show();
+    assert!(e.contains(&format!("{}:{line}:", file.display())), "{e}");
+    assert!(
+        e.contains("error: transition to an unknown state `catsh`"),
+        "{e}"
+    );
+    // And `catch` is then unreachable.
+    assert!(
+        e.contains("state `catch` is unreachable: no transition leads to it"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_event() {
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "{event: ball_incoming, to: catch}",
+        "{event: ball_coming, to: catch}",
+    );
+    let line = line_of(&s, "shows/catch.yaml", "ball_coming");
+    assert!(e.contains(&format!("catch.yaml:{line}:")), "{e}");
+    assert!(
+        e.contains("unknown event `ball_coming` (known: ball_incoming, catch_time"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_animation_and_an_unknown_joint() {
+    let (e, _) = errors_after(
+        "shows/catch.yaml",
+        "play_one_of: [shrug, head_shake, look_down]",
+        "play_one_of: [shrug, head_shake, look_dwn]",
+    );
+    assert!(
+        e.contains("state `missed` plays an unknown animation `look_dwn` (not in `animations`)"),
+        "{e}"
+    );
+    let (e, s) = errors_after("animations/shrug.yaml", "  r_shrug:", "  r_shrugg:");
+    let line = line_of(&s, "animations/shrug.yaml", "r_shrugg");
+    assert!(
+        e.contains(&format!(
+            "shrug.yaml:{line}:3: error: animation `shrug` moves an unknown joint `r_shrugg`"
+        )),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_script_that_does_not_compile() {
+    let (e, s) = errors_after(
+        "shows/catch.rhai",
+        "fn on_throw() {",
+        "fn on_throw() { let x = ;",
+    );
+    let line = line_of(&s, "shows/catch.rhai", "let x = ;");
+    assert!(e.contains(&format!("catch.rhai:{line}:")), "{e}");
+    assert!(e.contains("error:"), "{e}");
+    let (e, _) = errors_after("shows/catch.yaml", "enter: on_throw", "enter: on_thorw");
+    assert!(e.contains("state `throw`: the script"), "{e}");
+    assert!(e.contains("has no function `on_thorw()`"), "{e}");
+}
+
+#[test]
+fn parameters_need_units_and_sane_ranges() {
+    let (e, s) = errors_after("shows/catch.yaml", "  settle_s: 0.25", "  settle: 0.25");
+    let line = line_of(&s, "shows/catch.yaml", "  settle: 0.25");
+    assert!(
+        e.contains(&format!(
+            "catch.yaml:{line}:3: error: parameter `settle` has no unit in its name"
+        )),
+        "{e}"
+    );
+    let (e, _) = errors_after("shows/catch.yaml", "  settle_s: 0.25", "  settle_s: -0.25");
+    assert!(
+        e.contains("parameter `settle_s` must not be negative, got -0.25"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_guard_that_does_not_parse_points_into_the_expression() {
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "guard: \"ball_below_plane()\"",
+        "guard: \"ball_below_plane(\"",
+    );
+    let line = line_of(&s, "shows/catch.yaml", "ball_below_plane(\"");
+    assert!(e.contains(&format!("catch.yaml:{line}:")), "{e}");
+    assert!(e.contains("guard `ball_below_plane(`"), "{e}");
+}
+
+#[test]
+fn yaml_syntax_errors_have_positions() {
+    let (e, _) = errors_after("shows/catch.yaml", "initial: wait", "initial: [wait");
+    assert!(e.contains("catch.yaml:"), "{e}");
+    assert!(e.contains("error:"), "{e}");
+}
+
+#[test]
+fn the_check_command_prints_compiler_style_lines_and_exits_1() {
+    let s = Sandbox::new();
+    s.edit(
+        "shows/catch.yaml",
+        "{event: ball_incoming, to: catch}",
+        "{event: ball_incoming, to: catsh}",
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("check")
+        .arg(s.show())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let first = text.lines().next().unwrap();
+    assert!(
+        first.starts_with(&format!("{}:", s.show().display())) && first.contains(": error: "),
+        "{first}"
+    );
+    let ok = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("check")
+        .arg(repo().join("shows/catch.yaml"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stdout)
+    );
+}
+
+mod runtime {
+    use super::*;
+    use skyshow::show::runtime::ShowRuntime;
+    use skyshow::sim::WorldConfig;
+    use skyshow::sim::rig::{Sensing, run_in_sim};
+    use skyshow::sim::thrower::Profile;
+
+    fn run(show: Show, throws: usize, ticks: u64) -> ShowRuntime {
+        let figure = show.figure.clone();
+        let mut rt = ShowRuntime::new(show, 1);
+        let mut config = WorldConfig::new(&figure, 2, Profile::Novice);
+        config.max_throws = Some(throws);
+        config.plane_z_m = rt.show.calibration.plane_z_m;
+        let sensing =
+            Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+        run_in_sim(&figure, config, sensing, &mut rt, ticks, None).unwrap();
+        rt
+    }
+
+    #[test]
+    fn the_catch_show_plays_the_papers_state_machine() {
+        let show = Show::load(&repo().join("shows/catch.yaml")).unwrap();
+        let rt = run(show, 3, 30 * 16);
+        let text: Vec<String> = rt.messages.iter().map(|m| m.text.clone()).collect();
+        for step in [
+            "wait -> catch (ball_incoming)",
+            "catch -> settle",
+            "to_throw -> throw (animation_done)",
+            "back -> wait (animation_done)",
+        ] {
+            assert!(
+                text.iter().any(|t| t.contains(step)),
+                "no `{step}` in {text:#?}"
+            );
+        }
+        assert_eq!(rt.script_errors, 0);
+    }
+
+    #[test]
+    fn a_runaway_script_goes_to_the_fallback_and_the_loop_goes_on() {
+        let s = Sandbox::new();
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_catch() {",
+            "fn on_catch() { let n = 0; loop { n += 1; }",
+        );
+        let show = Show::load(&s.show()).unwrap();
+        let rt = run(show, 2, 30 * 12);
+        assert!(rt.script_errors >= 1);
+        let line = line_of(&s, "shows/catch.rhai", "loop { n += 1; }");
+        let msg = rt
+            .messages
+            .iter()
+            .find(|m| m.text.contains("operations"))
+            .expect("a runaway message");
+        assert!(
+            msg.text.contains(&format!("catch.rhai:{line}:")),
+            "{}",
+            msg.text
+        );
+        assert!(
+            msg.text.contains("going to the fallback state `wait`"),
+            "{}",
+            msg.text
+        );
+        // The loop kept running: the show is back waiting, ticks went on.
+        assert_eq!(rt.state(), "wait");
+    }
+
+    #[test]
+    fn a_script_error_is_reported_with_its_position() {
+        let s = Sandbox::new();
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_catch() {",
+            "fn on_catch() { gaze(\"sideways\");",
+        );
+        let show = Show::load(&s.show()).unwrap();
+        let rt = run(show, 1, 30 * 8);
+        let line = line_of(&s, "shows/catch.rhai", "sideways");
+        let msg = rt
+            .messages
+            .iter()
+            .find(|m| m.text.contains("sideways"))
+            .expect("the error");
+        assert!(
+            msg.text.contains(&format!("catch.rhai:{line}:")),
+            "{}",
+            msg.text
+        );
+        assert!(
+            msg.text
+                .contains("expected \\\"user\\\", \\\"ball\\\" or \\\"none\\\"")
+                || msg.text.contains("expected \"user\""),
+            "{}",
+            msg.text
+        );
+    }
+
+    #[test]
+    fn a_swap_keeps_the_state_by_name_or_falls_back() {
+        let show = Show::load(&repo().join("shows/catch.yaml")).unwrap();
+        let mut rt = ShowRuntime::new(show, 1);
+        assert_eq!(rt.state(), "wait");
+        rt.swap(Show::load(&repo().join("shows/catch.yaml")).unwrap(), 1.0);
+        assert_eq!(rt.state(), "wait");
+        let s = Sandbox::new();
+        // A show whose states are renamed: `wait` is gone.
+        for from in ["initial: wait", "fallback: wait"] {
+            s.edit("shows/catch.yaml", from, &from.replace("wait", "idle"));
+        }
+        let text = std::fs::read_to_string(s.show())
+            .unwrap()
+            .replace("to: wait}", "to: idle}")
+            .replace("  wait:\n", "  idle:\n");
+        std::fs::write(s.show(), text).unwrap();
+        rt.swap(Show::load(&s.show()).unwrap(), 2.0);
+        assert_eq!(rt.state(), "idle");
+        assert!(rt.messages.iter().any(|m| {
+            m.text
+                .contains("state `wait` is gone, going to the fallback `idle`")
+        }));
+    }
+}
+
+mod reload {
+    use super::*;
+
+    fn reloader(s: &Sandbox) -> Reloader {
+        let show = Show::load(&s.show()).unwrap();
+        let r = Reloader::watch(&show).unwrap();
+        // Let the watcher settle before editing.
+        std::thread::sleep(Duration::from_millis(150));
+        r
+    }
+
+    fn settle_param(show: &Show) -> f64 {
+        show.params.iter().find(|(n, _)| n == "settle_s").unwrap().1
+    }
+
+    fn expect_reload(r: &mut Reloader, value: f64) {
+        let (latency, result) = r.wait(Duration::from_secs(5)).expect("a reload");
+        let show = result.expect("the edit is valid");
+        assert_eq!(settle_param(&show), value);
+        assert!(latency < Duration::from_secs(2), "{latency:?}");
+    }
+
+    fn edited(s: &Sandbox, value: &str) -> String {
+        std::fs::read_to_string(s.show()).unwrap().replacen(
+            "  settle_s: 0.25",
+            &format!("  settle_s: {value}"),
+            1,
+        )
+    }
+
+    #[test]
+    fn write_then_rename() {
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        let tmp = s.path("shows/.catch.yaml.tmp");
+        std::fs::write(&tmp, edited(&s, "0.3")).unwrap();
+        std::fs::rename(&tmp, s.show()).unwrap();
+        expect_reload(&mut r, 0.3);
+    }
+
+    #[test]
+    fn vim_backup_and_rename() {
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        let text = edited(&s, "0.35");
+        let backup = s.path("shows/catch.yaml~");
+        std::fs::rename(s.show(), &backup).unwrap();
+        std::fs::write(s.show(), text).unwrap();
+        std::fs::remove_file(&backup).unwrap();
+        expect_reload(&mut r, 0.35);
+    }
+
+    #[test]
+    fn truncate_then_write_in_pieces() {
+        use std::io::Write;
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        let text = edited(&s, "0.4");
+        let (a, b) = text.split_at(text.len() / 2);
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(s.show())
+            .unwrap();
+        f.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        f.write_all(a.as_bytes()).unwrap();
+        f.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        f.write_all(b.as_bytes()).unwrap();
+        drop(f);
+        // The half-written file is not acted on: the first result is the
+        // complete edit.
+        expect_reload(&mut r, 0.4);
+    }
+
+    #[test]
+    fn a_broken_edit_is_refused_with_its_position() {
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_throw() {",
+            "fn on_throw() { let = 1;",
+        );
+        let (_, result) = r.wait(Duration::from_secs(5)).expect("a reload attempt");
+        let err = match result {
+            Ok(_) => panic!("a broken script should be refused"),
+            Err(e) => e,
+        };
+        let line = line_of(&s, "shows/catch.rhai", "let = 1;");
+        assert!(err.contains(&format!("catch.rhai:{line}:")), "{err}");
+    }
+}
+
+#[allow(dead_code)]
+fn _unused(_: &Path) {}
