@@ -30,6 +30,14 @@ pub struct ExperimentArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum Which {
+    /// Time from saving a show file to the new version being ready, over
+    /// repeated edits (write-then-rename saves of a copy of the show).
+    Reload {
+        #[arg(long, default_value = "shows/catch.yaml")]
+        show: PathBuf,
+        #[arg(long, default_value_t = 20)]
+        edits: usize,
+    },
     /// Catch-point and timing errors of both estimators at 300, 200, 100
     /// and 66 ms before the crossing, on simulated throws seen through the
     /// camera and the ball pipeline.
@@ -88,6 +96,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             figure,
             perception,
         } => perception_accuracy(&figure, &perception, throws, seed, profile),
+        Which::Reload { show, edits } => reload_latency(&show, edits),
         Which::Prediction {
             throws,
             seed,
@@ -397,6 +406,66 @@ fn prediction_accuracy(
         "frames_with_detection": samples.iter().filter(|s| s.z_m.is_some()).count(),
         "camera_latency_ms": timing.latency_ns as f64 * 1e-6,
         "estimators": results,
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
+}
+
+/// Copies the show's folder and the animations beside it into a temporary
+/// place, watches it, and saves `edits` changes, timing each from the save
+/// to the rebuilt show arriving.
+fn reload_latency(show: &std::path::Path, edits: usize) -> anyhow::Result<i32> {
+    use skyshow::show::Show;
+    use skyshow::show::reload::{DEBOUNCE, Reloader};
+    use std::time::{Duration, Instant};
+
+    let src = show.parent().unwrap_or(std::path::Path::new("."));
+    let root = src.parent().unwrap_or(std::path::Path::new("."));
+    let tmp = std::env::temp_dir().join(format!("skyshow-reload-{}", std::process::id()));
+    for sub in ["shows", "shows/figures", "animations"] {
+        let from = root.join(sub);
+        let to = tmp.join(sub);
+        std::fs::create_dir_all(&to)?;
+        for e in std::fs::read_dir(&from)? {
+            let p = e?.path();
+            if p.is_file() {
+                std::fs::copy(&p, to.join(p.file_name().unwrap_or_default()))?;
+            }
+        }
+    }
+    let copy = tmp.join("shows").join(show.file_name().unwrap_or_default());
+    let loaded = Show::load(&copy).map_err(|d| anyhow::anyhow!("{d}"))?;
+    let load_start = Instant::now();
+    let _ = Show::load(&copy).map_err(|d| anyhow::anyhow!("{d}"))?;
+    let load_ms = load_start.elapsed().as_secs_f64() * 1e3;
+    let mut reloader = Reloader::watch(&loaded)?;
+    std::thread::sleep(Duration::from_millis(200));
+    let text = std::fs::read_to_string(&copy)?;
+    let mut latencies = Vec::new();
+    for k in 0..edits {
+        let edited = format!("{text}\n# edit {k}\n");
+        let part = copy.with_extension("yaml.part");
+        std::fs::write(&part, edited)?;
+        let saved = Instant::now();
+        std::fs::rename(&part, &copy)?;
+        match reloader.wait(Duration::from_secs(5)) {
+            Some((_, Ok(_))) => latencies.push(saved.elapsed().as_secs_f64() * 1e3),
+            Some((_, Err(e))) => anyhow::bail!("the reload was refused: {e}"),
+            None => anyhow::bail!("no reload within 5 s"),
+        }
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    latencies.sort_by(f64::total_cmp);
+    let report = json!({
+        "edits": edits,
+        "debounce_ms": DEBOUNCE.as_secs_f64() * 1e3,
+        "load_validate_compile_ms": load_ms,
+        "save_to_ready_ms": {
+            "median": quantile(&latencies, 0.5),
+            "p90": quantile(&latencies, 0.9),
+            "max": quantile(&latencies, 1.0),
+        },
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
