@@ -90,7 +90,7 @@ fn a_broken_figure_file_is_reported_with_its_position() {
 
 #[test]
 fn the_committed_schemas_are_current() {
-    for kind in ["figure", "perception", "show", "animation"] {
+    for kind in ["figure", "perception", "show", "animation", "scenario"] {
         let out = skyshow().args(["schema", kind]).output().unwrap();
         assert!(out.status.success());
         let committed =

@@ -444,3 +444,49 @@ mod reload {
 
 #[allow(dead_code)]
 fn _unused(_: &Path) {}
+
+mod scenarios {
+    use super::*;
+
+    #[test]
+    fn the_shipped_scenarios_pass() {
+        for name in ["catch_and_throw", "catch_miss"] {
+            let o =
+                skyshow::show::scenario::run(&repo().join(format!("shows/scenarios/{name}.yaml")))
+                    .unwrap();
+            assert!(o.failures.is_empty(), "{name}: {}", o.failures);
+            assert!(o.checks >= 5);
+        }
+    }
+
+    #[test]
+    fn a_failed_expectation_names_its_line_and_what_happened() {
+        let s = Sandbox::new();
+        std::fs::create_dir_all(s.path("shows/scenarios")).unwrap();
+        for e in std::fs::read_dir(repo().join("shows/scenarios")).unwrap() {
+            let p = e.unwrap().path();
+            std::fs::copy(&p, s.path("shows/scenarios").join(p.file_name().unwrap())).unwrap();
+        }
+        s.edit(
+            "shows/scenarios/catch_miss.yaml",
+            "{at_s: 1.9, expect: missed}",
+            "{at_s: 1.9, expect: to_throw}",
+        );
+        let path = s.path("shows/scenarios/catch_miss.yaml");
+        let o = skyshow::show::scenario::run(&path).unwrap();
+        let line = line_of(&s, "shows/scenarios/catch_miss.yaml", "expect: to_throw");
+        let text = o.failures.to_string();
+        assert!(
+            text.starts_with(&format!("{}:{line}:", path.display())),
+            "{text}"
+        );
+        assert!(text.contains("at 1.90 s the show should be in `to_throw` but is in `missed`; last transition settle -> missed"), "{text}");
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("test")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&out.stdout).contains("FAILED: 1 of 5 checks"));
+    }
+}

@@ -31,6 +31,9 @@ pub enum Command {
     Check(show::CheckArgs),
     /// Print a show's state graph (Graphviz dot or Mermaid).
     Graph(show::GraphArgs),
+    /// Run behaviour scenarios (timed events and expected states) against
+    /// their shows, without the figure.
+    Test(show::TestArgs),
     /// Run the simulated world (a thrower and the figure holding its ready
     /// pose) and print one JSON line per throw.
     Sim(sim::SimArgs),
@@ -59,6 +62,7 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Run(a) => show::run(a),
         Command::Check(a) => show::check(a),
         Command::Graph(a) => show::graph(a),
+        Command::Test(a) => show::test(a),
         Command::Schema(a) => schema::run(a),
         Command::Experiment(a) => experiment::run(a),
         Command::RecordSim(a) => perception::record(a),

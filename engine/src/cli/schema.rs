@@ -13,6 +13,8 @@ pub enum Kind {
     Show,
     /// A keyframe animation (animations/*.yaml).
     Animation,
+    /// A behaviour scenario (`skyshow test`).
+    Scenario,
 }
 
 #[derive(Debug, Args)]
@@ -27,6 +29,7 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
         Kind::Perception => schemars::schema_for!(skyshow::perception::PerceptionFile),
         Kind::Show => schemars::schema_for!(skyshow::show::ShowFile),
         Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
+        Kind::Scenario => schemars::schema_for!(skyshow::show::scenario::ScenarioFile),
     };
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)

@@ -298,3 +298,36 @@ pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
         }
     }
 }
+
+#[derive(Debug, Args)]
+pub struct TestArgs {
+    /// Scenario files.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+}
+
+pub fn test(a: TestArgs) -> anyhow::Result<i32> {
+    let mut failed = false;
+    for path in &a.scenarios {
+        match skyshow::show::scenario::run(path) {
+            Ok(o) if o.failures.is_empty() => {
+                println!("{}: ok: {} checks", path.display(), o.checks)
+            }
+            Ok(o) => {
+                println!("{}", o.failures);
+                println!(
+                    "{}: FAILED: {} of {} checks",
+                    path.display(),
+                    o.failures.len(),
+                    o.checks
+                );
+                failed = true;
+            }
+            Err(d) => {
+                println!("{d}");
+                failed = true;
+            }
+        }
+    }
+    Ok(i32::from(failed))
+}

@@ -17,6 +17,7 @@
 
 pub mod reload;
 pub mod runtime;
+pub mod scenario;
 pub mod script;
 
 use std::collections::{BTreeMap, BTreeSet};

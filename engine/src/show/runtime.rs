@@ -72,6 +72,8 @@ pub struct ShowRuntime {
     pub last_transition: Option<LastTransition>,
     pub script_errors: u64,
     pub transitions: u64,
+    /// Events injected by a scenario, raised on the next tick.
+    injected: Vec<&'static str>,
 }
 
 impl ShowRuntime {
@@ -120,6 +122,7 @@ impl ShowRuntime {
             last_transition: None,
             script_errors: 0,
             transitions: 0,
+            injected: Vec::new(),
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -356,7 +359,48 @@ impl ShowRuntime {
         if !finished.is_empty() {
             ev.push("animation_done");
         }
+        ev.append(&mut self.injected);
         ev
+    }
+
+    /// Scenario tests: a throw whose catch is predicted at `t_catch_s` at
+    /// (`x_m`, `y_m`) on the plane, as if perception and prediction had
+    /// seen it (`ball_incoming` follows on the next tick).
+    pub fn inject_throw(&mut self, t_catch_s: f64, x_m: f64, y_m: f64) {
+        self.throw_active = true;
+        self.catch = Some(crate::prediction::CatchPrediction {
+            t_catch_s,
+            x_m,
+            y_m,
+            frozen: false,
+        });
+        self.incoming_raised = false;
+        self.catch_time_raised = false;
+        self.cues = Default::default();
+        self.ball_m = Some(Vector3::new(
+            x_m + 1.0,
+            y_m,
+            self.show.calibration.plane_z_m + 0.3,
+        ));
+    }
+
+    /// Scenario tests: raise an engine event (and set its cue).
+    pub fn inject_event(&mut self, name: &str) -> Result<(), String> {
+        let known = super::EVENTS
+            .iter()
+            .find(|(e, _)| *e == name)
+            .map(|(e, _)| *e);
+        let Some(e) = known else {
+            return Err(format!("unknown event `{name}`"));
+        };
+        match e {
+            "ball_below_plane" => self.cues.ball_below_plane = true,
+            "ball_behind" => self.cues.ball_behind = true,
+            "throw_ended" => self.throw_active = false,
+            _ => {}
+        }
+        self.injected.push(e);
+        Ok(())
     }
 }
 

@@ -1,0 +1,185 @@
+//! Behaviour tests a show designer can write without the figure.
+//!
+//! A scenario file (YAML) names a show and lists timed steps: inject a throw
+//! (its predicted catch time and point), raise an engine event, or expect
+//! the show to be in a state. [`run`] plays the show at 30 Hz on a
+//! simulated clock with those inputs instead of the camera (the poses still
+//! go through the safety envelope) and reports each failed expectation at
+//! its line in the scenario file.
+//!
+//! ```yaml
+//! show: ../catch.yaml
+//! steps:
+//!   - {at_s: 0.5, expect: wait}
+//!   - {at_s: 1.0, throw: {catch_in_s: 0.5, x_m: 0.45, y_m: 0.28}}
+//!   - {at_s: 1.1, expect: catch}
+//!   - {at_s: 1.7, event: ball_below_plane}
+//!   - {at_s: 2.0, expect: missed}
+//! ```
+
+use std::path::Path;
+use std::sync::Arc;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
+use crate::envelope::Envelope;
+use crate::runtime::{Controller, TickInput};
+use crate::yaml_path;
+
+use super::Show;
+use super::runtime::ShowRuntime;
+
+/// A scenario file.
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// The show, relative to the scenario.
+    pub show: String,
+    #[serde(default = "one")]
+    pub seed: u64,
+    pub steps: Vec<Step>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// A predicted throw.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ThrowStep {
+    /// Seconds from the step to the predicted catch.
+    pub catch_in_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+}
+
+/// One timed step: exactly one of `throw`, `event`, `expect`.
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Step {
+    pub at_s: f64,
+    pub throw: Option<ThrowStep>,
+    pub event: Option<String>,
+    /// The state the show must be in at `at_s`.
+    pub expect: Option<String>,
+}
+
+/// How a scenario went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub checks: usize,
+    pub failures: Diagnostics,
+}
+
+/// Loads and runs the scenario at `path`.
+pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Diagnostics(vec![Diagnostic::file_error(
+            path,
+            format!("cannot read scenario: {e}"),
+        )])
+    })?;
+    let file: ScenarioFile = serde_yaml::from_str(&text)
+        .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+    let loc = YamlLocator::new(path, &text);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let show = Show::load(&dir.join(&file.show))?;
+    let mut d = Diagnostics::default();
+    let mut last = -1.0;
+    for (i, s) in file.steps.iter().enumerate() {
+        let n = usize::from(s.throw.is_some())
+            + usize::from(s.event.is_some())
+            + usize::from(s.expect.is_some());
+        if n != 1 {
+            d.push(loc.error(
+                yaml_path!["steps", i],
+                "a step has exactly one of `throw`, `event`, `expect`",
+            ));
+        }
+        if !(s.at_s >= last && s.at_s.is_finite()) {
+            d.push(loc.error(
+                yaml_path!["steps", i, "at_s"],
+                format!("steps must be in time order (at_s {})", s.at_s),
+            ));
+        }
+        last = s.at_s;
+        if let Some(st) = &s.expect
+            && !show.states.contains_key(st)
+        {
+            d.push(loc.error(
+                yaml_path!["steps", i, "expect"],
+                format!("the show has no state `{st}`"),
+            ));
+        }
+    }
+    if !d.is_empty() {
+        return Err(d);
+    }
+    let figure = show.figure.clone();
+    let mut envelope = Envelope::new(figure.clone(), &figure.rest_pose());
+    let mut rt = ShowRuntime::new(show, file.seed);
+    let rate = figure.control_rate_hz.round() as u64;
+    let end_s = file.steps.last().map_or(0.0, |s| s.at_s);
+    let mut next = 0;
+    let mut failures = Diagnostics::default();
+    let mut checks = 0;
+    let mut k: u64 = 0;
+    loop {
+        let t_ns = crate::runtime::deadline_ns(k, rate);
+        let t_s = t_ns as f64 * 1e-9;
+        // Steps due by this tick act before it.
+        while next < file.steps.len() && file.steps[next].at_s <= t_s + 1e-9 {
+            let s = &file.steps[next];
+            if let Some(th) = s.throw {
+                rt.inject_throw(s.at_s + th.catch_in_s, th.x_m, th.y_m);
+            }
+            if let Some(e) = &s.event
+                && let Err(msg) = rt.inject_event(e)
+            {
+                failures.push(loc.error(yaml_path!["steps", next, "event"], msg));
+            }
+            if let Some(want) = &s.expect {
+                checks += 1;
+                if rt.state() != want {
+                    let last = rt
+                        .last_transition
+                        .as_ref()
+                        .map(|t| {
+                            format!(
+                                "; last transition {} -> {} ({}) at {:.2} s",
+                                t.from, t.to, t.why, t.t_s
+                            )
+                        })
+                        .unwrap_or_default();
+                    failures.push(loc.error(
+                        yaml_path!["steps", next, "expect"],
+                        format!(
+                            "at {:.2} s the show should be in `{want}` but is in `{}`{last}",
+                            s.at_s,
+                            rt.state()
+                        ),
+                    ));
+                }
+            }
+            next += 1;
+        }
+        if t_s > end_s + 1e-9 {
+            break;
+        }
+        let commanded = envelope.current();
+        let input = TickInput {
+            tick: k,
+            t_ns,
+            new: &[],
+            commanded: &commanded,
+        };
+        let out = rt.tick(&input);
+        envelope.apply(&out.pose);
+        k += 1;
+    }
+    let _ = Arc::strong_count(&figure);
+    Ok(Outcome { checks, failures })
+}
