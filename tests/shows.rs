@@ -322,6 +322,66 @@ mod runtime {
     }
 
     #[test]
+    fn scripts_can_animate_joints_procedurally() {
+        let s = Sandbox::new();
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "fn tick_wait() { set_joint(\"brows\", 0.2 * sin(now_s() * 3.0)); }\nfn on_wait() {",
+        );
+        s.edit(
+            "shows/catch.yaml",
+            "    enter: on_wait\n",
+            "    enter: on_wait\n    tick: tick_wait\n",
+        );
+        let show = Show::load(&s.show()).unwrap();
+        let figure = show.figure.clone();
+        let brows = figure.joint_id("brows").unwrap();
+        let mut rt = ShowRuntime::new(show, 1);
+        let env = skyshow::envelope::Envelope::new(figure.clone(), &figure.rest_pose());
+        let commanded = env.current();
+        let mut values = Vec::new();
+        for k in 0..10u64 {
+            let input = skyshow::runtime::TickInput {
+                tick: k,
+                t_ns: k * 100_000_000,
+                new: &[],
+                commanded: &commanded,
+            };
+            let out = skyshow::runtime::Controller::tick(&mut rt, &input);
+            values.push(out.pose.get(brows));
+        }
+        for (k, v) in values.iter().enumerate() {
+            assert!(
+                (v - 0.2 * (k as f64 * 0.1 * 3.0).sin()).abs() < 1e-9,
+                "tick {k}: {v} {:?}",
+                rt.messages
+            );
+        }
+        // An unknown joint is an error with its position, not a crash.
+        s.edit(
+            "shows/catch.rhai",
+            "set_joint(\"brows\"",
+            "set_joint(\"browz\"",
+        );
+        let mut rt = ShowRuntime::new(Show::load(&s.show()).unwrap(), 1);
+        let input = skyshow::runtime::TickInput {
+            tick: 0,
+            t_ns: 0,
+            new: &[],
+            commanded: &commanded,
+        };
+        skyshow::runtime::Controller::tick(&mut rt, &input);
+        assert!(
+            rt.messages.iter().any(|m| m
+                .text
+                .contains("set_joint(\"browz\", ...): the figure has no such joint")),
+            "{:?}",
+            rt.messages
+        );
+    }
+
+    #[test]
     fn a_swap_keeps_the_state_by_name_or_falls_back() {
         let show = Show::load(&repo().join("shows/catch.yaml")).unwrap();
         let mut rt = ShowRuntime::new(show, 1);

@@ -74,6 +74,8 @@ pub struct ShowRuntime {
     pub transitions: u64,
     /// Events injected by a scenario, raised on the next tick.
     injected: Vec<&'static str>,
+    /// Procedural animation: joints a script holds at a value.
+    procedural: std::collections::BTreeMap<String, f64>,
 }
 
 impl ShowRuntime {
@@ -123,6 +125,7 @@ impl ShowRuntime {
             script_errors: 0,
             transitions: 0,
             injected: Vec::new(),
+            procedural: Default::default(),
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -186,6 +189,15 @@ impl ShowRuntime {
         c.throws = i64::from(self.predictor.tracker.throws());
         c.params = self.show.params.clone();
         c.playing = self.player.playing();
+        if c.joint_names.is_empty() {
+            c.joint_names = self
+                .show
+                .figure
+                .joints
+                .iter()
+                .map(|j| j.name.clone())
+                .collect();
+        }
         if c.rng.is_none() {
             c.rng = Some(self.rng.clone());
         }
@@ -193,6 +205,19 @@ impl ShowRuntime {
 
     /// Takes the script's requests.
     fn collect(&mut self, now_s: f64, current: &Pose) {
+        let (set, release) = {
+            let mut c = self.show.script.ctx();
+            (
+                std::mem::take(&mut c.set_joints),
+                std::mem::take(&mut c.release_joints),
+            )
+        };
+        for (n, v) in set {
+            self.procedural.insert(n, v);
+        }
+        for n in release {
+            self.procedural.remove(&n);
+        }
         let (target, fingers, play, stop, gaze, colors, logs) = {
             let mut c = self.show.script.ctx();
             (
@@ -480,6 +505,11 @@ impl Controller for ShowRuntime {
             pose.set(f, j.min_rad + (j.max_rad - j.min_rad) * self.fingers);
         }
         self.player.apply(now_s, &mut pose);
+        for (name, &v) in &self.procedural {
+            if let Some(j) = fig.joint_id(name) {
+                pose.set(j, v);
+            }
+        }
         let busy = self.player.busy_layers();
         let target = match self.gaze_target {
             GazeTarget::User => self.guest_m,

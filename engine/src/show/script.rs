@@ -49,7 +49,10 @@ pub struct ScriptCtx {
     pub gaze: Option<GazeTarget>,
     pub colors: Option<Vec<String>>,
     pub logs: Vec<String>,
-    pub bad_requests: Vec<String>,
+    /// Procedural joint targets (`set_joint`), and joints released.
+    pub set_joints: Vec<(String, f64)>,
+    pub release_joints: Vec<String>,
+    pub joint_names: Vec<String>,
     pub rng: Option<SimRng>,
 }
 
@@ -307,6 +310,36 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             lock(&ctx).logs.push(msg.to_string())
         });
     }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "set_joint",
+            move |name: ImmutableString, rad: f64| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                if !c.joint_names.iter().any(|n| n == name.as_str()) {
+                    return Err(format!(
+                        "set_joint(\"{name}\", ...): the figure has no such joint"
+                    )
+                    .into());
+                }
+                if !rad.is_finite() {
+                    return Err(
+                        format!("set_joint(\"{name}\", {rad}): the angle must be finite").into(),
+                    );
+                }
+                c.set_joints.push((name.to_string(), rad));
+                Ok(())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn("release_joint", move |name: ImmutableString| {
+            lock(&ctx).release_joints.push(name.to_string())
+        });
+    }
+    e.register_fn("sin", f64::sin);
+    e.register_fn("cos", f64::cos);
     {
         let ctx = ctx.clone();
         e.register_fn("random", move || {
