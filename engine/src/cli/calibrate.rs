@@ -111,6 +111,20 @@ fn evaluate(
     Ok(m)
 }
 
+/// A map's feasible cells as a grid and one string of `0`/`1` per row
+/// (y index), for the experiments' "inside the feasible region".
+fn feasible_map(m: &ErrorMap) -> serde_json::Value {
+    let g = m.grid;
+    let rows: Vec<String> = (0..g.ny)
+        .map(|j| {
+            (0..g.nx)
+                .map(|i| if m.cell(i, j).feasible() { '1' } else { '0' })
+                .collect()
+        })
+        .collect();
+    json!({"x0_m": g.x0_m, "y0_m": g.y0_m, "nx": g.nx, "ny": g.ny, "cell_m": g.cell_m, "rows": rows})
+}
+
 pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
     anyhow::ensure!(
         a.grid_m >= 0.005 && a.search_grid_m >= 0.005,
@@ -203,6 +217,8 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
             "feasible_area_m2": local_in_linear.feasible_area_m2,
         },
         "area_ratio_local_to_linear": os.feasible_area_m2 / ls.feasible_area_m2,
+        "linear_feasible_map": feasible_map(&linear),
+        "local_feasible_map": feasible_map(&local),
     });
     // 4. Gravity in the camera's frame, for the prediction stage: fitted to
     //    throws the camera saw (docs/PREDICTION.md).

@@ -15,6 +15,7 @@ use serde_json::json;
 
 use skyshow::figure::{Figure, Pose};
 use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
+use skyshow::prediction::EstimatorKind;
 use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::report::{PerceptionScore, quantile};
@@ -30,6 +31,30 @@ pub struct ExperimentArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum Which {
+    /// The paper's catching experiment (III, Fig. 7): throws at the figure
+    /// running the catch show through the camera, perception, prediction
+    /// and IK; success inside the feasible region, overall, and the
+    /// missed-ball detection.
+    Catch {
+        #[arg(long, default_value_t = 600)]
+        throws: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "mixed")]
+        profile: Profile,
+        /// `paper`: the paper's estimator and linear IK; `skyshow`: the best
+        /// the engine does with the same figure.
+        #[arg(long, default_value = "skyshow")]
+        config: EstimatorKind,
+        #[arg(long, default_value = "shows/catch.yaml")]
+        show: PathBuf,
+        /// Where to draw the success-rate map (PNG).
+        #[arg(long)]
+        heatmap: Option<PathBuf>,
+        /// Seconds between throws.
+        #[arg(long, default_value_t = 4.0)]
+        interval_s: f64,
+    },
     /// Time from saving a show file to the new version being ready, over
     /// repeated edits (write-then-rename saves of a copy of the show).
     Reload {
@@ -97,6 +122,23 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             perception,
         } => perception_accuracy(&figure, &perception, throws, seed, profile),
         Which::Reload { show, edits } => reload_latency(&show, edits),
+        Which::Catch {
+            throws,
+            seed,
+            profile,
+            config,
+            show,
+            heatmap,
+            interval_s,
+        } => catch_experiment(
+            &show,
+            throws,
+            seed,
+            profile,
+            config,
+            heatmap.as_deref(),
+            interval_s,
+        ),
         Which::Prediction {
             throws,
             seed,
@@ -466,6 +508,166 @@ fn reload_latency(show: &std::path::Path, edits: usize) -> anyhow::Result<i32> {
             "p90": quantile(&latencies, 0.9),
             "max": quantile(&latencies, 1.0),
         },
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
+}
+
+/// The catch show plus the simulator's per-throw truth.
+struct CatchRun {
+    rt: skyshow::show::runtime::ShowRuntime,
+    log: skyshow::sim::report::ThrowLog,
+    records: Vec<skyshow::sim::report::ThrowRecord>,
+    throws: usize,
+}
+
+impl skyshow::runtime::Controller for CatchRun {
+    fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
+        for o in input.new {
+            self.log.observe(&o.events);
+        }
+        self.records.extend(self.log.take_done());
+        self.rt.messages.clear();
+        self.rt.tick(input)
+    }
+    fn done(&self) -> bool {
+        self.records.len() >= self.throws
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn catch_experiment(
+    show_path: &std::path::Path,
+    throws: usize,
+    seed: u64,
+    profile: Profile,
+    config: EstimatorKind,
+    heatmap: Option<&std::path::Path>,
+    interval_s: f64,
+) -> anyhow::Result<i32> {
+    use skyshow::ik::IkKind;
+    use skyshow::ik::map::Region;
+    use skyshow::show::Show;
+    use skyshow::sim::report::HandOutcome;
+    use skyshow::sim::rig::{Sensing, run_in_sim};
+
+    let started = std::time::Instant::now();
+    let mut show = Show::load(show_path).map_err(|d| anyhow::anyhow!("{d}"))?;
+    show.estimator = config;
+    show.ik = match config {
+        EstimatorKind::Paper => IkKind::Linear,
+        EstimatorKind::Skyshow => IkKind::Local,
+    };
+    let figure = show.figure.clone();
+    let evaluation = show.calibration.evaluation.clone().unwrap_or_default();
+    let region = Region::from_json(&evaluation["linear_feasible_map"]).ok_or_else(|| {
+        anyhow::anyhow!("the calibration has no feasible map: run `skyshow calibrate`")
+    })?;
+    let own_region = Region::from_json(
+        &evaluation[if config == EstimatorKind::Paper {
+            "linear_feasible_map"
+        } else {
+            "local_feasible_map"
+        }],
+    );
+    let default_hand = evaluation["default_hand_m"]
+        .as_array()
+        .and_then(|v| Some((v.first()?.as_f64()?, v.get(1)?.as_f64()?)));
+    let mut wc = WorldConfig::new(&figure, seed, profile);
+    wc.max_throws = Some(throws);
+    wc.throw_interval_s = interval_s;
+    wc.plane_z_m = show.calibration.plane_z_m;
+    let sensing = Sensing::camera(&show.perception_path, show.colors.clone())?;
+    let mut run = CatchRun {
+        log: skyshow::sim::report::ThrowLog::new(wc.plane_z_m),
+        rt: skyshow::show::runtime::ShowRuntime::new(show, seed),
+        records: Vec::new(),
+        throws,
+    };
+    let ticks = ((throws as f64 * interval_s + 10.0) * figure.control_rate_hz) as u64;
+    run_in_sim(&figure, wc, sensing, &mut run, ticks, None)?;
+    let mut records = std::mem::take(&mut run.records);
+    records.extend(run.log.take_open());
+    records.sort_by_key(|r| r.throw);
+
+    // The show's verdict on each throw: the first miss or throw decision
+    // after its release.
+    let decisions: Vec<(f64, bool)> = run
+        .rt
+        .history
+        .iter()
+        .filter_map(|t| match t.to.as_str() {
+            "missed" | "missed_behind" => Some((t.t_s, true)),
+            "to_throw" => Some((t.t_s, false)),
+            _ => None,
+        })
+        .collect();
+    let (mut in_n, mut in_ok, mut all_ok) = (0usize, 0usize, 0usize);
+    let (mut correct, mut false_pos, mut false_neg, mut undecided) =
+        (0usize, 0usize, 0usize, 0usize);
+    let mut points = Vec::new();
+    for r in &records {
+        let caught = r.hand == HandOutcome::Held;
+        all_ok += usize::from(caught);
+        if let Some(p) = r.plane {
+            points.push((p.x_m, p.y_m, caught));
+            if region.contains(p.x_m, p.y_m) {
+                in_n += 1;
+                in_ok += usize::from(caught);
+            }
+        }
+        let decision = decisions
+            .iter()
+            .find(|(t, _)| *t >= r.t_release_s && *t <= r.t_release_s + interval_s)
+            .map(|d| d.1);
+        match (decision, caught) {
+            (Some(true), false) | (Some(false), true) => correct += 1,
+            (Some(true), true) => false_pos += 1,
+            (Some(false), false) => false_neg += 1,
+            // The show never reacted: it did not throw with an empty hand.
+            (None, false) => {
+                correct += 1;
+                undecided += 1;
+            }
+            (None, true) => {
+                false_pos += 1;
+                undecided += 1;
+            }
+        }
+    }
+    let n = records.len().max(1);
+    if let Some(p) = heatmap {
+        let title = format!(
+            "catching ({config}): {:.0}% inside the feasible region, {:.0}% overall, {} throws",
+            100.0 * in_ok as f64 / in_n.max(1) as f64,
+            100.0 * all_ok as f64 / n as f64,
+            records.len()
+        );
+        skyshow::ik::map::write_rate_png(p, &title, &region, &points, default_hand)?;
+    }
+    let report = json!({
+        "config": config.to_string(),
+        "profile": profile.to_string(),
+        "seed": seed,
+        "throws": records.len(),
+        "in_region": {
+            "throws": in_n,
+            "caught": in_ok,
+            "rate": in_ok as f64 / in_n.max(1) as f64,
+            "region_m2": region.area_m2(),
+        },
+        "in_own_region": own_region.map(|r| {
+            let inside: Vec<_> = points.iter().filter(|p| r.contains(p.0, p.1)).collect();
+            json!({"region_m2": r.area_m2(), "throws": inside.len(), "rate": inside.iter().filter(|p| p.2).count() as f64 / inside.len().max(1) as f64})
+        }),
+        "overall_rate": all_ok as f64 / n as f64,
+        "miss_detection": {
+            "accuracy": correct as f64 / n as f64,
+            "false_positives": false_pos,
+            "false_negatives": false_neg,
+            "undecided": undecided,
+        },
+        "wall_s": started.elapsed().as_secs_f64(),
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)

@@ -370,3 +370,206 @@ pub fn write_png(
     imgcodecs::imwrite(path, &img, &Vector::new())?;
     Ok(())
 }
+
+/// A feasible region read back from a calibration's evaluation
+/// (`linear_feasible_map` / `local_feasible_map`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    pub x0_m: f64,
+    pub y0_m: f64,
+    pub cell_m: f64,
+    pub rows: Vec<Vec<bool>>,
+}
+
+impl Region {
+    pub fn from_json(v: &serde_json::Value) -> Option<Region> {
+        Some(Region {
+            x0_m: v.get("x0_m")?.as_f64()?,
+            y0_m: v.get("y0_m")?.as_f64()?,
+            cell_m: v.get("cell_m")?.as_f64()?,
+            rows: v
+                .get("rows")?
+                .as_array()?
+                .iter()
+                .map(|r| r.as_str().map(|s| s.chars().map(|c| c == '1').collect()))
+                .collect::<Option<Vec<_>>>()?,
+        })
+    }
+
+    /// True if (x, y) falls in a feasible cell.
+    pub fn contains(&self, x_m: f64, y_m: f64) -> bool {
+        let i = ((x_m - self.x0_m) / self.cell_m).round();
+        let j = ((y_m - self.y0_m) / self.cell_m).round();
+        if i < 0.0 || j < 0.0 {
+            return false;
+        }
+        self.rows
+            .get(j as usize)
+            .and_then(|r| r.get(i as usize))
+            .copied()
+            .unwrap_or(false)
+    }
+
+    pub fn area_m2(&self) -> f64 {
+        self.rows.iter().flatten().filter(|&&c| c).count() as f64 * self.cell_m * self.cell_m
+    }
+}
+
+/// The catching performance over the plane (the paper's Fig. 7): the
+/// success rate of throws binned by where they crossed the plane, the
+/// feasible region outlined, the default hand position starred.
+pub fn write_rate_png(
+    path: &std::path::Path,
+    title: &str,
+    region: &Region,
+    throws: &[(f64, f64, bool)],
+    default_hand: Option<(f64, f64)>,
+) -> opencv::Result<()> {
+    let bin = 0.05;
+    let px = 24;
+    let ny = region.rows.len();
+    let nx = region.rows.first().map_or(0, Vec::len);
+    let (w_m, h_m) = (ny as f64 * region.cell_m, nx as f64 * region.cell_m);
+    let (bx, by) = ((h_m / bin).ceil() as usize, (w_m / bin).ceil() as usize);
+    let (mut n, mut ok) = (vec![0u32; bx * by], vec![0u32; bx * by]);
+    for &(x, y, caught) in throws {
+        let i = ((x - region.x0_m) / bin).floor();
+        let j = ((y - region.y0_m) / bin).floor();
+        if i < 0.0 || j < 0.0 || i as usize >= bx || j as usize >= by {
+            continue;
+        }
+        let k = j as usize * bx + i as usize;
+        n[k] += 1;
+        ok[k] += u32::from(caught);
+    }
+    let margin = 40;
+    let (w, h) = (
+        by as i32 * px + 2 * margin,
+        bx as i32 * px + 2 * margin + 50,
+    );
+    let mut img = Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC3, Scalar::all(255.0))?;
+    let at = |i: f64, j: f64| {
+        Point::new(
+            margin + ((by as f64 - j) * px as f64) as i32,
+            margin + ((bx as f64 - i) * px as f64) as i32,
+        )
+    };
+    for j in 0..by {
+        for i in 0..bx {
+            let k = j * bx + i;
+            if n[k] == 0 {
+                continue;
+            }
+            let rate = f64::from(ok[k]) / f64::from(n[k]);
+            let color = Scalar::new(40.0, 60.0 + 160.0 * rate, 230.0 * (1.0 - rate) + 20.0, 0.0);
+            let p = at(i as f64 + 1.0, j as f64 + 1.0);
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(p.x, p.y, px, px),
+                color,
+                -1,
+                imgproc::LINE_8,
+                0,
+            )?;
+        }
+    }
+    // The feasible region's outline, from its cells.
+    let scale = region.cell_m / bin;
+    for (j, row) in region.rows.iter().enumerate() {
+        for (i, &f) in row.iter().enumerate() {
+            if !f {
+                continue;
+            }
+            let get = |ii: i64, jj: i64| {
+                ii >= 0
+                    && jj >= 0
+                    && region
+                        .rows
+                        .get(jj as usize)
+                        .and_then(|r| r.get(ii as usize))
+                        .copied()
+                        .unwrap_or(false)
+            };
+            let (fi, fj) = (i as f64 * scale, j as f64 * scale);
+            let corner = |di: f64, dj: f64| at(fi + di * scale, fj + dj * scale);
+            let black = Scalar::all(0.0);
+            if !get(i as i64 + 1, j as i64) {
+                imgproc::line(
+                    &mut img,
+                    corner(1.0, 0.0),
+                    corner(1.0, 1.0),
+                    black,
+                    2,
+                    imgproc::LINE_8,
+                    0,
+                )?;
+            }
+            if !get(i as i64 - 1, j as i64) {
+                imgproc::line(
+                    &mut img,
+                    corner(0.0, 0.0),
+                    corner(0.0, 1.0),
+                    black,
+                    2,
+                    imgproc::LINE_8,
+                    0,
+                )?;
+            }
+            if !get(i as i64, j as i64 + 1) {
+                imgproc::line(
+                    &mut img,
+                    corner(0.0, 1.0),
+                    corner(1.0, 1.0),
+                    black,
+                    2,
+                    imgproc::LINE_8,
+                    0,
+                )?;
+            }
+            if !get(i as i64, j as i64 - 1) {
+                imgproc::line(
+                    &mut img,
+                    corner(0.0, 0.0),
+                    corner(1.0, 0.0),
+                    black,
+                    2,
+                    imgproc::LINE_8,
+                    0,
+                )?;
+            }
+        }
+    }
+    if let Some((x, y)) = default_hand {
+        let p = at((x - region.x0_m) / bin, (y - region.y0_m) / bin);
+        imgproc::draw_marker(
+            &mut img,
+            p,
+            Scalar::all(0.0),
+            imgproc::MARKER_STAR,
+            18,
+            2,
+            imgproc::LINE_8,
+        )?;
+    }
+    let text = |img: &mut Mat, s: &str, y: i32| {
+        imgproc::put_text(
+            img,
+            s,
+            Point::new(margin, y),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.45,
+            Scalar::all(0.0),
+            1,
+            imgproc::LINE_AA,
+            false,
+        )
+    };
+    text(&mut img, title, 24)?;
+    text(
+        &mut img,
+        "success rate per 5 cm bin: red 0% to green 100%; black: feasible region; star: default hand; up +x, left +y",
+        h - 20,
+    )?;
+    imgcodecs::imwrite(path, &img, &Vector::new())?;
+    Ok(())
+}

@@ -70,6 +70,8 @@ pub struct ShowRuntime {
     /// Console lines not yet taken.
     pub messages: Vec<ShowMessage>,
     pub last_transition: Option<LastTransition>,
+    /// Every transition so far (for experiments and reports).
+    pub history: Vec<LastTransition>,
     pub script_errors: u64,
     pub transitions: u64,
     /// Events injected by a scenario, raised on the next tick.
@@ -122,6 +124,7 @@ impl ShowRuntime {
             cues: Default::default(),
             messages: Vec::new(),
             last_transition: None,
+            history: Vec::new(),
             script_errors: 0,
             transitions: 0,
             injected: Vec::new(),
@@ -301,12 +304,14 @@ impl ShowRuntime {
         let from = std::mem::replace(&mut self.state, to.to_string());
         self.state_since_s = now_s;
         self.transitions += 1;
-        self.last_transition = Some(LastTransition {
+        let t = LastTransition {
             t_s: now_s,
             from: from.clone(),
             to: to.to_string(),
             why: why.to_string(),
-        });
+        };
+        self.history.push(t.clone());
+        self.last_transition = Some(t);
         let Some(st) = self.show.states.get(to).cloned() else {
             return;
         };

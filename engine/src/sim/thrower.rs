@@ -39,6 +39,8 @@ pub enum Profile {
     Novice,
     Expert,
     Juggler,
+    /// The paper's 600 throws: a third novice, two thirds expert.
+    Mixed,
 }
 
 impl FromStr for Profile {
@@ -48,8 +50,9 @@ impl FromStr for Profile {
             "novice" => Ok(Profile::Novice),
             "expert" => Ok(Profile::Expert),
             "juggler" => Ok(Profile::Juggler),
+            "mixed" => Ok(Profile::Mixed),
             other => Err(format!(
-                "unknown thrower profile `{other}` (expected novice, expert or juggler)"
+                "unknown thrower profile `{other}` (expected novice, expert, juggler or mixed)"
             )),
         }
     }
@@ -61,6 +64,7 @@ impl fmt::Display for Profile {
             Profile::Novice => "novice",
             Profile::Expert => "expert",
             Profile::Juggler => "juggler",
+            Profile::Mixed => "mixed",
         })
     }
 }
@@ -123,8 +127,13 @@ impl Thrower {
         t_release_s: f64,
         release_m: Vector3<f64>,
     ) -> ThrowPlan {
+        let profile = match self.profile {
+            Profile::Mixed if self.count % 3 == 0 => Profile::Novice,
+            Profile::Mixed => Profile::Expert,
+            p => p,
+        };
         let r = &mut self.rng;
-        let (offset_x, offset_y, flight_s) = match self.profile {
+        let (offset_x, offset_y, flight_s) = match profile {
             Profile::Novice => (
                 r.gaussian(0.0, 0.15),
                 r.gaussian(0.0, 0.12),
@@ -140,6 +149,7 @@ impl Thrower {
                 r.gaussian(0.0, 0.05),
                 r.range(0.75, 0.95),
             ),
+            Profile::Mixed => unreachable!("resolved to novice or expert above"),
         };
         let intended_m = self.aim_m + Vector3::new(offset_x, offset_y, 0.0);
         let color = match self.profile {
@@ -158,7 +168,7 @@ impl Thrower {
         let plan = ThrowPlan {
             index: self.count,
             color,
-            profile: self.profile,
+            profile,
             t_swing_start_s: t_release_s - SWING_S,
             t_release_s,
             release: BallState {
