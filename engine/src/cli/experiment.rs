@@ -31,6 +31,22 @@ pub struct ExperimentArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum Which {
+    /// Partner juggling with simulated skilled jugglers: consecutive robot
+    /// catches per session (a session ends at the robot's first miss, or
+    /// after `--max-throws`).
+    Juggle {
+        #[arg(long, default_value_t = 20)]
+        sessions: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "shows/juggle.yaml")]
+        show: PathBuf,
+        #[arg(long, default_value_t = 40)]
+        max_throws: usize,
+        /// Seconds between the juggler's throws.
+        #[arg(long, default_value_t = 1.6)]
+        interval_s: f64,
+    },
     /// The paper's catching experiment (III, Fig. 7): throws at the figure
     /// running the catch show through the camera, perception, prediction
     /// and IK; success inside the feasible region, overall, and the
@@ -122,6 +138,13 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             perception,
         } => perception_accuracy(&figure, &perception, throws, seed, profile),
         Which::Reload { show, edits } => reload_latency(&show, edits),
+        Which::Juggle {
+            sessions,
+            seed,
+            show,
+            max_throws,
+            interval_s,
+        } => juggle_experiment(&show, sessions, seed, max_throws, interval_s),
         Which::Catch {
             throws,
             seed,
@@ -519,6 +542,7 @@ struct CatchRun {
     log: skyshow::sim::report::ThrowLog,
     records: Vec<skyshow::sim::report::ThrowRecord>,
     throws: usize,
+    stop_on_miss: bool,
 }
 
 impl skyshow::runtime::Controller for CatchRun {
@@ -532,6 +556,11 @@ impl skyshow::runtime::Controller for CatchRun {
     }
     fn done(&self) -> bool {
         self.records.len() >= self.throws
+            || (self.stop_on_miss
+                && self
+                    .records
+                    .iter()
+                    .any(|r| r.hand != skyshow::sim::report::HandOutcome::Held))
     }
 }
 
@@ -583,6 +612,7 @@ fn catch_experiment(
         rt: skyshow::show::runtime::ShowRuntime::new(show, seed),
         records: Vec::new(),
         throws,
+        stop_on_miss: false,
     };
     let ticks = ((throws as f64 * interval_s + 10.0) * figure.control_rate_hz) as u64;
     run_in_sim(&figure, wc, sensing, &mut run, ticks, None)?;
@@ -667,6 +697,67 @@ fn catch_experiment(
             "false_negatives": false_neg,
             "undecided": undecided,
         },
+        "wall_s": started.elapsed().as_secs_f64(),
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(0)
+}
+
+/// Sessions of partner juggling: each a fresh juggler (seed), throwing in
+/// the colour pattern until the robot first fails to hold a ball.
+fn juggle_experiment(
+    show_path: &std::path::Path,
+    sessions: usize,
+    seed: u64,
+    max_throws: usize,
+    interval_s: f64,
+) -> anyhow::Result<i32> {
+    use skyshow::show::Show;
+    use skyshow::sim::report::HandOutcome;
+    use skyshow::sim::rig::{Sensing, run_in_sim};
+
+    let started = std::time::Instant::now();
+    let mut streaks = Vec::new();
+    for k in 0..sessions {
+        let s = seed.wrapping_mul(1000).wrapping_add(k as u64);
+        let show = Show::load(show_path).map_err(|d| anyhow::anyhow!("{d}"))?;
+        let figure = show.figure.clone();
+        let mut wc = WorldConfig::new(&figure, s, Profile::Juggler);
+        wc.max_throws = Some(max_throws);
+        wc.throw_interval_s = interval_s;
+        wc.plane_z_m = show.calibration.plane_z_m;
+        let colors: Vec<String> = Thrower::JUGGLING_COLORS
+            .iter()
+            .map(|c| c.to_string())
+            .collect();
+        let sensing = Sensing::camera(&show.perception_path, colors)?;
+        let mut run = CatchRun {
+            log: skyshow::sim::report::ThrowLog::new(wc.plane_z_m),
+            rt: skyshow::show::runtime::ShowRuntime::new(show, s),
+            records: Vec::new(),
+            throws: max_throws,
+            stop_on_miss: true,
+        };
+        let ticks = ((max_throws as f64 * interval_s + 10.0) * figure.control_rate_hz) as u64;
+        run_in_sim(&figure, wc, sensing, &mut run, ticks, None)?;
+        let mut records = std::mem::take(&mut run.records);
+        records.sort_by_key(|r| r.throw);
+        let streak = records
+            .iter()
+            .take_while(|r| r.hand == HandOutcome::Held)
+            .count();
+        streaks.push(streak);
+    }
+    let mut sorted = streaks.clone();
+    sorted.sort_unstable();
+    let report = json!({
+        "sessions": sessions,
+        "seed": seed,
+        "interval_s": interval_s,
+        "max_throws": max_throws,
+        "streaks": streaks,
+        "median_streak": sorted.get(sorted.len() / 2).copied().unwrap_or(0),
+        "max_streak": sorted.last().copied().unwrap_or(0),
         "wall_s": started.elapsed().as_secs_f64(),
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
