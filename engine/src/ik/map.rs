@@ -565,10 +565,11 @@ pub fn write_rate_png(
         )
     };
     text(&mut img, title, 24)?;
+    text(&mut img, "5 cm bins: red 0% to green 100% caught", h - 34)?;
     text(
         &mut img,
-        "success rate per 5 cm bin: red 0% to green 100%; black: feasible region; star: default hand; up +x, left +y",
-        h - 20,
+        "black: feasible region; star: default hand; up +x, left +y",
+        h - 14,
     )?;
     imgcodecs::imwrite(path, &img, &Vector::new())?;
     Ok(())
