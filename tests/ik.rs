@@ -31,7 +31,16 @@ fn calibrate(figure: &Arc<Figure>) -> (Calibration, Vector3<f64>) {
     config.ball_on_palm = Some("red".into());
     let sensing =
         Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
-    run_in_sim(figure, config, sensing, &mut run, 3000, None).unwrap();
+    run_in_sim(
+        figure,
+        config,
+        sensing,
+        &mut run,
+        3000,
+        None,
+        skyshow::runtime::StopFlag::new(),
+    )
+    .unwrap();
     let (visited, missed) = run.counts();
     assert_eq!(visited, 72);
     assert!(missed <= 1, "the camera missed {missed} postures");

@@ -237,7 +237,16 @@ mod runtime {
         config.plane_z_m = rt.show.calibration.plane_z_m;
         let sensing =
             Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
-        run_in_sim(&figure, config, sensing, &mut rt, ticks, None).unwrap();
+        run_in_sim(
+            &figure,
+            config,
+            sensing,
+            &mut rt,
+            ticks,
+            None,
+            skyshow::runtime::StopFlag::new(),
+        )
+        .unwrap();
         rt
     }
 

@@ -4,14 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use skyshow::envelope::Envelope;
 use skyshow::figure::{Figure, Pose};
-use skyshow::output::{FigureOutput, LogOutput, SimOutput, Tee};
-use skyshow::runtime::{
-    Clock, ControlLoop, Controller, LoopConfig, RunReport, SimClock, StopFlag, TickInput,
-    TickOutput,
-};
-use skyshow::sim::rig::{Sensing, SimRig};
+use skyshow::output::{FigureOutput, LogOutput};
+use skyshow::runtime::{Controller, RunReport, StopFlag, TickInput, TickOutput};
+use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
@@ -81,32 +77,9 @@ pub fn run_sim(
 ) -> (RunReport, World) {
     let mut config = WorldConfig::new(figure, seed, profile);
     config.throw_interval_s = 2.5;
-    let world = World::new(figure.clone(), config);
-    let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
     let sensing =
         Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
-    let rig = SimRig::start(world, clock.clone(), sensing).unwrap();
-    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(rig.setpoints()))];
-    if let Some(path) = log {
-        outs.push(Box::new(LogOutput::create(path, figure).unwrap()));
-    }
-    let mut output = Tee(outs);
-    let mut sensors = rig.sensors();
-    let report = ControlLoop {
-        clock,
-        figure: figure.clone(),
-        sensors: &mut sensors,
-        controller,
-        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
-        output: &mut output,
-        stop,
-        config: LoopConfig {
-            max_ticks: Some(ticks),
-            ..LoopConfig::default()
-        },
-    }
-    .run()
-    .expect("the loop runs");
-    drop(sensors);
-    (report, rig.stop().0)
+    let extra: Option<Box<dyn FigureOutput>> =
+        log.map(|p| Box::new(LogOutput::create(p, figure).unwrap()) as Box<dyn FigureOutput>);
+    run_in_sim(figure, config, sensing, controller, ticks, extra, stop).expect("the loop runs")
 }

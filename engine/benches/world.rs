@@ -11,11 +11,9 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use skyshow::envelope::Envelope;
 use skyshow::figure::Figure;
-use skyshow::output::{SimOutput, Tee};
-use skyshow::runtime::{Clock, ControlLoop, HoldPose, LoopConfig, SimClock, StopFlag};
-use skyshow::sim::rig::{Sensing, SimRig};
+use skyshow::runtime::{HoldPose, StopFlag};
+use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
@@ -50,34 +48,22 @@ fn world_one_second(c: &mut Criterion) {
 fn seconds_of(figure: &Arc<Figure>, camera: bool, seconds: u64) -> u64 {
     let mut config = WorldConfig::new(figure, 1, Profile::Novice);
     config.first_throw_s = 0.3;
-    let world = World::new(figure.clone(), config);
-    let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
     let sensing = if camera {
         Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap()
     } else {
         Sensing::TruthOnly
     };
-    let rig = SimRig::start(world, clock.clone(), sensing).unwrap();
-    let mut output = Tee(vec![Box::new(SimOutput::new(rig.setpoints()))]);
-    let mut sensors = rig.sensors();
     let mut hold = HoldPose(figure.pose("ready").unwrap().clone());
-    let report = ControlLoop {
-        clock,
-        figure: figure.clone(),
-        sensors: &mut sensors,
-        controller: &mut hold,
-        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
-        output: &mut output,
-        stop: StopFlag::new(),
-        config: LoopConfig {
-            max_ticks: Some(30 * seconds),
-            ..LoopConfig::default()
-        },
-    }
-    .run()
+    let (report, _) = run_in_sim(
+        figure,
+        config,
+        sensing,
+        &mut hold,
+        30 * seconds,
+        None,
+        StopFlag::new(),
+    )
     .unwrap();
-    drop(sensors);
-    rig.stop();
     report.ticks
 }
 

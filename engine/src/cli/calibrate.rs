@@ -96,6 +96,7 @@ fn evaluate(
         &mut run,
         ticks,
         None,
+        skyshow::runtime::StopFlag::new(),
     )?;
     let mut m = ErrorMap::new(grid);
     for ((i, j, target), seen) in points.iter().zip(run.observed()) {
@@ -147,6 +148,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
         &mut cal_run,
         ticks,
         None,
+        skyshow::runtime::StopFlag::new(),
     )?;
     let samples = cal_run.samples();
     let (visited, missed) = cal_run.counts();

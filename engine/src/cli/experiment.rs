@@ -615,7 +615,15 @@ fn catch_experiment(
         stop_on_miss: false,
     };
     let ticks = ((throws as f64 * interval_s + 10.0) * figure.control_rate_hz) as u64;
-    run_in_sim(&figure, wc, sensing, &mut run, ticks, None)?;
+    run_in_sim(
+        &figure,
+        wc,
+        sensing,
+        &mut run,
+        ticks,
+        None,
+        skyshow::runtime::StopFlag::new(),
+    )?;
     let mut records = std::mem::take(&mut run.records);
     records.extend(run.log.take_open());
     records.sort_by_key(|r| r.throw);
@@ -739,7 +747,15 @@ fn juggle_experiment(
             stop_on_miss: true,
         };
         let ticks = ((max_throws as f64 * interval_s + 10.0) * figure.control_rate_hz) as u64;
-        run_in_sim(&figure, wc, sensing, &mut run, ticks, None)?;
+        run_in_sim(
+            &figure,
+            wc,
+            sensing,
+            &mut run,
+            ticks,
+            None,
+            skyshow::runtime::StopFlag::new(),
+        )?;
         let mut records = std::mem::take(&mut run.records);
         records.sort_by_key(|r| r.throw);
         let streak = records

@@ -259,14 +259,10 @@ impl Envelope {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
     use std::sync::Arc;
 
     fn sky() -> Arc<Figure> {
-        Arc::new(
-            Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml"))
-                .unwrap(),
-        )
+        crate::figure::test_figure()
     }
 
     #[test]

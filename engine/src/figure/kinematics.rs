@@ -120,10 +120,9 @@ impl ArmChain {
 mod tests {
     use super::*;
     use crate::figure::Figure;
-    use std::path::Path;
 
     fn sky() -> Figure {
-        Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml")).unwrap()
+        (*crate::figure::test_figure()).clone()
     }
 
     #[test]

@@ -737,6 +737,15 @@ fn build_calibration(
     plan
 }
 
+/// The shipped figure, for unit tests across the crate.
+#[cfg(test)]
+pub(crate) fn test_figure() -> std::sync::Arc<Figure> {
+    std::sync::Arc::new(
+        Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml"))
+            .expect("the shipped figure loads"),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -106,10 +106,9 @@ impl ServoBank {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     fn sky() -> Figure {
-        Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml")).unwrap()
+        (*crate::figure::test_figure()).clone()
     }
 
     #[test]

@@ -110,8 +110,9 @@ impl SimRig {
 }
 
 /// Runs `controller` in the 30 Hz loop against a fresh world of `config`,
-/// in simulated time (as fast as the CPU allows), until it is done or
-/// `max_ticks` pass; setpoints also go to `extra_output` if given.
+/// in simulated time (as fast as the CPU allows), until it is done, `stop`
+/// is requested (then the e-stop eases to rest) or `max_ticks` pass;
+/// setpoints also go to `extra_output` if given.
 pub fn run_in_sim(
     figure: &Arc<crate::figure::Figure>,
     config: super::WorldConfig,
@@ -119,10 +120,11 @@ pub fn run_in_sim(
     controller: &mut dyn crate::runtime::Controller,
     max_ticks: u64,
     extra_output: Option<Box<dyn crate::output::FigureOutput>>,
+    stop: crate::runtime::StopFlag,
 ) -> Result<(crate::runtime::RunReport, World), RigError> {
     use crate::envelope::Envelope;
     use crate::output::{FigureOutput, SimOutput, Tee};
-    use crate::runtime::{ControlLoop, LoopConfig, SimClock, StopFlag};
+    use crate::runtime::{ControlLoop, LoopConfig, SimClock};
 
     let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
@@ -138,7 +140,7 @@ pub fn run_in_sim(
         controller,
         envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
         output: &mut output,
-        stop: StopFlag::new(),
+        stop,
         config: LoopConfig {
             max_ticks: Some(max_ticks),
             ..LoopConfig::default()

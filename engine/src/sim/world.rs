@@ -507,13 +507,9 @@ pub fn aim_point(figure: &Figure, plane_z_m: f64) -> Vector3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     fn sky() -> Arc<Figure> {
-        Arc::new(
-            Figure::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/figures/sky.yaml"))
-                .unwrap(),
-        )
+        crate::figure::test_figure()
     }
 
     #[test]
