@@ -644,8 +644,14 @@ fn catch_experiment(
     let (mut correct, mut false_pos, mut false_neg, mut undecided) =
         (0usize, 0usize, 0usize, 0usize);
     let mut points = Vec::new();
+    let mut outcomes_in_region = std::collections::BTreeMap::<String, usize>::new();
     for r in &records {
         let caught = r.hand == HandOutcome::Held;
+        if r.plane.is_some_and(|p| region.contains(p.x_m, p.y_m)) {
+            *outcomes_in_region
+                .entry(format!("{:?}", r.hand).to_lowercase())
+                .or_default() += 1;
+        }
         all_ok += usize::from(caught);
         if let Some(p) = r.plane {
             points.push((p.x_m, p.y_m, caught));
@@ -693,6 +699,7 @@ fn catch_experiment(
             "caught": in_ok,
             "rate": in_ok as f64 / in_n.max(1) as f64,
             "region_m2": region.area_m2(),
+            "hand_outcomes": outcomes_in_region,
         },
         "in_own_region": own_region.map(|r| {
             let inside: Vec<_> = points.iter().filter(|p| r.contains(p.0, p.1)).collect();
