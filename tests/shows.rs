@@ -2,7 +2,7 @@
 //! fail or run away, hot reload under three editors' save styles, and the
 //! catch show end to end.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 use skyshow::show::Show;
@@ -511,9 +511,6 @@ mod reload {
     }
 }
 
-#[allow(dead_code)]
-fn _unused(_: &Path) {}
-
 mod scenarios {
     use super::*;
 
@@ -558,4 +555,13 @@ mod scenarios {
         assert_eq!(out.status.code(), Some(1));
         assert!(String::from_utf8_lossy(&out.stdout).contains("FAILED: 1 of 5 checks"));
     }
+}
+
+#[test]
+fn an_unknown_ball_colour() {
+    let (e, _) = errors_after("shows/catch.yaml", "colors: [red]", "colors: [rde]");
+    assert!(
+        e.contains("unknown ball colour `rde` (known: green, red, yellow)"),
+        "{e}"
+    );
 }

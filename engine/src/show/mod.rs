@@ -331,8 +331,27 @@ impl Show {
             },
         };
 
-        for c in &file.colors {
-            let _ = c;
+        // Ball colours must be ones the ball pipeline knows.
+        let perception_path = dir.join(&file.perception);
+        sources.push(perception_path.clone());
+        match crate::perception::PerceptionConfig::load(&perception_path) {
+            Ok(p) => {
+                for (i, c) in file.colors.iter().enumerate() {
+                    if p.color(c).is_none() {
+                        d.push(loc.error(
+                            yaml_path!["colors", i],
+                            format!(
+                                "unknown ball colour `{c}` (known: {})",
+                                p.color_names().join(", ")
+                            ),
+                        ));
+                    }
+                }
+            }
+            Err(e) => d.push(loc.error(
+                yaml_path!["perception"],
+                format!("the ball pipeline's settings cannot be used: {e}"),
+            )),
         }
         let states = build_states(&file, &loc, &text, &script, &clips, &params, &mut d);
         for (key, name) in [("initial", &file.initial), ("fallback", &file.fallback)] {

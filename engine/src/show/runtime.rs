@@ -15,8 +15,6 @@
 //! [`ShowRuntime::swap`] replaces the show on a tick boundary (hot reload),
 //! keeping the active state by name, and timers and animations running.
 
-use std::sync::Arc;
-
 use nalgebra::Vector3;
 
 use crate::animation::gaze::{Gaze, GazeConfig, GazeTarget};
@@ -544,9 +542,4 @@ impl Controller for ShowRuntime {
             active_colors,
         }
     }
-}
-
-/// For tests and tools: run a show on an `Arc` figure.
-pub fn figure_of(rt: &ShowRuntime) -> Arc<crate::figure::Figure> {
-    rt.show.figure.clone()
 }
