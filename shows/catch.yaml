@@ -16,8 +16,11 @@ initial: wait
 fallback: wait
 
 params:
-  # Close the fingers this long before the predicted catch.
-  finger_lead_s: 0.03
+  # Close the fingers this long before the predicted catch: Sky's fingers
+  # take about 0.18 s to reach a grip (8 rad/s, the valve lag, one setpoint
+  # interpolation), and a ball that lands in the open palm pops out again
+  # within about 0.15 s.
+  finger_lead_s: 0.12
   # The figure stops briefly after the catch before looking for a miss (II-G-2).
   settle_s: 0.25
   # How long after the predicted catch a ball is still awaited.
