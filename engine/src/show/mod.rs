@@ -209,7 +209,8 @@ pub struct Show {
     pub fallback: String,
     pub params: Vec<(String, f64)>,
     pub clips: BTreeMap<String, Clip>,
-    pub states: BTreeMap<String, State>,
+    /// Shared, so the tick can hold a state while it changes the runtime.
+    pub states: BTreeMap<String, Arc<State>>,
     pub script: ScriptHost,
     /// Every file the show was built from (for hot reload).
     pub sources: Vec<PathBuf>,
@@ -466,7 +467,7 @@ fn build_states(
     clips: &BTreeMap<String, Clip>,
     params: &[(String, f64)],
     d: &mut Diagnostics,
-) -> BTreeMap<String, State> {
+) -> BTreeMap<String, Arc<State>> {
     let mut out = BTreeMap::new();
     let events: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
     for (name, raw) in &file.states {
@@ -613,7 +614,7 @@ fn build_states(
         }
         out.insert(
             name.clone(),
-            State {
+            Arc::new(State {
                 name: name.clone(),
                 enter: st.enter,
                 tick: st.tick,
@@ -623,7 +624,7 @@ fn build_states(
                 gaze: st.gaze.unwrap_or(GazeTarget::User),
                 body_follows: st.body_follows.unwrap_or(false),
                 on,
-            },
+            }),
         );
     }
     out

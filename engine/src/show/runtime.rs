@@ -330,7 +330,7 @@ impl ShowRuntime {
             }
         }
         self.say(now_s, format!("{from} -> {to} ({why})"));
-        self.call(st.enter, now_s, current);
+        self.call(st.enter.clone(), now_s, current);
     }
 
     /// This tick's engine events.

@@ -184,23 +184,35 @@ impl SimCamera {
         cam
     }
 
-    /// What never moves in view: clutter, the figure's body, head and
-    /// right arm, the guest's body and stool.
-    fn still_objects(&self, figure: &Figure, guest: &Guest) -> Vec<Object> {
-        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+    /// A sphere given in world coordinates.
+    fn sphere(&self, p: &Vector3<f64>, r: f64, albedo: [f32; 3]) -> Object {
+        Object {
             shape: Shape::Sphere {
                 c: self.to_cam(p),
                 r: r as f32,
             },
             albedo,
-        };
-        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
+        }
+    }
+
+    /// A capsule given in world coordinates.
+    fn capsule(&self, a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]) -> Object {
+        Object {
             shape: Shape::Capsule {
                 a: self.to_cam(a),
                 b: self.to_cam(b),
                 r: r as f32,
             },
             albedo,
+        }
+    }
+
+    /// What never moves in view: clutter, the figure's body, head and
+    /// right arm, the guest's body and stool.
+    fn still_objects(&self, figure: &Figure, guest: &Guest) -> Vec<Object> {
+        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| self.sphere(p, r, albedo);
+        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| {
+            self.capsule(a, b, r, albedo)
         };
         let mut out: Vec<Object> = CLUTTER
             .iter()
@@ -399,23 +411,12 @@ impl SimCamera {
         }
     }
 
-    /// The moving objects (and the clutter), in camera coordinates.
+    /// The moving objects, in camera coordinates (the balls last).
     fn scene(&self, snap: &WorldSnapshot, figure: &Figure) -> Vec<Object> {
         let mut out = Vec::with_capacity(8 + snap.balls.len());
-        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
-            shape: Shape::Sphere {
-                c: self.to_cam(p),
-                r: r as f32,
-            },
-            albedo,
-        };
-        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| Object {
-            shape: Shape::Capsule {
-                a: self.to_cam(a),
-                b: self.to_cam(b),
-                r: r as f32,
-            },
-            albedo,
+        let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| self.sphere(p, r, albedo);
+        let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| {
+            self.capsule(a, b, r, albedo)
         };
         // The guest's head and throwing arm.
         let head = snap.guest_head_m;
