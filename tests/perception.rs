@@ -107,6 +107,45 @@ fn only_the_active_colour_is_seen_and_switching_is_immediate() {
 }
 
 #[test]
+fn a_ball_lying_in_view_does_not_hide_a_thrown_one_of_its_colour() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let mut det = detector();
+    let red = colors(&["red"]);
+    let lying = Vector3::new(1.2, 0.45, 1.3);
+    for _ in 0..20 {
+        let frame = cam.render(&scene(&f, &[("red", lying)]), &f).frame;
+        let found = det.detect(&frame, &red).unwrap();
+        assert!(found.len() == 1 && (found[0].pos_m - lying).norm() < 0.05);
+    }
+    // A throw of the same colour: one ball per colour is reported, and it
+    // must soon be the flying one.
+    let mut on_flying = Vec::new();
+    for k in 0..15 {
+        let s = k as f64 / 20.0;
+        let flying = Vector3::new(2.2 - 1.2 * s, 0.18, 1.45 + 0.8 * s * (1.0 - s));
+        let frame = cam
+            .render(&scene(&f, &[("red", lying), ("red", flying)]), &f)
+            .frame;
+        let found = det.detect(&frame, &red).unwrap();
+        on_flying.push(
+            found
+                .first()
+                .is_some_and(|d| (d.pos_m - flying).norm() < 0.05),
+        );
+    }
+    let first = on_flying
+        .iter()
+        .position(|&b| b)
+        .expect("the thrown ball is never reported");
+    assert!(first <= 5, "found after {first} frames: {on_flying:?}");
+    assert!(
+        on_flying[first..].iter().all(|&b| b),
+        "lost the thrown ball again: {on_flying:?}"
+    );
+}
+
+#[test]
 fn clutter_and_an_empty_scene_give_no_detections() {
     // The red cushion (ball colour, too big), orange, teal and magenta balls
     // (ball-sized, near hues), a brown post, posters in every ball colour

@@ -116,17 +116,15 @@ left_arm:
 
 hand:
   palm_size_m: 0.10
-  # The foam rim: how far past the palm's edge a ball's centre can still be
-  # held.
+  # The foam rim: a strip this wide past the palm's edge, its crest in the
+  # middle. A ball landing with its centre outside the crest (and not
+  # carried inward) tips over it and rolls off unless the fingers trap it.
   rim_m: 0.015
   fingers: [l_thumb, l_index, l_middle, l_ring, l_pinky]
   # Fingers closed at least this fraction of their travel hold a ball.
   grip_fraction: 0.55
   # Fingers closed past this fraction when the ball arrives are in its way.
   block_fraction: 0.85
-  # A ball that lands on the rim (past the palm's edge) rolls off unless the
-  # fingers reach grip_fraction within this time.
-  grip_window_s: 0.15
   # The foam rim's height (an estimate from the paper's Fig. 3). It makes
   # the palm a shallow cup (II-A): a 7 cm ball resting against a 1.5 cm rim
   # stays while the sideways pull on it (the hand's acceleration and gravity

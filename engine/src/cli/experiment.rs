@@ -68,6 +68,10 @@ pub enum Which {
         /// Where to draw the success-rate map (PNG).
         #[arg(long)]
         heatmap: Option<PathBuf>,
+        /// Where to write one JSON line per throw: the simulator's record
+        /// of it, the anticipated catch and the show's verdict.
+        #[arg(long)]
+        records: Option<PathBuf>,
         /// Seconds between throws.
         #[arg(long, default_value_t = 4.0)]
         interval_s: f64,
@@ -156,6 +160,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             config,
             show,
             heatmap,
+            records,
             interval_s,
             guest_m,
         } => catch_experiment(
@@ -169,6 +174,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
                 guest_m,
             },
             heatmap.as_deref(),
+            records.as_deref(),
         ),
         Which::Prediction {
             throws,
@@ -551,6 +557,9 @@ struct CatchRun {
     rt: skyshow::show::runtime::ShowRuntime,
     log: skyshow::sim::report::ThrowLog,
     records: Vec<skyshow::sim::report::ThrowRecord>,
+    /// The last anticipated catch of each tracked throw, by the tracker's
+    /// count (the paper recorded it for every toss, III).
+    anticipated: std::collections::BTreeMap<u64, skyshow::prediction::CatchPrediction>,
     throws: usize,
     stop_on_miss: bool,
 }
@@ -573,6 +582,7 @@ impl CatchRun {
             log: skyshow::sim::report::ThrowLog::new(wc.plane_z_m),
             rt: skyshow::show::runtime::ShowRuntime::new(show, seed),
             records: Vec::new(),
+            anticipated: Default::default(),
             throws,
             stop_on_miss,
         };
@@ -597,7 +607,11 @@ impl skyshow::runtime::Controller for CatchRun {
         }
         self.records.extend(self.log.take_done());
         self.rt.messages.clear();
-        self.rt.tick(input)
+        let out = self.rt.tick(input);
+        if let Some(p) = self.rt.catch_prediction() {
+            self.anticipated.insert(self.rt.throws_tracked, p);
+        }
+        out
     }
     fn done(&self) -> bool {
         self.records.len() >= self.throws
@@ -623,6 +637,7 @@ fn catch_experiment(
     show_path: &std::path::Path,
     setup: CatchSetup,
     heatmap: Option<&std::path::Path>,
+    records_path: Option<&std::path::Path>,
 ) -> anyhow::Result<i32> {
     let CatchSetup {
         throws,
@@ -673,6 +688,12 @@ fn catch_experiment(
     wc.throw_interval_s = interval_s;
     wc.plane_z_m = show.calibration.plane_z_m;
     wc.guest_distance_m = guest_m;
+    // The experts cover the paper's feasible catching region (both
+    // configurations get the same throws).
+    wc.expert_area = Some(skyshow::sim::thrower::AimArea {
+        cell_m: region.cell_m,
+        centres_m: region.cell_centres_m(),
+    });
     let colors = show.colors.clone();
     let mut run = CatchRun::run(show, wc, colors, seed, false)?;
     // The region the torso twist adds, if the show let the torso twist.
@@ -697,6 +718,9 @@ fn catch_experiment(
     let (mut correct, mut false_pos, mut false_neg, mut undecided) =
         (0usize, 0usize, 0usize, 0usize);
     let mut points = Vec::new();
+    let mut lines = String::new();
+    // The paper's measure (III, Fig. 7): by the anticipated catch point.
+    let (mut anticipated_n, mut anticipated_in_n, mut anticipated_in_ok) = (0usize, 0usize, 0usize);
     let mut outcomes_in_region = std::collections::BTreeMap::<String, usize>::new();
     // False negatives by what the hand did (the show threw an empty hand).
     let mut missed_but_thrown = std::collections::BTreeMap::<String, usize>::new();
@@ -715,10 +739,33 @@ fn catch_experiment(
                 in_ok += usize::from(caught);
             }
         }
+        // The throw's anticipated catch: the last tracked throw whose
+        // predicted catch falls between its release and the next throw.
+        let anticipated = run
+            .anticipated
+            .values()
+            .rev()
+            .find(|p| p.t_catch_s >= r.t_release_s && p.t_catch_s < r.t_release_s + interval_s);
+        if let Some(p) = anticipated {
+            anticipated_n += 1;
+            if region.contains(p.x_m, p.y_m) {
+                anticipated_in_n += 1;
+                anticipated_in_ok += usize::from(caught);
+            }
+        }
         let decision = decisions
             .iter()
             .find(|(t, _)| *t >= r.t_release_s && *t <= r.t_release_s + interval_s)
             .map(|d| d.1);
+        if records_path.is_some() {
+            let line = json!({
+                "record": r,
+                "in_region": r.plane.is_some_and(|p| region.contains(p.x_m, p.y_m)),
+                "anticipated": anticipated,
+                "verdict": decision.map(|missed| if missed { "missed" } else { "caught" }),
+            });
+            lines.push_str(&format!("{line}\n"));
+        }
         match (decision, caught) {
             (Some(true), false) | (Some(false), true) => correct += 1,
             (Some(true), true) => false_pos += 1,
@@ -740,6 +787,10 @@ fn catch_experiment(
         }
     }
     let n = records.len().max(1);
+    if let Some(p) = records_path {
+        std::fs::write(p, lines)
+            .map_err(|e| anyhow::anyhow!("cannot write the records to {}: {e}", p.display()))?;
+    }
     if let Some(p) = heatmap {
         let title = format!(
             "catching ({config}): {:.0}% inside the feasible region, {:.0}% overall, {} throws",
@@ -761,6 +812,12 @@ fn catch_experiment(
             "rate": in_ok as f64 / in_n.max(1) as f64,
             "region_m2": region.area_m2(),
             "hand_outcomes": outcomes_in_region,
+        },
+        "in_region_anticipated": {
+            "tracked": anticipated_n,
+            "throws": anticipated_in_n,
+            "caught": anticipated_in_ok,
+            "rate": anticipated_in_ok as f64 / anticipated_in_n.max(1) as f64,
         },
         "in_twist_region": own_region.as_ref().zip(twist_max_rad).map(|(r, max)| {
             let r = r.turned(max);

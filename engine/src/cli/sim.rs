@@ -111,11 +111,10 @@ impl Controller for Standby {
             self.log.observe(&o.events);
             self.score.observe(&o.truth, &o.ball_visible, &o.balls);
             let capture_s = o.capture_ns as f64 * 1e-9;
-            let out = self.predictor.observe(
-                capture_s,
-                o.available_ns as f64 * 1e-9,
-                o.balls.first().map(|b| b.pos_m),
-            );
+            let candidates: Vec<_> = o.balls.iter().map(|b| b.pos_m).collect();
+            let (_, out) =
+                self.predictor
+                    .observe_all(capture_s, o.available_ns as f64 * 1e-9, &candidates);
             if let Some(ThrowEvent::Started { .. }) = out.event {
                 self.predicted.push((capture_s, None));
             }

@@ -117,7 +117,6 @@ pub struct HandGeometry {
     pub fingers: Vec<JointId>,
     pub grip_fraction: f64,
     pub block_fraction: f64,
-    pub grip_window_s: f64,
     /// Height of the foam rim above the palm: a ball resting against it
     /// holds sideways pulls up to tan(acos((r - h) / r)) times the palm's
     /// push (r the ball's radius).
@@ -390,7 +389,6 @@ pub struct HandFile {
     pub fingers: Vec<String>,
     pub grip_fraction: f64,
     pub block_fraction: f64,
-    pub grip_window_s: f64,
     pub rim_height_m: f64,
     pub bounce_speed_mps: f64,
     pub restitution: f64,
@@ -617,7 +615,6 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "block_fraction must be above grip_fraction and at most 1".to_string(),
         );
     }
-    c.positive(yaml_path!["hand", "grip_window_s"], file.hand.grip_window_s);
     c.positive(yaml_path!["hand", "rim_height_m"], file.hand.rim_height_m);
     if !(0.0..=1.0).contains(&file.hand.restitution) {
         c.fail(
@@ -658,7 +655,6 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             fingers,
             grip_fraction: file.hand.grip_fraction,
             block_fraction: file.hand.block_fraction,
-            grip_window_s: file.hand.grip_window_s,
             rim_height_m: file.hand.rim_height_m,
             bounce_speed_mps: file.hand.bounce_speed_mps,
             restitution: file.hand.restitution,

@@ -388,6 +388,22 @@ impl Region {
             .unwrap_or(false)
     }
 
+    /// The centres of the region's cells, (x, y) in metres.
+    pub fn cell_centres_m(&self) -> Vec<[f64; 2]> {
+        let mut out = Vec::new();
+        for (j, row) in self.rows.iter().enumerate() {
+            for (i, &inside) in row.iter().enumerate() {
+                if inside {
+                    out.push([
+                        self.x0_m + i as f64 * self.cell_m,
+                        self.y0_m + j as f64 * self.cell_m,
+                    ]);
+                }
+            }
+        }
+        out
+    }
+
     pub fn area_m2(&self) -> f64 {
         self.rows.iter().flatten().filter(|&&c| c).count() as f64 * self.cell_m * self.cell_m
     }

@@ -48,7 +48,21 @@ struct Track {
     dv: f64,
     radius_px: f64,
     lost: u32,
+    /// Consecutive frames it moved less than [`STILL_PX`].
+    still: u32,
 }
+
+/// Motion per frame below which a ball counts as still: the centroid's
+/// jitter from the sensor's noise is about a pixel (lateral noise 0.8 px,
+/// docs/PERCEPTION.md); 3 px is 1.3 cm a frame (0.4 m/s) at 2.5 m.
+const STILL_PX: f64 = 3.0;
+/// A ball still for this many frames (half a second) is at rest: in the
+/// palm or on the floor.
+const STILL_FRAMES: u32 = 15;
+/// While the tracked ball is at rest, the whole frame is searched every
+/// this many frames for another ball of its colour (a throw must not hide
+/// behind a ball lying in view).
+const STILL_SEARCH_EVERY: u32 = 5;
 
 /// Frames a track survives without a detection before a full search.
 const TRACK_PATIENCE: u32 = 2;
@@ -78,6 +92,9 @@ pub struct BallDetector {
     circles: Vector<Vec3f>,
     /// Windows searched in the last call (for the benchmark's accounting).
     pub last_full_searches: u32,
+    /// Frames seen so far (paces the searches past a ball at rest).
+    frames: u32,
+    rest_spots: RestSpots,
 }
 
 impl BallDetector {
@@ -116,6 +133,8 @@ impl BallDetector {
             centroids: Mat::default(),
             circles: Vector::new(),
             last_full_searches: 0,
+            frames: 0,
+            rest_spots: RestSpots::default(),
         })
     }
 
@@ -162,6 +181,7 @@ impl BallDetector {
         let color = flat.reshape(3, h as i32)?;
         let depth = Mat::new_rows_cols_with_data::<u16>(h as i32, w as i32, &frame.depth_raw)?;
         self.last_full_searches = 0;
+        self.frames = self.frames.wrapping_add(1);
         let mut found = Vec::new();
         let mut searched = false;
         for name in active {
@@ -185,22 +205,54 @@ impl BallDetector {
                     window(pu, pv, half, w, h),
                 )?;
             }
-            if detection.is_none() {
+            // A ball at rest is looked past now and then for another one:
+            // its place, and those of other balls found at rest, are
+            // skipped.
+            let frames = self.frames;
+            let resting = match (&detection, track) {
+                (Some(d), Some(t)) if t.still >= STILL_FRAMES => {
+                    self.rest_spots
+                        .note(name, d.u_px, d.v_px, d.radius_px, frames);
+                    frames % STILL_SEARCH_EVERY == 0
+                }
+                _ => false,
+            };
+            if detection.is_none() || resting {
                 if !searched {
                     self.prepare_search(&color, &depth)?;
                     searched = true;
                 }
                 self.last_full_searches += 1;
-                for (cu, cv, r) in self.search(&ball_color)? {
-                    let half = (3.0 * r).max(20.0);
-                    if let Some(d) = self.detect_in(
-                        &color,
-                        &depth,
-                        frame,
-                        &ball_color,
-                        window(cu, cv, half, w, h),
-                    )? {
+                // Balls away from where balls were lying come first; those
+                // lying still only when nothing else is found (and not at
+                // all when looking past one).
+                let (fresh, lying): (Vec<_>, Vec<_>) = self
+                    .search(&ball_color)?
+                    .into_iter()
+                    .partition(|&(cu, cv, _)| !self.rest_spots.refresh(name, cu, cv, frames));
+                let lying = if resting { Vec::new() } else { lying };
+                for (pass, candidates) in [fresh, lying].into_iter().enumerate() {
+                    for (cu, cv, r) in candidates {
+                        let half = (3.0 * r).max(20.0);
+                        let Some(d) = self.detect_in(
+                            &color,
+                            &depth,
+                            frame,
+                            &ball_color,
+                            window(cu, cv, half, w, h),
+                        )?
+                        else {
+                            continue;
+                        };
+                        if pass == 0 && self.rest_spots.refresh(name, d.u_px, d.v_px, frames) {
+                            continue;
+                        }
                         detection = Some(d);
+                        break;
+                    }
+                    if detection.as_ref().is_some_and(|d| {
+                        !resting || !self.rest_spots.refresh(name, d.u_px, d.v_px, frames)
+                    }) {
                         break;
                     }
                 }
@@ -495,13 +547,21 @@ fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option
     match (detection, track) {
         (Some(d), Some(t)) if t.lost <= TRACK_PATIENCE => {
             let steps = f64::from(t.lost + 1);
+            let (du, dv) = ((d.u_px - t.u) / steps, (d.v_px - t.v) / steps);
+            // A jump of more than a few radii is another ball.
+            let same = du.hypot(dv) < 6.0 * t.radius_px.max(d.radius_px);
             Some(Track {
-                du: (d.u_px - t.u) / steps,
-                dv: (d.v_px - t.v) / steps,
+                du: if same { du } else { 0.0 },
+                dv: if same { dv } else { 0.0 },
                 u: d.u_px,
                 v: d.v_px,
                 radius_px: d.radius_px,
                 lost: 0,
+                still: if same && du.hypot(dv) < STILL_PX {
+                    t.still + 1
+                } else {
+                    0
+                },
             })
         }
         (Some(d), _) => Some(Track {
@@ -511,12 +571,67 @@ fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option
             dv: 0.0,
             radius_px: d.radius_px,
             lost: 0,
+            still: 0,
         }),
         (None, Some(t)) if t.lost < TRACK_PATIENCE => Some(Track {
             lost: t.lost + 1,
             ..t
         }),
         (None, _) => None,
+    }
+}
+
+/// Where balls were last seen lying still, per colour, in pixels: the
+/// searches past a ball at rest skip them. A place not seen again for
+/// [`REST_SPOT_FRAMES`] is forgotten (the ball was picked up).
+#[derive(Debug, Default)]
+struct RestSpots {
+    spots: Vec<RestSpot>,
+}
+
+#[derive(Debug)]
+struct RestSpot {
+    color: String,
+    u: f64,
+    v: f64,
+    near_px: f64,
+    seen_frame: u32,
+}
+
+/// Frames (2 s) a resting ball's place is remembered without a sighting.
+const REST_SPOT_FRAMES: u32 = 60;
+
+impl RestSpots {
+    /// A ball of `color` lies still at (u, v).
+    fn note(&mut self, color: &str, u: f64, v: f64, radius_px: f64, frame: u32) {
+        self.spots
+            .retain(|s| frame.wrapping_sub(s.seen_frame) <= REST_SPOT_FRAMES);
+        if !self.refresh(color, u, v, frame) {
+            self.spots.push(RestSpot {
+                color: color.to_string(),
+                u,
+                v,
+                near_px: 2.0 * radius_px,
+                seen_frame: frame,
+            });
+        }
+    }
+
+    /// True (and the place's sighting renewed) if (u, v) is where a ball
+    /// of `color` was lying.
+    fn refresh(&mut self, color: &str, u: f64, v: f64, frame: u32) -> bool {
+        let hit = self.spots.iter_mut().find(|s| {
+            s.color == color
+                && frame.wrapping_sub(s.seen_frame) <= REST_SPOT_FRAMES
+                && (s.u - u).hypot(s.v - v) < s.near_px
+        });
+        match hit {
+            Some(s) => {
+                s.seen_frame = frame;
+                true
+            }
+            None => false,
+        }
     }
 }
 

@@ -229,6 +229,35 @@ impl ThrowTracker {
         self.throws
     }
 
+    /// Which of several detections of the active colour in one frame taken
+    /// at `t_s` the tracker follows. While a throw is tracked, the one
+    /// nearest where the last two sightings say the ball should be now (a
+    /// free fall from them); while waiting for one, the one furthest toward
+    /// the thrower (a throw can only start on the thrower's side, so a ball
+    /// lying in the palm or on the floor by the figure must not hide it).
+    pub fn choose(&self, t_s: f64, candidates: &[Vector3<f64>]) -> Option<Vector3<f64>> {
+        let finite = candidates
+            .iter()
+            .filter(|z| z.iter().all(|v| v.is_finite()));
+        let expected = match self.recent[..] {
+            [.., (t0, p0), (t1, p1)] if self.active && t1 > t0 => {
+                let v = (p1 - p0) / (t1 - t0);
+                let dt = t_s - t1;
+                Some(p1 + v * dt - Vector3::z() * (0.5 * 9.81 * dt * dt))
+            }
+            [.., (_, p1)] if self.active => Some(p1),
+            _ => None,
+        };
+        match expected {
+            Some(e) => finite.min_by(|a, b| (*a - e).norm().total_cmp(&(*b - e).norm())),
+            None => finite.min_by(|a, b| {
+                let toward = &self.config.toward_figure;
+                a.dot(toward).total_cmp(&b.dot(toward))
+            }),
+        }
+        .copied()
+    }
+
     /// One camera frame: `z_m` is the detection, if any, taken at `t_s`.
     /// Non-finite positions count as no detection.
     pub fn step(&mut self, t_s: f64, z_m: Option<Vector3<f64>>) -> TrackerOutput {
@@ -294,7 +323,11 @@ impl ThrowTracker {
         let v1 = (p1 - p0) / (t1 - t0);
         let v2 = (p2 - p1) / (t2 - t1);
         let accel = (v2 - v1) / (0.5 * (t2 - t0));
-        v2.dot(&self.config.toward_figure) >= self.config.start_speed_mps
+        // Both steps toward the figure: a detection flickering between two
+        // places (a ball-coloured patch of clutter) makes one fast step.
+        let toward = &self.config.toward_figure;
+        v1.dot(toward) >= self.config.start_speed_mps
+            && v2.dot(toward) >= self.config.start_speed_mps
             && accel.z < MAX_START_ACCEL_Z_MPS2
             && p2.x > self.config.start_min_x_m
     }
@@ -404,6 +437,36 @@ mod tests {
     ) -> Vec<TrackerOutput> {
         let mut t = ThrowTracker::new(TrackerConfig::new(1.7), kind.build(cfg));
         samples.iter().map(|&(ts, z)| t.step(ts, Some(z))).collect()
+    }
+
+    #[test]
+    fn the_tracker_follows_the_thrown_ball_among_balls_of_its_colour() {
+        let params = BallParams::default();
+        let (samples, _, _) = throw_samples(&params, |_| Vector3::zeros());
+        let mut t = ThrowTracker::new(
+            TrackerConfig::new(1.7),
+            EstimatorKind::Skyshow.build(BallisticConfig::default()),
+        );
+        // One lying in the palm, one on the floor behind the thrower's
+        // line of flight, and the throw.
+        let palm = Vector3::new(0.5, 0.25, 1.75);
+        let mut started = false;
+        for &(ts, z) in &samples {
+            // Waiting, the one toward the thrower; tracking, the one that
+            // continues the flight, also once it is as near the figure as
+            // the palm's ball (until the throw ends below the plane).
+            let chosen = t.choose(ts, &[palm, z]);
+            assert_eq!(chosen, Some(z), "at {ts} s, tracking: {started}");
+            let active = t.step(ts, chosen).active;
+            if started && !active {
+                break;
+            }
+            started |= active;
+        }
+        assert!(started, "the throw was never tracked");
+        assert_eq!(t.choose(0.0, &[]), None);
+        let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(t.choose(0.0, &[nan, palm]), Some(palm));
     }
 
     #[test]
@@ -565,6 +628,23 @@ impl Predictor {
             },
             kind,
         }
+    }
+
+    /// One observation with every detection of the active colours: the
+    /// tracker follows the one [`ThrowTracker::choose`] picks. Returns it
+    /// with the tracker's output.
+    pub fn observe_all(
+        &mut self,
+        capture_s: f64,
+        arrival_s: f64,
+        detections: &[Vector3<f64>],
+    ) -> (Option<Vector3<f64>>, TrackerOutput) {
+        let t = match self.stamp {
+            Stamp::Capture => capture_s,
+            Stamp::Arrival => arrival_s,
+        };
+        let chosen = self.tracker.choose(t, detections);
+        (chosen, self.tracker.step(t, chosen))
     }
 
     /// One observation: the first detection of `color` (if any).

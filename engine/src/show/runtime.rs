@@ -86,6 +86,9 @@ pub struct ShowRuntime {
     pub last_transition: Option<LastTransition>,
     /// Every transition so far (for experiments and reports).
     pub history: Vec<LastTransition>,
+    /// How many throws the tracker has started (numbers them for
+    /// [`ShowRuntime::catch_prediction`]).
+    pub throws_tracked: u64,
     pub script_errors: u64,
     pub transitions: u64,
     /// Events injected by a scenario, raised on the next tick.
@@ -143,6 +146,7 @@ impl ShowRuntime {
             catch_time_raised: false,
             cues: Default::default(),
             messages: Vec::new(),
+            throws_tracked: 0,
             last_transition: None,
             history: Vec::new(),
             script_errors: 0,
@@ -153,6 +157,12 @@ impl ShowRuntime {
         };
         rt.enter(&state, 0.0, "start");
         rt
+    }
+
+    /// The anticipated catch of the throw being tracked (the latest
+    /// prediction; frozen in the last 66 ms), if a throw is being tracked.
+    pub fn catch_prediction(&self) -> Option<crate::prediction::CatchPrediction> {
+        self.catch.filter(|_| self.throw_active)
     }
 
     /// The current state's name.
@@ -410,19 +420,21 @@ impl ShowRuntime {
             if let Some(h) = o.head_m {
                 self.guest_m = Some(h);
             }
-            let det = o
+            let candidates: Vec<Vector3<f64>> = o
                 .balls
                 .iter()
-                .find(|b| self.colors.contains(&b.color))
-                .map(|b| b.pos_m);
-            self.ball_m = det;
-            let out = self.predictor.observe(
+                .filter(|b| self.colors.contains(&b.color))
+                .map(|b| b.pos_m)
+                .collect();
+            let (det, out) = self.predictor.observe_all(
                 o.capture_ns as f64 * 1e-9,
                 o.available_ns as f64 * 1e-9,
-                det,
+                &candidates,
             );
+            self.ball_m = det;
             match out.event {
                 Some(ThrowEvent::Started { .. }) => {
+                    self.throws_tracked += 1;
                     self.last_reachable = None;
                     self.incoming_raised = false;
                     self.catch_time_raised = false;

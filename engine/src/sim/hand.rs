@@ -12,10 +12,14 @@
 //!   (paper II-A): a ball on the palm stays while the sideways pull on it
 //!   (hand acceleration and gravity along the palm) is at most what the rim
 //!   holds ([`rim_hold_ratio`] times the palm's push), and rolls out
-//!   otherwise; a ball
-//!   that landed on the rim rolls off unless the fingers reach
-//!   `grip_fraction` within `grip_window_s`. Fingers at `grip_fraction`
-//!   make it *held*.
+//!   otherwise. A ball landing on the rim falls into the cup if its
+//!   momentum carries it inward or its centre is inside the rim's crest;
+//!   outside the crest it tips over it like an inverted pendulum
+//!   ([`RimTip`]) and rolls off unless the fingers trap it first. Fingers
+//!   at `grip_fraction` make it *held*.
+//! - A palm that drops away faster than gravity (the hand accelerating
+//!   down harder than 1 g) lets the ball float free just above it; it lands
+//!   again as soon as they meet.
 //! - A held ball follows the hand. When the fingers open it is cradled again
 //!   and stays in the palm while the palm pushes it (the contact force along
 //!   the normal is positive); when the hand brakes harder than gravity pulls
@@ -48,14 +52,33 @@ pub enum Grip {
     Cradled {
         offset: PalmOffset,
         landed_s: Option<f64>,
-        /// It landed on the rim, past the palm's edge.
-        on_rim: bool,
+        /// It landed on the rim's outer slope and is tipping over it.
+        rim: Option<RimTip>,
         /// How fast it rolls across the palm (a ball pulled sideways rolls
         /// to the rim before the rim can hold it).
         roll: PalmVelocity,
     },
     /// Trapped by the fingers.
     Held { offset: PalmOffset },
+}
+
+/// A ball balanced on the rim's crest, tipping outward: it rolls about the
+/// crest like an inverted pendulum of the ball's radius until the fingers
+/// trap it or it rolls off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RimTip {
+    /// The outward direction across the edge, in the palm's frame (unit).
+    pub outward: PalmVelocity,
+    /// The line from the crest to the ball's centre, from the palm's
+    /// normal, positive outward.
+    pub angle_rad: f64,
+    pub rate_radps: f64,
+}
+
+/// The angle past which a ball rolling over an edge from rest leaves it:
+/// cos(angle) = 10/17 for a solid ball rolling without slipping.
+pub fn rim_release_angle_rad() -> f64 {
+    (10.0_f64 / 17.0).acos()
 }
 
 /// A rolling ball's velocity in the palm's frame.
@@ -79,6 +102,10 @@ pub enum ContactEvent {
     Bounced,
     Gripped,
     PoppedOut,
+    /// The palm dropped away faster than the ball falls (it accelerated
+    /// down harder than gravity): the ball is free above the palm and
+    /// lands on it again unless the hand moves away.
+    Lifted,
     /// The fingers opened below the grip (the ball lies in the palm).
     Released,
 }
@@ -119,16 +146,84 @@ pub fn free_ball_contact(
         width_m: w.clamp(-edge, edge),
         length_m: l.clamp(-edge, edge),
     };
+    let rel_tangential = PalmVelocity {
+        width_mps: rel.dot(&p.width_axis),
+        length_mps: rel.dot(&p.length_axis()),
+    };
     ball.vel_mps = kin.vel_mps;
     Some((
         ContactEvent::Landed,
         Some(Grip::Cradled {
             offset,
             landed_s: Some(0.0),
-            on_rim: w.abs() > edge || l.abs() > edge,
+            rim: rim_landing(hand, radius_m, w, l, &rel_tangential),
             roll: PalmVelocity::default(),
         }),
     ))
+}
+
+/// Where a ball whose centre came down at (`w`, `l`) on the palm's frame,
+/// moving at `rel` across it, ends up on the rim: `None` if it is in the
+/// cup. The rim is a foam strip `rim_m` wide past the palm's edge with its
+/// crest in the middle. A ball moving inward across every edge it is past
+/// is carried into the cup by its momentum; otherwise one whose centre is
+/// inside the crest falls in, and one outside it balances on the crest,
+/// tipping outward.
+fn rim_landing(
+    hand: &HandGeometry,
+    radius_m: f64,
+    w: f64,
+    l: f64,
+    rel: &PalmVelocity,
+) -> Option<RimTip> {
+    let edge = 0.5 * hand.palm_size_m;
+    let past = |x: f64| (x.abs() - edge).max(0.0);
+    let (pw, pl) = (past(w), past(l));
+    if pw == 0.0 && pl == 0.0 {
+        return None;
+    }
+    let inward = |x: f64, v: f64| x.abs() <= edge || v * x.signum() < 0.0;
+    if inward(w, rel.width_mps) && inward(l, rel.length_mps) {
+        return None;
+    }
+    // Past the crest along the direction it is furthest past the edge.
+    let crest = 0.5 * hand.rim_m;
+    let (beyond_m, outward) = if pw >= pl {
+        (
+            pw - crest,
+            PalmVelocity {
+                width_mps: w.signum(),
+                length_mps: 0.0,
+            },
+        )
+    } else {
+        (
+            pl - crest,
+            PalmVelocity {
+                width_mps: 0.0,
+                length_mps: l.signum(),
+            },
+        )
+    };
+    if beyond_m <= 0.0 {
+        return None;
+    }
+    Some(RimTip {
+        outward,
+        angle_rad: (beyond_m / radius_m).clamp(0.0, 1.0).asin(),
+        rate_radps: 0.0,
+    })
+}
+
+/// Tips a ball on the rim's crest for `dt_s`: a solid ball rolling about
+/// the crest (moment of inertia 7/5 m r^2 about the contact) under the
+/// palm's push along the normal and the outward pull across the edge.
+/// Returns true once it has rolled off.
+fn tip_on_rim(tip: &mut RimTip, push: f64, outward_pull: f64, radius_m: f64, dt_s: f64) -> bool {
+    let torque = push * tip.angle_rad.sin() + outward_pull * tip.angle_rad.cos();
+    tip.rate_radps += 5.0 / (7.0 * radius_m) * torque * dt_s;
+    tip.angle_rad += tip.rate_radps * dt_s;
+    tip.angle_rad > rim_release_angle_rad()
 }
 
 /// How much sideways pull, per unit of the palm's push, a ball of
@@ -220,7 +315,7 @@ pub fn step_in_hand(
                     Some(Grip::Cradled {
                         offset,
                         landed_s: None,
-                        on_rim: false,
+                        rim: None,
                         roll: PalmVelocity::default(),
                     }),
                     Some(ContactEvent::Released),
@@ -232,7 +327,7 @@ pub fn step_in_hand(
         Grip::Cradled {
             mut offset,
             landed_s,
-            on_rim,
+            mut rim,
             mut roll,
         } => {
             // The palm must push the ball along its normal to keep it:
@@ -242,8 +337,8 @@ pub fn step_in_hand(
                 ball.pos_m = ball_in_hand(kin, &offset, radius_m);
                 ball.vel_mps = kin.vel_mps;
                 // A ball that was held leaves as a throw; one that never
-                // was falls out.
-                let event = landed_s.map(|_| ContactEvent::PoppedOut);
+                // was lifts off the palm (and may land on it again).
+                let event = landed_s.map(|_| ContactEvent::Lifted);
                 return (None, event);
             }
             if kin.closure >= hand.grip_fraction {
@@ -254,8 +349,16 @@ pub fn step_in_hand(
             if let Some(t) = landed_s {
                 let t = t + dt_s;
                 let pull = kin.accel_mps2 - gravity_mps2;
-                let rolls_out = if on_rim {
-                    t > hand.grip_window_s
+                let rolls_out = if let Some(tip) = rim.as_mut() {
+                    let across = kin.pose.width_axis * tip.outward.width_mps
+                        + kin.pose.length_axis() * tip.outward.length_mps;
+                    // The ball accelerates against the pull, relative to the palm.
+                    let off = tip_on_rim(tip, push, -pull.dot(&across), radius_m, dt_s);
+                    if tip.angle_rad < 0.0 {
+                        // Tipped back over the crest, into the cup.
+                        rim = None;
+                    }
+                    off
                 } else {
                     roll_in_cup(
                         hand,
@@ -271,13 +374,18 @@ pub fn step_in_hand(
                 if rolls_out {
                     // Not trapped in time, or pulled out of the cup.
                     ball.pos_m = ball_in_hand(kin, &offset, radius_m);
-                    ball.vel_mps = if on_rim {
-                        // The landing's momentum carries it off the rim.
-                        kin.vel_mps
-                            + kin.pose.normal * 0.6
-                            + kin.pose.length_axis() * (0.4 * offset.length_m.signum())
-                    } else {
-                        kin.vel_mps + rolling_mps(kin, &roll)
+                    ball.vel_mps = match rim {
+                        // Rolling off the crest: the centre's speed about it.
+                        Some(tip) => {
+                            let across = kin.pose.width_axis * tip.outward.width_mps
+                                + kin.pose.length_axis() * tip.outward.length_mps;
+                            let speed = tip.rate_radps * radius_m;
+                            kin.vel_mps
+                                + (across * tip.angle_rad.cos()
+                                    - kin.pose.normal * tip.angle_rad.sin())
+                                    * speed
+                        }
+                        None => kin.vel_mps + rolling_mps(kin, &roll),
                     };
                     return (None, Some(ContactEvent::PoppedOut));
                 }
@@ -287,7 +395,7 @@ pub fn step_in_hand(
                     Some(Grip::Cradled {
                         offset,
                         landed_s: Some(t),
-                        on_rim,
+                        rim,
                         roll,
                     }),
                     None,
@@ -311,7 +419,6 @@ mod tests {
             fingers: vec![],
             grip_fraction: 0.55,
             block_fraction: 0.85,
-            grip_window_s: 0.15,
             rim_height_m: 0.015,
             bounce_speed_mps: 6.0,
             restitution: 0.35,
@@ -367,16 +474,93 @@ mod tests {
         assert!(matches!(hit, Some((ContactEvent::Bounced, None))));
     }
 
-    fn landed(length_m: f64, on_rim: bool) -> Grip {
+    fn landed(length_m: f64, rim: Option<RimTip>) -> Grip {
         Grip::Cradled {
             offset: PalmOffset {
                 width_m: 0.0,
                 length_m,
             },
             landed_s: Some(0.0),
-            on_rim,
+            rim,
             roll: PalmVelocity::default(),
         }
+    }
+
+    /// A ball on the crest of the rim past the palm's +length edge, its
+    /// centre `beyond_m` outside the crest.
+    fn on_crest(beyond_m: f64) -> Option<RimTip> {
+        Some(RimTip {
+            outward: PalmVelocity {
+                width_mps: 0.0,
+                length_mps: 1.0,
+            },
+            angle_rad: (beyond_m / 0.035).asin(),
+            rate_radps: 0.0,
+        })
+    }
+
+    #[test]
+    fn a_rim_landing_falls_in_when_carried_inward_or_inside_the_crest() {
+        let g = geometry();
+        let hand = palm_up(0.1);
+        // Past the +length edge (length axis is -x here) by 1.2 cm: outside
+        // the crest at 0.75 cm.
+        let past = |x: f64| falling_at(0.5 - 0.05 - x, 0.2, -3.0);
+        let rim_of = |hit: Option<(ContactEvent, Option<Grip>)>| match hit {
+            Some((ContactEvent::Landed, Some(Grip::Cradled { rim, .. }))) => rim,
+            other => panic!("expected a landing, got {other:?}"),
+        };
+        // Moving outward (-x, the +length direction): tips on the crest.
+        let mut b = past(0.012);
+        let tip = rim_of(free_ball_contact(&g, &hand, &mut b, 0.035, false)).expect("on the crest");
+        assert!((tip.angle_rad - (0.0045f64 / 0.035).asin()).abs() < 1e-9);
+        assert_eq!(tip.outward.length_mps, 1.0);
+        // Moving inward: carried into the cup.
+        let mut b = past(0.012);
+        b.vel_mps.x = 3.0;
+        assert!(rim_of(free_ball_contact(&g, &hand, &mut b, 0.035, false)).is_none());
+        // Inside the crest: falls in.
+        let mut b = past(0.005);
+        assert!(rim_of(free_ball_contact(&g, &hand, &mut b, 0.035, false)).is_none());
+    }
+
+    /// Milliseconds a ball on the crest of a still, level palm takes to
+    /// roll off (or None within 1 s).
+    fn roll_off_ms(beyond_m: f64, closure: f64) -> Option<usize> {
+        let g = geometry();
+        let gravity = Vector3::new(0.0, 0.0, -9.81);
+        let mut b = falling_at(0.5, 0.2, 0.0);
+        let mut state = landed(0.05, on_crest(beyond_m));
+        for ms in 1..=1000 {
+            let (next, e) =
+                step_in_hand(&g, &palm_up(closure), state, &mut b, 0.035, &gravity, 0.001);
+            match next {
+                Some(n) => state = n,
+                None => {
+                    assert_eq!(e, Some(ContactEvent::PoppedOut));
+                    return Some(ms);
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_ball_tips_off_the_crest_like_an_inverted_pendulum() {
+        // Small angles: theta = theta0 cosh(w t), w^2 = 5 g / (7 r); it
+        // leaves at cos(theta) = 10/17 (0.94 rad).
+        let w = (5.0 * 9.81 / (7.0 * 0.035f64)).sqrt();
+        for beyond_m in [0.002, 0.005] {
+            let theta0 = (beyond_m / 0.035f64).asin();
+            let linear_ms = 1e3 * (rim_release_angle_rad() / theta0).acosh() / w;
+            let ms = roll_off_ms(beyond_m, 0.1).expect("rolls off") as f64;
+            // The small-angle estimate overstates the torque near the end.
+            assert!(
+                ms >= linear_ms && ms < 1.15 * linear_ms,
+                "{beyond_m}: {ms} ms against {linear_ms:.0}"
+            );
+        }
+        assert!(roll_off_ms(0.002, 0.1) > roll_off_ms(0.007, 0.1));
     }
 
     /// Steps a cradled ball for up to `steps` ms; the grip at the end.
@@ -402,19 +586,19 @@ mod tests {
     fn a_ball_in_a_still_cup_stays_and_a_hard_sideways_pull_rolls_it_out() {
         let still = palm_up(0.1);
         assert!(
-            hold_for(&still, landed(0.01, false), 500).is_some(),
+            hold_for(&still, landed(0.01, None), 500).is_some(),
             "half a second in a still palm"
         );
         let mut jerked = palm_up(0.1);
         jerked.accel_mps2 = Vector3::new(0.0, 16.0, 0.0);
         assert!(
-            hold_for(&jerked, landed(0.01, false), 200).is_none(),
+            hold_for(&jerked, landed(0.01, None), 200).is_none(),
             "16 m/s^2 sideways beats the rim's 1.44 g"
         );
         let mut nudged = palm_up(0.1);
         nudged.accel_mps2 = Vector3::new(0.0, 4.0, 0.0);
         assert!(
-            hold_for(&nudged, landed(0.01, false), 200).is_some(),
+            hold_for(&nudged, landed(0.01, None), 200).is_some(),
             "4 m/s^2 rolls it to the rim, which holds it"
         );
     }
@@ -423,7 +607,7 @@ mod tests {
     fn fingers_in_time_hold_and_late_fingers_lose_a_ball_on_the_rim() {
         let g = geometry();
         let gravity = Vector3::new(0.0, 0.0, -9.81);
-        let grip = landed(0.01, true);
+        let grip = landed(0.05, on_crest(0.005));
         let mut b = falling_at(0.5, 0.2, 0.0);
         let (g1, e) = step_in_hand(&g, &palm_up(0.6), grip, &mut b, 0.035, &gravity, 0.001);
         assert_eq!(e, Some(ContactEvent::Gripped));
@@ -461,7 +645,7 @@ mod tests {
                 length_m: 0.0,
             },
             landed_s: None,
-            on_rim: false,
+            rim: None,
             roll: PalmVelocity::default(),
         };
         let mut kin = palm_up(0.1);
@@ -474,8 +658,13 @@ mod tests {
             "the palm pushes the ball while accelerating"
         );
         kin.accel_mps2 = Vector3::new(-12.0, 0.0, -12.0);
-        let (kept, _) = step_in_hand(&g, &kin, grip, &mut b, 0.035, &gravity, 0.001);
+        let (kept, e) = step_in_hand(&g, &kin, grip, &mut b, 0.035, &gravity, 0.001);
         assert!(kept.is_none(), "braking at 12 m/s^2 lets the ball go");
+        assert_eq!(e, None, "a ball that was held leaves as a throw");
         assert_eq!(b.vel_mps, kin.vel_mps);
+        // A ball that just landed floats free above the dropping palm.
+        let (kept, e) = step_in_hand(&g, &kin, landed(0.0, None), &mut b, 0.035, &gravity, 0.001);
+        assert!(kept.is_none());
+        assert_eq!(e, Some(ContactEvent::Lifted));
     }
 }

@@ -7,8 +7,11 @@
 //!
 //! - `novice`: aims at the hand with a normal scatter (15 cm along the
 //!   flight, 12 cm across), flights of 0.55-0.9 s.
-//! - `expert`: samples the whole catching region and beyond (uniform over
-//!   +-40 cm around the hand, as the paper's experts tried to cover it),
+//! - `expert`: covers the whole catching region (paper III: the experts
+//!   threw "attempting to cover the full catching region as much as
+//!   possible"): aims at a point drawn uniformly over the figure's feasible
+//!   catching region when the world knows it ([`AimArea`]), with an
+//!   expert's 8 cm scatter, else uniformly over +-40 cm around the hand;
 //!   flights of 0.5-0.9 s.
 //! - `juggler`: a skilled juggler's consistent, higher throws (5 cm scatter,
 //!   0.75-0.95 s) in a fixed colour pattern, green, red, yellow.
@@ -97,12 +100,26 @@ impl ThrowPlan {
     }
 }
 
+/// Where on the catching plane the experts aim: square cells, by centre.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AimArea {
+    pub cell_m: f64,
+    pub centres_m: Vec<[f64; 2]>,
+}
+
+/// How far an expert's throw lands from where they aim (standard
+/// deviation per axis; an estimate between the juggler's 5 cm and the
+/// novice's 12-15 cm).
+pub const EXPERT_SCATTER_M: f64 = 0.08;
+
 /// Plans throws for one profile.
 #[derive(Debug, Clone)]
 pub struct Thrower {
     pub profile: Profile,
     /// The point on the catching plane the thrower aims around.
     pub aim_m: Vector3<f64>,
+    /// The region the experts cover (None: +-40 cm around `aim_m`).
+    pub expert_area: Option<AimArea>,
     rng: SimRng,
     count: usize,
 }
@@ -112,6 +129,7 @@ impl Thrower {
         Thrower {
             profile,
             aim_m,
+            expert_area: None,
             rng: SimRng::new(seed, "thrower"),
             count: 0,
         }
@@ -139,11 +157,30 @@ impl Thrower {
                 r.gaussian(0.0, 0.12),
                 r.range(0.55, 0.9),
             ),
-            Profile::Expert => (
-                r.range(-0.40, 0.40),
-                r.range(-0.40, 0.40),
-                r.range(0.5, 0.9),
-            ),
+            Profile::Expert => match self
+                .expert_area
+                .as_ref()
+                .filter(|a| !a.centres_m.is_empty())
+            {
+                Some(area) => {
+                    let k = ((r.range(0.0, 1.0) * area.centres_m.len() as f64) as usize)
+                        .min(area.centres_m.len() - 1);
+                    let [cx, cy] = area.centres_m[k];
+                    let half = 0.5 * area.cell_m;
+                    (
+                        cx + r.range(-half, half) + r.gaussian(0.0, EXPERT_SCATTER_M)
+                            - self.aim_m.x,
+                        cy + r.range(-half, half) + r.gaussian(0.0, EXPERT_SCATTER_M)
+                            - self.aim_m.y,
+                        r.range(0.5, 0.9),
+                    )
+                }
+                None => (
+                    r.range(-0.40, 0.40),
+                    r.range(-0.40, 0.40),
+                    r.range(0.5, 0.9),
+                ),
+            },
             Profile::Juggler => (
                 r.gaussian(0.0, 0.05),
                 r.gaussian(0.0, 0.05),
@@ -244,6 +281,36 @@ mod tests {
         assert!((end.vel_mps - plan.release.vel_mps).norm() < 1e-12);
         let start = plan.swing_state(plan.t_swing_start_s);
         assert_eq!(start.vel_mps, Vector3::zeros());
+    }
+
+    #[test]
+    fn experts_cover_the_area_they_are_given() {
+        let params = BallParams::default();
+        let mut t = Thrower::new(Profile::Expert, Vector3::new(0.45, 0.25, 1.7), 3);
+        t.expert_area = Some(AimArea {
+            cell_m: 0.1,
+            centres_m: vec![[0.3, 0.4], [0.3, 0.0]],
+        });
+        let aims: Vec<Vector3<f64>> = (0..400)
+            .map(|i| {
+                t.plan(&params, i as f64, Vector3::new(2.25, 0.18, 1.42))
+                    .intended_m
+            })
+            .collect();
+        let n = aims.len() as f64;
+        let mean = aims.iter().sum::<Vector3<f64>>() / n;
+        assert!((mean.x - 0.3).abs() < 0.015, "{mean:?}");
+        assert!((mean.y - 0.2).abs() < 0.03, "{mean:?}");
+        // Across x: the cell's width and the expert's scatter.
+        let sd_x = (aims.iter().map(|a| (a.x - mean.x).powi(2)).sum::<f64>() / n).sqrt();
+        let expected = (EXPERT_SCATTER_M.powi(2) + 0.1f64.powi(2) / 12.0).sqrt();
+        assert!(
+            (sd_x / expected - 1.0).abs() < 0.15,
+            "{sd_x} against {expected}"
+        );
+        // Both cells are used, about equally.
+        let upper = aims.iter().filter(|a| a.y > 0.2).count();
+        assert!((160..240).contains(&upper), "{upper}");
     }
 
     #[test]

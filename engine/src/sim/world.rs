@@ -20,7 +20,7 @@ use super::ball::{self, BallParams, BallState};
 use super::guest::Guest;
 use super::hand::{self, ContactEvent, Grip, HandKinematics};
 use super::hydraulics::ServoBank;
-use super::thrower::{Profile, ThrowPlan, Thrower};
+use super::thrower::{AimArea, Profile, ThrowPlan, Thrower};
 
 /// The physics step: 1 ms (1 kHz), the valve loops' rate.
 pub const STEP_NS: u64 = 1_000_000;
@@ -44,6 +44,9 @@ pub struct WorldConfig {
     pub ball_on_palm: Option<String>,
     /// How far in front of the figure the guest sits (the paper: 2.5 m).
     pub guest_distance_m: f64,
+    /// Where expert throwers aim: the figure's catching region, which they
+    /// have learnt by playing (None: around the hand's ready position).
+    pub expert_area: Option<AimArea>,
 }
 
 impl WorldConfig {
@@ -64,6 +67,7 @@ impl WorldConfig {
             plane_z_m: figure.catch_plane_z_m,
             ball_on_palm: None,
             guest_distance_m: 2.5,
+            expert_area: None,
         }
     }
 }
@@ -184,7 +188,8 @@ impl World {
         let servo = ServoBank::new(&figure, &start);
         let guest = Guest::new(config.seed, config.guest_distance_m);
         let aim = aim_point(&figure, config.plane_z_m);
-        let thrower = Thrower::new(config.profile, aim, config.seed);
+        let mut thrower = Thrower::new(config.profile, aim, config.seed);
+        thrower.expert_area = config.expert_area.clone();
         let kin = HandKinematics {
             pose: figure.left_arm.forward(&start),
             vel_mps: Vector3::zeros(),
@@ -352,6 +357,10 @@ impl World {
                     }
                     b.phase = match next {
                         Some(g) => BallPhase::InHand(g),
+                        // Just above the palm: it may land again at once.
+                        None if event == Some(ContactEvent::Lifted) => BallPhase::Free {
+                            ignore_hand_until_ns: 0,
+                        },
                         None => {
                             if event != Some(ContactEvent::PoppedOut) {
                                 self.events.push(WorldEvent::ThrownBack {
