@@ -231,7 +231,8 @@ impl BallDetector {
                     .into_iter()
                     .partition(|&(cu, cv, _)| !self.rest_spots.refresh(name, cu, cv, frames));
                 let lying = if resting { Vec::new() } else { lying };
-                for (pass, candidates) in [fresh, lying].into_iter().enumerate() {
+                let mut found = None;
+                for (away_from_rest, candidates) in [(true, fresh), (false, lying)] {
                     for (cu, cv, r) in candidates {
                         let half = (3.0 * r).max(20.0);
                         let Some(d) = self.detect_in(
@@ -244,17 +245,20 @@ impl BallDetector {
                         else {
                             continue;
                         };
-                        if pass == 0 && self.rest_spots.refresh(name, d.u_px, d.v_px, frames) {
+                        // The window may have caught the ball at rest instead.
+                        if away_from_rest && self.rest_spots.refresh(name, d.u_px, d.v_px, frames) {
                             continue;
                         }
-                        detection = Some(d);
+                        found = Some(d);
                         break;
                     }
-                    if detection.as_ref().is_some_and(|d| {
-                        !resting || !self.rest_spots.refresh(name, d.u_px, d.v_px, frames)
-                    }) {
+                    if found.is_some() {
                         break;
                     }
+                }
+                // Looking past a ball at rest and finding nothing else keeps it.
+                if found.is_some() {
+                    detection = found;
                 }
             }
             self.tracks[ti].1 = next_track(track, detection.as_ref());
