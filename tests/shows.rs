@@ -351,6 +351,15 @@ mod runtime {
         for b in backs {
             let v = nalgebra::Vector3::from(b.release_mps);
             assert!(v.x > 2.0 && v.z > 0.5, "a throw forward and up: {v:?}");
+            // Caught balls arrive at about the release speed (a 2.5 m lob).
+            if let Some(speed) = b.caught_speed_mps {
+                let release = v.norm();
+                assert!(
+                    b.guest_caught && (speed - release).abs() < 0.5 * release,
+                    "caught at {speed} m/s after a release at {release} m/s"
+                );
+            }
+            assert_eq!(b.guest_caught, b.caught_speed_mps.is_some());
         }
     }
 

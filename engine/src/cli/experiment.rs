@@ -855,6 +855,8 @@ fn throw_back_summary(
         .filter_map(|b| b.landing.map(|p| p.x_m))
         .collect();
     landed_x.sort_by(f64::total_cmp);
+    let mut speeds: Vec<f64> = backs.iter().filter_map(|b| b.caught_speed_mps).collect();
+    speeds.sort_by(f64::total_cmp);
     json!({
         "guest_m": guest_m,
         "throws": backs.len(),
@@ -863,6 +865,10 @@ fn throw_back_summary(
         "landed_short": landed_x.iter().filter(|x| **x < guest_m).count(),
         "landed_past": landed_x.iter().filter(|x| **x >= guest_m).count(),
         "landed_x_m_median": (!landed_x.is_empty()).then(|| quantile(&landed_x, 0.5)),
+        "caught_speed_mps": (!speeds.is_empty()).then(|| json!({
+            "median": quantile(&speeds, 0.5),
+            "max": quantile(&speeds, 1.0),
+        })),
         "release": backs.first().map(|b| json!({"m": b.release_m, "mps": b.release_mps})),
     })
 }

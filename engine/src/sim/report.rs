@@ -66,6 +66,8 @@ pub struct ThrowBack {
     pub release_mps: [f64; 3],
     /// Caught by the guest.
     pub guest_caught: bool,
+    /// Its speed as it reached the guest's hands, if caught.
+    pub caught_speed_mps: Option<f64>,
     /// Where it first touched the floor, if the guest did not catch it.
     pub landing: Option<PlanePoint>,
 }
@@ -141,6 +143,7 @@ impl ThrowLog {
                             release_m: [pos_m.x, pos_m.y, pos_m.z],
                             release_mps: [vel_mps.x, vel_mps.y, vel_mps.z],
                             guest_caught: false,
+                            caught_speed_mps: None,
                             landing: None,
                         },
                     );
@@ -181,9 +184,12 @@ impl ThrowLog {
                         self.done.push(r);
                     }
                 }
-                WorldEvent::GuestCaught { ball, .. } => {
+                WorldEvent::GuestCaught {
+                    ball, speed_mps, ..
+                } => {
                     if let Some(mut b) = self.backs_open.remove(ball) {
                         b.guest_caught = true;
+                        b.caught_speed_mps = Some(*speed_mps);
                         self.throw_backs.push(b);
                     }
                 }

@@ -131,6 +131,8 @@ pub enum WorldEvent {
     GuestCaught {
         ball: usize,
         t_s: f64,
+        /// The ball's speed as it reached the guest's hands.
+        speed_mps: f64,
     },
     /// A ball left the figure's palm with the hand's velocity (a throw).
     ThrownBack {
@@ -435,8 +437,11 @@ impl World {
             }
             if b.from_figure && !b.landed && self.guest.can_catch(t_s, &b.state.pos_m) {
                 b.phase = BallPhase::WithGuest;
-                self.events
-                    .push(WorldEvent::GuestCaught { ball: b.id, t_s });
+                self.events.push(WorldEvent::GuestCaught {
+                    ball: b.id,
+                    t_s,
+                    speed_mps: b.state.vel_mps.norm(),
+                });
             }
         }
         // Balls that have lain on the floor for 2 s are picked up.
