@@ -221,59 +221,21 @@ pub fn write_png(
                     continue;
                 }
                 let p = at(i, j);
-                let black = Scalar::all(0.0);
-                let edge = |di: i64, dj: i64| {
-                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                    ii < 0
-                        || jj < 0
-                        || ii >= g.nx as i64
-                        || jj >= g.ny as i64
-                        || !map.cell(ii as usize, jj as usize).feasible()
+                let inside = |ii: i64, jj: i64| {
+                    ii >= 0
+                        && jj >= 0
+                        && ii < g.nx as i64
+                        && jj < g.ny as i64
+                        && map.cell(ii as usize, jj as usize).feasible()
                 };
-                if edge(1, 0) {
-                    imgproc::line(
-                        &mut img,
-                        p,
-                        Point::new(p.x + px, p.y),
-                        black,
-                        2,
-                        imgproc::LINE_8,
-                        0,
-                    )?;
-                }
-                if edge(-1, 0) {
-                    imgproc::line(
-                        &mut img,
-                        Point::new(p.x, p.y + px),
-                        Point::new(p.x + px, p.y + px),
-                        black,
-                        2,
-                        imgproc::LINE_8,
-                        0,
-                    )?;
-                }
-                if edge(0, 1) {
-                    imgproc::line(
-                        &mut img,
-                        p,
-                        Point::new(p.x, p.y + px),
-                        black,
-                        2,
-                        imgproc::LINE_8,
-                        0,
-                    )?;
-                }
-                if edge(0, -1) {
-                    imgproc::line(
-                        &mut img,
-                        Point::new(p.x + px, p.y),
-                        Point::new(p.x + px, p.y + px),
-                        black,
-                        2,
-                        imgproc::LINE_8,
-                        0,
-                    )?;
-                }
+                // i grows up the image and j to the left.
+                let corner = |di: f64, dj: f64| {
+                    Point::new(
+                        p.x + ((1.0 - dj) * px as f64) as i32,
+                        p.y + ((1.0 - di) * px as f64) as i32,
+                    )
+                };
+                outline_cell(&mut img, i as i64, j as i64, inside, corner)?;
             }
         }
         if let Some(h) = default_hand {
@@ -283,15 +245,7 @@ pub fn write_png(
                 ox + ((g.ny - 1) as f64 - j) as i32 * px + px / 2,
                 oy + ((g.nx - 1) as f64 - i) as i32 * px + px / 2,
             );
-            imgproc::draw_marker(
-                &mut img,
-                c,
-                Scalar::all(0.0),
-                imgproc::MARKER_STAR,
-                18,
-                2,
-                imgproc::LINE_8,
-            )?;
+            star(&mut img, c)?;
         }
         let s = map.summary();
         let text = format!(
@@ -519,7 +473,7 @@ pub fn write_rate_png(
             if !f {
                 continue;
             }
-            let get = |ii: i64, jj: i64| {
+            let inside = |ii: i64, jj: i64| {
                 ii >= 0
                     && jj >= 0
                     && region
@@ -531,64 +485,12 @@ pub fn write_rate_png(
             };
             let (fi, fj) = (i as f64 * scale, j as f64 * scale);
             let corner = |di: f64, dj: f64| at(fi + di * scale, fj + dj * scale);
-            let black = Scalar::all(0.0);
-            if !get(i as i64 + 1, j as i64) {
-                imgproc::line(
-                    &mut img,
-                    corner(1.0, 0.0),
-                    corner(1.0, 1.0),
-                    black,
-                    2,
-                    imgproc::LINE_8,
-                    0,
-                )?;
-            }
-            if !get(i as i64 - 1, j as i64) {
-                imgproc::line(
-                    &mut img,
-                    corner(0.0, 0.0),
-                    corner(0.0, 1.0),
-                    black,
-                    2,
-                    imgproc::LINE_8,
-                    0,
-                )?;
-            }
-            if !get(i as i64, j as i64 + 1) {
-                imgproc::line(
-                    &mut img,
-                    corner(0.0, 1.0),
-                    corner(1.0, 1.0),
-                    black,
-                    2,
-                    imgproc::LINE_8,
-                    0,
-                )?;
-            }
-            if !get(i as i64, j as i64 - 1) {
-                imgproc::line(
-                    &mut img,
-                    corner(0.0, 0.0),
-                    corner(1.0, 0.0),
-                    black,
-                    2,
-                    imgproc::LINE_8,
-                    0,
-                )?;
-            }
+            outline_cell(&mut img, i as i64, j as i64, inside, corner)?;
         }
     }
     if let Some((x, y)) = default_hand {
         let p = at((x - region.x0_m) / bin, (y - region.y0_m) / bin);
-        imgproc::draw_marker(
-            &mut img,
-            p,
-            Scalar::all(0.0),
-            imgproc::MARKER_STAR,
-            18,
-            2,
-            imgproc::LINE_8,
-        )?;
+        star(&mut img, p)?;
     }
     let text = |img: &mut Mat, s: &str, y: i32| label(img, s, margin, y, 0.45);
     text(&mut img, title, 24)?;
@@ -604,6 +506,52 @@ pub fn write_rate_png(
 
 /// Black text at (`x_px`, `y_px`), the baseline's left end, `scale` times
 /// OpenCV's simplex font.
+/// Draws the sides of cell (`i`, `j`) that border a cell outside the region
+/// (`inside` says which cells are in it); `corner(di, dj)` is where the point
+/// `di` along i and `dj` along j of the cell (0 to 1) is drawn.
+fn outline_cell(
+    img: &mut Mat,
+    i: i64,
+    j: i64,
+    inside: impl Fn(i64, i64) -> bool,
+    corner: impl Fn(f64, f64) -> Point,
+) -> opencv::Result<()> {
+    // The neighbour across each side, and the side's two ends.
+    let sides = [
+        ((1, 0), (1.0, 0.0), (1.0, 1.0)),
+        ((-1, 0), (0.0, 0.0), (0.0, 1.0)),
+        ((0, 1), (0.0, 1.0), (1.0, 1.0)),
+        ((0, -1), (0.0, 0.0), (1.0, 0.0)),
+    ];
+    for ((di, dj), a, b) in sides {
+        if !inside(i + di, j + dj) {
+            imgproc::line(
+                img,
+                corner(a.0, a.1),
+                corner(b.0, b.1),
+                Scalar::all(0.0),
+                2,
+                imgproc::LINE_8,
+                0,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The default hand's marker.
+fn star(img: &mut Mat, at: Point) -> opencv::Result<()> {
+    imgproc::draw_marker(
+        img,
+        at,
+        Scalar::all(0.0),
+        imgproc::MARKER_STAR,
+        18,
+        2,
+        imgproc::LINE_8,
+    )
+}
+
 fn label(img: &mut Mat, s: &str, x_px: i32, y_px: i32, scale: f64) -> opencv::Result<()> {
     imgproc::put_text(
         img,
