@@ -146,6 +146,31 @@ fn a_ball_lying_in_view_does_not_hide_a_thrown_one_of_its_colour() {
 }
 
 #[test]
+fn false_detections_are_put_down_to_what_lay_there() {
+    use skyshow::sim::report::false_detection_source;
+    let f = sky();
+    let red = Vector3::new(2.5, 0.2, 0.7);
+    let green = Vector3::new(1.5, 0.3, 1.6);
+    let truth = scene(&f, &[("red", red), ("green", green)]);
+    let camera = CameraModel::sim_default()
+        .camera_to_world
+        .translation
+        .vector;
+    let source = |p: Vector3<f64>| false_detection_source(&truth, &camera, "red", &p);
+    // The cushion's surface, a few centimetres out.
+    assert_eq!(source(Vector3::new(2.1, 0.9, 1.03)), "red cushion");
+    assert_eq!(source(green + Vector3::new(0.03, 0.0, 0.0)), "green ball");
+    // On the line of sight to the red ball, 35 cm nearer the camera.
+    let nearer = red + (camera - red).normalize() * 0.35;
+    assert_eq!(source(nearer), "its ball, at a wrong depth");
+    assert_eq!(
+        source(red + Vector3::new(0.0, 0.0, 0.2)),
+        "its ball, 10-30 cm off"
+    );
+    assert_eq!(source(Vector3::new(0.5, -0.5, 1.0)), "something else");
+}
+
+#[test]
 fn clutter_and_an_empty_scene_give_no_detections() {
     // The red cushion (ball colour, too big), orange, teal and magenta balls
     // (ball-sized, near hues), a brown post, posters in every ball colour

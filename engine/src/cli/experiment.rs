@@ -344,6 +344,7 @@ fn perception_accuracy(
         },
         "false_detections": score.false_detections,
         "false_detection_frames": score.false_frames,
+        "false_detections_by_source": score.false_by_source,
         "false_detection_frame_rate": score.false_frames as f64 / score.frames.max(1) as f64,
         "frame_us": {
             "tracking_median": quantile(&tracking_us, 0.5),

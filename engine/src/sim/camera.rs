@@ -94,19 +94,52 @@ struct Object {
     albedo: [f32; 3],
 }
 
-/// Static clutter inside the depth range: things the pipeline must not take
-/// for a ball (world frame, radius, BGR albedo).
-const CLUTTER: [([f64; 3], f64, [f32; 3]); 5] = [
-    // A red cushion: the right colour, far too big (Hough rejects it).
-    ([2.1, 0.9, 0.85], 0.15, [30.0, 30.0, 200.0]),
-    // An orange ball: ball-sized, hue between red and yellow.
-    ([0.95, 0.95, 1.25], 0.035, [20.0, 120.0, 230.0]),
-    // A teal ball, near green.
-    ([1.8, -0.35, 1.05], 0.05, [150.0, 160.0, 30.0]),
-    // A magenta ball, near red the other way round the hue circle.
-    ([0.1, 0.85, 1.15], 0.04, [180.0, 60.0, 220.0]),
-    // A brown post, between red and yellow, desaturated.
-    ([2.2, 1.0, 0.7], 0.06, [40.0, 70.0, 110.0]),
+/// A static thing in view that the pipeline must not take for a ball.
+#[derive(Debug, Clone, Copy)]
+pub struct Clutter {
+    pub name: &'static str,
+    pub centre_m: [f64; 3],
+    pub radius_m: f64,
+    pub bgr: [f32; 3],
+}
+
+/// Static clutter inside the depth range (world frame, radius, BGR albedo).
+pub const CLUTTER: [Clutter; 5] = [
+    // The right colour, far too big (Hough rejects it).
+    Clutter {
+        name: "red cushion",
+        centre_m: [2.1, 0.9, 0.85],
+        radius_m: 0.15,
+        bgr: [30.0, 30.0, 200.0],
+    },
+    // Ball-sized, hue between red and yellow.
+    Clutter {
+        name: "orange ball",
+        centre_m: [0.95, 0.95, 1.25],
+        radius_m: 0.035,
+        bgr: [20.0, 120.0, 230.0],
+    },
+    // Near green.
+    Clutter {
+        name: "teal ball",
+        centre_m: [1.8, -0.35, 1.05],
+        radius_m: 0.05,
+        bgr: [150.0, 160.0, 30.0],
+    },
+    // Near red the other way round the hue circle.
+    Clutter {
+        name: "magenta ball",
+        centre_m: [0.1, 0.85, 1.15],
+        radius_m: 0.04,
+        bgr: [180.0, 60.0, 220.0],
+    },
+    // Between red and yellow, desaturated.
+    Clutter {
+        name: "brown post",
+        centre_m: [2.2, 1.0, 0.7],
+        radius_m: 0.06,
+        bgr: [40.0, 70.0, 110.0],
+    },
 ];
 
 /// A rendered frame and its ground truth of visibility.
@@ -216,7 +249,7 @@ impl SimCamera {
         };
         let mut out: Vec<Object> = CLUTTER
             .iter()
-            .map(|&(p, r, albedo)| sphere(&Vector3::from(p), r, albedo))
+            .map(|c| sphere(&Vector3::from(c.centre_m), c.radius_m, c.bgr))
             .collect();
         let head = guest.rest_head_m();
         let chest = head - Vector3::new(0.0, 0.0, 0.30);

@@ -224,6 +224,65 @@ pub struct PerceptionScore {
     pub false_detections: u64,
     /// Frames with at least one such detection.
     pub false_frames: u64,
+    /// False detections by what lay there ([`false_detection_source`]).
+    pub false_by_source: BTreeMap<String, u64>,
+}
+
+/// What a false detection at `pos_m` of `color` most likely saw: a piece of
+/// clutter whose surface is within 10 cm, a ball of another colour within
+/// 10 cm, its own ball on the same line of sight from the camera (within
+/// 5 cm of it: a wrong depth), its own ball 10-30 cm off, or something else
+/// in view.
+pub fn false_detection_source(
+    truth: &super::world::WorldSnapshot,
+    camera_m: &nalgebra::Vector3<f64>,
+    color: &str,
+    pos_m: &nalgebra::Vector3<f64>,
+) -> String {
+    let clutter = super::camera::CLUTTER
+        .iter()
+        .map(|c| {
+            (
+                (pos_m - nalgebra::Vector3::from(c.centre_m)).norm() - c.radius_m,
+                c.name,
+            )
+        })
+        .filter(|(d, _)| *d < MATCH_M)
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((_, name)) = clutter {
+        return name.to_string();
+    }
+    let near = |b: &&super::world::BallTruth| (b.pos_m - pos_m).norm();
+    if let Some(b) = truth
+        .balls
+        .iter()
+        .filter(|b| b.color != color && near(b) < MATCH_M)
+        .min_by(|a, b| near(a).total_cmp(&near(b)))
+    {
+        return format!("{} ball", b.color);
+    }
+    // Its own ball on the same line of sight: the right pixels, a wrong
+    // depth (mixed with what lies behind or in front of it).
+    let ray = (pos_m - camera_m).normalize();
+    let off_ray = |b: &super::world::BallTruth| {
+        let v = b.pos_m - camera_m;
+        (v - ray * v.dot(&ray)).norm()
+    };
+    if truth
+        .balls
+        .iter()
+        .any(|b| b.color == color && off_ray(b) < 0.5 * MATCH_M)
+    {
+        return "its ball, at a wrong depth".to_string();
+    }
+    if truth
+        .balls
+        .iter()
+        .any(|b| b.color == color && near(&b) < 3.0 * MATCH_M)
+    {
+        return "its ball, 10-30 cm off".to_string();
+    }
+    "something else".to_string()
 }
 
 /// A detection this far from every true ball of its colour is false.
@@ -242,6 +301,7 @@ impl PerceptionScore {
             sightings: Vec::new(),
             false_detections: 0,
             false_frames: 0,
+            false_by_source: BTreeMap::new(),
         }
     }
 
@@ -271,7 +331,7 @@ impl PerceptionScore {
                 .filter(|&e| e < MATCH_M);
             self.sightings.push((dist, err));
         }
-        let false_here = found
+        let false_found: Vec<_> = found
             .iter()
             .filter(|d| {
                 !truth
@@ -279,7 +339,19 @@ impl PerceptionScore {
                     .iter()
                     .any(|b| b.color == d.color && (d.pos_m - b.pos_m).norm() < MATCH_M)
             })
-            .count() as u64;
+            .collect();
+        for d in &false_found {
+            *self
+                .false_by_source
+                .entry(false_detection_source(
+                    truth,
+                    &self.camera.camera_to_world.translation.vector,
+                    &d.color,
+                    &d.pos_m,
+                ))
+                .or_default() += 1;
+        }
+        let false_here = false_found.len() as u64;
         self.false_detections += false_here;
         self.false_frames += u64::from(false_here > 0);
     }
