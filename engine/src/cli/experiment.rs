@@ -727,18 +727,17 @@ fn catch_experiment(
     let mut missed_but_thrown = std::collections::BTreeMap::<String, usize>::new();
     for r in &records {
         let caught = r.hand == HandOutcome::Held;
-        if r.plane.is_some_and(|p| region.contains(p.x_m, p.y_m)) {
+        let in_region = r.plane.is_some_and(|p| region.contains(p.x_m, p.y_m));
+        if in_region {
             *outcomes_in_region
                 .entry(format!("{:?}", r.hand).to_lowercase())
                 .or_default() += 1;
+            in_n += 1;
+            in_ok += usize::from(caught);
         }
         all_ok += usize::from(caught);
         if let Some(p) = r.plane {
             points.push((p.x_m, p.y_m, caught));
-            if region.contains(p.x_m, p.y_m) {
-                in_n += 1;
-                in_ok += usize::from(caught);
-            }
         }
         // The throw's anticipated catch: the last tracked throw whose
         // predicted catch falls between its release and the next throw.
@@ -761,7 +760,7 @@ fn catch_experiment(
         if records_path.is_some() {
             let line = json!({
                 "record": r,
-                "in_region": r.plane.is_some_and(|p| region.contains(p.x_m, p.y_m)),
+                "in_region": in_region,
                 "anticipated": anticipated,
                 "verdict": decision.map(|missed| if missed { "missed" } else { "caught" }),
             });

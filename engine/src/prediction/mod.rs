@@ -646,18 +646,4 @@ impl Predictor {
         let chosen = self.tracker.choose(t, detections);
         (chosen, self.tracker.step(t, chosen))
     }
-
-    /// One observation: the first detection of `color` (if any).
-    pub fn observe(
-        &mut self,
-        capture_s: f64,
-        arrival_s: f64,
-        detection: Option<Vector3<f64>>,
-    ) -> TrackerOutput {
-        let t = match self.stamp {
-            Stamp::Capture => capture_s,
-            Stamp::Arrival => arrival_s,
-        };
-        self.tracker.step(t, detection)
-    }
 }

@@ -203,14 +203,9 @@ impl ShowRuntime {
         c.state = self.state.clone();
         c.state_time_s = now_s - self.state_since_s;
         c.ball_m = self.ball_m;
-        c.catch_m = self
-            .catch
-            .filter(|_| self.throw_active)
-            .map(|p| Vector3::new(p.x_m, p.y_m, self.show.calibration.plane_z_m));
-        c.time_to_catch_s = self
-            .catch
-            .filter(|_| self.throw_active)
-            .map(|p| p.t_catch_s - now_s);
+        let catch = self.catch_prediction();
+        c.catch_m = catch.map(|p| self.on_plane(&p));
+        c.time_to_catch_s = catch.map(|p| p.t_catch_s - now_s);
         c.catch_frozen = self.catch.is_some_and(|p| p.frozen);
         c.plane_z_m = self.show.calibration.plane_z_m;
         c.catch_reachable = c.catch_m.is_some_and(|p| self.reachable(&p));

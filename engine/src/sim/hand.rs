@@ -281,8 +281,9 @@ fn roll_in_cup(
     out
 }
 
-/// A rolling ball's velocity relative to the palm, in the world frame.
-fn rolling_mps(kin: &HandKinematics, roll: &PalmVelocity) -> Vector3<f64> {
+/// A vector in the palm's frame (a rolling ball's velocity relative to the
+/// palm, or a direction across it), in the world frame.
+fn in_world(kin: &HandKinematics, roll: &PalmVelocity) -> Vector3<f64> {
     kin.pose.width_axis * roll.width_mps + kin.pose.length_axis() * roll.length_mps
 }
 
@@ -350,8 +351,7 @@ pub fn step_in_hand(
                 let t = t + dt_s;
                 let pull = kin.accel_mps2 - gravity_mps2;
                 let rolls_out = if let Some(tip) = rim.as_mut() {
-                    let across = kin.pose.width_axis * tip.outward.width_mps
-                        + kin.pose.length_axis() * tip.outward.length_mps;
+                    let across = in_world(kin, &tip.outward);
                     // The ball accelerates against the pull, relative to the palm.
                     let off = tip_on_rim(tip, push, -pull.dot(&across), radius_m, dt_s);
                     if tip.angle_rad < 0.0 {
@@ -377,20 +377,19 @@ pub fn step_in_hand(
                     ball.vel_mps = match rim {
                         // Rolling off the crest: the centre's speed about it.
                         Some(tip) => {
-                            let across = kin.pose.width_axis * tip.outward.width_mps
-                                + kin.pose.length_axis() * tip.outward.length_mps;
+                            let across = in_world(kin, &tip.outward);
                             let speed = tip.rate_radps * radius_m;
                             kin.vel_mps
                                 + (across * tip.angle_rad.cos()
                                     - kin.pose.normal * tip.angle_rad.sin())
                                     * speed
                         }
-                        None => kin.vel_mps + rolling_mps(kin, &roll),
+                        None => kin.vel_mps + in_world(kin, &roll),
                     };
                     return (None, Some(ContactEvent::PoppedOut));
                 }
                 ball.pos_m = ball_in_hand(kin, &offset, radius_m);
-                ball.vel_mps = kin.vel_mps + rolling_mps(kin, &roll);
+                ball.vel_mps = kin.vel_mps + in_world(kin, &roll);
                 return (
                     Some(Grip::Cradled {
                         offset,
