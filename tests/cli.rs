@@ -81,7 +81,7 @@ fn a_broken_figure_file_is_reported_with_its_position() {
         + 1;
     assert!(
         err.contains(&format!(
-            "{}:{line}:{col}: error: max_velocity_rad_s must be a positive number, got -3",
+            "{}:{line}:{col}: error: `joints[0].max_velocity_rad_s` must be more than 0 and at most 50 rad/s, got -3",
             path.display()
         )),
         "{err}"

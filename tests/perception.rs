@@ -423,6 +423,7 @@ impl skyshow::runtime::Controller for Switcher {
         skyshow::runtime::TickOutput {
             pose: self.pose.clone(),
             active_colors: Some(vec![color.to_string()]),
+            figure: None,
         }
     }
 }

@@ -9,6 +9,14 @@
 //! found after parsing (a joint limit that is inverted, a state that does not
 //! exist) are placed with [`YamlLocator`], which finds the line of a key path
 //! such as `joints[3].max_rad` in the source text.
+//!
+//! Every file a person writes is read with [`read_text`]: a regular file
+//! (not a device, a FIFO or a folder, wherever a link points), at most a
+//! size cap, UTF-8. [`non_finite_numbers`] finds every NaN or infinity in a
+//! YAML document (`.nan`, `.inf`, `1e999`) at its place, so no loader takes
+//! one; [`Checks`] states the physical range of each number it does take.
+//! A diagnostic prints what it quotes from a file with control characters
+//! escaped, so nothing in a file can drive the terminal.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -95,7 +103,237 @@ impl fmt::Display for Diagnostic {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
-        write!(f, "{}: {}: {}", self.loc, word, self.message)
+        write!(
+            f,
+            "{}: {}: {}",
+            self.loc,
+            word,
+            printable_lines(&self.message)
+        )
+    }
+}
+
+/// `text` with control characters escaped (`\u{1b}`), so that a name or a
+/// log line from a file cannot move the cursor, clear the screen or hide
+/// what follows. Tabs stay.
+pub fn printable(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() && c != '\t' {
+            out.extend(c.escape_unicode());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// [`printable`], keeping line breaks (a message of several lines).
+pub fn printable_lines(text: &str) -> String {
+    text.split('\n').map(printable).collect::<Vec<_>>().join("\n")
+}
+
+/// Why a file people write could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReadError {
+    #[error("{0}")]
+    Io(String),
+    #[error("it is not a regular file (a folder, a device or a FIFO{0})")]
+    NotAFile(String),
+    #[error("it is {size} bytes, more than the {cap} bytes such a file may have")]
+    TooLarge { size: u64, cap: u64 },
+    #[error("it is not UTF-8 text (byte {0})")]
+    NotUtf8(usize),
+}
+
+/// Size caps for the files people write.
+pub mod caps {
+    /// Show, figure, animation, perception, camera and scenario files.
+    pub const YAML_BYTES: u64 = 1 << 20;
+    /// A calibration file (thousands of samples).
+    pub const CALIBRATION_BYTES: u64 = 16 << 20;
+    /// A Rhai script or module.
+    pub const SCRIPT_BYTES: u64 = 256 << 10;
+    /// A CSV of measurements or frames.
+    pub const CSV_BYTES: u64 = 256 << 20;
+}
+
+/// Reads a text file of at most `cap` bytes. Links are followed, but what
+/// they lead to must be a regular file: `/dev/zero` or a FIFO is refused
+/// before a byte is read (reading one would never end).
+pub fn read_text(path: &Path, cap: u64) -> Result<String, ReadError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    if !meta.is_file() {
+        let target = std::fs::canonicalize(path)
+            .ok()
+            .filter(|t| t != path)
+            .map(|t| format!(": it leads to {}", t.display()))
+            .unwrap_or_default();
+        return Err(ReadError::NotAFile(target));
+    }
+    if meta.len() > cap {
+        return Err(ReadError::TooLarge {
+            size: meta.len(),
+            cap,
+        });
+    }
+    let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // The file may grow between the two looks: never read past the cap.
+    file.take(cap + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| ReadError::Io(e.to_string()))?;
+    if bytes.len() as u64 > cap {
+        return Err(ReadError::TooLarge {
+            size: bytes.len() as u64,
+            cap,
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
+}
+
+/// Every NaN or infinite number in a YAML document, as an error at its
+/// place (`what` names the kind of file). An unparsable document gives
+/// none: the typed parse reports it.
+pub fn non_finite_numbers(loc: &YamlLocator, text: &str) -> Diagnostics {
+    let mut d = Diagnostics::default();
+    let Ok(doc) = serde_yaml::from_str::<serde_yaml::Value>(text) else {
+        return d;
+    };
+    let mut path = Vec::new();
+    walk_numbers(&doc, &mut path, &mut |path, v| {
+        d.push(loc.error(
+            path,
+            format!(
+                "`{}` must be a finite number, got {v} (NaN and infinity are not allowed in any file)",
+                path_text(path)
+            ),
+        ));
+    });
+    d
+}
+
+fn walk_numbers(v: &serde_yaml::Value, path: &mut Vec<PathSeg>, bad: &mut dyn FnMut(&[PathSeg], f64)) {
+    match v {
+        serde_yaml::Value::Number(n) => {
+            if let Some(f) = n.as_f64()
+                && !f.is_finite()
+            {
+                bad(path, f);
+            }
+        }
+        serde_yaml::Value::Sequence(items) => {
+            for (i, item) in items.iter().enumerate() {
+                path.push(PathSeg::Index(i));
+                walk_numbers(item, path, bad);
+                path.pop();
+            }
+        }
+        serde_yaml::Value::Mapping(m) => {
+            for (k, item) in m {
+                let key = match k {
+                    serde_yaml::Value::String(s) => s.clone(),
+                    other => serde_yaml::to_string(other)
+                        .unwrap_or_default()
+                        .trim()
+                        .to_string(),
+                };
+                path.push(PathSeg::Key(key));
+                walk_numbers(item, path, bad);
+                path.pop();
+            }
+        }
+        serde_yaml::Value::Tagged(t) => walk_numbers(&t.value, path, bad),
+        _ => {}
+    }
+}
+
+/// A key path as people read it: `joints[3].max_rad`.
+pub fn path_text(path: &[PathSeg]) -> String {
+    let mut s = String::new();
+    for seg in path {
+        match seg {
+            PathSeg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            PathSeg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// Range checks for the numbers of one file, collected as diagnostics at
+/// their keys: each number finite and within its physical range, each list
+/// within its size cap.
+pub struct Checks<'a> {
+    pub loc: &'a YamlLocator<'a>,
+    pub diags: Diagnostics,
+}
+
+impl<'a> Checks<'a> {
+    pub fn new(loc: &'a YamlLocator<'a>) -> Self {
+        Checks {
+            loc,
+            diags: Diagnostics::default(),
+        }
+    }
+
+    pub fn fail(&mut self, path: Vec<PathSeg>, message: impl Into<String>) {
+        self.diags.push(self.loc.error(&path, message));
+    }
+
+    /// `value` in `[lo, hi]`, `unit` for the message (`rad`, `m/s`, ...).
+    pub fn range(&mut self, path: Vec<PathSeg>, value: f64, lo: f64, hi: f64, unit: &str) {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            let name = path_text(&path);
+            self.fail(
+                path,
+                format!("`{name}` must be from {lo} to {hi} {unit}, got {value}"),
+            );
+        }
+    }
+
+    /// `value` in `(0, hi]`.
+    pub fn positive(&mut self, path: Vec<PathSeg>, value: f64, hi: f64, unit: &str) {
+        if !(value.is_finite() && value > 0.0 && value <= hi) {
+            let name = path_text(&path);
+            self.fail(
+                path,
+                format!("`{name}` must be more than 0 and at most {hi} {unit}, got {value}"),
+            );
+        }
+    }
+
+    /// Each of a vector's components within `±limit`.
+    pub fn vector(&mut self, path: Vec<PathSeg>, v: &[f64], limit: f64, unit: &str) {
+        for (i, &x) in v.iter().enumerate() {
+            let mut p = path.clone();
+            p.push(PathSeg::Index(i));
+            self.range(p, x, -limit, limit, unit);
+        }
+    }
+
+    /// A list of at most `max` items.
+    pub fn count(&mut self, path: Vec<PathSeg>, n: usize, max: usize, what: &str) {
+        if n > max {
+            let name = path_text(&path);
+            self.fail(
+                path,
+                format!("`{name}` has {n} {what}, more than the {max} allowed"),
+            );
+        }
+    }
+
+    pub fn into_result(self) -> Result<(), Diagnostics> {
+        if self.diags.is_empty() {
+            Ok(())
+        } else {
+            Err(self.diags)
+        }
     }
 }
 
@@ -519,6 +757,57 @@ chain:
     fn missing_steps_fall_back_to_the_deepest_found() {
         assert_eq!(at(&yaml_path!["joints", 1, "nope"]), (6, 3));
         assert_eq!(at(&yaml_path!["nothing"]), (2, 1));
+    }
+
+    #[test]
+    fn non_finite_numbers_are_found_at_their_place() {
+        // (`1e999` is no YAML float: a typed parse refuses it as a string.)
+        let text = "a: 1.0\nb:\n  - {x: .nan, y: 2}\n  - -.inf\nc: .Inf\n";
+        let d = non_finite_numbers(&YamlLocator::new(Path::new("f.yaml"), text), text);
+        let lines: Vec<String> = d.0.iter().map(|d| d.to_string()).collect();
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert!(lines[0].starts_with("f.yaml:3:6: error: `b[0].x` must be a finite number, got NaN"), "{lines:?}");
+        assert!(lines[1].starts_with("f.yaml:4:3: error: `b[1]`"), "{lines:?}");
+        assert!(lines[2].starts_with("f.yaml:5:1: error: `c`"), "{lines:?}");
+        #[derive(serde::Deserialize, Debug)]
+        struct X {
+            #[allow(dead_code)]
+            c: f64,
+        }
+        assert!(serde_yaml::from_str::<X>("c: 1e999").is_err());
+    }
+
+    #[test]
+    fn control_characters_are_escaped_when_printed() {
+        let d = Diagnostic::file_error(Path::new("f.yaml"), "name `a\u{1b}[2Jb\0`");
+        assert_eq!(
+            d.to_string(),
+            "f.yaml:1:1: error: name `a\\u{1b}[2Jb\\u{0}`"
+        );
+    }
+
+    #[test]
+    fn devices_and_large_files_are_not_read() {
+        assert!(matches!(
+            read_text(Path::new("/dev/zero"), 100),
+            Err(ReadError::NotAFile(_))
+        ));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("big.yaml");
+        std::fs::write(&p, "x".repeat(101)).unwrap();
+        assert!(matches!(
+            read_text(&p, 100),
+            Err(ReadError::TooLarge { size: 101, cap: 100 })
+        ));
+        std::fs::write(&p, [b'a', 0xff]).unwrap();
+        assert_eq!(read_text(&p, 100), Err(ReadError::NotUtf8(1)));
+        #[cfg(unix)]
+        {
+            let link = dir.path().join("zero.yaml");
+            std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+            let e = read_text(&link, 100).unwrap_err().to_string();
+            assert!(e.contains("leads to /dev/zero"), "{e}");
+        }
     }
 
     #[test]

@@ -6,7 +6,9 @@ fn main() {
     std::process::exit(match cli::run() {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("skyshow: error: {err:#}");
+            use std::io::Write as _;
+            // Never panic on a closed stderr.
+            let _ = writeln!(std::io::stderr().lock(), "skyshow: error: {err:#}");
             2
         }
     });

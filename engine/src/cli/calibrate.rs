@@ -275,6 +275,6 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
         },
         "out": a.out.display().to_string(),
     });
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    outln!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(0)
 }

@@ -246,7 +246,7 @@ fn arm_speed(f: &Figure, samples: usize, seed: u64) -> anyhow::Result<i32> {
         "throwing_arc_mps": throw.norm(),
         "hand_speed_cap_mps": f.hand_speed_max_mps,
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }
 
@@ -353,7 +353,7 @@ fn perception_accuracy(
             "search_frames": search_us.len(),
         },
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }
 
@@ -489,7 +489,7 @@ fn prediction_accuracy(
         "camera_latency_ms": timing.latency_ns as f64 * 1e-6,
         "estimators": results,
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }
 
@@ -549,7 +549,7 @@ fn reload_latency(show: &std::path::Path, edits: usize) -> anyhow::Result<i32> {
             "max": quantile(&latencies, 1.0),
         },
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }
 
@@ -839,7 +839,7 @@ fn catch_experiment(
         },
         "wall_s": started.elapsed().as_secs_f64(),
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }
 
@@ -923,6 +923,6 @@ fn juggle_experiment(
         "throw_back": throw_back_summary(&backs, 2.5),
         "wall_s": started.elapsed().as_secs_f64(),
     });
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(0)
 }

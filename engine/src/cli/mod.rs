@@ -3,6 +3,36 @@
 //! Flags are parsed by clap into the structs here, then each command turns
 //! them into ready library objects and runs. Errors are `anyhow` here and
 //! typed in the library.
+//!
+//! Everything printed goes through [`outln!`] and [`errln!`], which never
+//! panic: a closed pipe (`skyshow check ... | head -1`) or a terminal that
+//! went away loses the text, not the run (`println!` would panic).
+
+/// `println!` that ignores a closed stdout.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// `print!` that ignores a closed stdout.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut o = std::io::stdout().lock();
+        let _ = write!(o, $($arg)*);
+        let _ = o.flush();
+    }};
+}
+
+/// `eprintln!` that ignores a closed stderr.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
 
 mod calibrate;
 mod experiment;
@@ -52,6 +82,24 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Print the JSON schema of a file format (for editors).
     Schema(schema::SchemaArgs),
+}
+
+/// A run's exit code: 0 when it ended as asked (its end, Ctrl-C, a signal),
+/// 1 when it ended because something failed (an output, the sensors, the
+/// engine) or the figure did not reach rest. Failures are printed here.
+fn exit_code(report: &skyshow::runtime::RunReport) -> i32 {
+    use skyshow::runtime::StopReason;
+    for e in &report.output_errors {
+        errln!("skyshow: error: output: {e}");
+    }
+    match &report.estop {
+        Some(e) if !e.reached_rest => 1,
+        Some(e) => i32::from(!matches!(
+            e.reason,
+            StopReason::Requested | StopReason::Signal(_)
+        )),
+        None => i32::from(!report.output_errors.is_empty()),
+    }
 }
 
 /// Runs the command line; the value is the exit code.

@@ -74,7 +74,7 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
         k += 1;
     }
     let n = writer.finish()?;
-    eprintln!(
+    errln!(
         "skyshow record-sim: wrote {n} frames to {}",
         a.out.display()
     );
@@ -115,7 +115,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
     let mut heads = match HeadDetector::new(&a.cascade) {
         Ok(h) => Some(h),
         Err(e) => {
-            eprintln!("skyshow perceive: warning: no head tracking: {e}");
+            errln!("skyshow perceive: warning: no head tracking: {e}");
             None
         }
     };

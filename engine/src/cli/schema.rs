@@ -31,6 +31,6 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
         Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
         Kind::Scenario => schemars::schema_for!(skyshow::show::scenario::ScenarioFile),
     };
-    println!("{}", serde_json::to_string_pretty(&schema)?);
+    outln!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)
 }

@@ -150,7 +150,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     let show = match Show::load_variant(&a.show, a.variant.as_deref()) {
         Ok(s) => s,
         Err(d) => {
-            eprintln!("{d}");
+            errln!("{d}");
             return Ok(1);
         }
     };
@@ -186,7 +186,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     } else {
         Some(Reloader::watch(&show)?)
     };
-    println!(
+    outln!(
         "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}; Ctrl-C stops{}",
         show.name,
         show.states.len(),
@@ -227,21 +227,22 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     )?;
     rig.stop();
     console.print();
-    println!(
-        "skyshow run: {} ticks, {} overruns; throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
+    outln!(
+        "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
         report.ticks,
+        report.missed_ticks,
         report.overruns,
         console.done_throws,
         console.caught,
         console.missed,
         console.rt.transitions,
         console.rt.script_errors,
-        match report.estop {
-            Some(e) => format!("; e-stop: at rest after {:.2} s", e.settle_ns as f64 * 1e-9),
+        match &report.estop {
+            Some(e) => format!("; {e}"),
             None => String::new(),
         }
     );
-    Ok(0)
+    Ok(super::exit_code(&report))
 }
 
 #[derive(Debug, Args)]
@@ -255,7 +256,7 @@ pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
     let mut failed = false;
     for path in &a.shows {
         match Show::load(path) {
-            Ok(s) => println!(
+            Ok(s) => outln!(
                 "{}: ok: show `{}`, {} states, {} animations",
                 path.display(),
                 s.name,
@@ -263,7 +264,7 @@ pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
                 s.clips.len()
             ),
             Err(d) => {
-                println!("{d}");
+                outln!("{d}");
                 failed = true;
             }
         }
@@ -287,7 +288,7 @@ pub struct GraphArgs {
 pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
     match Show::load(&a.show) {
         Ok(s) => {
-            print!(
+            out!(
                 "{}",
                 match a.format {
                     GraphFormat::Dot => s.to_dot(),
@@ -297,7 +298,7 @@ pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
             Ok(0)
         }
         Err(d) => {
-            eprintln!("{d}");
+            errln!("{d}");
             Ok(1)
         }
     }
@@ -315,11 +316,11 @@ pub fn test(a: TestArgs) -> anyhow::Result<i32> {
     for path in &a.scenarios {
         match skyshow::show::scenario::run(path) {
             Ok(o) if o.failures.is_empty() => {
-                println!("{}: ok: {} checks", path.display(), o.checks)
+                outln!("{}: ok: {} checks", path.display(), o.checks)
             }
             Ok(o) => {
-                println!("{}", o.failures);
-                println!(
+                outln!("{}", o.failures);
+                outln!(
                     "{}: FAILED: {} of {} checks",
                     path.display(),
                     o.failures.len(),
@@ -328,7 +329,7 @@ pub fn test(a: TestArgs) -> anyhow::Result<i32> {
                 failed = true;
             }
             Err(d) => {
-                println!("{d}");
+                outln!("{d}");
                 failed = true;
             }
         }

@@ -219,10 +219,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let (_, stats) = rig.stop();
     let open = standby.log.take_open();
     standby.print(open);
-    eprintln!("skyshow sim: {}", standby.score.summary());
+    errln!("skyshow sim: {}", standby.score.summary());
     let errors = &mut standby.prediction_errors_m;
     errors.sort_by(f64::total_cmp);
-    eprintln!(
+    errln!(
         "skyshow sim: prediction ({}): {} throws predicted, median catch-point error of the last prediction {:.1} cm",
         a.estimator,
         errors.len(),
@@ -233,7 +233,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
-        eprintln!(
+        errln!(
             "skyshow sim: perception took a median {:.0} µs a frame while tracking ({} frames), {:.0} µs with a full search ({} frames); {} unusable frames",
             median(&mut stats.tracking_us),
             stats.tracking_us.len(),
@@ -243,16 +243,17 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         );
     }
     if specs.contains(&OutputSpec::Sim) {
-        eprintln!(
-            "skyshow sim: {} ticks, {} overruns, max lateness {:.2} ms{}",
+        errln!(
+            "skyshow sim: {} ticks, {} missed ({} overruns), max lateness {:.2} ms{}",
             report.ticks,
+            report.missed_ticks,
             report.overruns,
             report.max_late_ns as f64 * 1e-6,
-            match report.estop {
-                Some(e) => format!(", e-stop: at rest after {:.2} s", e.settle_ns as f64 * 1e-9),
+            match &report.estop {
+                Some(e) => format!(", {e}"),
                 None => String::new(),
             }
         );
     }
-    Ok(0)
+    Ok(super::exit_code(&report))
 }

@@ -17,8 +17,52 @@
 //!
 //! Every intervention is counted per joint ([`ClampCounts`]). Rate: the
 //! figure's control rate (30 Hz); `dt` is its period.
+//!
+//! The limits can change while the figure moves (a figure file saved during
+//! a run): [`Envelope::adopt`] takes the new limits from the next tick on,
+//! for a figure whose joints are the running one's, in the same order (the
+//! reload maps them by name). A joint that is then faster than its new
+//! velocity limit slows down at its acceleration limit; one that is outside
+//! its new position limits comes back inside at its velocity limit. Neither
+//! ever jumps.
+
+use std::sync::Arc;
 
 use crate::figure::{Figure, JointId, Pose};
+
+/// Why the envelope refused new limits.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvelopeError {
+    #[error(
+        "the new figure's joints are not the running figure's (joint {index}: `{running}` running, `{new}` new): the joints of a running figure cannot change"
+    )]
+    JointsChanged {
+        index: usize,
+        running: String,
+        new: String,
+    },
+    #[error("the new figure has {new} joints, the running one {running}")]
+    JointCount { running: usize, new: usize },
+    #[error(
+        "the new figure's control rate ({new_hz} Hz) is not the running loop's ({running_hz} Hz)"
+    )]
+    Rate { running_hz: f64, new_hz: f64 },
+}
+
+/// One limit that a figure change moved, for the console.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitChange {
+    pub joint: String,
+    pub what: &'static str,
+    pub from: f64,
+    pub to: f64,
+}
+
+impl std::fmt::Display for LimitChange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {} {} -> {}", self.joint, self.what, self.from, self.to)
+    }
+}
 
 /// A pose that has passed through the envelope. Only [`Envelope`] builds
 /// one, so nothing can reach the output without passing it.
@@ -74,9 +118,41 @@ pub struct Envelope {
     amax_rad_s2: Vec<f64>,
     pos_rad: Vec<f64>,
     vel_rad_s: Vec<f64>,
-    figure: std::sync::Arc<Figure>,
+    figure: Arc<Figure>,
     arm: Vec<JointId>,
     counts: ClampCounts,
+}
+
+/// The limits that differ between two figures with the same joints.
+pub fn limit_changes(old: &Figure, new: &Figure) -> Vec<LimitChange> {
+    let mut changes = Vec::new();
+    for (a, b) in old.joints.iter().zip(&new.joints) {
+        for (what, from, to) in [
+            ("min_rad", a.min_rad, b.min_rad),
+            ("max_rad", a.max_rad, b.max_rad),
+            ("max_velocity_rad_s", a.max_velocity_rad_s, b.max_velocity_rad_s),
+            ("max_accel_rad_s2", a.max_accel_rad_s2, b.max_accel_rad_s2),
+            ("rest_rad", a.rest_rad, b.rest_rad),
+        ] {
+            if from != to {
+                changes.push(LimitChange {
+                    joint: a.name.clone(),
+                    what,
+                    from,
+                    to,
+                });
+            }
+        }
+    }
+    if old.hand_speed_max_mps != new.hand_speed_max_mps {
+        changes.push(LimitChange {
+            joint: "palm".into(),
+            what: "hand_speed_max_mps",
+            from: old.hand_speed_max_mps,
+            to: new.hand_speed_max_mps,
+        });
+    }
+    changes
 }
 
 /// Fraction of `hand_speed_max_mps` the envelope aims at, so that the
@@ -85,7 +161,7 @@ const HAND_SPEED_MARGIN: f64 = 0.95;
 
 impl Envelope {
     /// An envelope that starts with the figure standing still at `start`.
-    pub fn new(figure: std::sync::Arc<Figure>, start: &Pose) -> Envelope {
+    pub fn new(figure: Arc<Figure>, start: &Pose) -> Envelope {
         let n = figure.dof();
         let pos_rad = start
             .rad
@@ -111,6 +187,52 @@ impl Envelope {
             figure,
             counts: ClampCounts::new(n),
         }
+    }
+
+    /// Takes `figure`'s limits from the next tick on (a figure file
+    /// reloaded during a run). Its joints must be the running figure's, in
+    /// the same order; the pose and velocity carry over. Returns the limits
+    /// that changed.
+    pub fn adopt(&mut self, figure: Arc<Figure>) -> Result<Vec<LimitChange>, EnvelopeError> {
+        let old = &self.figure;
+        if figure.dof() != old.dof() {
+            return Err(EnvelopeError::JointCount {
+                running: old.dof(),
+                new: figure.dof(),
+            });
+        }
+        if let Some((index, (a, b))) = old
+            .joints
+            .iter()
+            .zip(&figure.joints)
+            .enumerate()
+            .find(|(_, (a, b))| a.name != b.name)
+        {
+            return Err(EnvelopeError::JointsChanged {
+                index,
+                running: a.name.clone(),
+                new: b.name.clone(),
+            });
+        }
+        if figure.control_rate_hz != old.control_rate_hz {
+            return Err(EnvelopeError::Rate {
+                running_hz: old.control_rate_hz,
+                new_hz: figure.control_rate_hz,
+            });
+        }
+        let changes = limit_changes(old, &figure);
+        self.min_rad = figure.joints.iter().map(|j| j.min_rad).collect();
+        self.max_rad = figure.joints.iter().map(|j| j.max_rad).collect();
+        self.vmax_rad_s = figure.joints.iter().map(|j| j.max_velocity_rad_s).collect();
+        self.amax_rad_s2 = figure.joints.iter().map(|j| j.max_accel_rad_s2).collect();
+        self.arm = figure.left_arm.joints().collect();
+        self.figure = figure;
+        Ok(changes)
+    }
+
+    /// The figure whose limits are in force.
+    pub fn figure(&self) -> &Arc<Figure> {
+        &self.figure
     }
 
     /// The last safe pose.
@@ -160,7 +282,12 @@ impl Envelope {
         }
         self.cap_hand_speed(&mut vel, &lo, &hi);
         for (i, v) in vel.iter().enumerate() {
-            let q = (self.pos_rad[i] + v * dt).clamp(self.min_rad[i], self.max_rad[i]);
+            // Inside the limits; a joint left outside by tightened limits
+            // (a reload) moves back in at its speed, never in a jump.
+            let q = (self.pos_rad[i] + v * dt).clamp(
+                self.min_rad[i].min(self.pos_rad[i]),
+                self.max_rad[i].max(self.pos_rad[i]),
+            );
             self.vel_rad_s[i] = (q - self.pos_rad[i]) / dt;
             self.pos_rad[i] = q;
         }
@@ -184,9 +311,13 @@ impl Envelope {
         if lower <= upper {
             (lower, upper)
         } else {
-            // Only reachable from a state the envelope did not produce
-            // (never in practice): brake as hard as allowed.
-            let v = if v0 > 0.0 { v0 - a * dt } else { v0 + a * dt };
+            // Faster than the limits now allow (they were lowered by a
+            // reload): brake as hard as allowed.
+            let v = if v0 > 0.0 {
+                (v0 - a * dt).max(0.0)
+            } else {
+                (v0 + a * dt).min(0.0)
+            };
             (v, v)
         }
     }

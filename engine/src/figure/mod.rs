@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::diag::{Diagnostic, Diagnostics, PathSeg, YamlLocator};
+use crate::diag::{Checks, Diagnostic, Diagnostics, YamlLocator};
 use crate::yaml_path;
 
 pub use kinematics::{ArmChain, HandPose};
@@ -230,21 +230,65 @@ impl CalibrationPlan {
 impl Figure {
     /// Reads and validates a figure file.
     pub fn load(path: &Path) -> Result<Figure, FigureError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            FigureError::Invalid(Diagnostics(vec![Diagnostic::file_error(
-                path,
-                format!("cannot read figure file: {e}"),
-            )]))
-        })?;
+        let text = read(path)?;
         Figure::from_str(path, &text)
     }
 
     /// Parses and validates figure text; `path` is used in diagnostics.
     pub fn from_str(path: &Path, text: &str) -> Result<Figure, FigureError> {
-        let file: FigureFile = serde_yaml::from_str(text).map_err(|e| {
-            FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
-        })?;
         let loc = YamlLocator::new(path, text);
+        let file = parse(path, text, &loc)?;
+        build(path, file, &loc).map_err(FigureError::Invalid)
+    }
+
+    /// Reads a figure file saved while `running` drives the figure (a hot
+    /// reload). Its limits may change; its joints may not: the same names,
+    /// and the control rate, as the running figure (a joint added, removed
+    /// or renamed is refused, located, with the advice to restart). The
+    /// joints come back in the running figure's order, whatever order the
+    /// file lists them in: everything downstream matches them by name.
+    pub fn load_matching(path: &Path, running: &Figure) -> Result<Figure, FigureError> {
+        let text = read(path)?;
+        let loc = YamlLocator::new(path, &text);
+        let fresh = build(path, parse(path, &text, &loc)?, &loc).map_err(FigureError::Invalid)?;
+        let mut d = Diagnostics::default();
+        let restart = "the joints of a running figure cannot change: restart skyshow to use this figure file";
+        for (i, j) in fresh.joints.iter().enumerate() {
+            if running.joint_id(&j.name).is_none() {
+                d.push(loc.error(
+                    yaml_path!["joints", i, "name"],
+                    format!("joint `{}` is not in the running figure; {restart}", j.name),
+                ));
+            }
+        }
+        for j in &running.joints {
+            if fresh.joint_id(&j.name).is_none() {
+                d.push(loc.error(
+                    yaml_path!["joints"],
+                    format!("joint `{}` of the running figure is missing; {restart}", j.name),
+                ));
+            }
+        }
+        if fresh.control_rate_hz != running.control_rate_hz {
+            d.push(loc.error(
+                yaml_path!["control_rate_hz"],
+                format!(
+                    "the control rate cannot change while the loop runs ({} Hz running, {} Hz here): restart skyshow to use it",
+                    running.control_rate_hz, fresh.control_rate_hz
+                ),
+            ));
+        }
+        if !d.is_empty() {
+            return Err(FigureError::Invalid(d));
+        }
+        if fresh.joints.iter().zip(&running.joints).all(|(a, b)| a.name == b.name) {
+            return Ok(fresh);
+        }
+        // Put the joints in the running order, then build again: every id
+        // (links, fingers, poses, the calibration grid) follows by name.
+        let mut file = parse(path, &text, &loc)?;
+        file.joints
+            .sort_by_key(|j| running.joint_id(&j.name).map_or(usize::MAX, |id| id.0));
         build(path, file, &loc).map_err(FigureError::Invalid)
     }
 
@@ -291,6 +335,38 @@ impl Figure {
     pub fn default_path() -> PathBuf {
         PathBuf::from("shows/figures/sky.yaml")
     }
+}
+
+/// A name people give a joint, state or show: letters, digits and `_`,
+/// starting with a letter, at most 64 characters (it goes into graphs,
+/// logs and schemas unquoted).
+pub fn valid_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    name.len() <= 64
+        && chars.next().is_some_and(|c| c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Reads a figure file (a regular file, at most the YAML size cap).
+fn read(path: &Path) -> Result<String, FigureError> {
+    crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
+        FigureError::Invalid(Diagnostics(vec![Diagnostic::file_error(
+            path,
+            format!("cannot read figure file: {e}"),
+        )]))
+    })
+}
+
+/// Parses figure text, refusing NaN and infinity anywhere.
+fn parse(path: &Path, text: &str, loc: &YamlLocator) -> Result<FigureFile, FigureError> {
+    let file: FigureFile = serde_yaml::from_str(text).map_err(|e| {
+        FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
+    })?;
+    let bad = crate::diag::non_finite_numbers(loc, text);
+    if !bad.is_empty() {
+        return Err(FigureError::Invalid(bad));
+    }
+    Ok(file)
 }
 
 // ---------------------------------------------------------------------------
@@ -401,35 +477,46 @@ pub struct HeadFile {
     pub eyes_m: [f64; 3],
 }
 
-/// Collects validation errors against the source text.
-struct Checker<'a> {
-    loc: &'a YamlLocator<'a>,
-    diags: Diagnostics,
-}
-
-impl Checker<'_> {
-    fn fail(&mut self, path: Vec<PathSeg>, message: String) {
-        self.diags.push(self.loc.error(&path, message));
-    }
-
-    fn positive(&mut self, path: Vec<PathSeg>, value: f64) {
-        if !(value.is_finite() && value > 0.0) {
-            let name = match path.last() {
-                Some(PathSeg::Key(k)) => k.clone(),
-                _ => "value".to_string(),
-            };
-            self.fail(
-                path,
-                format!("{name} must be a positive number, got {value}"),
-            );
-        }
-    }
-
-    fn finite(&mut self, path: Vec<PathSeg>, value: f64) {
-        if !value.is_finite() {
-            self.fail(path, format!("expected a finite number, got {value}"));
-        }
-    }
+/// The physical ranges a figure file's numbers must lie in: wide enough
+/// for any human-sized animatronic figure, narrow enough that a typo (a
+/// missing decimal point, a sign) is caught before it drives a joint.
+pub mod ranges {
+    /// Joint limits and rest values: two turns either way (rad).
+    pub const JOINT_RAD: f64 = 4.0 * std::f64::consts::PI;
+    /// Joint velocity (rad/s).
+    pub const VELOCITY_RAD_S: f64 = 50.0;
+    /// Joint acceleration (rad/s^2).
+    pub const ACCEL_RAD_S2: f64 = 5000.0;
+    /// The control loop's rate: whole ticks per second.
+    pub const CONTROL_RATE_HZ: (f64, f64) = (1.0, 200.0);
+    /// The valve loops' rate (Hz).
+    pub const INNER_RATE_HZ: f64 = 100_000.0;
+    /// The valve loop's time constant (s).
+    pub const LAG_S: f64 = 1.0;
+    /// The palm's speed cap and positioning speed (m/s).
+    pub const HAND_SPEED_MPS: f64 = 20.0;
+    /// Positions of the figure's points in the world frame (m).
+    pub const POSITION_M: f64 = 5.0;
+    /// A link's offset from the previous joint (m).
+    pub const LINK_M: f64 = 2.0;
+    /// The base's height (m).
+    pub const BASE_HEIGHT_M: f64 = 5.0;
+    /// Sizes of the palm and its rim (m).
+    pub const PALM_M: f64 = 0.5;
+    /// A ball's bounce speed threshold (m/s).
+    pub const BOUNCE_MPS: f64 = 20.0;
+    /// Calibration: settle and measure times (s), offsets per unit (rad).
+    pub const CALIBRATION_S: f64 = 60.0;
+    pub const AXIS_VALUE: f64 = 100.0;
+    /// Counts.
+    pub const JOINTS: usize = 256;
+    pub const POSES: usize = 64;
+    pub const LINKS: usize = 16;
+    pub const FINGERS: usize = 16;
+    pub const AXES: usize = 8;
+    pub const AXIS_STEPS: usize = 100;
+    /// Postures in the whole calibration grid.
+    pub const POSTURES: usize = 20_000;
 }
 
 fn vec3(v: [f64; 3]) -> Vector3<f64> {
@@ -437,23 +524,60 @@ fn vec3(v: [f64; 3]) -> Vector3<f64> {
 }
 
 fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Diagnostics> {
-    let mut c = Checker {
-        loc,
-        diags: Diagnostics::default(),
-    };
-    c.positive(yaml_path!["base_height_m"], file.base_height_m);
-    c.positive(yaml_path!["control_rate_hz"], file.control_rate_hz);
-    c.positive(
+    use ranges::*;
+    let mut c = Checks::new(loc);
+    c.positive(yaml_path!["base_height_m"], file.base_height_m, BASE_HEIGHT_M, "m");
+    let (lo_hz, hi_hz) = CONTROL_RATE_HZ;
+    if !(file.control_rate_hz >= lo_hz
+        && file.control_rate_hz <= hi_hz
+        && file.control_rate_hz.fract() == 0.0)
+    {
+        c.fail(
+            yaml_path!["control_rate_hz"],
+            format!(
+                "control_rate_hz must be a whole number of ticks per second from {lo_hz} to {hi_hz} (the loop's deadlines are 1/rate s apart), got {}",
+                file.control_rate_hz
+            ),
+        );
+    }
+    c.range(
         yaml_path!["servo", "inner_rate_hz"],
         file.servo.inner_rate_hz,
+        file.control_rate_hz.max(1.0),
+        INNER_RATE_HZ,
+        "Hz (at least the control rate)",
     );
-    c.positive(yaml_path!["servo", "lag_s"], file.servo.lag_s);
-    c.positive(yaml_path!["hand_speed_max_mps"], file.hand_speed_max_mps);
+    c.positive(yaml_path!["servo", "lag_s"], file.servo.lag_s, LAG_S, "s");
+    c.positive(
+        yaml_path!["hand_speed_max_mps"],
+        file.hand_speed_max_mps,
+        HAND_SPEED_MPS,
+        "m/s",
+    );
     c.positive(
         yaml_path!["positioning_speed_mps"],
         file.positioning_speed_mps,
+        HAND_SPEED_MPS,
+        "m/s",
     );
-    c.finite(yaml_path!["catch_plane_z_m"], file.catch_plane_z_m);
+    c.range(
+        yaml_path!["catch_plane_z_m"],
+        file.catch_plane_z_m,
+        0.0,
+        POSITION_M,
+        "m",
+    );
+    c.count(yaml_path!["joints"], file.joints.len(), JOINTS, "joints");
+    c.count(yaml_path!["poses"], file.poses.len(), POSES, "poses");
+    c.count(yaml_path!["left_arm", "links"], file.left_arm.links.len(), LINKS, "links");
+    c.count(yaml_path!["hand", "fingers"], file.hand.fingers.len(), FINGERS, "fingers");
+    if file.joints.is_empty() {
+        c.fail(yaml_path!["joints"], "a figure needs at least one joint");
+    }
+    if !c.diags.is_empty() {
+        // Sizes first: nothing below runs over an oversized list.
+        return Err(c.diags);
+    }
 
     let mut by_name = BTreeMap::new();
     let mut joints = Vec::with_capacity(file.joints.len());
@@ -464,20 +588,33 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
                 format!("joint `{}` is listed twice", j.name),
             );
         }
+        if !valid_name(&j.name) {
+            c.fail(
+                yaml_path!["joints", i, "name"],
+                format!(
+                    "joint name `{}`: use letters, digits and `_` (at most 64, starting with a letter)",
+                    j.name
+                ),
+            );
+        }
         for (key, v) in [
             ("min_rad", j.min_rad),
             ("max_rad", j.max_rad),
             ("rest_rad", j.rest_rad),
         ] {
-            c.finite(yaml_path!["joints", i, key], v);
+            c.range(yaml_path!["joints", i, key], v, -JOINT_RAD, JOINT_RAD, "rad");
         }
         c.positive(
             yaml_path!["joints", i, "max_velocity_rad_s"],
             j.max_velocity_rad_s,
+            VELOCITY_RAD_S,
+            "rad/s",
         );
         c.positive(
             yaml_path!["joints", i, "max_accel_rad_s2"],
             j.max_accel_rad_s2,
+            ACCEL_RAD_S2,
+            "rad/s^2",
         );
         if j.min_rad >= j.max_rad {
             c.fail(
@@ -547,8 +684,14 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             );
             continue;
         };
+        c.vector(
+            yaml_path!["left_arm", "links", i, "offset_m"],
+            &l.offset_m,
+            LINK_M,
+            "m",
+        );
         let axis = vec3(l.axis);
-        if !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite())) {
+        if !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite() && v.abs() <= 1e3)) {
             c.fail(
                 yaml_path!["left_arm", "links", i, "axis"],
                 "a link's axis must be a non-zero vector".to_string(),
@@ -561,10 +704,14 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             axis: axis.normalize(),
         });
     }
+    c.vector(yaml_path!["left_arm", "root_m"], &file.left_arm.root_m, POSITION_M, "m");
+    c.vector(yaml_path!["left_arm", "palm_m"], &file.left_arm.palm_m, PALM_M, "m");
+    c.vector(yaml_path!["head", "neck_m"], &file.head.neck_m, POSITION_M, "m");
+    c.vector(yaml_path!["head", "eyes_m"], &file.head.eyes_m, POSITION_M, "m");
     let normal = vec3(file.left_arm.palm_normal);
     let width = vec3(file.left_arm.palm_width_axis);
-    if normal.norm() < 1e-9
-        || width.norm() < 1e-9
+    if !(normal.norm() >= 1e-9 && normal.norm() <= 1e3)
+        || !(width.norm() >= 1e-9 && width.norm() <= 1e3)
         || normal.normalize().dot(&width.normalize()).abs() > 1e-6
     {
         c.fail(
@@ -589,17 +736,14 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "the hand needs at least one finger".to_string(),
         );
     }
-    c.positive(yaml_path!["hand", "palm_size_m"], file.hand.palm_size_m);
+    c.positive(yaml_path!["hand", "palm_size_m"], file.hand.palm_size_m, PALM_M, "m");
     c.positive(
         yaml_path!["hand", "bounce_speed_mps"],
         file.hand.bounce_speed_mps,
+        BOUNCE_MPS,
+        "m/s",
     );
-    if file.hand.rim_m.is_nan() || file.hand.rim_m < 0.0 {
-        c.fail(
-            yaml_path!["hand", "rim_m"],
-            "rim_m must be zero or more".to_string(),
-        );
-    }
+    c.range(yaml_path!["hand", "rim_m"], file.hand.rim_m, 0.0, PALM_M, "m");
     if !(file.hand.grip_fraction > 0.0 && file.hand.grip_fraction <= 1.0) {
         c.fail(
             yaml_path!["hand", "grip_fraction"],
@@ -615,7 +759,7 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "block_fraction must be above grip_fraction and at most 1".to_string(),
         );
     }
-    c.positive(yaml_path!["hand", "rim_height_m"], file.hand.rim_height_m);
+    c.positive(yaml_path!["hand", "rim_height_m"], file.hand.rim_height_m, PALM_M, "m");
     if !(0.0..=1.0).contains(&file.hand.restitution) {
         c.fail(
             yaml_path!["hand", "restitution"],
@@ -670,7 +814,7 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
 }
 
 fn build_calibration(
-    c: &mut Checker,
+    c: &mut Checks,
     f: &CalibrationFile,
     poses: &BTreeMap<String, Pose>,
     by_name: &BTreeMap<String, JointId>,
@@ -692,14 +836,39 @@ fn build_calibration(
             rest
         }
     };
-    c.positive(yaml_path!["calibration", "settle_s"], f.settle_s);
-    c.positive(yaml_path!["calibration", "measure_s"], f.measure_s);
+    use ranges::*;
+    c.positive(yaml_path!["calibration", "settle_s"], f.settle_s, CALIBRATION_S, "s");
+    c.positive(yaml_path!["calibration", "measure_s"], f.measure_s, CALIBRATION_S, "s");
+    c.count(yaml_path!["calibration", "axes"], f.axes.len(), AXES, "axes");
     let mut axes = Vec::new();
-    for (i, a) in f.axes.iter().enumerate() {
-        if a.steps < 2 {
+    let mut postures: usize = 1;
+    for (i, a) in f.axes.iter().enumerate().take(AXES) {
+        if !(2..=AXIS_STEPS).contains(&a.steps) {
             c.fail(
                 yaml_path!["calibration", "axes", i, "steps"],
-                format!("calibration axis `{}` needs at least 2 steps", a.name),
+                format!(
+                    "calibration axis `{}` needs from 2 to {AXIS_STEPS} steps, got {}",
+                    a.name, a.steps
+                ),
+            );
+        }
+        postures = postures.saturating_mul(a.steps.clamp(2, AXIS_STEPS));
+        for (key, v) in [("from", a.from), ("to", a.to)] {
+            c.range(
+                yaml_path!["calibration", "axes", i, key],
+                v,
+                -AXIS_VALUE,
+                AXIS_VALUE,
+                "",
+            );
+        }
+        for (name, &d) in &a.joints {
+            c.range(
+                yaml_path!["calibration", "axes", i, "joints", name],
+                d,
+                -JOINT_RAD,
+                JOINT_RAD,
+                "rad per unit",
             );
         }
         let mut offsets = Vec::new();
@@ -722,6 +891,14 @@ fn build_calibration(
             steps: a.steps.max(2),
             joints: offsets,
         });
+    }
+    if postures > POSTURES {
+        c.fail(
+            yaml_path!["calibration", "axes"],
+            format!(
+                "the calibration grid has {postures} postures, more than the {POSTURES} a calibration run may take"
+            ),
+        );
     }
     let plan = CalibrationPlan {
         pose,

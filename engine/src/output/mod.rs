@@ -10,7 +10,10 @@
 //!   `{"t_s": ..., "setpoints_rad": {"l_shoulder_flex": ..., ...}}`.
 //!
 //! [`OutputSpec`] parses the `--output` flag; several backends can run at
-//! once (`sim,log:run.jsonl`).
+//! once (`sim,log:run.jsonl`). A backend that fails (a full disk, a reader
+//! that went away) reports its error once and is dropped from the [`Tee`];
+//! the others go on, so the loop can still ease the figure to rest through
+//! them.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -36,6 +39,10 @@ pub enum OutputError {
     SimGone,
     #[error("unknown output `{0}` (expected `sim` or `log:FILE`)")]
     UnknownSpec(String),
+    #[error("no output given (expected `sim`, `log:FILE`, or both: `sim,log:FILE`)")]
+    NoOutput,
+    #[error("the output `{0}` is given twice")]
+    Duplicate(String),
 }
 
 /// Where setpoints go.
@@ -44,6 +51,8 @@ pub trait FigureOutput: Send {
     fn send(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError>;
     /// Makes sure everything sent so far has reached its destination.
     fn flush(&mut self) -> Result<(), OutputError>;
+    /// False once the backend has failed: it takes nothing more.
+    fn alive(&self) -> bool;
 }
 
 /// One backend named on the command line.
@@ -66,34 +75,54 @@ impl FromStr for OutputSpec {
     }
 }
 
-/// Parses `sim,log:FILE` into its backends.
+/// Parses `sim,log:FILE` into its backends (at least one, none twice).
 pub fn parse_specs(s: &str) -> Result<Vec<OutputSpec>, OutputError> {
-    s.split(',')
+    let specs: Vec<OutputSpec> = s
+        .split(',')
         .map(str::trim)
         .filter(|p| !p.is_empty())
         .map(str::parse)
-        .collect()
+        .collect::<Result<_, _>>()?;
+    if specs.is_empty() {
+        return Err(OutputError::NoOutput);
+    }
+    for (i, a) in specs.iter().enumerate() {
+        if specs[..i].contains(a) {
+            return Err(OutputError::Duplicate(match a {
+                OutputSpec::Sim => "sim".into(),
+                OutputSpec::Log(p) => format!("log:{}", p.display()),
+            }));
+        }
+    }
+    Ok(specs)
 }
 
 /// Sends setpoints to the simulated figure's thread.
 pub struct SimOutput {
     tx: Sender<WorldCmd>,
+    failed: bool,
 }
 
 impl SimOutput {
     pub fn new(tx: Sender<WorldCmd>) -> Self {
-        SimOutput { tx }
+        SimOutput { tx, failed: false }
     }
 }
 
 impl FigureOutput for SimOutput {
     fn send(&mut self, _t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
-        self.tx
+        let r = self
+            .tx
             .send(WorldCmd::Setpoints(pose.pose().clone()))
-            .map_err(|_| OutputError::SimGone)
+            .map_err(|_| OutputError::SimGone);
+        self.failed |= r.is_err();
+        r
     }
     fn flush(&mut self) -> Result<(), OutputError> {
         Ok(())
+    }
+    fn alive(&self) -> bool {
+        !self.failed
     }
 }
 
@@ -103,6 +132,7 @@ pub struct LogOutput {
     names: Vec<String>,
     out: BufWriter<File>,
     line: String,
+    failed: bool,
 }
 
 impl LogOutput {
@@ -116,6 +146,7 @@ impl LogOutput {
             names: figure.joints.iter().map(|j| j.name.clone()).collect(),
             out: BufWriter::new(file),
             line: String::with_capacity(2048),
+            failed: false,
         })
     }
 
@@ -153,32 +184,58 @@ fn json_f64(v: f64) -> String {
 
 impl FigureOutput for LogOutput {
     fn send(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        if self.failed {
+            return Ok(());
+        }
         let mut line = std::mem::take(&mut self.line);
         format_log_line(&mut line, &self.names, t_ns, pose.pose());
         let r = self.out.write_all(line.as_bytes());
         self.line = line;
+        self.failed |= r.is_err();
         r.map_err(|e| self.io(e))
     }
     fn flush(&mut self) -> Result<(), OutputError> {
-        self.out.flush().map_err(|e| self.io(e))
+        if self.failed {
+            return Ok(());
+        }
+        let r = self.out.flush();
+        self.failed |= r.is_err();
+        r.map_err(|e| self.io(e))
+    }
+    fn alive(&self) -> bool {
+        !self.failed
     }
 }
 
-/// Several backends at once, in order.
+/// Several backends at once, in order. A backend that fails is reported
+/// once and skipped from then on; the others go on.
 pub struct Tee(pub Vec<Box<dyn FigureOutput>>);
 
 impl FigureOutput for Tee {
     fn send(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
-        for o in &mut self.0 {
-            o.send(t_ns, pose)?;
+        let mut first = Ok(());
+        for o in self.0.iter_mut().filter(|o| o.alive()) {
+            if let Err(e) = o.send(t_ns, pose)
+                && first.is_ok()
+            {
+                first = Err(e);
+            }
         }
-        Ok(())
+        first
     }
     fn flush(&mut self) -> Result<(), OutputError> {
-        for o in &mut self.0 {
-            o.flush()?;
+        let mut first = Ok(());
+        for o in self.0.iter_mut().filter(|o| o.alive()) {
+            if let Err(e) = o.flush()
+                && first.is_ok()
+            {
+                first = Err(e);
+            }
         }
-        Ok(())
+        first
+    }
+    fn alive(&self) -> bool {
+        self.0.iter().any(|o| o.alive())
     }
 }
 
@@ -216,6 +273,12 @@ mod tests {
         );
         assert!(parse_specs("serial:/dev/tty").is_err());
         assert!(parse_specs("log:").is_err());
+        assert!(matches!(parse_specs(""), Err(OutputError::NoOutput)));
+        assert!(matches!(parse_specs(" , "), Err(OutputError::NoOutput)));
+        assert!(matches!(
+            parse_specs("sim,sim"),
+            Err(OutputError::Duplicate(_))
+        ));
     }
 
     #[test]

@@ -10,18 +10,22 @@
 //! counted, and the loop skips to the next deadline still ahead rather than
 //! bursting to catch up.
 //!
-//! An e-stop (Ctrl-C, SIGTERM, or [`StopFlag::request`]) switches the loop to
-//! easing the figure to its rest pose as fast as the envelope allows (within
-//! a second for Sky), then flushes every output and returns.
+//! An e-stop (Ctrl-C, SIGTERM, SIGHUP, SIGQUIT, [`StopFlag::request`], an
+//! output or the sensors failing, a panic in the controller) switches the
+//! loop to easing the figure to its rest pose as fast as the envelope
+//! allows (within a second for Sky), then flushes every output and returns;
+//! the report says why, and whether the figure reached rest.
 
 pub mod clock;
 
+use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
-use crossbeam::channel::{Receiver, Sender};
+use crossbeam::channel::{Receiver, RecvTimeoutError, Sender, TryRecvError};
 
-use crate::envelope::{ClampCounts, Envelope, SafePose};
+use crate::envelope::{ClampCounts, Envelope, LimitChange, SafePose};
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
 use crate::perception::stage::PerceptionCmd;
@@ -36,6 +40,8 @@ pub enum RuntimeError {
     Output(#[from] OutputError),
     #[error("the camera's source stopped")]
     SensorsGone,
+    #[error("the camera's source sent nothing for {0:.1} s in lockstep (stalled)")]
+    SensorsStalled(f64),
     #[error("cannot install the signal handler: {0}")]
     Signal(std::io::Error),
 }
@@ -43,16 +49,22 @@ pub enum RuntimeError {
 /// Where observations come from.
 pub trait SensorSource: Send {
     /// Appends every observation received by `now_ns`. In lockstep, first
-    /// lets the source advance to `now_ns` and waits until it has.
+    /// lets the source advance to `now_ns` and waits until it has (for at
+    /// most [`LOCKSTEP_WAIT_MAX`], and no longer once `stop` is requested).
     fn collect(
         &mut self,
         now_ns: u64,
         lockstep: bool,
+        stop: &StopFlag,
         out: &mut Vec<Observation>,
     ) -> Result<(), RuntimeError>;
     /// Looks only for balls of these colours from the next frame on.
     fn set_active_colors(&mut self, colors: &[String]);
 }
+
+/// The longest a lockstep tick waits for the sensors before the run is
+/// declared stalled (wall time).
+pub const LOCKSTEP_WAIT_MAX: Duration = Duration::from_secs(20);
 
 /// The simulated camera's observations, through the perception stage (and
 /// the world's lockstep control).
@@ -73,26 +85,42 @@ impl SensorSource for SimSensors {
         &mut self,
         now_ns: u64,
         lockstep: bool,
+        stop: &StopFlag,
         out: &mut Vec<Observation>,
     ) -> Result<(), RuntimeError> {
         if lockstep {
             self.cmds
                 .send(WorldCmd::AdvanceTo(now_ns))
                 .map_err(|_| RuntimeError::SensorsGone)?;
+            let started = Instant::now();
             loop {
-                match self.rx.recv().map_err(|_| RuntimeError::SensorsGone)? {
-                    SensorMsg::Observation(o) => out.push(*o),
-                    SensorMsg::Barrier(t) if t >= now_ns => return Ok(()),
-                    SensorMsg::Barrier(_) => {}
+                match self.rx.recv_timeout(Duration::from_millis(50)) {
+                    Ok(SensorMsg::Observation(o)) => out.push(*o),
+                    Ok(SensorMsg::Barrier(t)) if t >= now_ns => return Ok(()),
+                    Ok(SensorMsg::Barrier(_)) => {}
+                    Err(RecvTimeoutError::Disconnected) => return Err(RuntimeError::SensorsGone),
+                    Err(RecvTimeoutError::Timeout) => {
+                        // Stopping does not wait for a slow camera.
+                        if stop.requested() {
+                            return Ok(());
+                        }
+                        if started.elapsed() > LOCKSTEP_WAIT_MAX {
+                            return Err(RuntimeError::SensorsStalled(
+                                started.elapsed().as_secs_f64(),
+                            ));
+                        }
+                    }
                 }
             }
         }
-        while let Ok(msg) = self.rx.try_recv() {
-            if let SensorMsg::Observation(o) = msg {
-                out.push(*o);
+        loop {
+            match self.rx.try_recv() {
+                Ok(SensorMsg::Observation(o)) => out.push(*o),
+                Ok(SensorMsg::Barrier(_)) => {}
+                Err(TryRecvError::Empty) => return Ok(()),
+                Err(TryRecvError::Disconnected) => return Err(RuntimeError::SensorsGone),
             }
         }
-        Ok(())
     }
 }
 
@@ -107,12 +135,16 @@ pub struct TickInput<'a> {
 }
 
 /// What the controller asks for this tick.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct TickOutput {
     /// The desired pose (any values: the envelope makes them safe).
     pub pose: Pose,
     /// Switch perception to these ball colours (juggling, paper II-H).
     pub active_colors: Option<Vec<String>>,
+    /// The controller now works with this figure (its file was reloaded):
+    /// the envelope takes its limits from this tick on. Its joints are the
+    /// running figure's, in the run's order.
+    pub figure: Option<Arc<Figure>>,
 }
 
 impl From<Pose> for TickOutput {
@@ -120,6 +152,7 @@ impl From<Pose> for TickOutput {
         TickOutput {
             pose,
             active_colors: None,
+            figure: None,
         }
     }
 }
@@ -132,26 +165,88 @@ pub trait Controller {
     fn done(&self) -> bool {
         false
     }
+    /// Told once when the loop starts easing the figure to rest, and why
+    /// (the console says so; a show may log it).
+    fn stopping(&mut self, _why: &StopReason) {}
+}
+
+/// Why the loop eased the figure to rest.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StopReason {
+    /// [`StopFlag::request`] (a test, a tool, the console).
+    Requested,
+    /// A signal: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal closed),
+    /// SIGQUIT.
+    Signal(&'static str),
+    /// An output failed (the others carry the easing).
+    OutputFailed(String),
+    /// The sensors stopped or stalled.
+    SensorsFailed(String),
+    /// The controller panicked (an engine defect): it is not called again.
+    ControllerPanicked(String),
+    /// The figure file changed in a way the running loop cannot take.
+    FigureRefused(String),
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Requested => write!(f, "stop requested"),
+            StopReason::Signal(s) => write!(f, "{s}"),
+            StopReason::OutputFailed(e) => write!(f, "an output failed: {e}"),
+            StopReason::SensorsFailed(e) => write!(f, "the sensors failed: {e}"),
+            StopReason::ControllerPanicked(e) => {
+                write!(f, "internal error in the show's controller: {e}")
+            }
+            StopReason::FigureRefused(e) => write!(f, "figure change refused: {e}"),
+        }
+    }
 }
 
 /// Requests an e-stop from anywhere (a signal handler, a test, the console).
 #[derive(Debug, Clone, Default)]
-pub struct StopFlag(Arc<AtomicBool>);
+pub struct StopFlag(Arc<AtomicUsize>);
+
+/// The signals that stop a run, with the code they leave in the flag.
+const SIGNALS: [(i32, usize, &str); 4] = [
+    (signal_hook::consts::SIGINT, 2, "SIGINT (Ctrl-C)"),
+    (signal_hook::consts::SIGTERM, 3, "SIGTERM"),
+    (signal_hook::consts::SIGHUP, 4, "SIGHUP (the terminal closed)"),
+    (signal_hook::consts::SIGQUIT, 5, "SIGQUIT"),
+];
 
 impl StopFlag {
     pub fn new() -> Self {
         StopFlag::default()
     }
     pub fn request(&self) {
-        self.0.store(true, Ordering::SeqCst);
+        let _ = self
+            .0
+            .compare_exchange(0, 1, Ordering::SeqCst, Ordering::SeqCst);
     }
     pub fn requested(&self) -> bool {
-        self.0.load(Ordering::SeqCst)
+        self.0.load(Ordering::SeqCst) != 0
     }
-    /// Sets the flag on SIGINT (Ctrl-C) and SIGTERM.
+    /// Why it was requested, if it was.
+    pub fn reason(&self) -> Option<StopReason> {
+        match self.0.load(Ordering::SeqCst) {
+            0 => None,
+            1 => Some(StopReason::Requested),
+            code => Some(StopReason::Signal(
+                SIGNALS
+                    .iter()
+                    .find(|s| s.1 == code)
+                    .map_or("a signal", |s| s.2),
+            )),
+        }
+    }
+    /// Sets the flag on SIGINT (Ctrl-C), SIGTERM, SIGHUP (a closed
+    /// terminal) and SIGQUIT: each eases the figure to rest. (SIGKILL
+    /// cannot be caught: the figure's own controllers then hold it.)
     pub fn install_signal_handlers(&self) -> Result<(), RuntimeError> {
-        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(sig, self.0.clone()).map_err(RuntimeError::Signal)?;
+        for (sig, code, _) in SIGNALS {
+            signal_hook::flag::register_usize(sig, self.0.clone(), code)
+                .map_err(RuntimeError::Signal)?;
         }
         Ok(())
     }
@@ -162,8 +257,9 @@ impl StopFlag {
 pub struct LoopConfig {
     /// Stop after this many ticks (None: until stopped or done).
     pub max_ticks: Option<u64>,
-    /// Give up easing to rest after this long (the figure is then stopped
-    /// wherever the envelope has brought it).
+    /// Give up easing to rest after at least this long (the figure is then
+    /// stopped wherever the envelope has brought it). The loop allows more
+    /// when the figure's limits need more: see [`ControlLoop::run`].
     pub estop_timeout_ns: u64,
 }
 
@@ -180,20 +276,50 @@ impl Default for LoopConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunReport {
     pub ticks: u64,
+    /// Ticks that ended after the next deadline.
     pub overruns: u64,
+    /// Deadlines skipped because a tick ran long: the ticks the figure did
+    /// not get a setpoint on time.
+    pub missed_ticks: u64,
     /// The latest any tick started after its deadline.
     pub max_late_ns: u64,
-    /// Set if the run ended by an e-stop: how long easing to rest took, and
-    /// whether the figure got there.
+    /// Set if the run ended by an e-stop: why, how long easing to rest
+    /// took, and whether the figure got there.
     pub estop: Option<EstopReport>,
     pub clamps: ClampCounts,
+    /// Outputs that failed during the run (each once), and flush failures.
+    pub output_errors: Vec<String>,
+    /// Figure changes the envelope took on, with the limits they moved.
+    pub figure_changes: Vec<Vec<LimitChange>>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EstopReport {
+    pub reason: StopReason,
     pub requested_ns: u64,
     pub settle_ns: u64,
     pub reached_rest: bool,
+    /// The joint furthest from rest when the e-stop ended, and how far.
+    pub furthest_rad: Option<(String, f64)>,
+}
+
+impl std::fmt::Display for EstopReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.settle_ns as f64 * 1e-9;
+        if self.reached_rest {
+            write!(f, "e-stop ({}): at rest after {t:.2} s", self.reason)
+        } else {
+            write!(
+                f,
+                "e-stop ({}): NOT at rest: gave up after {t:.2} s",
+                self.reason
+            )?;
+            if let Some((j, d)) = &self.furthest_rad {
+                write!(f, ", {j} {d:.3} rad from rest")?;
+            }
+            Ok(())
+        }
+    }
 }
 
 /// The control loop and the stages it calls.
@@ -208,32 +334,60 @@ pub struct ControlLoop<'a> {
     pub config: LoopConfig,
 }
 
+/// The text of a panic's payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic".to_string())
+}
+
 impl ControlLoop<'_> {
     /// This is the loop: one iteration per control tick, at the figure's rate.
+    ///
+    /// Every way a run ends goes through the e-stop, which eases the figure
+    /// to rest through the envelope and then flushes the outputs: a signal,
+    /// a stop request, an output failing (the others carry on), the
+    /// sensors stopping, the controller panicking, a figure change the
+    /// envelope refuses. Only a run that reaches `max_ticks` or whose
+    /// controller is done ends where it is.
     pub fn run(&mut self) -> Result<RunReport, RuntimeError> {
-        let rate_hz = self.figure.control_rate_hz.round() as u64;
+        let rate_hz = self.figure.control_rate_hz.round().max(1.0) as u64;
         let lockstep = self.clock.is_simulated();
         let start_ns = self.clock.now_ns();
-        let rest = self.figure.rest_pose();
         let mut report = RunReport {
             ticks: 0,
             overruns: 0,
+            missed_ticks: 0,
             max_late_ns: 0,
             estop: None,
             clamps: ClampCounts::default(),
+            output_errors: Vec::new(),
+            figure_changes: Vec::new(),
         };
         let mut pending: Vec<Observation> = Vec::new();
         let mut ready: Vec<Observation> = Vec::new();
-        let mut estop_at: Option<u64> = None;
+        let mut estop: Option<(u64, StopReason, u64)> = None;
+        let mut sensors_ok = true;
         let mut k: u64 = 0;
         loop {
             let deadline = start_ns + deadline_ns(k, rate_hz);
             self.clock.sleep_until_ns(deadline);
             let now = self.clock.now_ns();
-            report.max_late_ns = report.max_late_ns.max(now - deadline);
+            report.max_late_ns = report.max_late_ns.max(now.saturating_sub(deadline));
 
-            // 1. Sense: what the camera has delivered by now.
-            self.sensors.collect(deadline, lockstep, &mut pending)?;
+            // 1. Sense: what the camera has delivered by now (in lockstep
+            // the sensors also move the simulated world, e-stop or not).
+            if sensors_ok {
+                if let Err(e) = self
+                    .sensors
+                    .collect(deadline, lockstep, &self.stop, &mut pending)
+                {
+                    sensors_ok = false;
+                    self.begin_estop(&mut estop, deadline, StopReason::SensorsFailed(e.to_string()));
+                }
+            }
             ready.clear();
             pending.retain(|o| {
                 if o.available_ns <= deadline {
@@ -245,10 +399,12 @@ impl ControlLoop<'_> {
             });
 
             // 2. Decide, 3. make safe.
-            if estop_at.is_none() && self.stop.requested() {
-                estop_at = Some(deadline);
+            if estop.is_none()
+                && let Some(why) = self.stop.reason()
+            {
+                self.begin_estop(&mut estop, deadline, why);
             }
-            let safe = match estop_at {
+            let safe = match estop.clone() {
                 None => {
                     let commanded = self.envelope.current();
                     let input = TickInput {
@@ -257,21 +413,53 @@ impl ControlLoop<'_> {
                         new: &ready,
                         commanded: &commanded,
                     };
-                    let out = self.controller.tick(&input);
-                    if let Some(colors) = &out.active_colors {
-                        self.sensors.set_active_colors(colors);
+                    let controller = &mut *self.controller;
+                    match std::panic::catch_unwind(AssertUnwindSafe(|| controller.tick(&input))) {
+                        Ok(out) => {
+                            if let Some(colors) = &out.active_colors {
+                                self.sensors.set_active_colors(colors);
+                            }
+                            if let Some(f) = out.figure {
+                                match self.envelope.adopt(f.clone()) {
+                                    Ok(changes) => {
+                                        self.figure = f;
+                                        report.figure_changes.push(changes);
+                                    }
+                                    Err(e) => self.begin_estop(
+                                        &mut estop,
+                                        deadline,
+                                        StopReason::FigureRefused(e.to_string()),
+                                    ),
+                                }
+                            }
+                            if estop.is_none() {
+                                self.envelope.apply(&out.pose)
+                            } else {
+                                self.ease_step().0
+                            }
+                        }
+                        Err(payload) => {
+                            let text = panic_text(payload.as_ref());
+                            self.begin_estop(
+                                &mut estop,
+                                deadline,
+                                StopReason::ControllerPanicked(text),
+                            );
+                            self.ease_step().0
+                        }
                     }
-                    self.envelope.apply(&out.pose)
                 }
-                Some(t0) => {
-                    let (safe, settled) = self.envelope.ease_toward(&rest);
+                Some((t0, reason, timeout_ns)) => {
+                    let (safe, settled) = self.ease_step();
                     let elapsed = deadline - t0;
-                    if settled || elapsed >= self.config.estop_timeout_ns {
-                        self.output.send(deadline - start_ns, &safe)?;
+                    if settled || elapsed >= timeout_ns {
+                        self.send(deadline - start_ns, &safe, &mut report, &mut estop, deadline);
                         report.estop = Some(EstopReport {
+                            reason,
                             requested_ns: t0 - start_ns,
                             settle_ns: elapsed,
                             reached_rest: settled,
+                            furthest_rad: self.furthest_from_rest(),
                         });
                         report.ticks = k + 1;
                         break;
@@ -281,7 +469,19 @@ impl ControlLoop<'_> {
             };
 
             // 4. Act.
-            self.output.send(deadline - start_ns, &safe)?;
+            if !self.send(deadline - start_ns, &safe, &mut report, &mut estop, deadline) {
+                // No output is left to ease the figure through.
+                let (t0, reason, _) = estop.clone().unwrap_or((deadline, StopReason::Requested, 0));
+                report.estop = Some(EstopReport {
+                    reason,
+                    requested_ns: t0 - start_ns,
+                    settle_ns: deadline - t0,
+                    reached_rest: false,
+                    furthest_rad: self.furthest_from_rest(),
+                });
+                report.ticks = k + 1;
+                break;
+            }
             k += 1;
             report.ticks = k;
 
@@ -289,19 +489,104 @@ impl ControlLoop<'_> {
             let next = start_ns + deadline_ns(k, rate_hz);
             if after > next {
                 report.overruns += 1;
-                // Skip the deadlines already missed.
+                // Skip the deadlines already missed; each is a missed tick.
                 while start_ns + deadline_ns(k, rate_hz) < after {
                     k += 1;
+                    report.missed_ticks += 1;
                 }
             }
             let out_of_ticks = self.config.max_ticks.is_some_and(|n| k >= n);
-            if estop_at.is_none() && (out_of_ticks || self.controller.done()) {
+            if estop.is_none() && (out_of_ticks || self.controller.done()) {
                 break;
             }
         }
-        self.output.flush()?;
+        if let Err(e) = self.output.flush() {
+            report.output_errors.push(e.to_string());
+        }
         report.clamps = self.envelope.counts().clone();
         Ok(report)
+    }
+
+    /// Starts the e-stop (once): its reason, and how long it may take.
+    fn begin_estop(
+        &mut self,
+        estop: &mut Option<(u64, StopReason, u64)>,
+        at_ns: u64,
+        why: StopReason,
+    ) {
+        if estop.is_some() {
+            return;
+        }
+        self.controller_stopping(&why);
+        let timeout = self.config.estop_timeout_ns.max(self.rest_time_bound_ns());
+        *estop = Some((at_ns, why, timeout));
+    }
+
+    fn controller_stopping(&mut self, why: &StopReason) {
+        if matches!(why, StopReason::ControllerPanicked(_)) {
+            return;
+        }
+        let controller = &mut *self.controller;
+        let _ = std::panic::catch_unwind(AssertUnwindSafe(|| controller.stopping(why)));
+    }
+
+    /// One tick of easing to rest.
+    fn ease_step(&mut self) -> (SafePose, bool) {
+        let rest = self.figure.rest_pose();
+        self.envelope.ease_toward(&rest)
+    }
+
+    /// Sends one tick to the outputs. A failing output is reported once and
+    /// starts the e-stop; false if no output is left.
+    fn send(
+        &mut self,
+        t_ns: u64,
+        safe: &SafePose,
+        report: &mut RunReport,
+        estop: &mut Option<(u64, StopReason, u64)>,
+        deadline: u64,
+    ) -> bool {
+        match self.output.send(t_ns, safe) {
+            Ok(()) => true,
+            Err(e) => {
+                let text = e.to_string();
+                if !report.output_errors.contains(&text) {
+                    report.output_errors.push(text.clone());
+                }
+                self.begin_estop(estop, deadline, StopReason::OutputFailed(text));
+                self.output.alive()
+            }
+        }
+    }
+
+    /// An upper bound on the time to ease every joint to rest from where it
+    /// is (a full stop, then the way back at the joint's limits), plus a
+    /// second: lowered limits make it longer than the default.
+    fn rest_time_bound_ns(&self) -> u64 {
+        let pose = self.envelope.current();
+        let v = self.envelope.velocity();
+        let mut worst_s: f64 = 0.0;
+        for (i, j) in self.figure.joints.iter().enumerate() {
+            let stop_s = v[i].abs() / j.max_accel_rad_s2;
+            let stop_m = v[i] * v[i] / (2.0 * j.max_accel_rad_s2);
+            let d = (pose.pose().rad[i] - j.rest_rad).abs() + stop_m;
+            let travel_s = d / j.max_velocity_rad_s + 2.0 * j.max_velocity_rad_s / j.max_accel_rad_s2;
+            worst_s = worst_s.max(stop_s + travel_s);
+        }
+        ((worst_s + 1.0).min(60.0) * 1e9) as u64
+    }
+
+    /// The joint furthest from its rest value, if any is more than a
+    /// milliradian away.
+    fn furthest_from_rest(&self) -> Option<(String, f64)> {
+        let pose = self.envelope.current();
+        self.figure
+            .joints
+            .iter()
+            .zip(&pose.pose().rad)
+            .map(|(j, q)| (j.name.clone(), (q - j.rest_rad).abs()))
+            .filter(|(_, d)| *d > 1e-3)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 }
 

@@ -250,7 +250,18 @@ impl Show {
     /// Loads a show as its variant `variant` (its changes applied), or as
     /// written if `None`.
     pub fn load_variant(path: &Path, variant: Option<&str>) -> Result<Show, Diagnostics> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        Self::load_for_run(path, variant, None)
+    }
+
+    /// Loads a show for a run already driving `running` (a hot reload): its
+    /// figure file must keep the running figure's joints and rate, and its
+    /// joints come in the running order ([`Figure::load_matching`]).
+    pub fn load_for_run(
+        path: &Path,
+        variant: Option<&str>,
+        running: Option<&Figure>,
+    ) -> Result<Show, Diagnostics> {
+        let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
             Diagnostics(vec![Diagnostic::file_error(
                 path,
                 format!("cannot read show file: {e}"),
@@ -259,6 +270,10 @@ impl Show {
         let mut file: ShowFile = serde_yaml::from_str(&text)
             .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
         let loc = YamlLocator::new(path, &text);
+        let bad = crate::diag::non_finite_numbers(&loc, &text);
+        if !bad.is_empty() {
+            return Err(bad);
+        }
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut d = Diagnostics::default();
 
@@ -300,7 +315,11 @@ impl Show {
         // The figure and calibration.
         let figure_path = dir.join(&file.figure);
         sources.push(figure_path.clone());
-        let figure = match Figure::load(&figure_path) {
+        let loaded = match running {
+            Some(r) => Figure::load_matching(&figure_path, r),
+            None => Figure::load(&figure_path),
+        };
+        let figure = match loaded {
             Ok(f) => Arc::new(f),
             Err(crate::figure::FigureError::Invalid(ds)) => {
                 d.push(loc.error(

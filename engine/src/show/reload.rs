@@ -11,9 +11,17 @@
 //! The control loop calls [`Reloader::poll`] once per tick and gets either
 //! the new show (to swap in) or the diagnostics (the last good version
 //! keeps running). Nothing blocks the tick.
+//!
+//! A file is matched by its folder and name, not by where a link leads, so
+//! replacing a file by a link (even to `/dev/zero`) is seen, and refused
+//! with a message. The figure file is loaded against the running figure
+//! (same joints, joints in the running order: [`Show::load_for_run`]). A
+//! panic while loading (an engine defect) is reported as a refusal; the
+//! reload thread goes on.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crossbeam::channel::{self, Receiver, Sender};
@@ -21,6 +29,7 @@ use notify_debouncer_full::notify::RecursiveMode;
 use notify_debouncer_full::{DebounceEventResult, Debouncer, RecommendedCache, new_debouncer};
 
 use super::Show;
+use crate::figure::Figure;
 
 /// Errors from setting up the watch.
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +39,8 @@ pub enum ReloadError {
         path: PathBuf,
         source: notify_debouncer_full::notify::Error,
     },
+    #[error("cannot start the reload thread: {0}")]
+    Thread(std::io::Error),
 }
 
 /// The debounce: changes closer together than this are one change.
@@ -46,20 +57,27 @@ pub struct Reloader {
     pub last_latency: Option<Duration>,
 }
 
-fn canonical(p: &Path) -> PathBuf {
-    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+/// A file's identity for the watch: its folder (links resolved) and its
+/// own name (not resolved: a file replaced by a link is the same file).
+fn identity(p: &Path) -> PathBuf {
+    let name = p.file_name().map(PathBuf::from).unwrap_or_default();
+    let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::canonicalize(parent)
+        .unwrap_or_else(|_| parent.to_path_buf())
+        .join(name)
 }
 
 impl Reloader {
     /// Starts watching the folders of `show`'s sources.
     pub fn watch(show: &Show) -> Result<Reloader, ReloadError> {
-        let files: BTreeSet<PathBuf> = show.sources.iter().map(|p| canonical(p)).collect();
+        let files: BTreeSet<PathBuf> = show.sources.iter().map(|p| identity(p)).collect();
         let folders: BTreeSet<PathBuf> = files
             .iter()
             .filter_map(|p| p.parent().map(Path::to_path_buf))
             .collect();
         let show_path = show.path.clone();
         let variant = show.variant.clone();
+        let running = show.figure.clone();
         let (change_tx, change_rx) = channel::unbounded::<(Instant, PathBuf)>();
         let (result_tx, result_rx) = channel::unbounded();
         let watched = files.clone();
@@ -70,7 +88,7 @@ impl Reloader {
                 let Ok(events) = r else { return };
                 for e in events {
                     for p in &e.paths {
-                        let p = canonical(p);
+                        let p = identity(p);
                         if watched.contains(&p) {
                             let _ = change_tx.send((Instant::now(), p));
                         }
@@ -92,8 +110,18 @@ impl Reloader {
         }
         std::thread::Builder::new()
             .name("show-reload".into())
-            .spawn(move || rebuild_loop(&show_path, variant.as_deref(), &change_rx, &result_tx))
-            .expect("spawning the reload thread");
+            // Compiling scripts recurses; give it room.
+            .stack_size(16 << 20)
+            .spawn(move || {
+                rebuild_loop(
+                    &show_path,
+                    variant.as_deref(),
+                    &running,
+                    &change_rx,
+                    &result_tx,
+                )
+            })
+            .map_err(ReloadError::Thread)?;
         Ok(Reloader {
             _debouncer: debouncer,
             results: result_rx,
@@ -124,6 +152,7 @@ impl Reloader {
 fn rebuild_loop(
     show: &Path,
     variant: Option<&str>,
+    running: &Arc<Figure>,
     changes: &Receiver<(Instant, PathBuf)>,
     results: &Sender<(Instant, ReloadResult)>,
 ) {
@@ -134,9 +163,14 @@ fn rebuild_loop(
             path = p;
         }
         settle(&path);
-        let r = match Show::load_variant(show, variant) {
-            Ok(s) => Ok(Box::new(s)),
-            Err(d) => Err(d.to_string()),
+        let load = std::panic::catch_unwind(|| Show::load_for_run(show, variant, Some(running)));
+        let r = match load {
+            Ok(Ok(s)) => Ok(Box::new(s)),
+            Ok(Err(d)) => Err(d.to_string()),
+            Err(_) => Err(format!(
+                "{}: error: internal error while loading the show (a skyshow defect; please report it)",
+                show.display()
+            )),
         };
         if results.send((first_seen, r)).is_err() {
             return;
@@ -145,18 +179,22 @@ fn rebuild_loop(
 }
 
 /// Waits (up to half a second) until `path` exists, is not empty, and reads
-/// the same twice 15 ms apart: a truncate-then-write save is finished.
+/// the same twice 15 ms apart: a truncate-then-write save is finished. A
+/// path that is no regular file or too large returns at once (the load
+/// says why).
 fn settle(path: &Path) {
+    use crate::diag::{ReadError, caps, read_text};
     let deadline = Instant::now() + Duration::from_millis(500);
-    let mut last: Option<Vec<u8>> = None;
+    let mut last: Option<String> = None;
     while Instant::now() < deadline {
-        match std::fs::read(path) {
+        match read_text(path, caps::CALIBRATION_BYTES) {
             Ok(now) if !now.is_empty() => {
                 if last.as_ref() == Some(&now) {
                     return;
                 }
                 last = Some(now);
             }
+            Err(ReadError::NotAFile(_) | ReadError::TooLarge { .. }) => return,
             _ => last = None,
         }
         std::thread::sleep(Duration::from_millis(15));

@@ -95,6 +95,9 @@ pub struct ShowRuntime {
     injected: Vec<&'static str>,
     /// Procedural animation: joints a script holds at a value.
     procedural: std::collections::BTreeMap<String, f64>,
+    /// A reload brought a new figure file: handed to the loop with the next
+    /// tick's pose, so the envelope takes its limits.
+    figure_changed: Option<std::sync::Arc<crate::figure::Figure>>,
 }
 
 impl ShowRuntime {
@@ -153,6 +156,7 @@ impl ShowRuntime {
             transitions: 0,
             injected: Vec::new(),
             procedural: Default::default(),
+            figure_changed: None,
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -183,10 +187,28 @@ impl ShowRuntime {
             )
         };
         let fallback = show.fallback.clone();
+        let changes = crate::envelope::limit_changes(&self.show.figure, &show.figure);
         self.show = show;
-        // The new show may bring another calibration or IK.
+        // The new show may bring another calibration, IK or figure file.
         self.reach_memo.set(None);
+        let figure = self.show.figure.clone();
+        self.base = figure
+            .pose("ready")
+            .cloned()
+            .unwrap_or_else(|| figure.rest_pose());
+        self.twist_joint = figure.joint_id("torso_twist");
+        self.figure_changed = Some(figure);
         self.say(now_s, note);
+        if !changes.is_empty() {
+            let list: Vec<String> = changes.iter().map(ToString::to_string).collect();
+            self.say(
+                now_s,
+                format!(
+                    "the figure's limits changed, in force from this tick: {}",
+                    list.join("; ")
+                ),
+            );
+        }
         if !keep {
             self.enter(&fallback, now_s, "reload");
         }
@@ -365,6 +387,8 @@ impl ShowRuntime {
     }
 
     /// Leaves the current state (`exit()` if `run_exit`) and enters `to`.
+    /// An `exit()` that fails has sent the show to its fallback instead:
+    /// the transition does not happen.
     fn switch(&mut self, to: &str, now_s: f64, why: &str, current: &Pose, run_exit: bool) {
         if run_exit {
             let exit = self
@@ -372,7 +396,9 @@ impl ShowRuntime {
                 .states
                 .get(&self.state)
                 .and_then(|s| s.exit.clone());
-            self.call(exit, now_s, current);
+            if !self.call(exit, now_s, current) {
+                return;
+            }
         }
         let from = std::mem::replace(&mut self.state, to.to_string());
         self.state_since_s = now_s;
@@ -665,6 +691,7 @@ impl Controller for ShowRuntime {
         TickOutput {
             pose,
             active_colors,
+            figure: self.figure_changed.take(),
         }
     }
 }
