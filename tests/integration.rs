@@ -10,4 +10,5 @@ mod flight;
 mod ik;
 mod perception;
 mod prediction;
+mod safety;
 mod shows;

@@ -2,49 +2,12 @@
 //! fail or run away, hot reload under three editors' save styles, and the
 //! catch show end to end.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use skyshow::show::Show;
 use skyshow::show::reload::Reloader;
 
-use crate::util::repo;
-
-/// A copy of `shows/` and `animations/` in a temporary folder.
-pub struct Sandbox {
-    pub dir: tempfile::TempDir,
-}
-
-impl Sandbox {
-    pub fn new() -> Sandbox {
-        let dir = tempfile::tempdir().unwrap();
-        for sub in ["shows", "shows/figures", "animations"] {
-            std::fs::create_dir_all(dir.path().join(sub)).unwrap();
-            for e in std::fs::read_dir(repo().join(sub)).unwrap() {
-                let p = e.unwrap().path();
-                if p.is_file() {
-                    std::fs::copy(&p, dir.path().join(sub).join(p.file_name().unwrap())).unwrap();
-                }
-            }
-        }
-        Sandbox { dir }
-    }
-
-    pub fn path(&self, rel: &str) -> PathBuf {
-        self.dir.path().join(rel)
-    }
-
-    pub fn edit(&self, rel: &str, from: &str, to: &str) {
-        let p = self.path(rel);
-        let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.contains(from), "{rel} has no `{from}`");
-        std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
-    }
-
-    pub fn show(&self) -> PathBuf {
-        self.path("shows/catch.yaml")
-    }
-}
+use crate::util::{Sandbox, repo};
 
 /// The diagnostics of loading the sandbox's show after `edit`.
 fn errors_after(rel: &str, from: &str, to: &str) -> (String, Sandbox) {

@@ -130,7 +130,10 @@ pub fn printable(text: &str) -> String {
 
 /// [`printable`], keeping line breaks (a message of several lines).
 pub fn printable_lines(text: &str) -> String {
-    text.split('\n').map(printable).collect::<Vec<_>>().join("\n")
+    text.split('\n')
+        .map(printable)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// Why a file people write could not be read.
@@ -214,7 +217,11 @@ pub fn non_finite_numbers(loc: &YamlLocator, text: &str) -> Diagnostics {
     d
 }
 
-fn walk_numbers(v: &serde_yaml::Value, path: &mut Vec<PathSeg>, bad: &mut dyn FnMut(&[PathSeg], f64)) {
+fn walk_numbers(
+    v: &serde_yaml::Value,
+    path: &mut Vec<PathSeg>,
+    bad: &mut dyn FnMut(&[PathSeg], f64),
+) {
     match v {
         serde_yaml::Value::Number(n) => {
             if let Some(f) = n.as_f64()
@@ -766,8 +773,14 @@ chain:
         let d = non_finite_numbers(&YamlLocator::new(Path::new("f.yaml"), text), text);
         let lines: Vec<String> = d.0.iter().map(|d| d.to_string()).collect();
         assert_eq!(lines.len(), 3, "{lines:?}");
-        assert!(lines[0].starts_with("f.yaml:3:6: error: `b[0].x` must be a finite number, got NaN"), "{lines:?}");
-        assert!(lines[1].starts_with("f.yaml:4:3: error: `b[1]`"), "{lines:?}");
+        assert!(
+            lines[0].starts_with("f.yaml:3:6: error: `b[0].x` must be a finite number, got NaN"),
+            "{lines:?}"
+        );
+        assert!(
+            lines[1].starts_with("f.yaml:4:3: error: `b[1]`"),
+            "{lines:?}"
+        );
         assert!(lines[2].starts_with("f.yaml:5:1: error: `c`"), "{lines:?}");
         #[derive(serde::Deserialize, Debug)]
         struct X {
@@ -797,7 +810,10 @@ chain:
         std::fs::write(&p, "x".repeat(101)).unwrap();
         assert!(matches!(
             read_text(&p, 100),
-            Err(ReadError::TooLarge { size: 101, cap: 100 })
+            Err(ReadError::TooLarge {
+                size: 101,
+                cap: 100
+            })
         ));
         std::fs::write(&p, [b'a', 0xff]).unwrap();
         assert_eq!(read_text(&p, 100), Err(ReadError::NotUtf8(1)));

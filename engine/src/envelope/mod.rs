@@ -60,7 +60,11 @@ pub struct LimitChange {
 
 impl std::fmt::Display for LimitChange {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} {} {} -> {}", self.joint, self.what, self.from, self.to)
+        write!(
+            f,
+            "{} {} {} -> {}",
+            self.joint, self.what, self.from, self.to
+        )
     }
 }
 
@@ -130,7 +134,11 @@ pub fn limit_changes(old: &Figure, new: &Figure) -> Vec<LimitChange> {
         for (what, from, to) in [
             ("min_rad", a.min_rad, b.min_rad),
             ("max_rad", a.max_rad, b.max_rad),
-            ("max_velocity_rad_s", a.max_velocity_rad_s, b.max_velocity_rad_s),
+            (
+                "max_velocity_rad_s",
+                a.max_velocity_rad_s,
+                b.max_velocity_rad_s,
+            ),
             ("max_accel_rad_s2", a.max_accel_rad_s2, b.max_accel_rad_s2),
             ("rest_rad", a.rest_rad, b.rest_rad),
         ] {
@@ -432,6 +440,98 @@ mod tests {
         }
         assert!((last - 1.0).abs() < 1e-6, "{last}");
         assert!(env.counts().acceleration[j.0] > 0);
+    }
+
+    /// `f` with one joint's limits changed.
+    fn edited(f: &Figure, joint: &str, edit: impl Fn(&mut crate::figure::Joint)) -> Arc<Figure> {
+        let mut g = f.clone();
+        edit(&mut g.joints[f.joint_id(joint).unwrap().0]);
+        Arc::new(g)
+    }
+
+    #[test]
+    fn a_lowered_position_limit_brings_the_joint_back_at_its_speed() {
+        let f = sky();
+        let j = f.joint_id("l_forearm_roll").unwrap();
+        let mut start = f.rest_pose();
+        start.set(j, 1.33);
+        let mut env = Envelope::new(f.clone(), &start);
+        let g = edited(&f, "l_forearm_roll", |j| j.max_rad = 0.90);
+        let changes = env.adopt(g.clone()).unwrap();
+        assert_eq!(changes.len(), 1);
+        assert_eq!(changes[0].to_string(), "l_forearm_roll max_rad 1.4 -> 0.9");
+        let (dt, jl) = (g.control_period_s(), g.joint(j).clone());
+        let (mut last, mut last_v) = (1.33, 0.0);
+        let mut ticks_outside = 0;
+        for _ in 0..60 {
+            let q = env.apply(&start).pose().get(j);
+            let v = (q - last) / dt;
+            assert!(v.abs() <= jl.max_velocity_rad_s + 1e-9, "{v} rad/s");
+            assert!((v - last_v).abs() / dt <= jl.max_accel_rad_s2 + 1e-6);
+            if last > 0.90 + 1e-9 {
+                assert!(q < last, "moves only inward while outside: {last} -> {q}");
+            } else {
+                assert!(q <= 0.90 + 1e-9, "once inside it stays inside: {q}");
+            }
+            if q > 0.90 + 1e-9 {
+                ticks_outside += 1;
+            }
+            (last, last_v) = (q, v);
+        }
+        // 0.43 rad at 4 rad/s and 40 rad/s^2: about 0.2 s.
+        assert!(ticks_outside <= 8, "{ticks_outside} ticks outside");
+        // It settles at the new limit (short of it by the braking margin,
+        // a d_t^2 / 2 = 0.022 rad).
+        assert!((0.87..=0.90 + 1e-9).contains(&last), "{last}");
+    }
+
+    #[test]
+    fn a_lowered_velocity_limit_slows_the_joint_at_its_acceleration() {
+        let f = sky();
+        let j = f.joint_id("l_elbow_flex").unwrap();
+        let mut env = Envelope::new(f.clone(), &f.rest_pose());
+        let mut far = f.rest_pose();
+        far.set(j, 2.2);
+        for _ in 0..8 {
+            env.apply(&far);
+        }
+        let v0 = env.velocity()[j.0];
+        assert!(v0 > 4.9, "at speed first: {v0}");
+        let g = edited(&f, "l_elbow_flex", |j| j.max_velocity_rad_s = 1.0);
+        env.adopt(g.clone()).unwrap();
+        let (dt, a) = (g.control_period_s(), g.joint(j).max_accel_rad_s2);
+        let mut last_v = v0;
+        let mut fast_ticks = 0;
+        for _ in 0..30 {
+            env.apply(&far);
+            let v = env.velocity()[j.0];
+            assert!((v - last_v).abs() <= a * dt + 1e-9, "a step in speed");
+            if v > 1.0 + 1e-9 {
+                fast_ticks += 1;
+                assert!(v < last_v, "slowing down: {last_v} -> {v}");
+            }
+            last_v = v;
+        }
+        // (5 - 1) rad/s at 60 rad/s^2 is 0.067 s: two or three ticks.
+        assert!(fast_ticks <= 3, "{fast_ticks}");
+    }
+
+    #[test]
+    fn new_limits_for_other_joints_are_refused() {
+        let f = sky();
+        let mut env = Envelope::new(f.clone(), &f.rest_pose());
+        let mut g = (*f).clone();
+        g.joints.swap(0, 12);
+        let e = env.adopt(Arc::new(g)).unwrap_err();
+        assert!(
+            matches!(e, EnvelopeError::JointsChanged { index: 0, .. }),
+            "{e}"
+        );
+        let mut g = (*f).clone();
+        g.joints.pop();
+        assert!(env.adopt(Arc::new(g)).is_err());
+        // The running limits stay in force.
+        assert!(Arc::ptr_eq(env.figure(), &f));
     }
 
     #[test]

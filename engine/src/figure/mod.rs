@@ -252,7 +252,8 @@ impl Figure {
         let loc = YamlLocator::new(path, &text);
         let fresh = build(path, parse(path, &text, &loc)?, &loc).map_err(FigureError::Invalid)?;
         let mut d = Diagnostics::default();
-        let restart = "the joints of a running figure cannot change: restart skyshow to use this figure file";
+        let restart =
+            "the joints of a running figure cannot change: restart skyshow to use this figure file";
         for (i, j) in fresh.joints.iter().enumerate() {
             if running.joint_id(&j.name).is_none() {
                 d.push(loc.error(
@@ -265,7 +266,10 @@ impl Figure {
             if fresh.joint_id(&j.name).is_none() {
                 d.push(loc.error(
                     yaml_path!["joints"],
-                    format!("joint `{}` of the running figure is missing; {restart}", j.name),
+                    format!(
+                        "joint `{}` of the running figure is missing; {restart}",
+                        j.name
+                    ),
                 ));
             }
         }
@@ -281,7 +285,12 @@ impl Figure {
         if !d.is_empty() {
             return Err(FigureError::Invalid(d));
         }
-        if fresh.joints.iter().zip(&running.joints).all(|(a, b)| a.name == b.name) {
+        if fresh
+            .joints
+            .iter()
+            .zip(&running.joints)
+            .all(|(a, b)| a.name == b.name)
+        {
             return Ok(fresh);
         }
         // Put the joints in the running order, then build again: every id
@@ -359,9 +368,8 @@ fn read(path: &Path) -> Result<String, FigureError> {
 
 /// Parses figure text, refusing NaN and infinity anywhere.
 fn parse(path: &Path, text: &str, loc: &YamlLocator) -> Result<FigureFile, FigureError> {
-    let file: FigureFile = serde_yaml::from_str(text).map_err(|e| {
-        FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
-    })?;
+    let file: FigureFile = serde_yaml::from_str(text)
+        .map_err(|e| FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)])))?;
     let bad = crate::diag::non_finite_numbers(loc, text);
     if !bad.is_empty() {
         return Err(FigureError::Invalid(bad));
@@ -526,7 +534,12 @@ fn vec3(v: [f64; 3]) -> Vector3<f64> {
 fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Diagnostics> {
     use ranges::*;
     let mut c = Checks::new(loc);
-    c.positive(yaml_path!["base_height_m"], file.base_height_m, BASE_HEIGHT_M, "m");
+    c.positive(
+        yaml_path!["base_height_m"],
+        file.base_height_m,
+        BASE_HEIGHT_M,
+        "m",
+    );
     let (lo_hz, hi_hz) = CONTROL_RATE_HZ;
     if !(file.control_rate_hz >= lo_hz
         && file.control_rate_hz <= hi_hz
@@ -569,8 +582,18 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
     );
     c.count(yaml_path!["joints"], file.joints.len(), JOINTS, "joints");
     c.count(yaml_path!["poses"], file.poses.len(), POSES, "poses");
-    c.count(yaml_path!["left_arm", "links"], file.left_arm.links.len(), LINKS, "links");
-    c.count(yaml_path!["hand", "fingers"], file.hand.fingers.len(), FINGERS, "fingers");
+    c.count(
+        yaml_path!["left_arm", "links"],
+        file.left_arm.links.len(),
+        LINKS,
+        "links",
+    );
+    c.count(
+        yaml_path!["hand", "fingers"],
+        file.hand.fingers.len(),
+        FINGERS,
+        "fingers",
+    );
     if file.joints.is_empty() {
         c.fail(yaml_path!["joints"], "a figure needs at least one joint");
     }
@@ -602,7 +625,13 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             ("max_rad", j.max_rad),
             ("rest_rad", j.rest_rad),
         ] {
-            c.range(yaml_path!["joints", i, key], v, -JOINT_RAD, JOINT_RAD, "rad");
+            c.range(
+                yaml_path!["joints", i, key],
+                v,
+                -JOINT_RAD,
+                JOINT_RAD,
+                "rad",
+            );
         }
         c.positive(
             yaml_path!["joints", i, "max_velocity_rad_s"],
@@ -704,14 +733,34 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             axis: axis.normalize(),
         });
     }
-    c.vector(yaml_path!["left_arm", "root_m"], &file.left_arm.root_m, POSITION_M, "m");
-    c.vector(yaml_path!["left_arm", "palm_m"], &file.left_arm.palm_m, PALM_M, "m");
-    c.vector(yaml_path!["head", "neck_m"], &file.head.neck_m, POSITION_M, "m");
-    c.vector(yaml_path!["head", "eyes_m"], &file.head.eyes_m, POSITION_M, "m");
+    c.vector(
+        yaml_path!["left_arm", "root_m"],
+        &file.left_arm.root_m,
+        POSITION_M,
+        "m",
+    );
+    c.vector(
+        yaml_path!["left_arm", "palm_m"],
+        &file.left_arm.palm_m,
+        PALM_M,
+        "m",
+    );
+    c.vector(
+        yaml_path!["head", "neck_m"],
+        &file.head.neck_m,
+        POSITION_M,
+        "m",
+    );
+    c.vector(
+        yaml_path!["head", "eyes_m"],
+        &file.head.eyes_m,
+        POSITION_M,
+        "m",
+    );
     let normal = vec3(file.left_arm.palm_normal);
     let width = vec3(file.left_arm.palm_width_axis);
-    if !(normal.norm() >= 1e-9 && normal.norm() <= 1e3)
-        || !(width.norm() >= 1e-9 && width.norm() <= 1e3)
+    let usable = |v: &Vector3<f64>| (1e-9..=1e3).contains(&v.norm());
+    if !(usable(&normal) && usable(&width))
         || normal.normalize().dot(&width.normalize()).abs() > 1e-6
     {
         c.fail(
@@ -736,14 +785,25 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "the hand needs at least one finger".to_string(),
         );
     }
-    c.positive(yaml_path!["hand", "palm_size_m"], file.hand.palm_size_m, PALM_M, "m");
+    c.positive(
+        yaml_path!["hand", "palm_size_m"],
+        file.hand.palm_size_m,
+        PALM_M,
+        "m",
+    );
     c.positive(
         yaml_path!["hand", "bounce_speed_mps"],
         file.hand.bounce_speed_mps,
         BOUNCE_MPS,
         "m/s",
     );
-    c.range(yaml_path!["hand", "rim_m"], file.hand.rim_m, 0.0, PALM_M, "m");
+    c.range(
+        yaml_path!["hand", "rim_m"],
+        file.hand.rim_m,
+        0.0,
+        PALM_M,
+        "m",
+    );
     if !(file.hand.grip_fraction > 0.0 && file.hand.grip_fraction <= 1.0) {
         c.fail(
             yaml_path!["hand", "grip_fraction"],
@@ -759,7 +819,12 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             "block_fraction must be above grip_fraction and at most 1".to_string(),
         );
     }
-    c.positive(yaml_path!["hand", "rim_height_m"], file.hand.rim_height_m, PALM_M, "m");
+    c.positive(
+        yaml_path!["hand", "rim_height_m"],
+        file.hand.rim_height_m,
+        PALM_M,
+        "m",
+    );
     if !(0.0..=1.0).contains(&file.hand.restitution) {
         c.fail(
             yaml_path!["hand", "restitution"],
@@ -837,9 +902,24 @@ fn build_calibration(
         }
     };
     use ranges::*;
-    c.positive(yaml_path!["calibration", "settle_s"], f.settle_s, CALIBRATION_S, "s");
-    c.positive(yaml_path!["calibration", "measure_s"], f.measure_s, CALIBRATION_S, "s");
-    c.count(yaml_path!["calibration", "axes"], f.axes.len(), AXES, "axes");
+    c.positive(
+        yaml_path!["calibration", "settle_s"],
+        f.settle_s,
+        CALIBRATION_S,
+        "s",
+    );
+    c.positive(
+        yaml_path!["calibration", "measure_s"],
+        f.measure_s,
+        CALIBRATION_S,
+        "s",
+    );
+    c.count(
+        yaml_path!["calibration", "axes"],
+        f.axes.len(),
+        AXES,
+        "axes",
+    );
     let mut axes = Vec::new();
     let mut postures: usize = 1;
     for (i, a) in f.axes.iter().enumerate().take(AXES) {

@@ -211,7 +211,11 @@ pub struct StopFlag(Arc<AtomicUsize>);
 const SIGNALS: [(i32, usize, &str); 4] = [
     (signal_hook::consts::SIGINT, 2, "SIGINT (Ctrl-C)"),
     (signal_hook::consts::SIGTERM, 3, "SIGTERM"),
-    (signal_hook::consts::SIGHUP, 4, "SIGHUP (the terminal closed)"),
+    (
+        signal_hook::consts::SIGHUP,
+        4,
+        "SIGHUP (the terminal closed)",
+    ),
     (signal_hook::consts::SIGQUIT, 5, "SIGQUIT"),
 ];
 
@@ -257,17 +261,18 @@ impl StopFlag {
 pub struct LoopConfig {
     /// Stop after this many ticks (None: until stopped or done).
     pub max_ticks: Option<u64>,
-    /// Give up easing to rest after at least this long (the figure is then
-    /// stopped wherever the envelope has brought it). The loop allows more
-    /// when the figure's limits need more: see [`ControlLoop::run`].
-    pub estop_timeout_ns: u64,
+    /// Give up easing to rest after this long (the figure is then stopped
+    /// wherever the envelope has brought it). None: long enough for the
+    /// figure's limits from where it is (at least 2 s; see
+    /// [`ControlLoop::run`]).
+    pub estop_timeout_ns: Option<u64>,
 }
 
 impl Default for LoopConfig {
     fn default() -> Self {
         LoopConfig {
             max_ticks: None,
-            estop_timeout_ns: 2_000_000_000,
+            estop_timeout_ns: None,
         }
     }
 }
@@ -385,7 +390,11 @@ impl ControlLoop<'_> {
                     .collect(deadline, lockstep, &self.stop, &mut pending)
                 {
                     sensors_ok = false;
-                    self.begin_estop(&mut estop, deadline, StopReason::SensorsFailed(e.to_string()));
+                    self.begin_estop(
+                        &mut estop,
+                        deadline,
+                        StopReason::SensorsFailed(e.to_string()),
+                    );
                 }
             }
             ready.clear();
@@ -453,7 +462,13 @@ impl ControlLoop<'_> {
                     let (safe, settled) = self.ease_step();
                     let elapsed = deadline - t0;
                     if settled || elapsed >= timeout_ns {
-                        self.send(deadline - start_ns, &safe, &mut report, &mut estop, deadline);
+                        self.send(
+                            deadline - start_ns,
+                            &safe,
+                            &mut report,
+                            &mut estop,
+                            deadline,
+                        );
                         report.estop = Some(EstopReport {
                             reason,
                             requested_ns: t0 - start_ns,
@@ -469,9 +484,17 @@ impl ControlLoop<'_> {
             };
 
             // 4. Act.
-            if !self.send(deadline - start_ns, &safe, &mut report, &mut estop, deadline) {
+            if !self.send(
+                deadline - start_ns,
+                &safe,
+                &mut report,
+                &mut estop,
+                deadline,
+            ) {
                 // No output is left to ease the figure through.
-                let (t0, reason, _) = estop.clone().unwrap_or((deadline, StopReason::Requested, 0));
+                let (t0, reason, _) = estop
+                    .clone()
+                    .unwrap_or((deadline, StopReason::Requested, 0));
                 report.estop = Some(EstopReport {
                     reason,
                     requested_ns: t0 - start_ns,
@@ -518,7 +541,10 @@ impl ControlLoop<'_> {
             return;
         }
         self.controller_stopping(&why);
-        let timeout = self.config.estop_timeout_ns.max(self.rest_time_bound_ns());
+        let timeout = self
+            .config
+            .estop_timeout_ns
+            .unwrap_or_else(|| self.rest_time_bound_ns().max(2_000_000_000));
         *estop = Some((at_ns, why, timeout));
     }
 
@@ -570,7 +596,8 @@ impl ControlLoop<'_> {
             let stop_s = v[i].abs() / j.max_accel_rad_s2;
             let stop_m = v[i] * v[i] / (2.0 * j.max_accel_rad_s2);
             let d = (pose.pose().rad[i] - j.rest_rad).abs() + stop_m;
-            let travel_s = d / j.max_velocity_rad_s + 2.0 * j.max_velocity_rad_s / j.max_accel_rad_s2;
+            let travel_s =
+                d / j.max_velocity_rad_s + 2.0 * j.max_velocity_rad_s / j.max_accel_rad_s2;
             worst_s = worst_s.max(stop_s + travel_s);
         }
         ((worst_s + 1.0).min(60.0) * 1e9) as u64

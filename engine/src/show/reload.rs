@@ -61,7 +61,10 @@ pub struct Reloader {
 /// own name (not resolved: a file replaced by a link is the same file).
 fn identity(p: &Path) -> PathBuf {
     let name = p.file_name().map(PathBuf::from).unwrap_or_default();
-    let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::canonicalize(parent)
         .unwrap_or_else(|_| parent.to_path_buf())
         .join(name)

@@ -1,0 +1,698 @@
+//! What keeps the figure safe when something goes wrong: every way a run
+//! ends eases the figure to rest, a figure file edited during a run moves
+//! the limits in force (never a joint onto another), and the console tells
+//! what happened. Each test is named after what broke before it.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use skyshow::envelope::{Envelope, SafePose};
+use skyshow::figure::{Figure, Pose};
+use skyshow::output::{FigureOutput, LogOutput, OutputError, Tee};
+use skyshow::runtime::{
+    ControlLoop, Controller, LoopConfig, RealClock, RuntimeError, SensorSource, SimClock, StopFlag,
+    StopReason, TickInput, TickOutput,
+};
+use skyshow::sim::driver::Observation;
+
+use crate::util::{Sandbox, sky};
+
+/// Sensors that see nothing, and fail from `fail_at_ns` on if given.
+struct NoSensors {
+    fail_at_ns: Option<u64>,
+}
+
+impl SensorSource for NoSensors {
+    fn collect(
+        &mut self,
+        now_ns: u64,
+        _lockstep: bool,
+        _stop: &StopFlag,
+        _out: &mut Vec<Observation>,
+    ) -> Result<(), RuntimeError> {
+        match self.fail_at_ns {
+            Some(t) if now_ns >= t => Err(RuntimeError::SensorsGone),
+            _ => Ok(()),
+        }
+    }
+    fn set_active_colors(&mut self, _colors: &[String]) {}
+}
+
+/// Every setpoint sent, and a failure from tick `fail_at` on if given.
+#[derive(Default)]
+struct Recorder {
+    poses: Vec<Pose>,
+    fail_at: Option<usize>,
+    failed: bool,
+}
+
+impl FigureOutput for Recorder {
+    fn send(&mut self, _t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        if self.fail_at.is_some_and(|k| self.poses.len() >= k) {
+            self.failed = true;
+            return Err(OutputError::Log {
+                path: "/full/disk.jsonl".into(),
+                source: std::io::Error::other("No space left on device"),
+            });
+        }
+        self.poses.push(pose.pose().clone());
+        Ok(())
+    }
+    fn flush(&mut self) -> Result<(), OutputError> {
+        Ok(())
+    }
+    fn alive(&self) -> bool {
+        !self.failed
+    }
+}
+
+/// Swings the left elbow and the forearm far from rest; panics at
+/// `panic_at` or sleeps `stall` once at `stall_at` if asked.
+struct Swinger {
+    figure: Arc<Figure>,
+    panic_at: Option<u64>,
+    stall_at: Option<(u64, Duration)>,
+}
+
+impl Controller for Swinger {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        if self.panic_at == Some(input.tick) {
+            panic!("a defect in the show");
+        }
+        if let Some((k, d)) = self.stall_at
+            && k == input.tick
+        {
+            std::thread::sleep(d);
+        }
+        let mut p = self.figure.pose("ready").unwrap().clone();
+        let t = input.t_ns as f64 * 1e-9;
+        p.set(
+            self.figure.joint_id("l_elbow_flex").unwrap(),
+            1.1 + (t * 6.0).sin(),
+        );
+        p.set(self.figure.joint_id("l_forearm_roll").unwrap(), 1.33);
+        p.into()
+    }
+}
+
+fn swinger(f: &Arc<Figure>) -> Swinger {
+    Swinger {
+        figure: f.clone(),
+        panic_at: None,
+        stall_at: None,
+    }
+}
+
+/// Runs the loop in simulated time on `outputs` for at most `ticks`.
+fn run_loop(
+    f: &Arc<Figure>,
+    controller: &mut dyn Controller,
+    sensors: &mut dyn SensorSource,
+    output: &mut dyn FigureOutput,
+    stop: StopFlag,
+    config: LoopConfig,
+) -> skyshow::runtime::RunReport {
+    ControlLoop {
+        clock: Arc::new(SimClock::new()),
+        figure: f.clone(),
+        sensors,
+        controller,
+        envelope: Envelope::new(f.clone(), &f.rest_pose()),
+        output,
+        stop,
+        config,
+    }
+    .run()
+    .expect("the loop returns a report")
+}
+
+fn at_rest(f: &Figure, p: &Pose) -> bool {
+    f.joints
+        .iter()
+        .zip(&p.rad)
+        .all(|(j, q)| (q - j.rest_rad).abs() < 1e-3)
+}
+
+fn config(ticks: u64) -> LoopConfig {
+    LoopConfig {
+        max_ticks: Some(ticks),
+        ..LoopConfig::default()
+    }
+}
+
+#[test]
+fn a_panicking_show_eases_the_figure_to_rest() {
+    let f = sky();
+    let mut c = swinger(&f);
+    c.panic_at = Some(45);
+    let mut out = Recorder::default();
+    let report = run_loop(
+        &f,
+        &mut c,
+        &mut NoSensors { fail_at_ns: None },
+        &mut out,
+        StopFlag::new(),
+        config(600),
+    );
+    let e = report.estop.expect("an e-stop");
+    assert!(
+        matches!(&e.reason, StopReason::ControllerPanicked(t) if t.contains("a defect")),
+        "{e}"
+    );
+    assert!(e.reached_rest, "{e}");
+    assert!(!at_rest(&f, &out.poses[44]), "away from rest before");
+    assert!(at_rest(&f, out.poses.last().unwrap()));
+    assert!(out.poses.len() < 100, "ended after the ease");
+}
+
+#[test]
+fn a_failing_log_eases_the_figure_to_rest_through_the_other_outputs() {
+    // Before: the first failing write ended the loop at once, the figure
+    // 0.80 rad from rest.
+    let f = sky();
+    let mut tee = Tee(vec![
+        Box::new(Recorder {
+            fail_at: Some(60),
+            ..Recorder::default()
+        }),
+        Box::new(Recorder::default()),
+    ]);
+    let report = run_loop(
+        &f,
+        &mut swinger(&f),
+        &mut NoSensors { fail_at_ns: None },
+        &mut tee,
+        StopFlag::new(),
+        config(600),
+    );
+    let e = report.estop.clone().expect("an e-stop");
+    assert!(
+        matches!(&e.reason, StopReason::OutputFailed(t) if t.contains("No space left")),
+        "{e}"
+    );
+    assert!(e.reached_rest);
+    assert_eq!(report.output_errors.len(), 1, "{:?}", report.output_errors);
+    assert!(!tee.0[0].alive() && tee.0[1].alive());
+    assert!(report.ticks > 60 && report.ticks < 120, "{}", report.ticks);
+}
+
+#[test]
+fn the_log_of_a_failing_run_ends_at_rest() {
+    let f = sky();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.jsonl");
+    let mut tee = Tee(vec![
+        Box::new(Recorder {
+            fail_at: Some(60),
+            ..Recorder::default()
+        }),
+        Box::new(LogOutput::create(&path, &f).unwrap()),
+    ]);
+    let report = run_loop(
+        &f,
+        &mut swinger(&f),
+        &mut NoSensors { fail_at_ns: None },
+        &mut tee,
+        StopFlag::new(),
+        config(600),
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len() as u64, report.ticks, "every tick logged");
+    let last: serde_json::Value = serde_json::from_str(lines.last().unwrap()).unwrap();
+    for j in &f.joints {
+        let v = last["setpoints_rad"][&j.name].as_f64().unwrap();
+        assert!((v - j.rest_rad).abs() < 1e-3, "{} at {v}", j.name);
+    }
+}
+
+#[test]
+fn dead_sensors_ease_the_figure_to_rest() {
+    // Before: the loop returned an error at once, without easing.
+    let f = sky();
+    let mut out = Recorder::default();
+    let report = run_loop(
+        &f,
+        &mut swinger(&f),
+        &mut NoSensors {
+            fail_at_ns: Some(1_500_000_000),
+        },
+        &mut out,
+        StopFlag::new(),
+        config(600),
+    );
+    let e = report.estop.expect("an e-stop");
+    assert!(matches!(e.reason, StopReason::SensorsFailed(_)), "{e}");
+    assert!(e.reached_rest);
+    assert!(at_rest(&f, out.poses.last().unwrap()));
+}
+
+#[test]
+fn an_estop_that_times_out_says_it_did_not_reach_rest() {
+    // Before: "at rest after 2.00 s" whether or not it was.
+    let f = sky();
+    let stop = StopFlag::new();
+    let mut c = Stopper {
+        inner: swinger(&f),
+        at: 30,
+        stop: stop.clone(),
+    };
+    let report = run_loop(
+        &f,
+        &mut c,
+        &mut NoSensors { fail_at_ns: None },
+        &mut Recorder::default(),
+        stop,
+        LoopConfig {
+            max_ticks: Some(600),
+            estop_timeout_ns: Some(100_000_000),
+        },
+    );
+    let e = report.estop.expect("an e-stop");
+    assert!(!e.reached_rest);
+    let text = e.to_string();
+    assert!(text.contains("NOT at rest: gave up after 0.10 s"), "{text}");
+    let (joint, d) = e.furthest_rad.expect("the furthest joint");
+    assert!(d > 0.1, "{joint} {d}");
+    assert!(text.contains(&joint), "{text}");
+}
+
+/// Requests a stop at tick `at`.
+struct Stopper {
+    inner: Swinger,
+    at: u64,
+    stop: StopFlag,
+}
+
+impl Controller for Stopper {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        if input.tick == self.at {
+            self.stop.request();
+        }
+        self.inner.tick(input)
+    }
+}
+
+#[test]
+fn a_long_tick_counts_every_deadline_it_missed() {
+    // Before: one overrun whatever its length.
+    let f = sky();
+    let mut c = swinger(&f);
+    c.stall_at = Some((10, Duration::from_millis(120)));
+    let report = ControlLoop {
+        clock: Arc::new(RealClock::new()),
+        figure: f.clone(),
+        sensors: &mut NoSensors { fail_at_ns: None },
+        controller: &mut c,
+        envelope: Envelope::new(f.clone(), &f.rest_pose()),
+        output: &mut Recorder::default(),
+        stop: StopFlag::new(),
+        config: config(20),
+    }
+    .run()
+    .unwrap();
+    // 120 ms from tick 10's deadline: ticks 11, 12 and 13 are missed (the
+    // fourth deadline is 133 ms on); a loaded machine may miss more.
+    assert!(report.missed_ticks >= 3, "{report:?}");
+    assert!(report.overruns >= 1 && report.overruns <= report.missed_ticks);
+}
+
+/// The shipped figure file with `edit` applied, written to `path`.
+fn write_figure(path: &Path, edit: impl Fn(String) -> String) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let new = edit(text.clone());
+    assert_ne!(new, text, "the edit changed nothing");
+    // Write, then rename over: the way most editors save.
+    let tmp = path.with_extension("yaml.tmp");
+    std::fs::write(&tmp, new).unwrap();
+    std::fs::rename(&tmp, path).unwrap();
+}
+
+/// The catch show, swinging the elbow and forearm like [`Swinger`] on top,
+/// reloading through the real file watch; at `edit_at` it saves `edit` to
+/// the figure file and waits (simulated time stands still) for the reload.
+struct Reloading {
+    rt: skyshow::show::runtime::ShowRuntime,
+    reloader: skyshow::show::reload::Reloader,
+    swing: Swinger,
+    figure_path: std::path::PathBuf,
+    edit_at: u64,
+    edit: Box<dyn Fn(String) -> String>,
+    /// The tick the new figure went to the loop, and the reload's result.
+    swapped_at: Option<u64>,
+    refused: Option<String>,
+}
+
+impl Controller for Reloading {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        if input.tick == self.edit_at {
+            std::thread::sleep(Duration::from_millis(150));
+            write_figure(&self.figure_path, &self.edit);
+            match self.reloader.wait(Duration::from_secs(10)) {
+                Some((_, Ok(show))) => {
+                    self.rt.swap(*show, input.t_ns as f64 * 1e-9);
+                    self.swapped_at = Some(input.tick);
+                }
+                Some((_, Err(text))) => self.refused = Some(text),
+                None => panic!("no reload within 10 s"),
+            }
+        }
+        let mut out = self.rt.tick(input);
+        let swing = self.swing.tick(input);
+        for name in ["l_elbow_flex", "l_forearm_roll"] {
+            let j = self.swing.figure.joint_id(name).unwrap();
+            out.pose.set(j, swing.pose.get(j));
+        }
+        out
+    }
+}
+
+/// Runs the catch show in the sandbox for 6 s with the figure file edited
+/// at 2 s; returns the controller and the setpoint log's joint vectors.
+fn reload_run(s: &Sandbox, edit: Box<dyn Fn(String) -> String>) -> (Reloading, Vec<Vec<f64>>) {
+    let show = skyshow::show::Show::load(&s.show()).unwrap();
+    let f = show.figure.clone();
+    let reloader = skyshow::show::reload::Reloader::watch(&show).unwrap();
+    let mut c = Reloading {
+        rt: skyshow::show::runtime::ShowRuntime::new(show, 1),
+        reloader,
+        swing: swinger(&f),
+        figure_path: s.path("shows/figures/sky.yaml"),
+        edit_at: 60,
+        edit,
+        swapped_at: None,
+        refused: None,
+    };
+    let log = s.path("setpoints.jsonl");
+    let mut out = LogOutput::create(&log, &f).unwrap();
+    run_loop(
+        &f,
+        &mut c,
+        &mut NoSensors { fail_at_ns: None },
+        &mut out,
+        StopFlag::new(),
+        config(180),
+    );
+    let names: Vec<String> = f.joints.iter().map(|j| j.name.clone()).collect();
+    let rows = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            names
+                .iter()
+                .map(|n| v["setpoints_rad"][n].as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    (c, rows)
+}
+
+#[test]
+fn a_figure_file_saved_during_a_run_moves_the_limits_in_force() {
+    // Before: lowering l_forearm_roll's max_rad from 1.40 to 0.90 left
+    // setpoints at 1.333 rad for 231 ticks; lowering l_elbow_flex's
+    // velocity limit from 5.0 to 1.0 rad/s left the elbow at 5.0.
+    let s = Sandbox::new();
+    let (c, rows) = reload_run(
+        &s,
+        Box::new(|t| {
+            t.replacen(
+                "name: l_forearm_roll,    group: left_arm, min_rad: -1.40, max_rad: 1.40",
+                "name: l_forearm_roll,    group: left_arm, min_rad: -1.40, max_rad: 0.90",
+                1,
+            )
+            .replacen(
+                "max_rad: 2.30, max_velocity_rad_s: 5.0, max_accel_rad_s2: 60.0",
+                "max_rad: 2.30, max_velocity_rad_s: 1.0, max_accel_rad_s2: 60.0",
+                1,
+            )
+        }),
+    );
+    assert!(c.refused.is_none(), "{:?}", c.refused);
+    let k0 = c.swapped_at.expect("the reload was taken") as usize;
+    assert!(
+        c.rt.messages
+            .iter()
+            .any(|m| m.text.contains("l_forearm_roll max_rad 1.4 -> 0.9")),
+        "the console names the change"
+    );
+    let f = sky();
+    let (roll, elbow) = (
+        f.joint_id("l_forearm_roll").unwrap().0,
+        f.joint_id("l_elbow_flex").unwrap().0,
+    );
+    let dt = f.control_period_s();
+    assert!(
+        rows[k0 - 1][roll] > 1.3,
+        "the forearm was above the new limit"
+    );
+    let v = |k: usize, j: usize| (rows[k][j] - rows[k - 1][j]) / dt;
+    assert!(
+        (k0 - 20..k0).any(|k| v(k, elbow).abs() > 2.0),
+        "the elbow was faster than the new limit"
+    );
+    // From the swap on: the forearm moves only inward until inside 0.90,
+    // then stays inside; the elbow slows at its acceleration limit to
+    // 1.0 rad/s and stays under it; nothing moves faster or accelerates
+    // harder than the limits in force allow.
+    let mut outside = 0;
+    for k in k0..rows.len() {
+        let q = rows[k][roll];
+        if rows[k - 1][roll] > 0.90 + 1e-9 {
+            assert!(q < rows[k - 1][roll], "tick {k}: forearm {q}");
+            outside += 1;
+        } else {
+            assert!(q <= 0.90 + 1e-9, "tick {k}: forearm back out at {q}");
+        }
+        let (ve, ve0) = (v(k, elbow), v(k - 1, elbow));
+        assert!((ve - ve0).abs() <= 60.0 * dt + 1e-6, "tick {k}: elbow jerk");
+        if k >= k0 + 3 {
+            assert!(ve.abs() <= 1.0 + 1e-9, "tick {k}: elbow at {ve} rad/s");
+        } else {
+            assert!(
+                ve.abs() <= ve0.abs().max(1.0) + 1e-9,
+                "tick {k}: elbow sped up"
+            );
+        }
+        for (i, j) in f.joints.iter().enumerate().filter(|(i, _)| *i != elbow) {
+            assert!(
+                v(k, i).abs() <= j.max_velocity_rad_s + 1e-9,
+                "tick {k}: {} at {} rad/s",
+                j.name,
+                v(k, i)
+            );
+        }
+    }
+    assert!(outside <= 8, "{outside} ticks outside the new limit");
+}
+
+#[test]
+fn a_joint_added_to_a_running_figure_is_refused_and_the_show_goes_on() {
+    // Before: a joint inserted at the top shifted every setpoint by one
+    // (the finger closure landed on r_shoulder_flex).
+    let s = Sandbox::new();
+    let (c, rows) = reload_run(
+        &s,
+        Box::new(|t| {
+            t.replacen(
+                "joints:\n",
+                "joints:\n  - {name: tail_wag, group: pelvis, min_rad: -0.5, max_rad: 0.5, max_velocity_rad_s: 1.0, max_accel_rad_s2: 10.0, rest_rad: 0.0}\n",
+                1,
+            )
+        }),
+    );
+    let text = c.refused.expect("the reload is refused");
+    assert!(
+        text.contains("joint `tail_wag` is not in the running figure")
+            && text.contains("restart skyshow"),
+        "{text}"
+    );
+    let line = std::fs::read_to_string(s.path("shows/figures/sky.yaml"))
+        .unwrap()
+        .lines()
+        .position(|l| l.contains("tail_wag"))
+        .unwrap()
+        + 1;
+    assert!(text.contains(&format!("sky.yaml:{line}:")), "{text}");
+    // The fingers stay the fingers: the running figure's order holds.
+    let f = sky();
+    let thumb = f.joint_id("l_thumb").unwrap().0;
+    let r_shoulder = f.joint_id("r_shoulder_flex").unwrap().0;
+    let ready = f.pose("ready").unwrap();
+    for row in &rows[60..] {
+        assert!((row[r_shoulder] - ready.rad[r_shoulder]).abs() < 0.3);
+        assert!(row[thumb] >= 0.0 && row[thumb] <= 1.57);
+    }
+}
+
+#[test]
+fn a_running_figure_whose_file_lists_its_joints_in_another_order_keeps_its_order() {
+    let s = Sandbox::new();
+    let (c, _) = reload_run(
+        &s,
+        Box::new(|t| {
+            // Move the first joint (l_shoulder_flex) after the fingers.
+            let mut lines: Vec<&str> = t.lines().collect();
+            let i = lines
+                .iter()
+                .position(|l| l.contains("{name: l_shoulder_flex,"))
+                .unwrap();
+            let moved = lines.remove(i);
+            let pinky = lines
+                .iter()
+                .position(|l| l.contains("{name: l_pinky,"))
+                .unwrap();
+            lines.insert(pinky + 1, moved);
+            lines.join("\n") + "\n"
+        }),
+    );
+    assert!(c.refused.is_none(), "{:?}", c.refused);
+    let f = sky();
+    let names: Vec<&str> =
+        c.rt.show
+            .figure
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
+    let running: Vec<&str> = f.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, running);
+}
+
+mod command {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use crate::util::{repo, sky};
+
+    fn skyshow() -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
+        c.current_dir(repo());
+        c
+    }
+
+    fn kill(pid: u32, signal: &str) {
+        let ok = Command::new("kill")
+            .args([signal, &pid.to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill {signal} {pid}");
+    }
+
+    /// Waits for the child to exit, at most `limit`.
+    fn wait(child: &mut std::process::Child, limit: Duration) -> std::process::ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                return s;
+            }
+            assert!(start.elapsed() < limit, "no exit within {limit:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    #[test]
+    fn a_closed_terminal_eases_the_figure_to_rest_and_keeps_the_log() {
+        // Before: SIGHUP killed the process at once, the log's tail lost.
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("run.jsonl");
+        let mut child = skyshow()
+            .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
+            .arg("--output")
+            .arg(format!("sim,log:{}", log.display()))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        // The first line says the show runs; give it two seconds more.
+        assert!(lines.next().unwrap().unwrap().contains("skyshow run:"));
+        std::thread::sleep(Duration::from_secs(2));
+        kill(child.id(), "-HUP");
+        let status = wait(&mut child, Duration::from_secs(20));
+        let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+        let last = rest.last().cloned().unwrap_or_default();
+        assert!(status.success(), "{status:?}: {last}");
+        assert!(
+            last.contains("e-stop (SIGHUP (the terminal closed)): at rest after"),
+            "{last}"
+        );
+        let text = std::fs::read_to_string(&log).unwrap();
+        let row: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        for j in &sky().joints {
+            let v = row["setpoints_rad"][&j.name].as_f64().unwrap();
+            assert!((v - j.rest_rad).abs() < 1e-3, "{} at {v}", j.name);
+        }
+    }
+
+    #[test]
+    fn a_full_disk_under_the_log_eases_to_rest_and_exits_1() {
+        let out = skyshow()
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--no-reload",
+                "--throws",
+                "3",
+            ])
+            .args(["--output", "sim,log:/dev/full", "--status-s", "0"])
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+        assert!(
+            stdout.contains("e-stop (an output failed: cannot write setpoint log /dev/full")
+                && stdout.contains("at rest after"),
+            "{stdout}"
+        );
+        assert!(stderr.contains("No space left on device"), "{stderr}");
+    }
+
+    #[test]
+    fn a_closed_stdout_does_not_stop_or_crash_anything() {
+        // Before: `skyshow run ... | head -1` (and check, test, schema)
+        // panicked with "failed printing to stdout".
+        for args in [
+            vec!["check", "shows/catch.yaml", "shows/juggle.yaml"],
+            vec!["schema", "show"],
+            vec!["graph", "shows/catch.yaml"],
+        ] {
+            let mut child = skyshow()
+                .args(&args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            drop(child.stdout.take());
+            let out = child.wait_with_output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+            assert!(out.status.code().is_some_and(|c| c <= 1), "{args:?}");
+        }
+        let mut child = skyshow()
+            .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "1"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        // The reader is gone; the show goes on printing into nothing.
+        std::thread::sleep(Duration::from_secs(2));
+        assert!(child.try_wait().unwrap().is_none(), "still running");
+        kill(child.id(), "-INT");
+        let status = wait(&mut child, Duration::from_secs(20));
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+        assert!(status.success(), "{status:?} {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
