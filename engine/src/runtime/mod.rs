@@ -257,7 +257,7 @@ impl StopFlag {
 }
 
 /// How long to run.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoopConfig {
     /// Stop after this many ticks (None: until stopped or done).
     pub max_ticks: Option<u64>,
@@ -268,14 +268,6 @@ pub struct LoopConfig {
     pub estop_timeout_ns: Option<u64>,
 }
 
-impl Default for LoopConfig {
-    fn default() -> Self {
-        LoopConfig {
-            max_ticks: None,
-            estop_timeout_ns: None,
-        }
-    }
-}
 
 /// How a run went.
 #[derive(Debug, Clone, PartialEq)]
