@@ -341,7 +341,7 @@ mod runtime {
         let msg = rt
             .messages
             .iter()
-            .find(|m| m.text.contains("operations"))
+            .find(|m| m.text.contains("runaway"))
             .expect("a runaway message");
         assert!(
             msg.text.contains(&format!("catch.rhai:{line}:")),

@@ -92,6 +92,24 @@ impl Clock for SimClock {
     }
 }
 
+/// CPU time this thread has used, in nanoseconds (a script's cost, blind
+/// to the thread being preempted on a loaded machine). Falls back to the
+/// process's monotonic clock where the thread clock is not available.
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `clock_gettime` writes one `timespec` through a valid pointer.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if r == 0 {
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    } else {
+        static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+        START.get_or_init(Instant::now).elapsed().as_nanos() as u64
+    }
+}
+
 /// The `k`-th deadline of a `rate_hz` loop, in integer nanoseconds, so that
 /// the loop never drifts (30 Hz is 33 333 333.3 ns: rounding each period
 /// would lose 1 ns every three ticks).
@@ -116,6 +134,20 @@ mod tests {
         c.sleep_until_ns(50);
         c.sleep_until_ns(20);
         assert_eq!(c.now_ns(), 50);
+    }
+
+    #[test]
+    fn thread_cpu_time_counts_work_not_sleep() {
+        let t0 = thread_cpu_ns();
+        std::thread::sleep(Duration::from_millis(30));
+        let slept = thread_cpu_ns() - t0;
+        let t1 = thread_cpu_ns();
+        let mut x = 0u64;
+        while thread_cpu_ns() - t1 < 5_000_000 {
+            x = x.wrapping_add(1);
+        }
+        assert!(x > 0);
+        assert!(slept < 10_000_000, "sleeping used {slept} ns of CPU");
     }
 
     #[test]

@@ -389,38 +389,13 @@ impl Show {
             }
         }
 
-        // The script.
-        let script_path = dir.join(&file.script);
-        sources.push(script_path.clone());
-        let script = match std::fs::read_to_string(&script_path) {
-            Err(e) => {
-                d.push(loc.error(
-                    yaml_path!["script"],
-                    format!("cannot read script {}: {e}", script_path.display()),
-                ));
-                return Err(d);
-            }
-            Ok(src) => match ScriptHost::compile(&script_path, &src, &params) {
-                Ok(h) => h,
-                Err(e) => {
-                    d.push(Diagnostic::error(
-                        crate::diag::SourceLoc {
-                            file: e.file.clone(),
-                            line: e.line,
-                            col: e.col,
-                        },
-                        e.message.clone(),
-                    ));
-                    return Err(d);
-                }
-            },
-        };
-
         // Ball colours must be ones the ball pipeline knows.
         let perception_path = dir.join(&file.perception);
         sources.push(perception_path.clone());
+        let mut known_colors = Vec::new();
         match crate::perception::PerceptionConfig::load(&perception_path) {
             Ok(p) => {
+                known_colors = p.color_names();
                 for (i, c) in file.colors.iter().enumerate() {
                     if p.color(c).is_none() {
                         d.push(loc.error(
@@ -438,7 +413,46 @@ impl Show {
                 format!("the ball pipeline's settings cannot be used: {e}"),
             )),
         }
-        let states = build_states(&file, &loc, &text, &script, &clips, &params, &mut d);
+        // The script.
+        let script_path = dir.join(&file.script);
+        sources.push(script_path.clone());
+        let mut script = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES) {
+            Err(e) => {
+                d.push(loc.error(
+                    yaml_path!["script"],
+                    format!("cannot read script {}: {e}", script_path.display()),
+                ));
+                return Err(d);
+            }
+            Ok(src) => match ScriptHost::compile(
+                &script_path,
+                &src,
+                &params,
+                script::Known {
+                    colors: known_colors,
+                    clips: file.animations.keys().cloned().collect(),
+                    joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
+                },
+            ) {
+                Ok(h) => {
+                    sources.extend(h.modules.iter().cloned());
+                    h
+                }
+                Err(e) => {
+                    d.push(Diagnostic::error(
+                        crate::diag::SourceLoc {
+                            file: e.file.clone(),
+                            line: e.line,
+                            col: e.col,
+                        },
+                        e.message.clone(),
+                    ));
+                    return Err(d);
+                }
+            },
+        };
+
+        let states = build_states(&file, &loc, &text, &mut script, &clips, &params, &mut d);
         for (key, name) in [("initial", &file.initial), ("fallback", &file.fallback)] {
             if !file.states.contains_key(name) {
                 d.push(loc.error(
@@ -549,7 +563,7 @@ fn build_states(
     file: &ShowFile,
     loc: &YamlLocator,
     text: &str,
-    script: &ScriptHost,
+    script: &mut ScriptHost,
     clips: &BTreeMap<String, Clip>,
     params: &[(String, f64)],
     d: &mut Diagnostics,
@@ -662,7 +676,14 @@ fn build_states(
             let guard = match &t.guard {
                 None => None,
                 Some(g) => match script.compile_guard(g) {
-                    Ok(ast) => Some((g.clone(), ast)),
+                    Ok(ast) => {
+                        if let Err(msg) = script.dry_run_guard(&ast) {
+                            let mut path = at.clone();
+                            path.push(PathSeg::Key("guard".into()));
+                            d.push(loc.error(path, format!("guard `{g}`: {msg}")));
+                        }
+                        Some((g.clone(), ast))
+                    }
                     Err((col, msg)) => {
                         let mut path = at.clone();
                         path.push(PathSeg::Key("guard".into()));
@@ -681,6 +702,14 @@ fn build_states(
                 Targets::One(s) => vec![s.clone()],
                 Targets::AnyOf(v) => v.clone(),
             };
+            if to.is_empty() {
+                let mut path = at.clone();
+                path.push(PathSeg::Key("to".into()));
+                d.push(loc.error(
+                    path,
+                    "`to: []` names no state: give a state, or a list of states to pick from at random",
+                ));
+            }
             for (k, s) in to.iter().enumerate() {
                 if !file.states.contains_key(s) {
                     let mut path = at.clone();

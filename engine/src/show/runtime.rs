@@ -356,33 +356,55 @@ impl ShowRuntime {
         for l in logs {
             self.say(now_s, format!("script: {l}"));
         }
+        let dropped = std::mem::take(&mut self.show.script.ctx().logs_dropped);
+        if dropped > 0 {
+            self.say(
+                now_s,
+                format!(
+                    "script: ... and {dropped} more log lines this tick (at most {} are shown)",
+                    super::script::MAX_LOGS_PER_TICK
+                ),
+            );
+        }
     }
 
-    /// Calls a script function; a failure goes to the fallback state.
+    /// Calls a script function; a failure goes to the fallback state. Once
+    /// the tick's script budget is spent, calls are skipped (false).
     fn call(&mut self, f: Option<String>, now_s: f64, current: &Pose) -> bool {
         let Some(f) = f else { return true };
+        if self.show.script.budget_exhausted() {
+            return false;
+        }
         self.prime(now_s);
         let r = self.show.script.call(&f);
         self.collect(now_s, current);
         match r {
             Ok(_) => true,
             Err(e) => {
-                self.script_errors += 1;
-                let fallback = self.show.fallback.clone();
-                self.say(
-                    now_s,
-                    format!("{e}; going to the fallback state `{fallback}`"),
-                );
-                if self.state != fallback {
-                    self.switch(&fallback, now_s, "script error", current, false);
-                }
+                self.to_fallback(now_s, current, e.to_string());
                 false
             }
         }
     }
 
+    /// A script failed (`error`, located): count it, say it, and go to the
+    /// fallback state, whose `enter()` gets a fresh budget of its own.
+    fn to_fallback(&mut self, now_s: f64, current: &Pose, error: String) {
+        self.script_errors += 1;
+        let fallback = self.show.fallback.clone();
+        self.say(
+            now_s,
+            format!("{error}; going to the fallback state `{fallback}`"),
+        );
+        if self.state != fallback {
+            self.show.script.start_budget(super::script::FALLBACK_BUDGET);
+            self.switch(&fallback, now_s, "script error", current, false);
+        }
+    }
+
     fn enter(&mut self, name: &str, now_s: f64, _why: &str) {
         let current = self.base.clone();
+        self.show.script.start_budget(super::script::TICK_BUDGET);
         self.switch(name, now_s, "start", &current, false);
     }
 
@@ -575,6 +597,8 @@ impl Controller for ShowRuntime {
         let current = input.commanded.pose().clone();
         let finished = self.player.take_finished();
         let events = self.events(input, now_s, &finished);
+        // Every script call of this tick shares one CPU budget.
+        self.show.script.start_budget(super::script::TICK_BUDGET);
 
         // Transitions, in order; the first that fires wins.
         if let Some(st) = self.show.states.get(&self.state).cloned() {
@@ -589,10 +613,21 @@ impl Controller for ShowRuntime {
                     continue;
                 }
                 if let Some((text, guard)) = &t.guard {
+                    if self.show.script.budget_exhausted() {
+                        break;
+                    }
                     self.prime(now_s);
                     match self.show.script.eval_guard(guard) {
                         Ok(true) => {}
                         Ok(false) => continue,
+                        Err(e) if e.over_budget => {
+                            self.to_fallback(
+                                now_s,
+                                &current,
+                                format!("{}: error: guard `{text}`: {e}", t.at),
+                            );
+                            break;
+                        }
                         Err(e) => {
                             self.script_errors += 1;
                             self.say(

@@ -8,10 +8,17 @@
 //! what it asks for goes through the IK, the animation layers and then the
 //! safety envelope.
 //!
-//! The sandbox: no `eval`, imports only from the show's own folder, at most
-//! 200 000 operations per call, 32 call levels, strings of 4 KiB, arrays
-//! and maps of 1000 items. A call that breaks a limit or fails returns an
-//! error with its position in the script.
+//! The sandbox ([`SandboxResolver`], [`engine`]): no `eval`; imports only
+//! of files inside the show's folder, wherever a link points (each path is
+//! resolved and must stay inside), regular files of at most 256 KiB, an
+//! import cycle is an error naming the cycle; at most 200 000 operations per
+//! call, 32 call levels, strings of 4 KiB, arrays and maps of 1000 items; a
+//! CPU-time budget shared by every call in a tick ([`ScriptHost::start_budget`],
+//! 10 ms: a slow or runaway script costs at most that one tick, then the
+//! show goes to its fallback); at most 20 log lines and 16 animation
+//! requests per tick. The API checks its arguments (an unknown colour,
+//! animation or joint is an error at its call). A call that breaks a limit
+//! or fails returns an error with its position in the script.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -62,6 +69,97 @@ pub struct ScriptCtx {
     pub release_joints: Vec<String>,
     pub joint_names: Vec<String>,
     pub rng: Option<SimRng>,
+    /// Log lines dropped this tick (over [`MAX_LOGS_PER_TICK`]).
+    pub logs_dropped: usize,
+    /// What the show's files define, for checking the API's arguments.
+    pub known: Known,
+}
+
+/// What the API's names must be among: the ball colours the pipeline
+/// knows, the show's animations, the figure's joints.
+#[derive(Debug, Clone, Default)]
+pub struct Known {
+    pub colors: Vec<String>,
+    pub clips: Vec<String>,
+    pub joints: Vec<String>,
+}
+
+impl ScriptCtx {
+    /// Forgets every request (after a dry run at load time).
+    pub fn clear_requests(&mut self) {
+        self.hand_target = None;
+        self.twist_allow_rad = None;
+        self.fingers = None;
+        self.play.clear();
+        self.stop.clear();
+        self.gaze = None;
+        self.colors = None;
+        self.logs.clear();
+        self.logs_dropped = 0;
+        self.set_joints.clear();
+        self.release_joints.clear();
+    }
+
+    fn log(&mut self, line: &str) {
+        if self.logs.len() < MAX_LOGS_PER_TICK {
+            self.logs.push(line.to_string());
+        } else {
+            self.logs_dropped += 1;
+        }
+    }
+}
+
+/// Log lines a script may write per tick (`log`, `print`, `debug`); more
+/// are counted and dropped.
+pub const MAX_LOGS_PER_TICK: usize = 20;
+/// `play`/`stop` requests per tick: more is a runaway loop, an error.
+pub const MAX_CLIP_REQUESTS_PER_TICK: usize = 16;
+/// The CPU time every script call of one tick may use together.
+pub const TICK_BUDGET: std::time::Duration = std::time::Duration::from_millis(10);
+/// A fresh budget for the fallback state's `enter()` after a failure.
+pub const FALLBACK_BUDGET: std::time::Duration = std::time::Duration::from_millis(5);
+/// The budget for a script's top level and each guard's dry run at load.
+pub const LOAD_BUDGET: std::time::Duration = std::time::Duration::from_millis(500);
+/// Modules one script may import (directly or not).
+pub const MAX_MODULES: usize = 32;
+
+/// The CPU-time budget of the script calls in progress.
+#[derive(Debug, Default)]
+pub struct Budget {
+    /// Thread CPU time (ns) after which calls stop; 0: no budget.
+    deadline_ns: std::sync::atomic::AtomicU64,
+    exhausted: std::sync::atomic::AtomicBool,
+    /// The budget's length, for messages.
+    length_ns: std::sync::atomic::AtomicU64,
+}
+
+impl Budget {
+    fn start(&self, length: std::time::Duration) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let len = length.as_nanos() as u64;
+        self.length_ns.store(len, Relaxed);
+        self.deadline_ns
+            .store(crate::runtime::clock::thread_cpu_ns() + len, Relaxed);
+        self.exhausted.store(false, Relaxed);
+    }
+
+    /// True (and remembered) once the budget's time has passed.
+    fn check(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.exhausted.load(Relaxed) {
+            return true;
+        }
+        let d = self.deadline_ns.load(Relaxed);
+        if d != 0 && crate::runtime::clock::thread_cpu_ns() > d {
+            self.exhausted.store(true, Relaxed);
+            return true;
+        }
+        false
+    }
+
+    fn length_ms(&self) -> f64 {
+        self.length_ns.load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-6
+    }
 }
 
 /// A compiled script and its engine.
@@ -71,6 +169,9 @@ pub struct ScriptHost {
     scope: Scope<'static>,
     pub ctx: Arc<Mutex<ScriptCtx>>,
     pub path: PathBuf,
+    budget: Arc<Budget>,
+    /// Every module file the script imported (for hot reload).
+    pub modules: Vec<PathBuf>,
 }
 
 /// A script failure, placed in its file.
@@ -102,48 +203,154 @@ fn lock(ctx: &Arc<Mutex<ScriptCtx>>) -> MutexGuard<'_, ScriptCtx> {
     ctx.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Imports are allowed only from the show's own folder.
-struct FolderResolver {
-    inner: rhai::module_resolvers::FileModuleResolver,
+/// Imports for show scripts: only files inside the show's folder.
+///
+/// `import "lib"` names `lib.rhai` in the show's folder. The path is
+/// resolved (links followed) and must stay inside the folder, also resolved;
+/// it must be a regular file of at most [`crate::diag::caps::SCRIPT_BYTES`].
+/// A module being imported while it is still loading is a cycle, refused
+/// with the chain of files. Modules are compiled once per load and cached.
+pub struct SandboxResolver {
     root: PathBuf,
+    /// The resolved root, for the inside check.
+    root_resolved: PathBuf,
+    /// Files loading now: the main script, then the chain of imports.
+    loading: Mutex<Vec<PathBuf>>,
+    cache: Mutex<std::collections::BTreeMap<PathBuf, rhai::Shared<rhai::Module>>>,
+    /// Every module file resolved, for the hot reload's watch.
+    pub files: Arc<Mutex<Vec<PathBuf>>>,
 }
 
-impl rhai::ModuleResolver for FolderResolver {
-    fn resolve(
-        &self,
-        engine: &Engine,
-        source: Option<&str>,
-        path: &str,
-        pos: Position,
-    ) -> Result<rhai::Shared<rhai::Module>, Box<EvalAltResult>> {
-        let wanted = self.root.join(path);
-        let inside = !Path::new(path).is_absolute()
-            && !Path::new(path)
-                .components()
-                .any(|c| matches!(c, std::path::Component::ParentDir));
-        if !inside {
-            return Err(Box::new(EvalAltResult::ErrorModuleNotFound(
+impl SandboxResolver {
+    pub fn new(root: &Path, main_script: &Path) -> SandboxResolver {
+        let main = std::fs::canonicalize(main_script).unwrap_or_else(|_| main_script.to_path_buf());
+        SandboxResolver {
+            root: root.to_path_buf(),
+            root_resolved: std::fs::canonicalize(root).unwrap_or_else(|_| root.to_path_buf()),
+            loading: Mutex::new(vec![main]),
+            cache: Mutex::new(Default::default()),
+            files: Arc::new(Mutex::new(Vec::new())),
+        }
+    }
+
+    fn refuse(path: &str, why: String, pos: Position) -> Box<EvalAltResult> {
+        Box::new(EvalAltResult::ErrorModuleNotFound(format!("{path} ({why})"), pos))
+    }
+
+    /// The file `import "path"` names, checked.
+    fn locate(&self, path: &str, pos: Position) -> Result<PathBuf, Box<EvalAltResult>> {
+        let rel = Path::new(path);
+        if path.is_empty()
+            || rel.is_absolute()
+            || rel.components().any(|c| {
+                !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir)
+            })
+        {
+            return Err(Self::refuse(
+                path,
                 format!(
-                    "{path} (imports must stay inside the show's folder {})",
+                    "imports name a file inside the show's folder {}, without `..` or a leading `/`",
                     self.root.display()
                 ),
                 pos,
-            )));
+            ));
         }
-        let _ = wanted;
-        self.inner.resolve(engine, source, path, pos)
+        let file = self.root.join(rel).with_extension("rhai");
+        let resolved = std::fs::canonicalize(&file).map_err(|e| {
+            Self::refuse(path, format!("cannot open {}: {e}", file.display()), pos)
+        })?;
+        if !resolved.starts_with(&self.root_resolved) {
+            return Err(Self::refuse(
+                path,
+                format!(
+                    "{} leads to {}, outside the show's folder {}: imports must stay inside it",
+                    file.display(),
+                    resolved.display(),
+                    self.root.display()
+                ),
+                pos,
+            ));
+        }
+        Ok(resolved)
     }
 }
 
-/// The engine with the sandbox and the API registered on `ctx`.
-pub fn engine(ctx: &Arc<Mutex<ScriptCtx>>, folder: &Path) -> Engine {
+impl rhai::ModuleResolver for SandboxResolver {
+    fn resolve(
+        &self,
+        engine: &Engine,
+        _source: Option<&str>,
+        path: &str,
+        pos: Position,
+    ) -> Result<rhai::Shared<rhai::Module>, Box<EvalAltResult>> {
+        let file = self.locate(path, pos)?;
+        if let Some(m) = self.cache.lock().unwrap_or_else(|p| p.into_inner()).get(&file) {
+            return Ok(m.clone());
+        }
+        {
+            let mut loading = self.loading.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(i) = loading.iter().position(|f| *f == file) {
+                let chain: Vec<String> = loading[i..]
+                    .iter()
+                    .chain(std::iter::once(&file))
+                    .map(|f| {
+                        f.file_name()
+                            .map_or_else(|| f.display().to_string(), |n| n.to_string_lossy().into())
+                    })
+                    .collect();
+                return Err(Self::refuse(
+                    path,
+                    format!("an import cycle: {}", chain.join(" imports ")),
+                    pos,
+                ));
+            }
+            if loading.len() > MAX_MODULES {
+                return Err(Self::refuse(path, "imports nested too deep".into(), pos));
+            }
+            loading.push(file.clone());
+        }
+        let result = (|| {
+            let text = crate::diag::read_text(&file, crate::diag::caps::SCRIPT_BYTES)
+                .map_err(|e| Self::refuse(path, format!("cannot read {}: {e}", file.display()), pos))?;
+            let mut ast = engine
+                .compile(&text)
+                .map_err(|e| EvalAltResult::ErrorInModule(path.to_string(), e.into(), pos))?;
+            ast.set_source(file.display().to_string());
+            rhai::Module::eval_ast_as_new(Scope::new(), &ast, engine)
+                .map(|m| rhai::Shared::new(m))
+                .map_err(|e| Box::new(EvalAltResult::ErrorInModule(path.to_string(), e, pos)))
+        })();
+        self.loading
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .retain(|f| *f != file);
+        let module = result?;
+        self.files
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(file.clone());
+        self.cache
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(file, module.clone());
+        Ok(module)
+    }
+}
+
+/// The engine with the sandbox and the API registered on `ctx`; `script`
+/// is the main script (in `folder`), `budget` the CPU-time budget its calls
+/// share. Returns the engine and the list its resolver fills with module
+/// files.
+pub fn engine(
+    ctx: &Arc<Mutex<ScriptCtx>>,
+    folder: &Path,
+    script: &Path,
+    budget: &Arc<Budget>,
+) -> (Engine, Arc<Mutex<Vec<PathBuf>>>) {
     let mut e = Engine::new();
-    let mut files = rhai::module_resolvers::FileModuleResolver::new_with_path(folder);
-    files.enable_cache(true);
-    e.set_module_resolver(FolderResolver {
-        inner: files,
-        root: folder.to_path_buf(),
-    });
+    let resolver = SandboxResolver::new(folder, script);
+    let files = resolver.files.clone();
+    e.set_module_resolver(resolver);
     e.disable_symbol("eval");
     e.set_max_operations(MAX_OPERATIONS);
     e.set_max_call_levels(32);
@@ -151,12 +358,25 @@ pub fn engine(ctx: &Arc<Mutex<ScriptCtx>>, folder: &Path) -> Engine {
     e.set_max_string_size(4096);
     e.set_max_array_size(1000);
     e.set_max_map_size(1000);
+    e.set_max_modules(MAX_MODULES);
+    {
+        let budget = budget.clone();
+        e.on_progress(move |ops| {
+            // Reading the thread's CPU clock costs about as much as a few
+            // dozen cheap operations: look every 16.
+            (ops % 16 == 0 && budget.check()).then(|| Dynamic::from("budget"))
+        });
+    }
     e.on_print({
         let ctx = ctx.clone();
-        move |s| lock(&ctx).logs.push(s.to_string())
+        move |s| lock(&ctx).log(s)
+    });
+    e.on_debug({
+        let ctx = ctx.clone();
+        move |s, _, _| lock(&ctx).log(s)
     });
     register_api(&mut e, ctx);
-    e
+    (e, files)
 }
 
 macro_rules! reader {
@@ -167,6 +387,53 @@ macro_rules! reader {
             $body
         });
     }};
+}
+
+fn too_many(what: &str) -> String {
+    format!(
+        "{what}(): more than {MAX_CLIP_REQUESTS_PER_TICK} requests in one tick (a runaway loop?)"
+    )
+}
+
+impl ScriptCtx {
+    fn known_clip(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
+        if self.known.clips.iter().any(|c| c == name) {
+            return Ok(());
+        }
+        Err(format!(
+            "{call}(\"{name}\"): the show has no animation `{name}` (it has: {})",
+            list_or_none(&self.known.clips)
+        )
+        .into())
+    }
+
+    fn known_color(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
+        if self.known.colors.iter().any(|c| c == name) {
+            return Ok(());
+        }
+        Err(format!(
+            "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {})",
+            list_or_none(&self.known.colors)
+        )
+        .into())
+    }
+
+    fn request_clip(&mut self, name: &str, rate: f64, call: &str) -> Result<(), Box<EvalAltResult>> {
+        self.known_clip(name, call)?;
+        if self.play.len() >= MAX_CLIP_REQUESTS_PER_TICK {
+            return Err(too_many(call).into());
+        }
+        self.play.push((name.to_string(), rate));
+        Ok(())
+    }
+}
+
+fn list_or_none(names: &[String]) -> String {
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
 }
 
 fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
@@ -279,9 +546,12 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("play", move |name: ImmutableString| {
-            lock(&ctx).play.push((name.to_string(), 1.0))
-        });
+        e.register_fn(
+            "play",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                lock(&ctx).request_clip(&name, 1.0, "play")
+            },
+        );
     }
     {
         let ctx = ctx.clone();
@@ -295,16 +565,24 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
                     )
                     .into());
                 }
-                lock(&ctx).play.push((name.to_string(), rate));
-                Ok(())
+                lock(&ctx).request_clip(&name, rate, "play_at_rate")
             },
         );
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("stop", move |name: ImmutableString| {
-            lock(&ctx).stop.push(name.to_string())
-        });
+        e.register_fn(
+            "stop",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known_clip(&name, "stop")?;
+                if c.stop.len() >= MAX_CLIP_REQUESTS_PER_TICK {
+                    return Err(too_many("stop").into());
+                }
+                c.stop.push(name.to_string());
+                Ok(())
+            },
+        );
     }
     {
         let ctx = ctx.clone();
@@ -329,33 +607,43 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("color", move |name: ImmutableString| {
-            lock(&ctx).colors = Some(vec![name.to_string()])
-        });
-    }
-    {
-        let ctx = ctx.clone();
         e.register_fn(
-            "colors",
-            move |names: rhai::Array| -> Result<(), Box<EvalAltResult>> {
-                let mut v = Vec::new();
-                for n in names {
-                    v.push(
-                        n.into_immutable_string()
-                            .map_err(|t| format!("colors([...]): expected strings, got {t}"))?
-                            .to_string(),
-                    );
-                }
-                lock(&ctx).colors = Some(v);
+            "color",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known_color(&name, "color")?;
+                c.colors = Some(vec![name.to_string()]);
                 Ok(())
             },
         );
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("log", move |msg: ImmutableString| {
-            lock(&ctx).logs.push(msg.to_string())
-        });
+        e.register_fn(
+            "colors",
+            move |names: rhai::Array| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                if names.is_empty() {
+                    return Err("colors([]): give at least one ball colour (an empty list would leave the figure blind)".into());
+                }
+                let mut v: Vec<String> = Vec::new();
+                for n in names {
+                    let n = n
+                        .into_immutable_string()
+                        .map_err(|t| format!("colors([...]): expected strings, got {t}"))?;
+                    c.known_color(&n, "colors")?;
+                    if !v.iter().any(|x| x == n.as_str()) {
+                        v.push(n.to_string());
+                    }
+                }
+                c.colors = Some(v);
+                Ok(())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn("log", move |msg: ImmutableString| lock(&ctx).log(&msg));
     }
     {
         let ctx = ctx.clone();
@@ -363,7 +651,7 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             "set_joint",
             move |name: ImmutableString, rad: f64| -> Result<(), Box<EvalAltResult>> {
                 let mut c = lock(&ctx);
-                if !c.joint_names.iter().any(|n| n == name.as_str()) {
+                if !c.known.joints.iter().any(|n| n == name.as_str()) {
                     return Err(format!(
                         "set_joint(\"{name}\", ...): the figure has no such joint"
                     )
@@ -374,16 +662,33 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
                         format!("set_joint(\"{name}\", {rad}): the angle must be finite").into(),
                     );
                 }
-                c.set_joints.push((name.to_string(), rad));
+                // One request per joint: the last wins.
+                match c.set_joints.iter_mut().find(|(n, _)| n == name.as_str()) {
+                    Some(slot) => slot.1 = rad,
+                    None => c.set_joints.push((name.to_string(), rad)),
+                }
                 Ok(())
             },
         );
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("release_joint", move |name: ImmutableString| {
-            lock(&ctx).release_joints.push(name.to_string())
-        });
+        e.register_fn(
+            "release_joint",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                if !c.known.joints.iter().any(|n| n == name.as_str()) {
+                    return Err(format!(
+                        "release_joint(\"{name}\"): the figure has no such joint"
+                    )
+                    .into());
+                }
+                if !c.release_joints.iter().any(|n| n == name.as_str()) {
+                    c.release_joints.push(name.to_string());
+                }
+                Ok(())
+            },
+        );
     }
     e.register_fn("sin", f64::sin);
     e.register_fn("cos", f64::cos);
@@ -406,15 +711,21 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
 }
 
 impl ScriptHost {
-    /// Compiles `source` (from `path`) with `params` as constants.
+    /// Compiles `source` (from `path`) with `params` as constants; `known`
+    /// lists the names the API's arguments must be among.
     pub fn compile(
         path: &Path,
         source: &str,
         params: &[(String, f64)],
+        known: Known,
     ) -> Result<ScriptHost, ScriptError> {
-        let ctx = Arc::new(Mutex::new(ScriptCtx::default()));
+        let ctx = Arc::new(Mutex::new(ScriptCtx {
+            known,
+            ..ScriptCtx::default()
+        }));
         let folder = path.parent().unwrap_or(Path::new("."));
-        let engine = engine(&ctx, folder);
+        let budget = Arc::new(Budget::default());
+        let (engine, module_files) = engine(&ctx, folder, path, &budget);
         let ast = engine.compile(source).map_err(|e| {
             let pos = e.position();
             ScriptError {
@@ -434,13 +745,29 @@ impl ScriptHost {
             scope,
             ctx,
             path: path.to_path_buf(),
+            budget,
+            modules: Vec::new(),
         };
-        // Run the top level once (constants and globals it defines).
+        // Run the top level once (constants, globals, imports).
         let ast = host.ast.clone();
-        host.engine
-            .run_ast_with_scope(&mut host.scope, &ast)
-            .map_err(|e| host.error(&e))?;
+        host.budget.start(LOAD_BUDGET);
+        let r = host.engine.run_ast_with_scope(&mut host.scope, &ast);
+        host.budget.start(std::time::Duration::ZERO);
+        host.budget.deadline_ns.store(0, std::sync::atomic::Ordering::Relaxed);
+        r.map_err(|e| host.error(&e))?;
+        host.ctx().clear_requests();
+        host.modules = module_files.lock().unwrap_or_else(|p| p.into_inner()).clone();
         Ok(host)
+    }
+
+    /// Starts the CPU-time budget that the calls from now on share.
+    pub fn start_budget(&self, length: std::time::Duration) {
+        self.budget.start(length);
+    }
+
+    /// True once this budget has run out (later calls would stop at once).
+    pub fn budget_exhausted(&self) -> bool {
+        self.budget.check()
     }
 
     /// True if the script defines `name` taking no arguments.
@@ -463,10 +790,61 @@ impl ScriptHost {
     }
 
     /// Evaluates a guard.
-    pub fn eval_guard(&mut self, guard: &AST) -> Result<bool, String> {
+    pub fn eval_guard(&mut self, guard: &AST) -> Result<bool, GuardError> {
         self.engine
             .eval_ast_with_scope::<bool>(&mut self.scope, guard)
-            .map_err(|e| e.to_string())
+            .map_err(|e| GuardError {
+                over_budget: matches!(
+                    *e,
+                    EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..)
+                ),
+                message: self.describe(&e),
+            })
+    }
+
+    /// Tries a guard once at load time, in a neutral moment (no ball, no
+    /// throw): a guard that calls a function nobody defines, names an
+    /// unknown variable, gives something other than true or false, or runs
+    /// away would fail every time it is tried, so it is refused now. Other
+    /// failures may depend on the moment and are left to the run.
+    pub fn dry_run_guard(&mut self, guard: &AST) -> Result<(), String> {
+        self.budget.start(LOAD_BUDGET);
+        let r = self.engine.eval_ast_with_scope::<Dynamic>(&mut self.scope, guard);
+        self.budget.deadline_ns.store(0, std::sync::atomic::Ordering::Relaxed);
+        self.ctx().clear_requests();
+        match r {
+            Ok(v) if v.is_bool() => Ok(()),
+            Ok(v) => Err(format!(
+                "a guard must be true or false, this one gives {} ({v})",
+                v.type_name()
+            )),
+            Err(e) => match innermost(&e) {
+                EvalAltResult::ErrorFunctionNotFound(sig, _) => Err(format!(
+                    "calls `{sig}`, which neither the script nor the show API defines"
+                )),
+                EvalAltResult::ErrorVariableNotFound(name, _) => Err(format!(
+                    "`{name}` is not a parameter or a name the guard can use"
+                )),
+                EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..) => {
+                    Err("runs too long (a runaway loop?)".into())
+                }
+                _ => Ok(()),
+            },
+        }
+    }
+
+    /// A script error as one line: the innermost message, with the module
+    /// file it happened in, if not the main script.
+    fn describe(&self, e: &EvalAltResult) -> String {
+        let msg = e.unwrap_inner_message();
+        match module_of(e) {
+            Some((module, pos)) => format!(
+                "{msg} (in the module `{module}`, line {}, column {})",
+                pos.line().unwrap_or(1),
+                pos.position().unwrap_or(1)
+            ),
+            None => msg,
+        }
     }
 
     /// Calls `name()`, without re-running the script's top level.
@@ -482,11 +860,18 @@ impl ScriptHost {
                 if pos.is_none() {
                     pos = self.fn_position(name);
                 }
+                let message = match *e {
+                    EvalAltResult::ErrorTerminated(..) => format!(
+                        "in {name}(): the script used its CPU budget ({:.0} ms for the tick) and was stopped here (a runaway or slow loop?)",
+                        self.budget.length_ms()
+                    ),
+                    _ => format!("in {name}(): {}", self.describe(&e)),
+                };
                 ScriptError {
                     file: self.path.clone(),
                     line: pos.line().unwrap_or(1),
                     col: pos.position().unwrap_or(1),
-                    message: format!("in {name}(): {}", e.unwrap_inner_message()),
+                    message,
                 }
             })
     }
@@ -506,17 +891,61 @@ impl ScriptHost {
     }
 
     fn error(&self, e: &EvalAltResult) -> ScriptError {
-        let pos = e.position();
+        let pos = innermost_position(e);
+        let pos = if pos.is_none() { e.position() } else { pos };
+        // An import's failure is placed at the import in this script.
+        let pos = match e {
+            EvalAltResult::ErrorInModule(_, _, p) => *p,
+            _ => pos,
+        };
         ScriptError {
             file: self.path.clone(),
             line: pos.line().unwrap_or(1),
             col: pos.position().unwrap_or(1),
-            message: e.to_string(),
+            message: self.describe(e),
         }
     }
 
     pub fn ctx(&self) -> MutexGuard<'_, ScriptCtx> {
         lock(&self.ctx)
+    }
+}
+
+/// Why a guard could not be evaluated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GuardError {
+    /// It ran past the tick's budget (the show goes to its fallback).
+    pub over_budget: bool,
+    pub message: String,
+}
+
+impl std::fmt::Display for GuardError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// The innermost error, through function calls and modules.
+fn innermost(e: &EvalAltResult) -> &EvalAltResult {
+    match e {
+        EvalAltResult::ErrorInFunctionCall(_, _, inner, _)
+        | EvalAltResult::ErrorInModule(_, inner, _) => innermost(inner),
+        other => other,
+    }
+}
+
+/// The module an error happened in, and where in it.
+fn module_of(e: &EvalAltResult) -> Option<(String, Position)> {
+    match e {
+        EvalAltResult::ErrorInFunctionCall(_, src, inner, pos) => {
+            module_of(inner).or_else(|| {
+                (!src.is_empty()).then(|| (src.clone(), innermost_position(inner).or_else(*pos)))
+            })
+        }
+        EvalAltResult::ErrorInModule(name, inner, _) => {
+            module_of(inner).or_else(|| Some((name.clone(), innermost_position(inner))))
+        }
+        _ => None,
     }
 }
 
@@ -527,6 +956,7 @@ fn innermost_position(e: &EvalAltResult) -> Position {
             let p = innermost_position(inner);
             if p.is_none() { *pos } else { p }
         }
+        EvalAltResult::ErrorInModule(_, _, pos) => *pos,
         other => other.position(),
     }
 }
@@ -540,7 +970,12 @@ impl InnerMessage for EvalAltResult {
     /// the function it called).
     fn unwrap_inner_message(&self) -> String {
         match self {
-            EvalAltResult::ErrorInFunctionCall(_, _, inner, _) => inner.unwrap_inner_message(),
+            EvalAltResult::ErrorInFunctionCall(_, _, inner, _)
+            | EvalAltResult::ErrorInModule(_, inner, _) => inner.unwrap_inner_message(),
+            EvalAltResult::ErrorTerminated(..) => {
+                "the script used its CPU budget and was stopped (a runaway or slow loop?)".into()
+            }
+            EvalAltResult::ErrorModuleNotFound(what, _) => format!("cannot import {what}"),
             EvalAltResult::ErrorTooManyOperations(_) => format!(
                 "the script ran past {MAX_OPERATIONS} operations in one call (a runaway loop?)"
             ),
