@@ -696,3 +696,313 @@ mod command {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
 }
+
+mod scripts {
+    use skyshow::envelope::Envelope;
+    use skyshow::runtime::{Controller, TickInput};
+    use skyshow::show::Show;
+    use skyshow::show::runtime::ShowRuntime;
+
+    use crate::util::Sandbox;
+
+    /// The sandbox's show after `edit`, as `check` reports it.
+    fn load_after(s: &Sandbox, rel: &str, from: &str, to: &str) -> Result<Show, String> {
+        s.edit(rel, from, to);
+        Show::load(&s.show()).map_err(|d| d.to_string())
+    }
+
+    /// Ticks `rt` for `ticks` at 30 Hz from `t0_s`, through an envelope;
+    /// a throw is predicted at tick 3, caught 0.5 s later.
+    fn drive(rt: &mut ShowRuntime, ticks: u64) {
+        let f = rt.show.figure.clone();
+        let mut env = Envelope::new(f.clone(), &f.rest_pose());
+        for k in 0..ticks {
+            let t_ns = skyshow::runtime::deadline_ns(k, 30);
+            if k == 3 {
+                rt.inject_throw(t_ns as f64 * 1e-9 + 0.5, 0.45, 0.28);
+            }
+            let commanded = env.current();
+            let out = rt.tick(&TickInput {
+                tick: k,
+                t_ns,
+                new: &[],
+                commanded: &commanded,
+            });
+            env.apply(&out.pose);
+        }
+    }
+
+    fn texts(rt: &ShowRuntime) -> Vec<String> {
+        rt.messages.iter().map(|m| m.text.clone()).collect()
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn links_out_of_the_show_folder_are_refused() {
+        // Before: a link `shows/lib.rhai` to an outside script was
+        // imported, and /etc/passwd behind a link was opened and parsed.
+        use std::os::unix::fs::symlink;
+        let s = Sandbox::new();
+        let outside = tempfile::tempdir().unwrap();
+        std::fs::write(outside.path().join("lib.rhai"), "fn secret() { 42 }").unwrap();
+        symlink(outside.path().join("lib.rhai"), s.path("shows/lib.rhai")).unwrap();
+        let e = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "import \"lib\" as lib;\nfn on_wait() {",
+        )
+        .err()
+        .expect("refused");
+        assert!(e.contains("outside the show's folder"), "{e}");
+        let line = std::fs::read_to_string(s.path("shows/catch.rhai"))
+            .unwrap()
+            .lines()
+            .position(|l| l.starts_with("import"))
+            .unwrap()
+            + 1;
+        assert!(
+            e.contains(&format!("catch.rhai:{line}:8:")),
+            "at the import: {e}"
+        );
+        // A folder link, and a link to the password file.
+        let s = Sandbox::new();
+        std::fs::create_dir_all(outside.path().join("d")).unwrap();
+        std::fs::write(outside.path().join("d/m.rhai"), "fn f() { 1 }").unwrap();
+        symlink(outside.path().join("d"), s.path("shows/d")).unwrap();
+        symlink("/etc/passwd", s.path("shows/pw.rhai")).unwrap();
+        for (import, name) in [("d/m", "m.rhai"), ("pw", "passwd")] {
+            let e = load_after(
+                &s,
+                "shows/catch.rhai",
+                "fn on_wait() {",
+                &format!("import \"{import}\" as x;\nfn on_wait() {{"),
+            )
+            .err()
+            .expect("refused");
+            assert!(
+                e.contains("outside the show's folder") && e.contains(name),
+                "{e}"
+            );
+            assert!(!e.contains("root:"), "the file was read: {e}");
+            s.edit(
+                "shows/catch.rhai",
+                &format!("import \"{import}\" as x;\n"),
+                "",
+            );
+        }
+        // `..` and absolute paths too.
+        for bad in ["../animations/x", "/etc/passwd"] {
+            let s = Sandbox::new();
+            let e = load_after(
+                &s,
+                "shows/catch.rhai",
+                "fn on_wait() {",
+                &format!("import \"{bad}\" as x;\nfn on_wait() {{"),
+            )
+            .err()
+            .expect("refused");
+            assert!(e.contains("without `..` or a leading `/`"), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_import_cycle_is_an_error_not_a_crash() {
+        // Before: a script importing itself overflowed the stack (SIGABRT)
+        // in `check`, and killed a running show when it came by reload.
+        let s = Sandbox::new();
+        let e = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "import \"catch\" as me;\nfn on_wait() {",
+        )
+        .err()
+        .expect("refused");
+        assert!(
+            e.contains("an import cycle: catch.rhai imports catch.rhai"),
+            "{e}"
+        );
+        let s = Sandbox::new();
+        std::fs::write(
+            s.path("shows/a.rhai"),
+            "import \"b\" as b;\nfn fa() { 1 }\n",
+        )
+        .unwrap();
+        std::fs::write(
+            s.path("shows/b.rhai"),
+            "import \"a\" as a;\nfn fb() { 2 }\n",
+        )
+        .unwrap();
+        let e = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "import \"a\" as a;\nfn on_wait() {",
+        )
+        .err()
+        .expect("refused");
+        assert!(e.contains("a.rhai imports b.rhai imports a.rhai"), "{e}");
+        // A module that is fine loads, and is watched for reloads.
+        let s = Sandbox::new();
+        std::fs::write(s.path("shows/util.rhai"), "fn twice(x) { 2.0 * x }\n").unwrap();
+        let show = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "import \"util\" as util;\nfn on_wait() {",
+        )
+        .expect("loads");
+        assert!(
+            show.sources.iter().any(|p| p.ends_with("util.rhai")),
+            "{:?}",
+            show.sources
+        );
+    }
+
+    #[test]
+    fn a_slow_api_heavy_loop_costs_one_tick_then_the_fallback() {
+        // Before: logging 4 KB strings under the 200 000-operation cap
+        // took 3 s in one tick.
+        let s = Sandbox::new();
+        let show = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn catch_tick() {",
+            "fn catch_tick() { let big = \"x\"; for i in 0..12 { big += big; } for i in 0..100000 { log(big); set_joint(\"brows\", 0.1); } }\nfn unused_tick() {",
+        )
+        .expect("loads");
+        let mut rt = ShowRuntime::new(show, 1);
+        drive(&mut rt, 30);
+        let t = texts(&rt);
+        let stopped: Vec<&String> = t.iter().filter(|m| m.contains("CPU budget")).collect();
+        assert!(!stopped.is_empty(), "{t:?}");
+        assert!(
+            stopped[0].contains("going to the fallback state `wait`"),
+            "{}",
+            stopped[0]
+        );
+        // At most 20 lines a tick were kept, the rest counted.
+        let mut per_tick = std::collections::BTreeMap::<u64, usize>::new();
+        for m in rt
+            .messages
+            .iter()
+            .filter(|m| m.text.starts_with("script: xxxx"))
+        {
+            *per_tick.entry((m.t_s * 1e6) as u64).or_default() += 1;
+        }
+        assert!(per_tick.values().all(|&n| n <= 20), "{per_tick:?}");
+        assert!(
+            t.iter().any(|m| m.contains("more log lines this tick")),
+            "{t:?}"
+        );
+        assert_eq!(rt.state(), "wait");
+    }
+
+    #[test]
+    fn a_failing_exit_goes_to_the_fallback_and_the_transition_does_not_run() {
+        // Before: it said it went to the fallback, then the transition ran.
+        let s = Sandbox::new();
+        let show = load_after(
+            &s,
+            "shows/catch.rhai",
+            "fn on_catch_end() {",
+            "fn on_catch_end() { gaze(\"sideways\");",
+        )
+        .expect("loads");
+        let mut rt = ShowRuntime::new(show, 1);
+        drive(&mut rt, 40);
+        let t = texts(&rt);
+        let i = t
+            .iter()
+            .position(|m| {
+                m.contains("sideways") && m.contains("going to the fallback state `wait`")
+            })
+            .unwrap_or_else(|| panic!("{t:?}"));
+        assert!(
+            t[i + 1].starts_with("catch -> wait (script error)"),
+            "{t:?}"
+        );
+        assert!(!t.iter().any(|m| m.starts_with("catch -> settle")), "{t:?}");
+    }
+
+    #[test]
+    fn unknown_colours_and_animations_are_errors_at_their_call() {
+        // Before: color("purple") and colors([]) left the figure blind, and
+        // play("moonwalk") repeated an unlocated message every tick.
+        for (call, expect) in [
+            (
+                "color(\"purple\");",
+                "the ball pipeline knows no colour `purple`",
+            ),
+            ("colors([]);", "colors([]): give at least one ball colour"),
+            (
+                "play(\"moonwalk\");",
+                "the show has no animation `moonwalk`",
+            ),
+        ] {
+            let s = Sandbox::new();
+            let show = load_after(
+                &s,
+                "shows/catch.rhai",
+                "fn on_catch() {",
+                &format!("fn on_catch() {{ {call}"),
+            )
+            .expect("loads");
+            let mut rt = ShowRuntime::new(show, 1);
+            drive(&mut rt, 10);
+            let line = std::fs::read_to_string(s.path("shows/catch.rhai"))
+                .unwrap()
+                .lines()
+                .position(|l| l.contains(call))
+                .unwrap()
+                + 1;
+            let t = texts(&rt);
+            let m = t
+                .iter()
+                .find(|m| m.contains(expect))
+                .unwrap_or_else(|| panic!("{call}: {t:?}"));
+            assert!(m.contains(&format!("catch.rhai:{line}:")), "{m}");
+            // Said once; the repeats are counted.
+            assert_eq!(t.iter().filter(|m| m.contains(expect)).count(), 1, "{t:?}");
+        }
+    }
+
+    #[test]
+    fn guards_that_can_never_work_and_empty_targets_fail_check() {
+        // Before: `to: []` passed check and panicked when it fired; guards
+        // "42" and "no_such_fn()" passed check and failed every tick.
+        for (to, expect) in [
+            (
+                "guard: \"42\"",
+                "a guard must be true or false, this one gives i64",
+            ),
+            (
+                "guard: \"no_such_fn()\"",
+                "calls `no_such_fn ()`, which neither",
+            ),
+            ("guard: \"nope > 1\"", "`nope` is not a parameter"),
+        ] {
+            let s = Sandbox::new();
+            let e = load_after(
+                &s,
+                "shows/catch.yaml",
+                "{after_s: 0.6, to: wait}",
+                &format!("{{after_s: 0.6, {to}, to: wait}}"),
+            )
+            .err()
+            .unwrap_or_else(|| panic!("{to} loads"));
+            assert!(e.contains(expect), "{to}: {e}");
+        }
+        let s = Sandbox::new();
+        let e = load_after(
+            &s,
+            "shows/catch.yaml",
+            "{after_s: 0.6, to: wait}",
+            "{after_s: 0.6, to: []}",
+        )
+        .err()
+        .expect("refused");
+        assert!(e.contains("`to: []` names no state"), "{e}");
+    }
+}

@@ -268,7 +268,6 @@ pub struct LoopConfig {
     pub estop_timeout_ns: Option<u64>,
 }
 
-
 /// How a run went.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunReport {

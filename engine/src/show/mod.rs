@@ -416,7 +416,8 @@ impl Show {
         // The script.
         let script_path = dir.join(&file.script);
         sources.push(script_path.clone());
-        let mut script = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES) {
+        let mut script = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES)
+        {
             Err(e) => {
                 d.push(loc.error(
                     yaml_path!["script"],

@@ -98,7 +98,20 @@ pub struct ShowRuntime {
     /// A reload brought a new figure file: handed to the loop with the next
     /// tick's pose, so the envelope takes its limits.
     figure_changed: Option<std::sync::Arc<crate::figure::Figure>>,
+    /// The last script error said, and how often it came again since.
+    repeated: Option<Repeated>,
 }
+
+/// A script error that keeps happening.
+#[derive(Debug, Clone)]
+struct Repeated {
+    text: String,
+    first_s: f64,
+    count: u64,
+}
+
+/// How long the same script error stays quiet after it is said.
+const REPEAT_QUIET_S: f64 = 5.0;
 
 impl ShowRuntime {
     pub fn new(show: Show, seed: u64) -> ShowRuntime {
@@ -157,6 +170,7 @@ impl ShowRuntime {
             injected: Vec::new(),
             procedural: Default::default(),
             figure_changed: None,
+            repeated: None,
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -216,6 +230,42 @@ impl ShowRuntime {
 
     fn say(&mut self, t_s: f64, text: String) {
         self.messages.push(ShowMessage { t_s, text });
+    }
+
+    /// Says a script error, once: the same error again within
+    /// [`REPEAT_QUIET_S`] is counted, and the count said with the next
+    /// different error or when the quiet time is over.
+    fn say_error(&mut self, t_s: f64, text: String) {
+        if let Some(r) = &mut self.repeated
+            && r.text == text
+            && t_s - r.first_s < REPEAT_QUIET_S
+        {
+            r.count += 1;
+            return;
+        }
+        self.flush_repeats(t_s);
+        self.say(t_s, text.clone());
+        self.repeated = Some(Repeated {
+            text,
+            first_s: t_s,
+            count: 0,
+        });
+    }
+
+    /// Says how often the last error repeated, if it did.
+    fn flush_repeats(&mut self, t_s: f64) {
+        if let Some(r) = self.repeated.take()
+            && r.count > 0
+        {
+            self.say(
+                t_s,
+                format!(
+                    "(the error above happened {} more times in {:.1} s)",
+                    r.count,
+                    t_s - r.first_s
+                ),
+            );
+        }
     }
 
     /// Fills the script's inputs.
@@ -381,7 +431,7 @@ impl ShowRuntime {
         match r {
             Ok(_) => true,
             Err(e) => {
-                self.to_fallback(now_s, current, e.to_string());
+                self.fail_to_fallback(now_s, current, e.to_string());
                 false
             }
         }
@@ -389,15 +439,17 @@ impl ShowRuntime {
 
     /// A script failed (`error`, located): count it, say it, and go to the
     /// fallback state, whose `enter()` gets a fresh budget of its own.
-    fn to_fallback(&mut self, now_s: f64, current: &Pose, error: String) {
+    fn fail_to_fallback(&mut self, now_s: f64, current: &Pose, error: String) {
         self.script_errors += 1;
         let fallback = self.show.fallback.clone();
-        self.say(
+        self.say_error(
             now_s,
             format!("{error}; going to the fallback state `{fallback}`"),
         );
         if self.state != fallback {
-            self.show.script.start_budget(super::script::FALLBACK_BUDGET);
+            self.show
+                .script
+                .start_budget(super::script::FALLBACK_BUDGET);
             self.switch(&fallback, now_s, "script error", current, false);
         }
     }
@@ -621,7 +673,7 @@ impl Controller for ShowRuntime {
                         Ok(true) => {}
                         Ok(false) => continue,
                         Err(e) if e.over_budget => {
-                            self.to_fallback(
+                            self.fail_to_fallback(
                                 now_s,
                                 &current,
                                 format!("{}: error: guard `{text}`: {e}", t.at),

@@ -233,8 +233,18 @@ impl SandboxResolver {
         }
     }
 
+    /// A refused import. (Rhai replaces a resolver's "module not found"
+    /// by its own message, so the reason travels as a runtime error in an
+    /// unnamed module.)
     fn refuse(path: &str, why: String, pos: Position) -> Box<EvalAltResult> {
-        Box::new(EvalAltResult::ErrorModuleNotFound(format!("{path} ({why})"), pos))
+        Box::new(EvalAltResult::ErrorInModule(
+            String::new(),
+            Box::new(EvalAltResult::ErrorRuntime(
+                format!("cannot import \"{path}\": {why}").into(),
+                pos,
+            )),
+            pos,
+        ))
     }
 
     /// The file `import "path"` names, checked.
@@ -243,7 +253,10 @@ impl SandboxResolver {
         if path.is_empty()
             || rel.is_absolute()
             || rel.components().any(|c| {
-                !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir)
+                !matches!(
+                    c,
+                    std::path::Component::Normal(_) | std::path::Component::CurDir
+                )
             })
         {
             return Err(Self::refuse(
@@ -256,9 +269,8 @@ impl SandboxResolver {
             ));
         }
         let file = self.root.join(rel).with_extension("rhai");
-        let resolved = std::fs::canonicalize(&file).map_err(|e| {
-            Self::refuse(path, format!("cannot open {}: {e}", file.display()), pos)
-        })?;
+        let resolved = std::fs::canonicalize(&file)
+            .map_err(|e| Self::refuse(path, format!("cannot open {}: {e}", file.display()), pos))?;
         if !resolved.starts_with(&self.root_resolved) {
             return Err(Self::refuse(
                 path,
@@ -284,7 +296,12 @@ impl rhai::ModuleResolver for SandboxResolver {
         pos: Position,
     ) -> Result<rhai::Shared<rhai::Module>, Box<EvalAltResult>> {
         let file = self.locate(path, pos)?;
-        if let Some(m) = self.cache.lock().unwrap_or_else(|p| p.into_inner()).get(&file) {
+        if let Some(m) = self
+            .cache
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(&file)
+        {
             return Ok(m.clone());
         }
         {
@@ -310,14 +327,16 @@ impl rhai::ModuleResolver for SandboxResolver {
             loading.push(file.clone());
         }
         let result = (|| {
-            let text = crate::diag::read_text(&file, crate::diag::caps::SCRIPT_BYTES)
-                .map_err(|e| Self::refuse(path, format!("cannot read {}: {e}", file.display()), pos))?;
+            let text =
+                crate::diag::read_text(&file, crate::diag::caps::SCRIPT_BYTES).map_err(|e| {
+                    Self::refuse(path, format!("cannot read {}: {e}", file.display()), pos)
+                })?;
             let mut ast = engine
                 .compile(&text)
                 .map_err(|e| EvalAltResult::ErrorInModule(path.to_string(), e.into(), pos))?;
             ast.set_source(file.display().to_string());
             rhai::Module::eval_ast_as_new(Scope::new(), &ast, engine)
-                .map(|m| rhai::Shared::new(m))
+                .map(rhai::Shared::new)
                 .map_err(|e| Box::new(EvalAltResult::ErrorInModule(path.to_string(), e, pos)))
         })();
         self.loading
@@ -418,7 +437,12 @@ impl ScriptCtx {
         .into())
     }
 
-    fn request_clip(&mut self, name: &str, rate: f64, call: &str) -> Result<(), Box<EvalAltResult>> {
+    fn request_clip(
+        &mut self,
+        name: &str,
+        rate: f64,
+        call: &str,
+    ) -> Result<(), Box<EvalAltResult>> {
         self.known_clip(name, call)?;
         if self.play.len() >= MAX_CLIP_REQUESTS_PER_TICK {
             return Err(too_many(call).into());
@@ -678,10 +702,9 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
                 let mut c = lock(&ctx);
                 if !c.known.joints.iter().any(|n| n == name.as_str()) {
-                    return Err(format!(
-                        "release_joint(\"{name}\"): the figure has no such joint"
-                    )
-                    .into());
+                    return Err(
+                        format!("release_joint(\"{name}\"): the figure has no such joint").into(),
+                    );
                 }
                 if !c.release_joints.iter().any(|n| n == name.as_str()) {
                     c.release_joints.push(name.to_string());
@@ -753,10 +776,15 @@ impl ScriptHost {
         host.budget.start(LOAD_BUDGET);
         let r = host.engine.run_ast_with_scope(&mut host.scope, &ast);
         host.budget.start(std::time::Duration::ZERO);
-        host.budget.deadline_ns.store(0, std::sync::atomic::Ordering::Relaxed);
+        host.budget
+            .deadline_ns
+            .store(0, std::sync::atomic::Ordering::Relaxed);
         r.map_err(|e| host.error(&e))?;
         host.ctx().clear_requests();
-        host.modules = module_files.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        host.modules = module_files
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone();
         Ok(host)
     }
 
@@ -809,8 +837,12 @@ impl ScriptHost {
     /// failures may depend on the moment and are left to the run.
     pub fn dry_run_guard(&mut self, guard: &AST) -> Result<(), String> {
         self.budget.start(LOAD_BUDGET);
-        let r = self.engine.eval_ast_with_scope::<Dynamic>(&mut self.scope, guard);
-        self.budget.deadline_ns.store(0, std::sync::atomic::Ordering::Relaxed);
+        let r = self
+            .engine
+            .eval_ast_with_scope::<Dynamic>(&mut self.scope, guard);
+        self.budget
+            .deadline_ns
+            .store(0, std::sync::atomic::Ordering::Relaxed);
         self.ctx().clear_requests();
         match r {
             Ok(v) if v.is_bool() => Ok(()),
@@ -937,14 +969,11 @@ fn innermost(e: &EvalAltResult) -> &EvalAltResult {
 /// The module an error happened in, and where in it.
 fn module_of(e: &EvalAltResult) -> Option<(String, Position)> {
     match e {
-        EvalAltResult::ErrorInFunctionCall(_, src, inner, pos) => {
-            module_of(inner).or_else(|| {
-                (!src.is_empty()).then(|| (src.clone(), innermost_position(inner).or_else(*pos)))
-            })
-        }
-        EvalAltResult::ErrorInModule(name, inner, _) => {
-            module_of(inner).or_else(|| Some((name.clone(), innermost_position(inner))))
-        }
+        EvalAltResult::ErrorInFunctionCall(_, src, inner, pos) => module_of(inner).or_else(|| {
+            (!src.is_empty()).then(|| (src.clone(), innermost_position(inner).or_else(*pos)))
+        }),
+        EvalAltResult::ErrorInModule(name, inner, _) => module_of(inner)
+            .or_else(|| (!name.is_empty()).then(|| (name.clone(), innermost_position(inner)))),
         _ => None,
     }
 }
@@ -975,7 +1004,8 @@ impl InnerMessage for EvalAltResult {
             EvalAltResult::ErrorTerminated(..) => {
                 "the script used its CPU budget and was stopped (a runaway or slow loop?)".into()
             }
-            EvalAltResult::ErrorModuleNotFound(what, _) => format!("cannot import {what}"),
+            EvalAltResult::ErrorModuleNotFound(what, _) => format!("cannot import \"{what}\""),
+            EvalAltResult::ErrorRuntime(v, _) => v.to_string(),
             EvalAltResult::ErrorTooManyOperations(_) => format!(
                 "the script ran past {MAX_OPERATIONS} operations in one call (a runaway loop?)"
             ),
