@@ -163,7 +163,7 @@ fn parameters_need_units_and_sane_ranges() {
     );
     let (e, _) = errors_after("shows/catch.yaml", "  settle_s: 0.25", "  settle_s: -0.25");
     assert!(
-        e.contains("parameter `settle_s` must not be negative, got -0.25"),
+        e.contains("parameter `settle_s` (_s) must be from 0 to 3600, got -0.25"),
         "{e}"
     );
 }

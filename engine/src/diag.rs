@@ -196,6 +196,25 @@ pub fn read_text(path: &Path, cap: u64) -> Result<String, ReadError> {
     String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8(e.utf8_error().valid_up_to()))
 }
 
+/// Opens a regular file of at most `cap` bytes for reading line by line
+/// (CSV files): the same checks as [`read_text`], and reading stops at the
+/// cap whatever the file does meanwhile.
+pub fn open_capped(path: &Path, cap: u64) -> Result<std::io::Take<std::fs::File>, ReadError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(ReadError::NotAFile(String::new()));
+    }
+    if meta.len() > cap {
+        return Err(ReadError::TooLarge {
+            size: meta.len(),
+            cap,
+        });
+    }
+    let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    Ok(file.take(cap))
+}
+
 /// Every NaN or infinite number in a YAML document, as an error at its
 /// place (`what` names the kind of file). An unparsable document gives
 /// none: the typed parse reports it.

@@ -22,6 +22,11 @@ use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
 use crate::figure::{Figure, JointGroup, JointId, Pose};
 use crate::yaml_path;
 
+/// A clip's longest duration (s), and its size caps.
+pub const MAX_DURATION_S: f64 = 600.0;
+pub const MAX_TRACKS: usize = 256;
+pub const MAX_KEYS: usize = 10_000;
+
 /// How a keyframe is approached from the previous one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -126,7 +131,7 @@ pub struct Clip {
 
 impl Clip {
     pub fn load(name: &str, path: &Path, figure: &Figure) -> Result<Clip, Diagnostics> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
             Diagnostics(vec![Diagnostic::file_error(
                 path,
                 format!("cannot read animation: {e}"),
@@ -144,15 +149,46 @@ impl Clip {
         let file: ClipFile = serde_yaml::from_str(text)
             .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
         let loc = YamlLocator::new(path, text);
+        let bad = crate::diag::non_finite_numbers(&loc, text);
+        if !bad.is_empty() {
+            return Err(bad);
+        }
+        let mut c = crate::diag::Checks::new(&loc);
+        c.count(
+            yaml_path!["tracks"],
+            file.tracks.len(),
+            MAX_TRACKS,
+            "tracks",
+        );
+        for (joint, keys) in &file.tracks {
+            c.count(
+                yaml_path!["tracks", joint],
+                keys.len(),
+                MAX_KEYS,
+                "keyframes",
+            );
+        }
+        if !c.diags.is_empty() {
+            return Err(c.diags);
+        }
         let mut diags = Diagnostics::default();
-        if !(file.duration_s > 0.0 && file.duration_s.is_finite()) {
+        if !(file.duration_s > 0.0 && file.duration_s <= MAX_DURATION_S) {
             diags.push(loc.error(
                 yaml_path!["duration_s"],
-                "duration_s must be a positive number of seconds",
+                format!(
+                    "duration_s must be more than 0 and at most {MAX_DURATION_S} s, got {}",
+                    file.duration_s
+                ),
             ));
         }
-        if !(file.blend_s >= 0.0 && file.blend_s.is_finite()) {
-            diags.push(loc.error(yaml_path!["blend_s"], "blend_s must be zero or more"));
+        if !(file.blend_s >= 0.0 && file.blend_s <= MAX_DURATION_S) {
+            diags.push(loc.error(
+                yaml_path!["blend_s"],
+                format!(
+                    "blend_s must be from 0 to {MAX_DURATION_S} s, got {}",
+                    file.blend_s
+                ),
+            ));
         }
         let mut tracks = Vec::new();
         let mut layers = Vec::new();
@@ -178,15 +214,24 @@ impl Clip {
                 }
                 last_t = key.t_s;
                 let absolute = file.mode == Mode::Absolute;
+                let span = joint.max_rad - joint.min_rad;
                 if !key.value_rad.is_finite()
                     || (absolute && !(joint.min_rad..=joint.max_rad).contains(&key.value_rad))
+                    || (!absolute && key.value_rad.abs() > span)
                 {
                     diags.push(loc.error(
                         yaml_path!["tracks", joint_name, k, "value_rad"],
-                        format!(
-                            "{joint_name} = {} rad is outside its limits [{}, {}]",
-                            key.value_rad, joint.min_rad, joint.max_rad
-                        ),
+                        if absolute {
+                            format!(
+                                "{joint_name} = {} rad is outside its limits [{}, {}]",
+                                key.value_rad, joint.min_rad, joint.max_rad
+                            )
+                        } else {
+                            format!(
+                                "{joint_name}: an offset of {} rad is more than the joint's whole range ({span:.3} rad)",
+                                key.value_rad
+                            )
+                        },
                     ));
                 }
             }

@@ -19,6 +19,8 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
+
+use super::args;
 use nalgebra::Vector3;
 use serde_json::json;
 
@@ -42,15 +44,15 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub map: Option<PathBuf>,
     /// Spacing of the reference grid on the chosen plane.
-    #[arg(long, default_value_t = 0.025)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.005, 0.5, "m"), default_value_t = 0.025)]
     pub grid_m: f64,
     /// Spacing of the coarser grid used to compare plane heights.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.005, 0.5, "m"), default_value_t = 0.05)]
     pub search_grid_m: f64,
     /// Ridge factor.
-    #[arg(long, default_value_t = DEFAULT_LAMBDA)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 1e3, ""), default_value_t = DEFAULT_LAMBDA)]
     pub lambda: f64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
     pub seed: u64,
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,

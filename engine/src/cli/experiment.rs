@@ -10,6 +10,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+
+use super::args;
 use nalgebra::{DMatrix, Vector3};
 use serde_json::json;
 
@@ -35,16 +37,16 @@ pub enum Which {
     /// catches per session (a session ends at the robot's first miss, or
     /// after `--max-throws`).
     Juggle {
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = 20)]
         sessions: usize,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value = "shows/juggle.yaml")]
         show: PathBuf,
-        #[arg(long, default_value_t = 40)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = 40)]
         max_throws: usize,
         /// Seconds between the juggler's throws.
-        #[arg(long, default_value_t = 1.6)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 1.6)]
         interval_s: f64,
     },
     /// The paper's catching experiment (III, Fig. 7): throws at the figure
@@ -52,9 +54,9 @@ pub enum Which {
     /// and IK; success inside the feasible region, overall, and the
     /// missed-ball detection.
     Catch {
-        #[arg(long, default_value_t = 600)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>, default_value_t = 600)]
         throws: usize,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value = "mixed")]
         profile: Profile,
@@ -73,10 +75,10 @@ pub enum Which {
         #[arg(long)]
         records: Option<PathBuf>,
         /// Seconds between throws.
-        #[arg(long, default_value_t = 4.0)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 4.0)]
         interval_s: f64,
         /// How far in front of the figure the guest sits.
-        #[arg(long, default_value_t = 2.5)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
         guest_m: f64,
     },
     /// Time from saving a show file to the new version being ready, over
@@ -84,16 +86,16 @@ pub enum Which {
     Reload {
         #[arg(long, default_value = "shows/catch.yaml")]
         show: PathBuf,
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<1000>, default_value_t = 20)]
         edits: usize,
     },
     /// Catch-point and timing errors of both estimators at 300, 200, 100
     /// and 66 ms before the crossing, on simulated throws seen through the
     /// camera and the ball pipeline.
     Prediction {
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>, default_value_t = 1000)]
         throws: usize,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value = "novice")]
         profile: Profile,
@@ -108,9 +110,9 @@ pub enum Which {
     /// The ball pipeline's accuracy on simulated throws: 3D error of balls
     /// 2-3 m from the camera, detection rate, false detections.
     Perception {
-        #[arg(long, default_value_t = 100)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>, default_value_t = 100)]
         throws: usize,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value = "novice")]
         profile: Profile,
@@ -124,9 +126,9 @@ pub enum Which {
         #[arg(long, default_value = "shows/figures/sky.yaml")]
         figure: PathBuf,
         /// Poses sampled around `ready`.
-        #[arg(long, default_value_t = 2000)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<1_000_000>, default_value_t = 2000)]
         samples: usize,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
         seed: u64,
     },
 }

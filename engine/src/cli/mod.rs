@@ -34,6 +34,7 @@ macro_rules! errln {
     }};
 }
 
+mod args;
 mod calibrate;
 mod experiment;
 mod perception;

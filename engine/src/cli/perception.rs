@@ -11,6 +11,8 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
+
+use super::args;
 use serde_json::json;
 
 use skyshow::figure::Figure;
@@ -26,14 +28,14 @@ use skyshow::sim::{World, WorldConfig};
 pub struct RecordArgs {
     /// The folder to write (created if missing).
     pub out: PathBuf,
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>, default_value_t = 3)]
     pub throws: usize,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
     pub seed: u64,
     #[arg(long, default_value = "novice")]
     pub profile: Profile,
     /// Seconds between throws.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 2.5)]
     pub interval_s: f64,
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,

@@ -11,10 +11,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
+
+use super::args;
 use nalgebra::Vector3;
 use serde_json::json;
 
-use skyshow::perception::camera::{CameraFile, CameraModel};
+use skyshow::perception::camera::CameraModel;
 use skyshow::prediction::{BallisticConfig, EstimatorKind, ThrowTracker, TrackerConfig};
 
 #[derive(Debug, Args)]
@@ -22,7 +24,7 @@ pub struct PredictArgs {
     /// Measurements: a CSV with the header `t_s,x_m,y_m,z_m`.
     pub meas: PathBuf,
     /// Height of the catching plane.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 5.0, "m"))]
     pub plane_z_m: f64,
     /// `paper` (the paper's filter) or `skyshow` (the default).
     #[arg(long, default_value = "skyshow")]
@@ -61,37 +63,33 @@ fn parse_row(line: &str, line_no: usize) -> anyhow::Result<(f64, Option<Vector3<
             .parse()
             .with_context(|| format!("line {line_no}: {name} `{f}` is not a number (leave x_m, y_m and z_m all empty for a frame with no detection)"))?;
     }
+    if let Some(v) = p.iter().find(|v| v.is_finite() && v.abs() > 100.0) {
+        bail!("line {line_no}: a position of {v} m is beyond the 100 m a camera sees");
+    }
     let z = Vector3::new(p[0], p[1], p[2]);
     Ok((t_s, p.iter().all(|v| v.is_finite()).then_some(z)))
 }
 
 pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
     anyhow::ensure!(
-        a.plane_z_m.is_finite(),
-        "--plane-z-m must be a finite height"
+        (0.0..=5.0).contains(&a.plane_z_m),
+        "--plane-z-m must be a height from 0 to 5 m"
     );
     let mut ballistic = BallisticConfig::default();
     if let Some(g) = &a.gravity_mps2 {
         let g = Vector3::new(g[0], g[1], g[2]);
         anyhow::ensure!(
-            g.iter().all(|v: &f64| v.is_finite()) && g.norm() > 1.0,
-            "--gravity-mps2 must be a finite vector of at least 1 m/s^2"
+            g.iter().all(|v: &f64| v.is_finite()) && (5.0..=15.0).contains(&g.norm()),
+            "--gravity-mps2 must be a finite vector about 9.81 m/s^2 long (5 to 15)"
         );
         ballistic.gravity_mps2 = g;
     }
     if let Some(path) = &a.camera {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let file: CameraFile = serde_yaml::from_str(&text).map_err(|e| {
-            let d = skyshow::diag::Diagnostic::from_yaml(path, &e);
-            anyhow::anyhow!("{d}")
-        })?;
-        let cam = CameraModel::from_file(&file)
-            .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+        let cam = CameraModel::load(path).map_err(|m| anyhow::anyhow!("{m}"))?;
         ballistic.camera_m = Some(cam.camera_to_world.translation.vector);
     }
-    let file = std::fs::File::open(&a.meas)
-        .with_context(|| format!("cannot open {}", a.meas.display()))?;
+    let file = skyshow::diag::open_capped(&a.meas, skyshow::diag::caps::CSV_BYTES)
+        .with_context(|| format!("cannot read {}", a.meas.display()))?;
     let mut lines = BufReader::new(file).lines();
     let header = lines.next().transpose()?.unwrap_or_default();
     if header.trim() != "t_s,x_m,y_m,z_m" {
@@ -136,7 +134,13 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             row["y_m"] = json!(p.y_m);
             row["frozen"] = json!(p.frozen);
         }
-        writeln!(out, "{row}")?;
+        if let Err(e) = writeln!(out, "{row}") {
+            // A closed pipe (`| head`) ends the output quietly.
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                return Ok(0);
+            }
+            return Err(e.into());
+        }
     }
     Ok(0)
 }

@@ -13,6 +13,8 @@ use std::sync::Arc;
 
 use clap::{Args, ValueEnum};
 
+use super::args;
+
 use skyshow::output;
 use skyshow::runtime::{
     Clock, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput, TickOutput,
@@ -33,14 +35,14 @@ pub struct RunArgs {
     #[arg(long)]
     pub fast: bool,
     /// Stop after this many throws (default: run until Ctrl-C).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>)]
     pub throws: Option<usize>,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
     pub seed: u64,
     #[arg(long, default_value = "novice")]
     pub profile: Profile,
     /// Seconds between the guest's throws.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
     /// Where setpoints go: `sim`, `log:FILE`, or both.
     #[arg(long, default_value = "sim")]
@@ -49,13 +51,13 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_reload: bool,
     /// Seconds between status lines (0: none).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 3600.0, "s"), default_value_t = 5.0)]
     pub status_s: f64,
     /// Run one of the show's `variants:` (for example `paper`).
     #[arg(long)]
     pub variant: Option<String>,
     /// How far in front of the figure the simulated guest sits.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
     pub guest_m: f64,
 }
 

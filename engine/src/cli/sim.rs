@@ -12,6 +12,8 @@ use std::sync::Arc;
 use anyhow::Context;
 use clap::Args;
 
+use super::args;
+
 use skyshow::figure::Figure;
 use skyshow::figure::Pose;
 use skyshow::output::{self, OutputSpec};
@@ -28,10 +30,10 @@ use skyshow::sim::{World, WorldConfig};
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// Number of throws.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>, default_value_t = 10)]
     pub throws: usize,
     /// Seed of the run: the same seed gives the same run.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
     pub seed: u64,
     /// Who throws: novice, expert or juggler.
     #[arg(long, default_value = "novice")]
@@ -40,10 +42,10 @@ pub struct SimArgs {
     #[arg(long)]
     pub fast: bool,
     /// Seconds between throws (default: 5, a juggler 2).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
     /// Height of the catching plane (default: the figure's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 5.0, "m"))]
     pub plane_z_m: Option<f64>,
     /// The figure file.
     #[arg(long, default_value = "shows/figures/sky.yaml")]

@@ -74,6 +74,10 @@ pub struct Calibration {
     pub evaluation: Option<serde_json::Value>,
 }
 
+/// A calibration file's size caps.
+pub const MAX_JOINTS: usize = 64;
+pub const MAX_SAMPLES: usize = 100_000;
+
 /// Default ridge factor: "a small ridge factor" (paper II-E-1).
 pub const DEFAULT_LAMBDA: f64 = 1e-4;
 /// Default width of the local models' Gaussian weights.
@@ -121,12 +125,13 @@ impl Calibration {
 
     /// Reads a calibration file and checks it against `figure`.
     pub fn load(path: &Path, figure: &Figure) -> Result<Calibration, IkError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            IkError::Invalid(Diagnostics(vec![Diagnostic::file_error(
-                path,
-                format!("cannot read calibration file: {e}"),
-            )]))
-        })?;
+        let text =
+            crate::diag::read_text(path, crate::diag::caps::CALIBRATION_BYTES).map_err(|e| {
+                IkError::Invalid(Diagnostics(vec![Diagnostic::file_error(
+                    path,
+                    format!("cannot read calibration file: {e}"),
+                )]))
+            })?;
         Self::from_str(path, &text, figure)
     }
 
@@ -134,7 +139,60 @@ impl Calibration {
         let file: CalibrationFile = serde_yaml::from_str(text)
             .map_err(|e| IkError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)])))?;
         let loc = YamlLocator::new(path, text);
-        let mut diags = Diagnostics::default();
+        let bad = crate::diag::non_finite_numbers(&loc, text);
+        if !bad.is_empty() {
+            return Err(IkError::Invalid(bad));
+        }
+        let mut c = crate::diag::Checks::new(&loc);
+        c.count(
+            yaml_path!["joints"],
+            file.joints.len(),
+            MAX_JOINTS,
+            "joints",
+        );
+        c.count(
+            yaml_path!["samples"],
+            file.samples.len(),
+            MAX_SAMPLES,
+            "samples",
+        );
+        if !c.diags.is_empty() {
+            return Err(IkError::Invalid(c.diags));
+        }
+        c.range(yaml_path!["plane_z_m"], file.plane_z_m, 0.0, 5.0, "m");
+        c.range(yaml_path!["lambda"], file.lambda, 0.0, 1e3, "");
+        c.positive(
+            yaml_path!["local_bandwidth_m"],
+            file.local_bandwidth_m,
+            2.0,
+            "m",
+        );
+        if let Some(g) = file.gravity_mps2 {
+            let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+            if !(5.0..=15.0).contains(&norm) {
+                c.fail(
+                    yaml_path!["gravity_mps2"],
+                    format!(
+                        "gravity_mps2 must be about 9.81 m/s^2 long (5 to 15), this one is {norm:.3}"
+                    ),
+                );
+            }
+        }
+        let n = file.joints.len();
+        for (i, row) in file.samples.iter().enumerate() {
+            if row.len() == 3 + n
+                && (row[..3].iter().any(|v| v.abs() > 10.0)
+                    || row[3..]
+                        .iter()
+                        .any(|v| v.abs() > crate::figure::ranges::JOINT_RAD))
+            {
+                c.fail(
+                    yaml_path!["samples", i],
+                    "a sample's position must be within 10 m and its angles within two turns",
+                );
+            }
+        }
+        let mut diags = c.diags;
         if file.figure != figure.name {
             diags.push(loc.error(
                 yaml_path!["figure"],
@@ -206,15 +264,7 @@ impl Calibration {
                 ));
             }
         }
-        if !(file.lambda >= 0.0 && file.lambda.is_finite()) {
-            diags.push(loc.error(yaml_path!["lambda"], "lambda must be zero or more"));
-        }
-        if !(file.local_bandwidth_m > 0.0 && file.local_bandwidth_m.is_finite()) {
-            diags.push(loc.error(
-                yaml_path!["local_bandwidth_m"],
-                "local_bandwidth_m must be positive",
-            ));
-        }
+
         if samples.len() < 8 && diags.is_empty() {
             diags.push(loc.error(
                 yaml_path!["samples"],
@@ -238,8 +288,26 @@ impl Calibration {
         })
     }
 
-    /// Writes the calibration file.
+    /// Writes the calibration file; refuses one with a non-finite number
+    /// (a calibration run gone wrong must not replace a good file).
     pub fn save(&self, path: &Path) -> Result<(), IkError> {
+        let finite = self.linear.iter().all(|v| v.is_finite())
+            && self.plane_z_m.is_finite()
+            && self
+                .samples
+                .iter()
+                .all(|s| s.pos_m.iter().chain(&s.joints_rad).all(|v| v.is_finite()))
+            && self
+                .gravity_mps2
+                .is_none_or(|g| g.iter().all(|v| v.is_finite()));
+        if !finite {
+            return Err(IkError::Write {
+                path: path.display().to_string(),
+                source: std::io::Error::other(
+                    "the calibration has non-finite numbers (NaN or infinity); the file was not written",
+                ),
+            });
+        }
         let mut linear = BTreeMap::new();
         for (j, name) in self.joint_names.iter().enumerate() {
             linear.insert(name.clone(), (0..4).map(|r| self.linear[(r, j)]).collect());

@@ -68,6 +68,21 @@ impl MatrixFile {
 }
 
 impl CameraModel {
+    /// Reads a `camera.yaml` (a regular file, at most 1 MiB, no NaN or
+    /// infinity, every value in its range); errors name the file and place.
+    pub fn load(path: &std::path::Path) -> Result<CameraModel, String> {
+        let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let file: CameraFile = serde_yaml::from_str(&text)
+            .map_err(|e| crate::diag::Diagnostic::from_yaml(path, &e).to_string())?;
+        let loc = crate::diag::YamlLocator::new(path, &text);
+        let bad = crate::diag::non_finite_numbers(&loc, &text);
+        if !bad.is_empty() {
+            return Err(bad.to_string());
+        }
+        CameraModel::from_file(&file).map_err(|m| format!("{}: error: {m}", path.display()))
+    }
+
     /// An ASUS Xtion PRO LIVE class camera (640x480, f about 570 px, 30 Hz;
     /// REFERENCE.md) at `position_m`, looking at `target_m`, upright.
     pub fn xtion_looking_at(position_m: Vector3<f64>, target_m: Vector3<f64>) -> CameraModel {
@@ -196,18 +211,39 @@ impl CameraModel {
     /// From `camera.yaml`; the message says what is wrong.
     pub fn from_file(f: &CameraFile) -> Result<CameraModel, String> {
         let values = f.camera_to_world.values()?;
-        for (name, v) in [
-            ("fx", f.fx),
-            ("fy", f.fy),
-            ("depth_unit_m", f.depth_unit_m),
-            ("fps", f.fps),
+        if !(1..=8192).contains(&f.width) || !(1..=8192).contains(&f.height) {
+            return Err(format!(
+                "width and height must be from 1 to 8192 pixels, got {} x {}",
+                f.width, f.height
+            ));
+        }
+        for (name, v, hi) in [
+            ("fx", f.fx, 1e5),
+            ("fy", f.fy, 1e5),
+            ("depth_unit_m", f.depth_unit_m, 0.1),
+            ("fps", f.fps, 1000.0),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be a positive number, got {v}"));
+            if !(v.is_finite() && v > 0.0 && v <= hi) {
+                return Err(format!(
+                    "{name} must be more than 0 and at most {hi}, got {v}"
+                ));
             }
         }
-        if f.width == 0 || f.height == 0 {
-            return Err("width and height must be positive".into());
+        for (name, v, size) in [("cx", f.cx, f.width), ("cy", f.cy, f.height)] {
+            if !(v.is_finite() && v >= 0.0 && v <= f64::from(size)) {
+                return Err(format!(
+                    "{name} (the principal point) must be inside the image, 0 to {size} px, got {v}"
+                ));
+            }
+        }
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            return Err(format!("camera_to_world must be finite numbers, got {v}"));
+        }
+        if values[3..12].iter().step_by(4).any(|t| t.abs() > 100.0) {
+            return Err("camera_to_world's translation must be within 100 m".into());
+        }
+        if values[12..] != [0.0, 0.0, 0.0, 1.0] {
+            return Err("camera_to_world's last row must be [0, 0, 0, 1]".into());
         }
         let m = Matrix4::from_row_slice(&values);
         let rot = m.fixed_view::<3, 3>(0, 0).into_owned();

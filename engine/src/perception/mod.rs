@@ -47,6 +47,10 @@ pub enum PerceptionError {
     Config(Diagnostics),
 }
 
+/// Size caps of `perception.yaml`: colours, and HSV boxes per colour.
+pub const MAX_COLORS: usize = 16;
+pub const MAX_BOXES: usize = 8;
+
 /// One HSV box (OpenCV scale: H 0-180, S and V 0-255), inclusive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HsvRange {
@@ -89,7 +93,7 @@ pub struct ColorFile {
 
 impl PerceptionConfig {
     pub fn load(path: &Path) -> Result<PerceptionConfig, PerceptionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
             PerceptionError::Config(Diagnostics(vec![Diagnostic::file_error(
                 path,
                 format!("cannot read perception settings: {e}"),
@@ -103,14 +107,52 @@ impl PerceptionConfig {
             PerceptionError::Config(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
         })?;
         let loc = YamlLocator::new(path, text);
-        let mut diags = Diagnostics::default();
-        if !(file.ball_diameter_m > 0.0 && file.ball_diameter_m < 0.5) {
-            diags.push(loc.error(
-                yaml_path!["ball_diameter_m"],
-                "ball_diameter_m must be between 0 and 0.5",
-            ));
+        let bad = crate::diag::non_finite_numbers(&loc, text);
+        if !bad.is_empty() {
+            return Err(PerceptionError::Config(bad));
         }
-        if !(file.depth_near_m > 0.0 && file.depth_far_m > file.depth_near_m) {
+        let mut c = crate::diag::Checks::new(&loc);
+        c.count(
+            yaml_path!["colors"],
+            file.colors.len(),
+            MAX_COLORS,
+            "colours",
+        );
+        for (name, col) in &file.colors {
+            c.count(
+                yaml_path!["colors", name, "hsv"],
+                col.hsv.len(),
+                MAX_BOXES,
+                "HSV boxes",
+            );
+            if !crate::figure::valid_name(name) {
+                c.fail(
+                    yaml_path!["colors", name],
+                    format!("colour name `{name}`: use letters, digits and `_` (at most 64, starting with a letter)"),
+                );
+            }
+        }
+        if !c.diags.is_empty() {
+            return Err(PerceptionError::Config(c.diags));
+        }
+        // A ball the camera can see: 2 cm (a ping-pong ball is 4) to 50 cm.
+        c.range(
+            yaml_path!["ball_diameter_m"],
+            file.ball_diameter_m,
+            0.02,
+            0.5,
+            "m",
+        );
+        c.range(
+            yaml_path!["depth_near_m"],
+            file.depth_near_m,
+            0.1,
+            20.0,
+            "m",
+        );
+        c.range(yaml_path!["depth_far_m"], file.depth_far_m, 0.1, 20.0, "m");
+        let mut diags = c.diags;
+        if file.depth_far_m <= file.depth_near_m {
             diags.push(loc.error(
                 yaml_path!["depth_far_m"],
                 format!(

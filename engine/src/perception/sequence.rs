@@ -24,7 +24,7 @@ use opencv::core::{self, Mat, Vector};
 use opencv::imgcodecs;
 use opencv::prelude::*;
 
-use super::camera::{CameraFile, CameraModel};
+use super::camera::CameraModel;
 use super::frame::RgbdFrame;
 
 /// Errors from reading or writing a sequence; each names its file.
@@ -37,6 +37,9 @@ pub enum SequenceError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// camera.yaml's problem, with its file and place.
+    #[error("{0}")]
+    Camera(String),
     #[error("{path}: OpenCV: {source}")]
     OpenCv {
         path: PathBuf,
@@ -100,15 +103,7 @@ impl Sequence {
             ));
         }
         let cam_path = dir.join("camera.yaml");
-        let text = std::fs::read_to_string(&cam_path).map_err(io(&cam_path))?;
-        let file: CameraFile = serde_yaml::from_str(&text).map_err(|e| {
-            let d = crate::diag::Diagnostic::from_yaml(&cam_path, &e);
-            bad(
-                &cam_path,
-                format!("line {}:{}: {}", d.loc.line, d.loc.col, d.message),
-            )
-        })?;
-        let camera = CameraModel::from_file(&file).map_err(|m| bad(&cam_path, m))?;
+        let camera = CameraModel::load(&cam_path).map_err(SequenceError::Camera)?;
 
         let frames_path = dir.join("frames.csv");
         let mut frames = Vec::new();
@@ -241,7 +236,8 @@ fn check_image(
 
 /// Reads a CSV with the given header: (line number, fields) per row.
 fn read_csv(path: &Path, header: &[&str]) -> Result<Vec<(usize, Vec<String>)>, SequenceError> {
-    let file = File::open(path).map_err(io(path))?;
+    let file = crate::diag::open_capped(path, crate::diag::caps::CSV_BYTES)
+        .map_err(|e| bad(path, format!("cannot read: {e}")))?;
     let mut lines = BufReader::new(file).lines();
     let first = lines
         .next()

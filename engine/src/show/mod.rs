@@ -63,10 +63,147 @@ pub const EVENTS: [(&str, &str); 7] = [
     ),
 ];
 
-/// Units a parameter's name may end with.
-pub const PARAM_UNITS: [&str; 9] = [
-    "_s", "_m", "_rad", "_mps", "_mps2", "_hz", "_frac", "_deg", "_count",
+/// Units a parameter's name may end with, and the range of its values.
+pub const PARAM_UNITS: [(&str, f64, f64); 9] = [
+    ("_s", 0.0, 3600.0),
+    ("_m", 0.0, 100.0),
+    (
+        "_rad",
+        -4.0 * std::f64::consts::PI,
+        4.0 * std::f64::consts::PI,
+    ),
+    ("_mps", 0.0, 100.0),
+    ("_mps2", 0.0, 1000.0),
+    ("_hz", 0.0, 1000.0),
+    ("_frac", 0.0, 1.0),
+    ("_deg", -720.0, 720.0),
+    ("_count", 0.0, 1e6),
 ];
+
+/// Size caps of a show file.
+pub mod caps {
+    pub const STATES: usize = 1000;
+    pub const TRANSITIONS_PER_STATE: usize = 64;
+    pub const PARAMS: usize = 500;
+    pub const ANIMATIONS: usize = 500;
+    pub const VARIANTS: usize = 32;
+    pub const COLORS: usize = 16;
+    /// States a transition may pick from at random.
+    pub const TARGETS: usize = 32;
+}
+
+/// The show's lists within their caps, and its names fit to print and to
+/// draw (letters, digits and `_`): checked before anything else is loaded.
+fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagnostics> {
+    use crate::figure::valid_name;
+    let mut c = crate::diag::Checks::new(loc);
+    c.count(
+        yaml_path!["states"],
+        file.states.len(),
+        caps::STATES,
+        "states",
+    );
+    c.count(
+        yaml_path!["params"],
+        file.params.len(),
+        caps::PARAMS,
+        "parameters",
+    );
+    c.count(
+        yaml_path!["animations"],
+        file.animations.len(),
+        caps::ANIMATIONS,
+        "animations",
+    );
+    c.count(
+        yaml_path!["variants"],
+        file.variants.len(),
+        caps::VARIANTS,
+        "variants",
+    );
+    c.count(
+        yaml_path!["colors"],
+        file.colors.len(),
+        caps::COLORS,
+        "colours",
+    );
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
+    if file.show.is_empty()
+        || file.show.chars().count() > 100
+        || file.show.chars().any(char::is_control)
+    {
+        c.fail(
+            yaml_path!["show"],
+            "the show's name must be 1 to 100 characters, none of them control characters",
+        );
+    }
+    for (name, st) in &file.states {
+        if !valid_name(name) {
+            c.fail(
+                yaml_path!["states", name],
+                format!(
+                    "state name `{name}`: use letters, digits and `_` (at most 64, starting with a letter)"
+                ),
+            );
+        }
+        c.count(
+            yaml_path!["states", name, "on"],
+            st.on.len(),
+            caps::TRANSITIONS_PER_STATE,
+            "transitions",
+        );
+        for (i, t) in st.on.iter().enumerate() {
+            if let Targets::AnyOf(v) = &t.to {
+                c.count(
+                    yaml_path!["states", name, "on", i, "to"],
+                    v.len(),
+                    caps::TARGETS,
+                    "states to pick from",
+                );
+            }
+        }
+    }
+    for (kind, names) in [
+        ("animations", file.animations.keys().collect::<Vec<_>>()),
+        ("variants", file.variants.keys().collect()),
+    ] {
+        for name in names {
+            if !valid_name(name) {
+                c.fail(
+                    yaml_path![kind, name],
+                    format!(
+                        "name `{name}`: use letters, digits and `_` (at most 64, starting with a letter)"
+                    ),
+                );
+            }
+        }
+    }
+    c.into_result()
+}
+
+/// What is wrong with parameter `name = value`, if anything.
+fn param_problem(name: &str, value: f64) -> Option<String> {
+    let Some(&(unit, lo, hi)) = PARAM_UNITS.iter().find(|(u, _, _)| name.ends_with(u)) else {
+        let units: Vec<&str> = PARAM_UNITS.iter().map(|u| u.0).collect();
+        return Some(format!(
+            "parameter `{name}` has no unit in its name (end it with one of {})",
+            units.join(", ")
+        ));
+    };
+    if !(value.is_finite() && value >= lo && value <= hi) {
+        return Some(format!(
+            "parameter `{name}` ({unit}) must be from {lo} to {hi}, got {value}"
+        ));
+    }
+    if unit == "_count" && value.fract() != 0.0 {
+        return Some(format!(
+            "parameter `{name}` is a count: a whole number, got {value}"
+        ));
+    }
+    None
+}
 
 /// A show file as written.
 #[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
@@ -274,6 +411,7 @@ impl Show {
         if !bad.is_empty() {
             return Err(bad);
         }
+        check_sizes_and_names(&file, &loc)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut d = Diagnostics::default();
 
@@ -343,37 +481,24 @@ impl Show {
             }
         };
 
-        // Parameters: units in their names, finite values.
+        // Parameters: units in their names, values in the unit's range
+        // (the show's own, and every variant's).
         let mut params = Vec::new();
         for (name, &v) in &file.params {
-            if !PARAM_UNITS.iter().any(|u| name.ends_with(u)) {
-                d.push(loc.error(
-                    yaml_path!["params", name],
-                    format!(
-                        "parameter `{name}` has no unit in its name (end it with one of {})",
-                        PARAM_UNITS.join(", ")
-                    ),
-                ));
-            }
-            if !v.is_finite() {
-                d.push(loc.error(
-                    yaml_path!["params", name],
-                    format!("parameter `{name}` must be a finite number"),
-                ));
-            } else if (name.ends_with("_s") || name.ends_with("_m") || name.ends_with("_hz"))
-                && v < 0.0
-            {
-                d.push(loc.error(
-                    yaml_path!["params", name],
-                    format!("parameter `{name}` must not be negative, got {v}"),
-                ));
-            } else if name.ends_with("_frac") && !(0.0..=1.0).contains(&v) {
-                d.push(loc.error(
-                    yaml_path!["params", name],
-                    format!("parameter `{name}` is a fraction: 0 to 1, got {v}"),
-                ));
+            if let Some(msg) = param_problem(name, v) {
+                d.push(loc.error(yaml_path!["params", name], msg));
             }
             params.push((name.clone(), v));
+        }
+        for (vname, v) in &file.variants {
+            for (name, &value) in &v.params {
+                if let Some(msg) = param_problem(name, value) {
+                    d.push(loc.error(
+                        yaml_path!["variants", vname, "params", name],
+                        format!("variant `{vname}`: {msg}"),
+                    ));
+                }
+            }
         }
 
         // Animations.
@@ -507,21 +632,22 @@ impl Show {
         })
     }
 
-    /// The state graph in Graphviz's dot language.
+    /// The state graph in Graphviz's dot language. State names are plain
+    /// identifiers (checked at load); every quoted string is escaped.
     pub fn to_dot(&self) -> String {
         let mut s = format!(
             "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, style=rounded];\n",
-            self.name
+            dot_escape(&self.name)
         );
-        s += &format!("  \"{}\" [penwidth=2];\n", self.initial);
+        s += &format!("  \"{}\" [penwidth=2];\n", dot_escape(&self.initial));
         for st in self.states.values() {
             for t in &st.on {
                 for to in &t.to {
                     s += &format!(
                         "  \"{}\" -> \"{}\" [label=\"{}\"];\n",
-                        st.name,
-                        to,
-                        label(t).replace('"', "'")
+                        dot_escape(&st.name),
+                        dot_escape(to),
+                        dot_escape(&label(t))
                     );
                 }
             }
@@ -535,12 +661,41 @@ impl Show {
         for st in self.states.values() {
             for t in &st.on {
                 for to in &t.to {
-                    s += &format!("  {} --> {}: {}\n", st.name, to, label(t).replace(':', " "));
+                    s += &format!("  {} --> {}: {}\n", st.name, to, mermaid_label(&label(t)));
                 }
             }
         }
         s
     }
+}
+
+/// Text for inside a dot string: quotes and backslashes escaped, line
+/// breaks and control characters dropped.
+fn dot_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '"' | '\\' => {
+                out.push('\\');
+                out.push(c);
+            }
+            c if c.is_control() => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A Mermaid transition label: one line, none of the characters Mermaid
+/// reads as syntax (`:`, `;`, `#`, `{}`, `<>`, quotes).
+fn mermaid_label(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            ':' | ';' | '#' | '{' | '}' | '<' | '>' | '"' | '`' => ' ',
+            c if c.is_control() => ' ',
+            c => c,
+        })
+        .collect()
 }
 
 fn label(t: &Transition) -> String {
@@ -654,15 +809,26 @@ fn build_states(
             }
             if let Some(n) = &t.after_s {
                 let v = number(n, "after_s", d);
-                if v < 0.0 {
+                if !(0.0..=3600.0).contains(&v) {
                     let mut path = at.clone();
                     path.push(PathSeg::Key("after_s".into()));
-                    d.push(loc.error(path, format!("after_s must not be negative, got {v}")));
+                    d.push(loc.error(path, format!("after_s must be from 0 to 3600 s, got {v}")));
                 }
                 triggers.push(Trigger::AfterS(v));
             }
             if let Some(n) = &t.after_catch_s {
-                triggers.push(Trigger::AfterCatchS(number(n, "after_catch_s", d)));
+                let v = number(n, "after_catch_s", d);
+                if !(-10.0..=10.0).contains(&v) {
+                    let mut path = at.clone();
+                    path.push(PathSeg::Key("after_catch_s".into()));
+                    d.push(loc.error(
+                        path,
+                        format!(
+                            "after_catch_s must be from -10 to 10 s of the predicted catch, got {v}"
+                        ),
+                    ));
+                }
+                triggers.push(Trigger::AfterCatchS(v));
             }
             if triggers.len() > 1 {
                 d.push(loc.error(

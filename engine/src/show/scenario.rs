@@ -31,6 +31,11 @@ use crate::yaml_path;
 use super::Show;
 use super::runtime::ShowRuntime;
 
+/// A scenario's size caps: steps, and the latest a step may be (an hour
+/// of show time takes about a second to run).
+pub const MAX_STEPS: usize = 10_000;
+pub const MAX_AT_S: f64 = 3600.0;
+
 /// A scenario file.
 #[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -76,7 +81,7 @@ pub struct Outcome {
 
 /// Loads and runs the scenario at `path`.
 pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
         Diagnostics(vec![Diagnostic::file_error(
             path,
             format!("cannot read scenario: {e}"),
@@ -85,6 +90,40 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
     let file: ScenarioFile = serde_yaml::from_str(&text)
         .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
     let loc = YamlLocator::new(path, &text);
+    let bad = crate::diag::non_finite_numbers(&loc, &text);
+    if !bad.is_empty() {
+        return Err(bad);
+    }
+    let mut c = crate::diag::Checks::new(&loc);
+    c.count(yaml_path!["steps"], file.steps.len(), MAX_STEPS, "steps");
+    for (i, s) in file.steps.iter().enumerate().take(MAX_STEPS) {
+        c.range(yaml_path!["steps", i, "at_s"], s.at_s, 0.0, MAX_AT_S, "s");
+        if let Some(th) = s.throw {
+            c.positive(
+                yaml_path!["steps", i, "throw", "catch_in_s"],
+                th.catch_in_s,
+                10.0,
+                "s",
+            );
+            c.range(
+                yaml_path!["steps", i, "throw", "x_m"],
+                th.x_m,
+                -5.0,
+                5.0,
+                "m",
+            );
+            c.range(
+                yaml_path!["steps", i, "throw", "y_m"],
+                th.y_m,
+                -5.0,
+                5.0,
+                "m",
+            );
+        }
+    }
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
     let show = Show::load(&dir.join(&file.show))?;
     let mut d = Diagnostics::default();
