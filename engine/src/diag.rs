@@ -600,7 +600,7 @@ impl<'a> YamlLocator<'a> {
                 let block_end = self.block_end(i, c);
                 match seg {
                     PathSeg::Key(k) => {
-                        if key_of(text) == Some(k.as_str()) {
+                        if key_of(text).as_deref() == Some(k.as_str()) {
                             return Some(Node {
                                 line: i,
                                 col: c,
@@ -658,14 +658,33 @@ fn content_start(line: &str) -> Option<usize> {
 }
 
 /// The key of a `key: value` line, without quotes.
-fn key_of(text: &str) -> Option<&str> {
+fn key_of(text: &str) -> Option<std::borrow::Cow<'_, str>> {
+    // A double-quoted key may hold escaped quotes and colons.
+    if let Some(rest) = text.strip_prefix('"') {
+        let mut key = String::new();
+        let mut chars = rest.chars();
+        while let Some(c) = chars.next() {
+            match c {
+                '\\' => key.push(chars.next()?),
+                '"' => {
+                    return chars
+                        .as_str()
+                        .trim_start()
+                        .starts_with(':')
+                        .then_some(std::borrow::Cow::Owned(key));
+                }
+                c => key.push(c),
+            }
+        }
+        return None;
+    }
     let colon = text.find(':')?;
     let key = text[..colon].trim();
     let key = key.trim_matches(|c| c == '"' || c == '\'');
     if key.is_empty() || key.starts_with('-') {
         None
     } else {
-        Some(key)
+        Some(std::borrow::Cow::Borrowed(key))
     }
 }
 

@@ -64,7 +64,7 @@ fn parse_row(line: &str, line_no: usize) -> anyhow::Result<(f64, Option<Vector3<
             .with_context(|| format!("line {line_no}: {name} `{f}` is not a number (leave x_m, y_m and z_m all empty for a frame with no detection)"))?;
     }
     if let Some(v) = p.iter().find(|v| v.is_finite() && v.abs() > 100.0) {
-        bail!("line {line_no}: a position of {v} m is beyond the 100 m a camera sees");
+        bail!("line {line_no}: a position of {v:e} m is beyond the 100 m a camera sees");
     }
     let z = Vector3::new(p[0], p[1], p[2]);
     Ok((t_s, p.iter().all(|v| v.is_finite()).then_some(z)))

@@ -1,0 +1,12 @@
+about: 'issue 12 #17: --output "" ran with no output at all'
+command:
+- run
+- shows/catch.yaml
+- --fast
+- --throws
+- '1'
+- --output
+- ''
+expect:
+  message: 'no output given (expected `sim`, `log:FILE`, or both: `sim,log:FILE`)'
+  exit: 2
