@@ -8,6 +8,7 @@ mod determinism;
 mod envelope;
 mod estop;
 mod flight;
+mod fuzz;
 mod ik;
 mod perception;
 mod prediction;

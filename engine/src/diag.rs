@@ -103,13 +103,7 @@ impl fmt::Display for Diagnostic {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
-        write!(
-            f,
-            "{}: {}: {}",
-            self.loc,
-            word,
-            printable_lines(&self.message)
-        )
+        write!(f, "{}: {}: {}", self.loc, word, printable(&self.message))
     }
 }
 

@@ -2,4 +2,4 @@ about: 'issue 12 #14: a figure file replaced by a link to the zero device was re
 link:
   shows/figures/sky.yaml: /dev/zero
 expect:
-  message: 'cannot read figure file: it is not a regular file (a folder, a device or a FIFO: it leads to /dev/zero)'
+  message: 'it is not a regular file (a folder, a device or a FIFO: it leads to /dev/zero)'

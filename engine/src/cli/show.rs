@@ -79,7 +79,12 @@ impl Console {
         let out = std::io::stdout();
         let mut out = out.lock();
         for m in self.rt.messages.drain(..) {
-            let _ = writeln!(out, "[{:8.2} s] {}", m.t_s, m.text);
+            let _ = writeln!(
+                out,
+                "[{:8.2} s] {}",
+                m.t_s,
+                skyshow::diag::printable_lines(&m.text)
+            );
         }
         let _ = out.flush();
     }

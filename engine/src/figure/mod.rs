@@ -249,8 +249,17 @@ impl Figure {
     /// file lists them in: everything downstream matches them by name.
     pub fn load_matching(path: &Path, running: &Figure) -> Result<Figure, FigureError> {
         let text = read(path)?;
-        let loc = YamlLocator::new(path, &text);
-        let fresh = build(path, parse(path, &text, &loc)?, &loc).map_err(FigureError::Invalid)?;
+        Figure::from_str_matching(path, &text, running)
+    }
+
+    /// [`Figure::load_matching`] on text already read.
+    pub fn from_str_matching(
+        path: &Path,
+        text: &str,
+        running: &Figure,
+    ) -> Result<Figure, FigureError> {
+        let loc = YamlLocator::new(path, text);
+        let fresh = build(path, parse(path, text, &loc)?, &loc).map_err(FigureError::Invalid)?;
         let mut d = Diagnostics::default();
         let restart =
             "the joints of a running figure cannot change: restart skyshow to use this figure file";
@@ -295,7 +304,7 @@ impl Figure {
         }
         // Put the joints in the running order, then build again: every id
         // (links, fingers, poses, the calibration grid) follows by name.
-        let mut file = parse(path, &text, &loc)?;
+        let mut file = parse(path, text, &loc)?;
         file.joints
             .sort_by_key(|j| running.joint_id(&j.name).map_or(usize::MAX, |id| id.0));
         build(path, file, &loc).map_err(FigureError::Invalid)

@@ -453,9 +453,20 @@ impl Show {
         // The figure and calibration.
         let figure_path = dir.join(&file.figure);
         sources.push(figure_path.clone());
+        let figure_text = match crate::diag::read_text(&figure_path, crate::diag::caps::YAML_BYTES)
+        {
+            Ok(t) => t,
+            Err(e) => {
+                d.push(loc.error(
+                    yaml_path!["figure"],
+                    format!("cannot read the figure file {}: {e}", figure_path.display()),
+                ));
+                return Err(d);
+            }
+        };
         let loaded = match running {
-            Some(r) => Figure::load_matching(&figure_path, r),
-            None => Figure::load(&figure_path),
+            Some(r) => Figure::from_str_matching(&figure_path, &figure_text, r),
+            None => Figure::from_str(&figure_path, &figure_text),
         };
         let figure = match loaded {
             Ok(f) => Arc::new(f),
@@ -506,7 +517,18 @@ impl Show {
         for (name, rel) in &file.animations {
             let p = dir.join(rel);
             sources.push(p.clone());
-            match Clip::load(name, &p, &figure) {
+            // A file that cannot be read is the show's error, at its key.
+            let text = match crate::diag::read_text(&p, crate::diag::caps::YAML_BYTES) {
+                Ok(t) => t,
+                Err(e) => {
+                    d.push(loc.error(
+                        yaml_path!["animations", name],
+                        format!("animation `{name}`: cannot read {}: {e}", p.display()),
+                    ));
+                    continue;
+                }
+            };
+            match Clip::from_str(name, &p, &text, &figure) {
                 Ok(c) => {
                     clips.insert(name.clone(), c);
                 }
