@@ -1006,3 +1006,37 @@ mod scripts {
         assert!(e.contains("`to: []` names no state"), "{e}");
     }
 }
+
+/// A short soak (the full one is `skyshow experiment soak`, recorded in
+/// docs/BENCHMARKS.md): three simulated minutes of the catch show with
+/// every kind of sensor fault and reloads, in lockstep.
+#[test]
+fn a_short_soak_with_faults_and_reloads_misses_no_tick() {
+    let mut config =
+        skyshow::sim::soak::SoakConfig::new(&crate::util::repo().join("shows/catch.yaml"), 0.05, 3);
+    config.reload_every_s = 40.0;
+    config.sample_every_s = 30.0;
+    config.faults.episode_every_s = 20.0;
+    let r = skyshow::sim::soak::run(config).expect("the soak runs");
+    assert_eq!(r.ticks, 5400);
+    assert_eq!(r.missed_ticks, 0);
+    assert!(r.estop.is_none(), "{:?}", r.estop);
+    let f = &r.faults;
+    assert!(f.episodes >= 8, "{f:?}");
+    for (kind, n) in [
+        ("outage", f.frames_in_outage),
+        ("nan", f.frames_nan),
+        ("false", f.false_detections),
+        ("late", f.frames_late),
+        ("corrupt", f.frames_corrupt),
+        ("dropped", f.frames_dropped),
+    ] {
+        assert!(n > 0, "no {kind} frames: {f:?}");
+    }
+    assert!(r.reloads_accepted >= 4 && r.reloads_refused == 0, "{r:?}");
+    assert_eq!(r.script_errors, 0);
+    // The show still plays: most of the throws are caught.
+    assert!(r.throws >= 30, "{} throws", r.throws);
+    assert!(r.catch_rate > 0.5, "{} of {}", r.caught, r.throws);
+    assert!(r.memory.len() >= 5);
+}

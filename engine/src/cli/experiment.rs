@@ -81,6 +81,28 @@ pub enum Which {
         #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
         guest_m: f64,
     },
+    /// Hours of the catch show in the simulator, with throws, a reload
+    /// every few minutes and injected sensor faults (dropped frames,
+    /// outages, NaN depth, false detections, latency spikes, corrupt
+    /// frames): memory over time, missed ticks, the catch rate hour by
+    /// hour (JSON).
+    Soak {
+        #[arg(long, default_value_t = 8.0, allow_negative_numbers = true, value_parser = args::number(0.01, 48.0, "h"))]
+        hours: f64,
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = args::seed)]
+        seed: u64,
+        #[arg(long, default_value = "shows/catch.yaml")]
+        show: PathBuf,
+        /// Simulated seconds between reloads of the show's files.
+        #[arg(long, default_value_t = 180.0, allow_negative_numbers = true, value_parser = args::number(1.0, 86_400.0, "s"))]
+        reload_every_s: f64,
+        /// Simulated seconds between fault episodes (0: none).
+        #[arg(long, default_value_t = 45.0, allow_negative_numbers = true, value_parser = args::number(0.0, 86_400.0, "s"))]
+        fault_every_s: f64,
+        /// Simulated seconds between memory readings.
+        #[arg(long, default_value_t = 600.0, allow_negative_numbers = true, value_parser = args::number(1.0, 86_400.0, "s"))]
+        sample_every_s: f64,
+    },
     /// Time from saving a show file to the new version being ready, over
     /// repeated edits (write-then-rename saves of a copy of the show).
     Reload {
@@ -148,6 +170,22 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             perception,
         } => perception_accuracy(&figure, &perception, throws, seed, profile),
         Which::Reload { show, edits } => reload_latency(&show, edits),
+        Which::Soak {
+            hours,
+            seed,
+            show,
+            reload_every_s,
+            fault_every_s,
+            sample_every_s,
+        } => {
+            let mut config = skyshow::sim::soak::SoakConfig::new(&show, hours, seed);
+            config.reload_every_s = reload_every_s;
+            config.sample_every_s = sample_every_s;
+            config.faults.episode_every_s = fault_every_s;
+            let report = skyshow::sim::soak::run(config)?;
+            outln!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(i32::from(report.estop.is_some() || report.missed_ticks > 0))
+        }
         Which::Juggle {
             sessions,
             seed,
@@ -583,7 +621,11 @@ impl CatchRun {
         let sensing = skyshow::sim::rig::Sensing::camera(&show.perception_path, colors)?;
         let mut run = CatchRun {
             log: skyshow::sim::report::ThrowLog::new(wc.plane_z_m),
-            rt: skyshow::show::runtime::ShowRuntime::new(show, seed),
+            rt: {
+                let mut rt = skyshow::show::runtime::ShowRuntime::new(show, seed);
+                rt.keep_history = true;
+                rt
+            },
             records: Vec::new(),
             anticipated: Default::default(),
             throws,

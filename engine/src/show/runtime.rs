@@ -84,8 +84,10 @@ pub struct ShowRuntime {
     /// Console lines not yet taken.
     pub messages: Vec<ShowMessage>,
     pub last_transition: Option<LastTransition>,
-    /// Every transition so far (for experiments and reports).
+    /// Every transition so far, if `keep_history` (experiments and
+    /// reports; off by default, so a long run does not grow).
     pub history: Vec<LastTransition>,
+    pub keep_history: bool,
     /// How many throws the tracker has started (numbers them for
     /// [`ShowRuntime::catch_prediction`]).
     pub throws_tracked: u64,
@@ -165,6 +167,7 @@ impl ShowRuntime {
             throws_tracked: 0,
             last_transition: None,
             history: Vec::new(),
+            keep_history: false,
             script_errors: 0,
             transitions: 0,
             injected: Vec::new(),
@@ -483,7 +486,9 @@ impl ShowRuntime {
             to: to.to_string(),
             why: why.to_string(),
         };
-        self.history.push(t.clone());
+        if self.keep_history {
+            self.history.push(t.clone());
+        }
         self.last_transition = Some(t);
         let Some(st) = self.show.states.get(to).cloned() else {
             return;
@@ -512,7 +517,9 @@ impl ShowRuntime {
     fn events(&mut self, input: &TickInput, now_s: f64, finished: &[String]) -> Vec<&'static str> {
         let mut ev = Vec::new();
         for o in input.new {
-            if let Some(h) = o.head_m {
+            // A head seen at a non-finite place (a bad depth reading) is
+            // not seen.
+            if let Some(h) = o.head_m.filter(|h| h.iter().all(|v| v.is_finite())) {
                 self.guest_m = Some(h);
             }
             let candidates: Vec<Vector3<f64>> = o

@@ -13,6 +13,7 @@
 pub mod ball;
 pub mod camera;
 pub mod driver;
+pub mod faults;
 pub mod guest;
 pub mod hand;
 pub mod hydraulics;
@@ -20,6 +21,7 @@ pub mod observe;
 pub mod report;
 pub mod rig;
 pub mod rng;
+pub mod soak;
 pub mod thrower;
 pub mod world;
 

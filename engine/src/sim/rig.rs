@@ -114,10 +114,32 @@ impl SimRig {
         config: crate::runtime::LoopConfig,
     ) -> Result<crate::runtime::RunReport, crate::runtime::RuntimeError> {
         let mut sensors = self.sensors();
+        Self::drive_through(
+            &mut sensors,
+            clock,
+            figure,
+            controller,
+            output,
+            stop,
+            config,
+        )
+    }
+
+    /// [`SimRig::drive`] with another sensor source (this rig's, wrapped:
+    /// faults injected, for instance).
+    pub fn drive_through(
+        sensors: &mut dyn crate::runtime::SensorSource,
+        clock: Arc<dyn Clock>,
+        figure: &Arc<crate::figure::Figure>,
+        controller: &mut dyn crate::runtime::Controller,
+        output: &mut dyn crate::output::FigureOutput,
+        stop: crate::runtime::StopFlag,
+        config: crate::runtime::LoopConfig,
+    ) -> Result<crate::runtime::RunReport, crate::runtime::RuntimeError> {
         crate::runtime::ControlLoop {
             clock,
             figure: figure.clone(),
-            sensors: &mut sensors,
+            sensors,
             controller,
             envelope: crate::envelope::Envelope::new(figure.clone(), &figure.rest_pose()),
             output,
