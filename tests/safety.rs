@@ -907,7 +907,7 @@ mod scripts {
             &s,
             "shows/catch.rhai",
             "fn on_catch_end() {",
-            "fn on_catch_end() { gaze(\"sideways\");",
+            "fn on_catch_end() { gaze(if now_s() >= 0.0 { \"sideways\" } else { \"ball\" });",
         )
         .expect("loads");
         let mut rt = ShowRuntime::new(show, 1);
@@ -930,42 +930,81 @@ mod scripts {
     fn unknown_colours_and_animations_are_errors_at_their_call() {
         // Before: color("purple") and colors([]) left the figure blind, and
         // play("moonwalk") repeated an unlocated message every tick.
-        for (call, expect) in [
+        for (literal, computed, expect) in [
             (
                 "color(\"purple\");",
+                "color(if now_s() >= 0.0 { \"purple\" } else { \"red\" });",
                 "the ball pipeline knows no colour `purple`",
             ),
-            ("colors([]);", "colors([]): give at least one ball colour"),
+            (
+                "colors([]);",
+                "let none = []; colors(none);",
+                "colors([]): give at least one ball colour",
+            ),
             (
                 "play(\"moonwalk\");",
+                "play(if now_s() >= 0.0 { \"moonwalk\" } else { \"throw\" });",
                 "the show has no animation `moonwalk`",
             ),
         ] {
+            // Written out, `check` finds it at its call.
+            let s = Sandbox::new();
+            let e = load_after(
+                &s,
+                "shows/catch.rhai",
+                "fn on_catch() {",
+                &format!("fn on_catch() {{ {literal}"),
+            )
+            .err()
+            .unwrap_or_else(|| panic!("{literal} passed check"));
+            let line = std::fs::read_to_string(s.path("shows/catch.rhai"))
+                .unwrap()
+                .lines()
+                .position(|l| l.contains(literal))
+                .unwrap()
+                + 1;
+            assert!(
+                e.contains(&format!("catch.rhai:{line}:")) && e.contains(expect),
+                "{e}"
+            );
+            // Computed, the call fails where it runs, once.
             let s = Sandbox::new();
             let show = load_after(
                 &s,
                 "shows/catch.rhai",
                 "fn on_catch() {",
-                &format!("fn on_catch() {{ {call}"),
+                &format!("fn on_catch() {{ {computed}"),
             )
             .expect("loads");
             let mut rt = ShowRuntime::new(show, 1);
             drive(&mut rt, 10);
-            let line = std::fs::read_to_string(s.path("shows/catch.rhai"))
-                .unwrap()
-                .lines()
-                .position(|l| l.contains(call))
-                .unwrap()
-                + 1;
             let t = texts(&rt);
             let m = t
                 .iter()
                 .find(|m| m.contains(expect))
-                .unwrap_or_else(|| panic!("{call}: {t:?}"));
+                .unwrap_or_else(|| panic!("{computed}: {t:?}"));
             assert!(m.contains(&format!("catch.rhai:{line}:")), "{m}");
             // Said once; the repeats are counted.
             assert_eq!(t.iter().filter(|m| m.contains(expect)).count(), 1, "{t:?}");
         }
+    }
+
+    #[test]
+    fn a_negative_twist_from_the_params_fails_check_at_its_call() {
+        // Before: `twist_max_rad: -5` passed check.
+        let s = Sandbox::new();
+        let e = load_after(
+            &s,
+            "shows/catch.yaml",
+            "  twist_max_rad: 0.3",
+            "  twist_max_rad: -5",
+        )
+        .err()
+        .expect("refused");
+        assert!(
+            e.contains("allow_twist(-5): the twist must be zero or more radians (`twist_max_rad` is -5 in the show's params)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -363,7 +363,8 @@ mod runtime {
         s.edit(
             "shows/catch.rhai",
             "fn on_catch() {",
-            "fn on_catch() { gaze(\"sideways\");",
+            // Computed at run time (a literal one fails `check`).
+            "fn on_catch() { gaze(if throws() >= 0 { \"sideways\" } else { \"ball\" });",
         );
         let show = Show::load(&s.show()).unwrap();
         let rt = run(show, 1, 30 * 8);
@@ -424,11 +425,25 @@ mod runtime {
                 rt.messages
             );
         }
-        // An unknown joint is an error with its position, not a crash.
+        // An unknown joint written out fails `check`; computed, it is an
+        // error with its position when it runs, not a crash.
         s.edit(
             "shows/catch.rhai",
             "set_joint(\"brows\"",
             "set_joint(\"browz\"",
+        );
+        let e = Show::load(&s.show())
+            .err()
+            .expect("check refuses it")
+            .to_string();
+        assert!(
+            e.contains("set_joint(\"browz\", ...): the figure has no such joint"),
+            "{e}"
+        );
+        s.edit(
+            "shows/catch.rhai",
+            "set_joint(\"browz\"",
+            "set_joint(\"brow\" + if now_s() >= 0.0 { \"z\" } else { \"s\" }",
         );
         let mut rt = ShowRuntime::new(Show::load(&s.show()).unwrap(), 1);
         let input = skyshow::runtime::TickInput {

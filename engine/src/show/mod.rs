@@ -584,6 +584,16 @@ impl Show {
             ) {
                 Ok(h) => {
                     sources.extend(h.modules.iter().cloned());
+                    for e in h.check_constant_calls() {
+                        d.push(Diagnostic::error(
+                            crate::diag::SourceLoc {
+                                file: e.file.clone(),
+                                line: e.line,
+                                col: e.col,
+                            },
+                            e.message,
+                        ));
+                    }
                     h
                 }
                 Err(e) => {

@@ -414,27 +414,79 @@ fn too_many(what: &str) -> String {
     )
 }
 
-impl ScriptCtx {
-    fn known_clip(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
-        if self.known.clips.iter().any(|c| c == name) {
+impl Known {
+    fn clip(&self, name: &str, call: &str) -> Result<(), String> {
+        if self.clips.iter().any(|c| c == name) {
             return Ok(());
         }
         Err(format!(
             "{call}(\"{name}\"): the show has no animation `{name}` (it has: {})",
-            list_or_none(&self.known.clips)
-        )
-        .into())
+            list_or_none(&self.clips)
+        ))
     }
 
-    fn known_color(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
-        if self.known.colors.iter().any(|c| c == name) {
+    fn color(&self, name: &str, call: &str) -> Result<(), String> {
+        if self.colors.iter().any(|c| c == name) {
             return Ok(());
         }
         Err(format!(
             "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {})",
-            list_or_none(&self.known.colors)
-        )
-        .into())
+            list_or_none(&self.colors)
+        ))
+    }
+
+    fn joint(&self, name: &str, call: &str) -> Result<(), String> {
+        if self.joints.iter().any(|j| j == name) {
+            return Ok(());
+        }
+        Err(format!(
+            "{call}(\"{name}\", ...): the figure has no such joint"
+        ))
+    }
+}
+
+/// `allow_twist`'s argument.
+fn twist_problem(max_rad: f64) -> Result<(), String> {
+    if max_rad.is_finite() && max_rad >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "allow_twist({max_rad}): the twist must be zero or more radians"
+        ))
+    }
+}
+
+/// `play_at_rate`'s rate.
+fn rate_problem(name: &str, rate: f64) -> Result<(), String> {
+    let (lo, hi) = crate::animation::Player::RATES;
+    if (lo..=hi).contains(&rate) {
+        Ok(())
+    } else {
+        Err(format!(
+            "play_at_rate(\"{name}\", {rate}): the rate must be from {lo} to {hi}"
+        ))
+    }
+}
+
+/// `gaze`'s target.
+fn gaze_target(target: &str) -> Result<GazeTarget, String> {
+    match target {
+        "user" => Ok(GazeTarget::User),
+        "ball" => Ok(GazeTarget::Ball),
+        "none" => Ok(GazeTarget::None),
+        other => Err(format!(
+            "gaze(\"{other}\"): expected \"user\", \"ball\" or \"none\""
+        )),
+    }
+}
+
+impl ScriptCtx {
+    fn known_clip(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
+        self.known.clip(name, call).map_err(Into::into)
+    }
+
+    fn known_color(&self, name: &str, call: &str) -> Result<(), Box<EvalAltResult>> {
+        self.known.color(name, call).map_err(Into::into)
     }
 
     fn request_clip(
@@ -545,12 +597,7 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
         e.register_fn(
             "allow_twist",
             move |max_rad: f64| -> Result<(), Box<EvalAltResult>> {
-                if !(max_rad.is_finite() && max_rad >= 0.0) {
-                    return Err(format!(
-                        "allow_twist({max_rad}): the twist must be zero or more radians"
-                    )
-                    .into());
-                }
+                twist_problem(max_rad)?;
                 lock(&ctx).twist_allow_rad = Some(max_rad);
                 Ok(())
             },
@@ -582,13 +629,7 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
         e.register_fn(
             "play_at_rate",
             move |name: ImmutableString, rate: f64| -> Result<(), Box<EvalAltResult>> {
-                let (lo, hi) = crate::animation::Player::RATES;
-                if !(lo..=hi).contains(&rate) {
-                    return Err(format!(
-                        "play_at_rate(\"{name}\", {rate}): the rate must be from {lo} to {hi}"
-                    )
-                    .into());
-                }
+                rate_problem(&name, rate)?;
                 lock(&ctx).request_clip(&name, rate, "play_at_rate")
             },
         );
@@ -613,17 +654,7 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
         e.register_fn(
             "gaze",
             move |target: ImmutableString| -> Result<(), Box<EvalAltResult>> {
-                let g = match target.as_str() {
-                    "user" => GazeTarget::User,
-                    "ball" => GazeTarget::Ball,
-                    "none" => GazeTarget::None,
-                    other => {
-                        return Err(format!(
-                            "gaze(\"{other}\"): expected \"user\", \"ball\" or \"none\""
-                        )
-                        .into());
-                    }
-                };
+                let g = gaze_target(&target)?;
                 lock(&ctx).gaze = Some(g);
                 Ok(())
             },
@@ -675,12 +706,7 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             "set_joint",
             move |name: ImmutableString, rad: f64| -> Result<(), Box<EvalAltResult>> {
                 let mut c = lock(&ctx);
-                if !c.known.joints.iter().any(|n| n == name.as_str()) {
-                    return Err(format!(
-                        "set_joint(\"{name}\", ...): the figure has no such joint"
-                    )
-                    .into());
-                }
+                c.known.joint(&name, "set_joint")?;
                 if !rad.is_finite() {
                     return Err(
                         format!("set_joint(\"{name}\", {rad}): the angle must be finite").into(),
@@ -786,6 +812,50 @@ impl ScriptHost {
             .unwrap_or_else(|p| p.into_inner())
             .clone();
         Ok(host)
+    }
+
+    /// The API calls whose arguments are known at load time (literals, or
+    /// the show's parameters) and would fail whenever they run: an unknown
+    /// animation, colour or joint, `colors([])`, a negative twist, a rate
+    /// out of range. Each is an error at the call (`check` reports it).
+    pub fn check_constant_calls(&self) -> Vec<ScriptError> {
+        let params: Vec<(String, f64)> = self
+            .scope
+            .iter()
+            .filter_map(|(name, constant, v)| {
+                let v = v
+                    .as_float()
+                    .ok()
+                    .or_else(|| v.as_int().ok().map(|i| i as f64))?;
+                constant.then(|| (name.to_string(), v))
+            })
+            .collect();
+        let known = self.ctx().known.clone();
+        let mut errors = Vec::new();
+        self.ast.walk(&mut |path: &[rhai::ASTNode]| {
+            // A call is an expression, or a statement of its own.
+            let call = match path.last() {
+                Some(rhai::ASTNode::Expr(rhai::Expr::FnCall(call, pos)))
+                | Some(rhai::ASTNode::Stmt(rhai::Stmt::FnCall(call, pos))) => Some((call, pos)),
+                _ => None,
+            };
+            if let Some((call, pos)) = call
+                && call.namespace.is_empty()
+            {
+                let args: Vec<Option<Constant>> =
+                    call.args.iter().map(|a| constant(a, &params)).collect();
+                if let Err(message) = check_call(&call.name, &args, &known, &params) {
+                    errors.push(ScriptError {
+                        file: self.path.clone(),
+                        line: pos.line().unwrap_or(1),
+                        col: pos.position().unwrap_or(1),
+                        message,
+                    });
+                }
+            }
+            true
+        });
+        errors
     }
 
     /// Starts the CPU-time budget that the calls from now on share.
@@ -940,6 +1010,106 @@ impl ScriptHost {
 
     pub fn ctx(&self) -> MutexGuard<'_, ScriptCtx> {
         lock(&self.ctx)
+    }
+}
+
+/// An argument known at load time, and the parameter it came from.
+struct Constant {
+    value: Dynamic,
+    param: Option<String>,
+}
+
+impl Constant {
+    fn number(&self) -> Option<f64> {
+        self.value
+            .as_float()
+            .ok()
+            .or_else(|| self.value.as_int().ok().map(|i| i as f64))
+    }
+    fn text(&self) -> Option<String> {
+        self.value
+            .clone()
+            .into_immutable_string()
+            .ok()
+            .map(|s| s.to_string())
+    }
+    /// " (`name` is V in the show's params)" for a parameter.
+    fn from_param(&self) -> String {
+        match (&self.param, self.number()) {
+            (Some(p), Some(v)) => format!(" (`{p}` is {v} in the show's params)"),
+            _ => String::new(),
+        }
+    }
+}
+
+/// `arg`'s value if it is known at load time.
+fn constant(arg: &rhai::Expr, params: &[(String, f64)]) -> Option<Constant> {
+    if let rhai::Expr::Variable(v, _, _) = arg {
+        let name = v.1.as_str();
+        return params
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(n, x)| Constant {
+                value: Dynamic::from_float(*x),
+                param: Some(n.clone()),
+            });
+    }
+    arg.get_literal_value(None)
+        .map(|value| Constant { value, param: None })
+}
+
+/// The load-time check of one API call with the arguments known then.
+fn check_call(
+    name: &str,
+    args: &[Option<Constant>],
+    known: &Known,
+    params: &[(String, f64)],
+) -> Result<(), String> {
+    let text = |i: usize| {
+        args.get(i)
+            .and_then(|a| a.as_ref())
+            .and_then(Constant::text)
+    };
+    let number = |i: usize| {
+        args.get(i)
+            .and_then(|a| a.as_ref())
+            .and_then(|c| c.number().map(|v| (v, c.from_param())))
+    };
+    match name {
+        "play" | "stop" => text(0).map_or(Ok(()), |n| known.clip(&n, name)),
+        "play_at_rate" => {
+            if let Some(n) = text(0) {
+                known.clip(&n, name)?;
+            }
+            match (text(0), number(1)) {
+                (Some(n), Some((r, why))) => rate_problem(&n, r).map_err(|e| e + why.as_str()),
+                _ => Ok(()),
+            }
+        }
+        "color" => text(0).map_or(Ok(()), |n| known.color(&n, name)),
+        "colors" => match args.first().and_then(|a| a.as_ref()) {
+            Some(c) => match c.value.clone().into_array() {
+                Ok(items) if items.is_empty() => Err(
+                    "colors([]): give at least one ball colour (an empty list would leave the figure blind)".into(),
+                ),
+                Ok(items) => items
+                    .into_iter()
+                    .filter_map(|i| i.into_immutable_string().ok())
+                    .try_for_each(|n| known.color(&n, name)),
+                Err(_) => Ok(()),
+            },
+            None => Ok(()),
+        },
+        "set_joint" | "release_joint" => text(0).map_or(Ok(()), |n| known.joint(&n, name)),
+        "allow_twist" => number(0).map_or(Ok(()), |(v, why)| twist_problem(v).map_err(|e| e + why.as_str())),
+        "gaze" => text(0).map_or(Ok(()), |t| gaze_target(&t).map(|_| ())),
+        "param" => match text(0) {
+            Some(p) if !params.iter().any(|(n, _)| *n == p) => {
+                Err(format!("param(\"{p}\"): the show has no parameter `{p}`"))
+            }
+            _ => Ok(()),
+        },
+        _ => Ok(()),
     }
 }
 
