@@ -1034,7 +1034,7 @@ impl Constant {
             .map(|s| s.to_string())
     }
     /// " (`name` is V in the show's params)" for a parameter.
-    fn from_param(&self) -> String {
+    fn param_note(&self) -> String {
         match (&self.param, self.number()) {
             (Some(p), Some(v)) => format!(" (`{p}` is {v} in the show's params)"),
             _ => String::new(),
@@ -1073,7 +1073,7 @@ fn check_call(
     let number = |i: usize| {
         args.get(i)
             .and_then(|a| a.as_ref())
-            .and_then(|c| c.number().map(|v| (v, c.from_param())))
+            .and_then(|c| c.number().map(|v| (v, c.param_note())))
     };
     match name {
         "play" | "stop" => text(0).map_or(Ok(()), |n| known.clip(&n, name)),
