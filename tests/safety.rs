@@ -1079,3 +1079,54 @@ fn a_short_soak_with_faults_and_reloads_misses_no_tick() {
     assert!(r.catch_rate > 0.5, "{} of {}", r.caught, r.throws);
     assert!(r.memory.len() >= 5);
 }
+
+mod reloads {
+    use std::time::Duration;
+
+    use skyshow::show::Show;
+    use skyshow::show::reload::Reloader;
+
+    use crate::util::Sandbox;
+
+    fn watch(s: &Sandbox) -> Reloader {
+        let r = Reloader::watch(&Show::load(&s.show()).unwrap()).unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+        r
+    }
+
+    fn refusal(r: &mut Reloader) -> String {
+        match r.wait(Duration::from_secs(10)) {
+            Some((_, Err(text))) => text,
+            Some((_, Ok(_))) => panic!("the reload was accepted"),
+            None => panic!("no reload within 10 s"),
+        }
+    }
+
+    #[test]
+    fn an_import_cycle_saved_during_a_run_is_refused() {
+        // Before: it overflowed the stack and killed the running show.
+        let s = Sandbox::new();
+        let mut r = watch(&s);
+        s.edit("shows/catch.rhai", "fn on_wait() {", "import \"catch\" as me;\nfn on_wait() {");
+        let text = refusal(&mut r);
+        assert!(text.contains("an import cycle: catch.rhai imports catch.rhai"), "{text}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_file_swapped_for_a_link_to_the_zero_device_is_refused_not_ignored() {
+        // Before: the swap was ignored without a word (or, at start-up,
+        // the file was read until memory ran out).
+        let s = Sandbox::new();
+        let mut r = watch(&s);
+        let p = s.path("animations/shrug.yaml");
+        let tmp = s.path("animations/.shrug.tmp");
+        std::os::unix::fs::symlink("/dev/zero", &tmp).unwrap();
+        std::fs::rename(&tmp, &p).unwrap();
+        let text = refusal(&mut r);
+        assert!(
+            text.contains("animation `shrug`: cannot read") && text.contains("not a regular file"),
+            "{text}"
+        );
+    }
+}
