@@ -7,8 +7,8 @@ use skyshow::prediction::calibrate::estimate_gravity;
 use skyshow::prediction::{
     BallisticConfig, EstimatorKind, ThrowEvent, ThrowTracker, TrackerConfig, TrackerOutput,
 };
+use skyshow::rng::RandomStream;
 use skyshow::sim::ball::{BallParams, BallState, fly_to_height, rk4_step};
-use skyshow::sim::rng::SimRng;
 use skyshow::sim::thrower::solve_release;
 
 const PLANE_Z_M: f64 = 1.7;
@@ -21,7 +21,7 @@ struct Throw {
     cross_m: Vector3<f64>,
 }
 
-fn throw(t0_s: f64, to: Vector3<f64>, flight_s: f64, rng: &mut SimRng) -> Throw {
+fn throw(t0_s: f64, to: Vector3<f64>, flight_s: f64, rng: &mut RandomStream) -> Throw {
     let params = BallParams::default();
     let from = Vector3::new(2.25, 0.18, 1.42);
     let start = BallState {
@@ -75,7 +75,7 @@ fn point_error_m(p: &skyshow::prediction::CatchPrediction, truth: &Vector3<f64>)
 
 #[test]
 fn each_throw_starts_a_fresh_filter() {
-    let mut rng = SimRng::new(1, "reinit");
+    let mut rng = RandomStream::new(1, "reinit");
     let a = throw(1.0, Vector3::new(0.45, 0.1, PLANE_Z_M), 0.6, &mut rng);
     let b = throw(4.0, Vector3::new(0.60, 0.45, PLANE_Z_M), 0.85, &mut rng);
     for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
@@ -109,7 +109,7 @@ fn each_throw_starts_a_fresh_filter() {
 
 #[test]
 fn missing_detections_leave_the_prediction_on_track() {
-    let mut rng = SimRng::new(2, "gaps");
+    let mut rng = RandomStream::new(2, "gaps");
     let a = throw(1.0, Vector3::new(0.5, 0.3, PLANE_Z_M), 0.75, &mut rng);
     let mut t = tracker(EstimatorKind::Skyshow, BallisticConfig::default());
     let mut outs = Vec::new();
@@ -129,7 +129,7 @@ fn missing_detections_leave_the_prediction_on_track() {
 
 #[test]
 fn outliers_are_gated_out() {
-    let mut rng = SimRng::new(3, "outliers");
+    let mut rng = RandomStream::new(3, "outliers");
     let a = throw(1.0, Vector3::new(0.45, 0.25, PLANE_Z_M), 0.7, &mut rng);
     let mut errors = Vec::new();
     for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
@@ -162,7 +162,7 @@ fn a_tilted_camera_is_handled_by_calibrated_gravity() {
         &Unit::new_normalize(Vector3::new(1.0, 1.0, 0.0)),
         8f64.to_radians(),
     );
-    let mut rng = SimRng::new(4, "tilt");
+    let mut rng = RandomStream::new(4, "tilt");
     let tilted = |th: Throw| -> Vec<(f64, Vector3<f64>)> {
         th.samples
             .iter()

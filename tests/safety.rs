@@ -10,11 +10,11 @@ use std::time::Duration;
 use skyshow::envelope::{Envelope, SafePose};
 use skyshow::figure::{Figure, Pose};
 use skyshow::output::{FigureOutput, LogOutput, OutputError, Tee};
+use skyshow::runtime::Observation;
 use skyshow::runtime::{
     ControlLoop, Controller, LoopConfig, RealClock, RuntimeError, SensorSource, SimClock, StopFlag,
     StopReason, TickInput, TickOutput,
 };
-use skyshow::sim::driver::Observation;
 
 use crate::util::{Sandbox, sky};
 
@@ -1107,9 +1107,16 @@ mod reloads {
         // Before: it overflowed the stack and killed the running show.
         let s = Sandbox::new();
         let mut r = watch(&s);
-        s.edit("shows/catch.rhai", "fn on_wait() {", "import \"catch\" as me;\nfn on_wait() {");
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "import \"catch\" as me;\nfn on_wait() {",
+        );
         let text = refusal(&mut r);
-        assert!(text.contains("an import cycle: catch.rhai imports catch.rhai"), "{text}");
+        assert!(
+            text.contains("an import cycle: catch.rhai imports catch.rhai"),
+            "{text}"
+        );
     }
 
     #[cfg(unix)]

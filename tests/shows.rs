@@ -271,12 +271,15 @@ mod runtime {
     struct Logged {
         rt: ShowRuntime,
         log: skyshow::sim::report::ThrowLog,
+        truth: skyshow::sim::driver::TruthQueue,
     }
 
     impl skyshow::runtime::Controller for Logged {
         fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
             for o in input.new {
-                self.log.observe(&o.events);
+                for t in self.truth.up_to(o.capture_ns) {
+                    self.log.observe(&t.events);
+                }
             }
             self.rt.tick(input)
         }
@@ -289,17 +292,22 @@ mod runtime {
         let mut config = WorldConfig::new(&figure, 2, Profile::Novice);
         config.max_throws = Some(3);
         config.plane_z_m = show.calibration.plane_z_m;
+        let (tap, truth) = crossbeam::channel::unbounded();
         let mut c = Logged {
             log: skyshow::sim::report::ThrowLog::new(config.plane_z_m),
             rt: ShowRuntime::new(show, 1),
+            truth: skyshow::sim::driver::TruthQueue::new(truth),
         };
         let sensing =
             Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
-        run_in_sim(
+        skyshow::sim::rig::run_tapped(
             &figure,
             config,
             sensing,
-            &mut c,
+            skyshow::sim::rig::SimRun {
+                controller: &mut c,
+                truth: Some(tap),
+            },
             30 * 18,
             None,
             skyshow::runtime::StopFlag::new(),

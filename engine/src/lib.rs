@@ -19,6 +19,7 @@ pub mod ik;
 pub mod output;
 pub mod perception;
 pub mod prediction;
+pub mod rng;
 pub mod runtime;
 pub mod show;
 pub mod sim;

@@ -18,10 +18,10 @@ use serde_json::json;
 use skyshow::figure::{Figure, Pose};
 use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
 use skyshow::prediction::EstimatorKind;
+use skyshow::rng::RandomStream;
 use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::report::{PerceptionScore, quantile};
-use skyshow::sim::rng::SimRng;
 use skyshow::sim::thrower::{Profile, Thrower};
 use skyshow::sim::{World, WorldConfig};
 
@@ -246,7 +246,7 @@ fn arm_speed(f: &Figure, samples: usize, seed: u64) -> anyhow::Result<i32> {
         .filter(|(_, l)| f.joint(l.joint).group == skyshow::figure::JointGroup::LeftArm)
         .map(|(k, _)| k)
         .collect();
-    let mut rng = SimRng::new(seed, "arm-speed");
+    let mut rng = RandomStream::new(seed, "arm-speed");
     let mut catching = Vec::with_capacity(samples);
     for _ in 0..samples {
         let mut pose = ready.clone();
@@ -597,6 +597,7 @@ fn reload_latency(show: &std::path::Path, edits: usize) -> anyhow::Result<i32> {
 struct CatchRun {
     rt: skyshow::show::runtime::ShowRuntime,
     log: skyshow::sim::report::ThrowLog,
+    truth: skyshow::sim::driver::TruthQueue,
     records: Vec<skyshow::sim::report::ThrowRecord>,
     /// The last anticipated catch of each tracked throw, by the tracker's
     /// count (the paper recorded it for every toss, III).
@@ -619,7 +620,9 @@ impl CatchRun {
         let figure = show.figure.clone();
         let throws = wc.max_throws.unwrap_or(0);
         let sensing = skyshow::sim::rig::Sensing::camera(&show.perception_path, colors)?;
+        let (tap, truth) = crossbeam::channel::unbounded();
         let mut run = CatchRun {
+            truth: skyshow::sim::driver::TruthQueue::new(truth),
             log: skyshow::sim::report::ThrowLog::new(wc.plane_z_m),
             rt: {
                 let mut rt = skyshow::show::runtime::ShowRuntime::new(show, seed);
@@ -632,11 +635,14 @@ impl CatchRun {
             stop_on_miss,
         };
         let ticks = ((throws as f64 * wc.throw_interval_s + 10.0) * figure.control_rate_hz) as u64;
-        skyshow::sim::rig::run_in_sim(
+        skyshow::sim::rig::run_tapped(
             &figure,
             wc,
             sensing,
-            &mut run,
+            skyshow::sim::rig::SimRun {
+                controller: &mut run,
+                truth: Some(tap),
+            },
             ticks,
             None,
             skyshow::runtime::StopFlag::new(),
@@ -648,7 +654,9 @@ impl CatchRun {
 impl skyshow::runtime::Controller for CatchRun {
     fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
         for o in input.new {
-            self.log.observe(&o.events);
+            for t in self.truth.up_to(o.capture_ns) {
+                self.log.observe(&t.events);
+            }
         }
         self.records.extend(self.log.take_done());
         self.rt.messages.clear();

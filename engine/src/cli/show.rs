@@ -66,6 +66,8 @@ struct Console {
     rt: ShowRuntime,
     reloader: Option<Reloader>,
     log: ThrowLog,
+    /// The simulator's truth, for its verdict on each throw.
+    truth: skyshow::sim::driver::TruthQueue,
     caught: usize,
     missed: usize,
     done_throws: usize,
@@ -107,8 +109,12 @@ impl Controller for Console {
             }
         }
         for o in input.new {
-            self.log.observe(&o.events);
+            for t in self.truth.up_to(o.capture_ns) {
+                self.log.observe(&t.events);
+            }
         }
+        // The figure's throws back are not reported here.
+        self.log.throw_backs.clear();
         for r in self.log.take_done() {
             self.done_throws += 1;
             let verdict = if r.hand == HandOutcome::Held {
@@ -187,7 +193,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     let sensing = Sensing::camera(&show.perception_path, show.colors.clone())?;
     let rig = SimRig::start(world, clock.clone(), sensing)?;
     let specs = output::parse_specs(&a.output)?;
-    let mut outputs = output::build(&specs, &figure, Some(rig.setpoints()))?;
+    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))?;
     let reloader = if a.no_reload {
         None
     } else {
@@ -214,6 +220,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         rt: ShowRuntime::new(show, a.seed),
         reloader,
         log,
+        truth: skyshow::sim::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
         caught: 0,
         missed: 0,
         done_throws: 0,

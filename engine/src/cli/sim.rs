@@ -70,6 +70,7 @@ pub struct SimArgs {
 struct Standby {
     pose: Pose,
     log: ThrowLog,
+    truth: skyshow::sim::driver::TruthQueue,
     printed: usize,
     throws: usize,
     score: PerceptionScore,
@@ -110,8 +111,12 @@ impl Standby {
 impl Controller for Standby {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
-            self.log.observe(&o.events);
-            self.score.observe(&o.truth, &o.ball_visible, &o.balls);
+            for t in self.truth.up_to(o.capture_ns) {
+                self.log.observe(&t.events);
+                if t.capture_ns == o.capture_ns {
+                    self.score.observe(&t.snapshot, &t.ball_visible, &o.balls);
+                }
+            }
             let capture_s = o.capture_ns as f64 * 1e-9;
             let candidates: Vec<_> = o.balls.iter().map(|b| b.pos_m).collect();
             let (_, out) =
@@ -178,8 +183,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     };
     let sensing = Sensing::camera(&a.perception, colors)?;
     let rig = SimRig::start(world, clock.clone(), sensing)?;
-    let mut outputs =
-        output::build(&specs, &figure, Some(rig.setpoints())).context("setting up the outputs")?;
+    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))
+        .context("setting up the outputs")?;
     let ready = figure
         .pose("ready")
         .cloned()
@@ -187,6 +192,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let mut standby = Standby {
         pose: ready,
         log,
+        truth: skyshow::sim::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
         printed: 0,
         throws: a.throws,
         predictor: Predictor::new(

@@ -4,8 +4,8 @@
 //! backend implements [`FigureOutput`] and accepts only a [`SafePose`], so a
 //! setpoint cannot skip the safety envelope. Backends:
 //!
-//! - `sim` ([`SimOutput`]): to the simulated figure's valve loops, through
-//!   a crossbeam channel to the world thread.
+//! - `sim`: to the simulated figure's valve loops (`sim::rig::SimOutput`,
+//!   handed to [`build`] by whoever started the simulator).
 //! - `log:FILE` ([`LogOutput`]): one JSON line per tick,
 //!   `{"t_s": ..., "setpoints_rad": {"l_shoulder_flex": ..., ...}}`.
 //!
@@ -21,11 +21,8 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::Arc;
 
-use crossbeam::channel::Sender;
-
 use crate::envelope::SafePose;
 use crate::figure::{Figure, Pose};
-use crate::sim::driver::WorldCmd;
 
 /// Errors from an output backend.
 #[derive(Debug, thiserror::Error)]
@@ -95,35 +92,6 @@ pub fn parse_specs(s: &str) -> Result<Vec<OutputSpec>, OutputError> {
         }
     }
     Ok(specs)
-}
-
-/// Sends setpoints to the simulated figure's thread.
-pub struct SimOutput {
-    tx: Sender<WorldCmd>,
-    failed: bool,
-}
-
-impl SimOutput {
-    pub fn new(tx: Sender<WorldCmd>) -> Self {
-        SimOutput { tx, failed: false }
-    }
-}
-
-impl FigureOutput for SimOutput {
-    fn send(&mut self, _t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
-        let r = self
-            .tx
-            .send(WorldCmd::Setpoints(pose.pose().clone()))
-            .map_err(|_| OutputError::SimGone);
-        self.failed |= r.is_err();
-        r
-    }
-    fn flush(&mut self) -> Result<(), OutputError> {
-        Ok(())
-    }
-    fn alive(&self) -> bool {
-        !self.failed
-    }
 }
 
 /// Writes one JSON line per tick.
@@ -239,19 +207,17 @@ impl FigureOutput for Tee {
     }
 }
 
-/// Builds the backends named by `specs`; `sim` needs the world's channel.
+/// Builds the backends named by `specs`; `sim` is the simulated figure's
+/// backend, if a simulator runs.
 pub fn build(
     specs: &[OutputSpec],
     figure: &Arc<Figure>,
-    sim: Option<Sender<WorldCmd>>,
+    mut sim: Option<Box<dyn FigureOutput>>,
 ) -> Result<Tee, OutputError> {
     let mut outs: Vec<Box<dyn FigureOutput>> = Vec::new();
     for spec in specs {
         match spec {
-            OutputSpec::Sim => {
-                let tx = sim.clone().ok_or(OutputError::SimGone)?;
-                outs.push(Box::new(SimOutput::new(tx)));
-            }
+            OutputSpec::Sim => outs.push(sim.take().ok_or(OutputError::SimGone)?),
             OutputSpec::Log(path) => outs.push(Box::new(LogOutput::create(path, figure)?)),
         }
     }

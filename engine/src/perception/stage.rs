@@ -2,8 +2,9 @@
 //!
 //! [`spawn`] starts a thread that takes observations carrying RGB-D frames
 //! (from the simulated camera, a recorded sequence or a live camera), runs
-//! the ball pipeline on every frame with the active colours, fills in the
-//! guest's head, drops the images and passes the observation on. Barriers
+//! the ball pipeline on every frame with the active colours, keeps (or
+//! drops) the guest's head the source reported, drops the images and passes
+//! the observation on. Barriers
 //! pass through in order, so in lockstep the control loop still waits for
 //! everything up to its deadline, perception included.
 //!
@@ -16,7 +17,7 @@ use std::time::Instant;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
-use crate::sim::driver::SensorMsg;
+use crate::runtime::SensorMsg;
 
 use super::BallDetector;
 
@@ -29,8 +30,9 @@ pub enum PerceptionCmd {
 
 /// Where the guest's head comes from.
 pub enum HeadSource {
-    /// The simulator's ground truth.
-    Truth,
+    /// The source's own head tracker, if it has one (the simulated camera
+    /// reports the guest's head with each frame).
+    Source,
     /// Nowhere: the head is unknown.
     None,
 }
@@ -103,10 +105,9 @@ pub fn spawn(
                                 stats.search_us.push(us);
                             }
                         }
-                        o.head_m = match head {
-                            HeadSource::Truth => Some(o.truth.guest_head_m),
-                            HeadSource::None => None,
-                        };
+                        if let HeadSource::None = head {
+                            o.head_m = None;
+                        }
                         SensorMsg::Observation(o)
                     }
                     barrier => barrier,

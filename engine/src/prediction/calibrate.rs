@@ -170,7 +170,7 @@ pub fn estimate_gravity(throws: &[ThrowSamples], drag_k_per_m: f64) -> Option<Gr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::rng::SimRng;
+    use crate::rng::RandomStream;
     use nalgebra::{Rotation3, Unit};
 
     #[test]
@@ -181,7 +181,7 @@ mod tests {
             Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::x()), 6f64.to_radians());
         let g_true = tilt * Vector3::new(0.0, 0.0, -9.81);
         let k = 0.0109;
-        let mut rng = SimRng::new(2, "gravity-test");
+        let mut rng = RandomStream::new(2, "gravity-test");
         let throws: Vec<ThrowSamples> = (0..12)
             .map(|i| {
                 let p0 = tilt * Vector3::new(2.2, 0.1 * i as f64, 1.4);

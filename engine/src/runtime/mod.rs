@@ -17,21 +17,20 @@
 //! the report says why, and whether the figure reached rest.
 
 pub mod clock;
+pub mod sensors;
 
 use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
-
-use crossbeam::channel::{Receiver, RecvTimeoutError, Sender, TryRecvError};
 
 use crate::envelope::{ClampCounts, Envelope, LimitChange, SafePose};
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
-use crate::perception::stage::PerceptionCmd;
-use crate::sim::driver::{Observation, SensorMsg, WorldCmd};
 
 pub use clock::{Clock, RealClock, SimClock, deadline_ns};
+pub use sensors::{
+    ChannelSensors, LOCKSTEP_WAIT_MAX, NoSensors, Observation, Pace, SensorMsg, SensorSource,
+};
 
 /// Errors that end a run.
 #[derive(Debug, thiserror::Error)]
@@ -44,84 +43,6 @@ pub enum RuntimeError {
     SensorsStalled(f64),
     #[error("cannot install the signal handler: {0}")]
     Signal(std::io::Error),
-}
-
-/// Where observations come from.
-pub trait SensorSource: Send {
-    /// Appends every observation received by `now_ns`. In lockstep, first
-    /// lets the source advance to `now_ns` and waits until it has (for at
-    /// most [`LOCKSTEP_WAIT_MAX`], and no longer once `stop` is requested).
-    fn collect(
-        &mut self,
-        now_ns: u64,
-        lockstep: bool,
-        stop: &StopFlag,
-        out: &mut Vec<Observation>,
-    ) -> Result<(), RuntimeError>;
-    /// Looks only for balls of these colours from the next frame on.
-    fn set_active_colors(&mut self, colors: &[String]);
-}
-
-/// The longest a lockstep tick waits for the sensors before the run is
-/// declared stalled (wall time).
-pub const LOCKSTEP_WAIT_MAX: Duration = Duration::from_secs(20);
-
-/// The simulated camera's observations, through the perception stage (and
-/// the world's lockstep control).
-pub struct SimSensors {
-    pub cmds: Sender<WorldCmd>,
-    pub rx: Receiver<SensorMsg>,
-    pub perception: Option<Sender<PerceptionCmd>>,
-}
-
-impl SensorSource for SimSensors {
-    fn set_active_colors(&mut self, colors: &[String]) {
-        if let Some(p) = &self.perception {
-            let _ = p.send(PerceptionCmd::SetColors(colors.to_vec()));
-        }
-    }
-
-    fn collect(
-        &mut self,
-        now_ns: u64,
-        lockstep: bool,
-        stop: &StopFlag,
-        out: &mut Vec<Observation>,
-    ) -> Result<(), RuntimeError> {
-        if lockstep {
-            self.cmds
-                .send(WorldCmd::AdvanceTo(now_ns))
-                .map_err(|_| RuntimeError::SensorsGone)?;
-            let started = Instant::now();
-            loop {
-                match self.rx.recv_timeout(Duration::from_millis(50)) {
-                    Ok(SensorMsg::Observation(o)) => out.push(*o),
-                    Ok(SensorMsg::Barrier(t)) if t >= now_ns => return Ok(()),
-                    Ok(SensorMsg::Barrier(_)) => {}
-                    Err(RecvTimeoutError::Disconnected) => return Err(RuntimeError::SensorsGone),
-                    Err(RecvTimeoutError::Timeout) => {
-                        // Stopping does not wait for a slow camera.
-                        if stop.requested() {
-                            return Ok(());
-                        }
-                        if started.elapsed() > LOCKSTEP_WAIT_MAX {
-                            return Err(RuntimeError::SensorsStalled(
-                                started.elapsed().as_secs_f64(),
-                            ));
-                        }
-                    }
-                }
-            }
-        }
-        loop {
-            match self.rx.try_recv() {
-                Ok(SensorMsg::Observation(o)) => out.push(*o),
-                Ok(SensorMsg::Barrier(_)) => {}
-                Err(TryRecvError::Empty) => return Ok(()),
-                Err(TryRecvError::Disconnected) => return Err(RuntimeError::SensorsGone),
-            }
-        }
-    }
 }
 
 /// What the controller gets each tick.

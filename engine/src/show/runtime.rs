@@ -22,8 +22,8 @@ use crate::animation::gaze::{Gaze, GazeConfig, GazeTarget};
 use crate::animation::{Layer, Player};
 use crate::figure::Pose;
 use crate::prediction::{BallisticConfig, Predictor, ThrowEvent};
+use crate::rng::RandomStream;
 use crate::runtime::{Controller, TickInput, TickOutput};
-use crate::sim::rng::SimRng;
 
 use super::{Show, Trigger};
 
@@ -67,7 +67,7 @@ pub struct ShowRuntime {
     reach_memo: std::cell::Cell<Option<ReachMemo>>,
     fingers: f64,
     base: Pose,
-    rng: SimRng,
+    rng: RandomStream,
     colors: Vec<String>,
     colors_changed: bool,
     // What the world looks like to the show this tick.
@@ -152,7 +152,7 @@ impl ShowRuntime {
             reach_memo: std::cell::Cell::new(None),
             fingers: 0.1,
             base,
-            rng: SimRng::new(seed, "show"),
+            rng: RandomStream::new(seed, "show"),
             colors,
             colors_changed: true,
             ball_m: None,

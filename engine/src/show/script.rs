@@ -27,7 +27,7 @@ use nalgebra::Vector3;
 use rhai::{AST, CallFnOptions, Dynamic, Engine, EvalAltResult, ImmutableString, Position, Scope};
 
 use crate::animation::gaze::GazeTarget;
-use crate::sim::rng::SimRng;
+use crate::rng::RandomStream;
 
 /// What a script sees and asks for during one call.
 #[derive(Debug, Default)]
@@ -68,7 +68,7 @@ pub struct ScriptCtx {
     pub set_joints: Vec<(String, f64)>,
     pub release_joints: Vec<String>,
     pub joint_names: Vec<String>,
-    pub rng: Option<SimRng>,
+    pub rng: Option<RandomStream>,
     /// Log lines dropped this tick (over [`MAX_LOGS_PER_TICK`]).
     pub logs_dropped: usize,
     /// What the show's files define, for checking the API's arguments.

@@ -25,8 +25,8 @@ use crate::figure::Figure;
 use crate::perception::{CameraModel, RgbdFrame};
 
 use super::guest::Guest;
-use super::rng::SimRng;
 use super::world::WorldSnapshot;
+use crate::rng::RandomStream;
 
 /// Depth-sensor faults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,7 +163,7 @@ pub struct SimCamera {
     zbuf: Vec<f32>,
     noise: Vec<f32>,
     light_cam: [f32; 3],
-    rng: SimRng,
+    rng: RandomStream,
     /// Reused per object: (pixel, z, normal, grazing).
     hits: Vec<(usize, f32, [f32; 3], bool)>,
 }
@@ -185,7 +185,7 @@ impl SimCamera {
     /// `figure` and `guest` (whose still parts are drawn once, into the
     /// background).
     pub fn new(model: CameraModel, figure: &Figure, guest: &Guest, seed: u64) -> SimCamera {
-        let mut rng = SimRng::new(seed, "camera");
+        let mut rng = RandomStream::new(seed, "camera");
         let (w, h) = (model.width as usize, model.height as usize);
         let mut rays = Vec::with_capacity(w * h);
         for v in 0..h {

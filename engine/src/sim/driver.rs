@@ -14,7 +14,12 @@
 //!   The loop waits for the barrier, so a run depends only on its seed.
 //!
 //! Each observation carries its capture time and the time it becomes
-//! available to the engine (capture plus the camera's latency).
+//! available to the engine (capture plus the camera's latency): the
+//! engine's own [`Observation`], nothing from the simulator in it. The
+//! ground truth of each frame (the world's state, what happened since the
+//! last frame, how much of each ball the camera could see) goes out on a
+//! tap of its own, [`SimHandle::truth`], for reports and experiments; the
+//! loop and the show never see it.
 
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -22,11 +27,9 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
-use nalgebra::Vector3;
-
 use crate::figure::Pose;
-use crate::perception::{BallDetection, RgbdFrame};
 use crate::runtime::clock::Clock;
+use crate::runtime::{Observation, SensorMsg};
 
 use super::camera::SimCamera;
 use super::world::{World, WorldEvent, WorldSnapshot};
@@ -60,36 +63,49 @@ impl CameraTiming {
     }
 }
 
-/// What the camera saw at one instant, and what perception made of it.
+/// The simulator's ground truth of one camera frame.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
+pub struct Truth {
     pub capture_ns: u64,
-    pub available_ns: u64,
-    /// The image pair (dropped by the perception stage once used).
-    pub frame: Option<Arc<RgbdFrame>>,
-    /// Balls found by the perception stage, world frame.
-    pub balls: Vec<BallDetection>,
-    /// The guest's head, world frame, if known.
-    pub head_m: Option<Vector3<f64>>,
-    /// Why the frame could not be used, if it could not.
-    pub frame_error: Option<String>,
-    /// Per ball of `truth`: the fraction of it the camera could see (empty
-    /// without a camera).
+    /// The world at the capture time.
+    pub snapshot: WorldSnapshot,
+    /// Per ball of `snapshot`: the fraction of it the camera could see
+    /// (empty without a camera).
     pub ball_visible: Vec<f64>,
-    /// Ground truth at the capture time (for reports and experiments; the
-    /// show never sees it).
-    pub truth: WorldSnapshot,
-    /// What happened in the world since the previous observation (ground
-    /// truth, for reports and experiments).
+    /// What happened in the world since the previous frame.
     pub events: Vec<WorldEvent>,
 }
 
-/// From the world thread to the engine.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SensorMsg {
-    Observation(Box<Observation>),
-    /// Lockstep: everything up to this time has been sent.
-    Barrier(u64),
+/// A reader of the truth tap that hands out each frame's truth when the
+/// engine has seen that frame: [`TruthQueue::up_to`] the capture time of
+/// the latest observation a controller got. Reports then line up with what
+/// the show knew at the time (the truth itself arrives a frame's latency
+/// earlier).
+pub struct TruthQueue {
+    rx: Receiver<Truth>,
+    pending: std::collections::VecDeque<Truth>,
+}
+
+impl TruthQueue {
+    pub fn new(rx: Receiver<Truth>) -> Self {
+        TruthQueue {
+            rx,
+            pending: Default::default(),
+        }
+    }
+
+    /// Every frame's truth captured at or before `capture_ns`, oldest first.
+    pub fn up_to(&mut self, capture_ns: u64) -> Vec<Truth> {
+        while let Ok(t) = self.rx.try_recv() {
+            self.pending.push_back(t);
+        }
+        let n = self
+            .pending
+            .iter()
+            .take_while(|t| t.capture_ns <= capture_ns)
+            .count();
+        self.pending.drain(..n).collect()
+    }
 }
 
 /// From the engine to the world thread (and on, to perception).
@@ -105,6 +121,9 @@ pub enum WorldCmd {
 pub struct SimHandle {
     pub cmds: Sender<WorldCmd>,
     pub sensors: Receiver<SensorMsg>,
+    /// The ground-truth tap: one [`Truth`] per frame, sent before the
+    /// frame's observation (None if the caller gave its own sender).
+    pub truth: Option<Receiver<Truth>>,
     join: JoinHandle<World>,
 }
 
@@ -120,15 +139,24 @@ impl SimHandle {
 }
 
 /// Starts the world thread. With a `camera`, every observation carries a
-/// rendered RGB-D frame.
+/// rendered RGB-D frame. The ground truth goes to `tap` if given, else to
+/// [`SimHandle::truth`].
 pub fn spawn(
     world: World,
     clock: Arc<dyn Clock>,
     timing: CameraTiming,
     camera: Option<SimCamera>,
+    tap: Option<Sender<Truth>>,
 ) -> SimHandle {
     let (cmd_tx, cmd_rx) = channel::unbounded::<WorldCmd>();
     let (sensor_tx, sensor_rx) = channel::unbounded::<SensorMsg>();
+    let (truth_tx, truth_rx) = match tap {
+        Some(t) => (t, None),
+        None => {
+            let (t, r) = channel::unbounded::<Truth>();
+            (t, Some(r))
+        }
+    };
     let join = std::thread::Builder::new()
         .name("sim-world".into())
         .spawn(move || {
@@ -138,6 +166,7 @@ pub fn spawn(
                 camera,
                 next_frame: 0,
                 tx: sensor_tx,
+                truth: truth_tx,
             };
             if clock.is_simulated() {
                 runner.lockstep(&cmd_rx);
@@ -150,6 +179,7 @@ pub fn spawn(
     SimHandle {
         cmds: cmd_tx,
         sensors: sensor_rx,
+        truth: truth_rx,
         join,
     }
 }
@@ -160,6 +190,7 @@ struct Runner {
     camera: Option<SimCamera>,
     next_frame: u64,
     tx: Sender<SensorMsg>,
+    truth: Sender<Truth>,
 }
 
 impl Runner {
@@ -210,17 +241,21 @@ impl Runner {
                 Some(r) => (Some(Arc::new(r.frame)), r.ball_visible),
                 None => (None, Vec::new()),
             };
-            let obs = Observation {
-                capture_ns: self.world.t_ns(),
-                available_ns: self.world.t_ns() + self.timing.latency_ns,
-                frame,
+            let capture_ns = self.world.t_ns();
+            let mut obs = Observation::new(capture_ns, capture_ns + self.timing.latency_ns, frame);
+            // The simulated camera's head tracker reports the guest's head
+            // (real images go through a face detector instead).
+            if obs.frame.is_some() {
+                obs.head_m = Some(truth.guest_head_m);
+            }
+            // The truth first: a tap reader has it by the time the frame's
+            // observation (and the lockstep barrier) arrives.
+            let _ = self.truth.send(Truth {
+                capture_ns,
+                snapshot: truth,
                 ball_visible,
-                balls: Vec::new(),
-                head_m: None,
-                frame_error: None,
-                truth,
                 events: self.world.drain_events(),
-            };
+            });
             self.next_frame += 1;
             if self.tx.send(SensorMsg::Observation(Box::new(obs))).is_err() {
                 return;

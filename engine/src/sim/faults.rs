@@ -9,17 +9,14 @@
 //! latency spike (frames arrive 100 ms late for 1 s) and corrupt frames
 //! (the perception stage reports an error, no balls, for 0.5 s).
 //!
-//! A dropped frame vanishes from the engine's view, but the simulator's
-//! ground truth it carried (the world's events) rides on the next frame
-//! delivered, so the experiment's scoring loses nothing.
+//! Only the engine's view is spoiled: the simulator's ground truth travels
+//! on its own tap, so an experiment's scoring loses nothing.
 
 use nalgebra::Vector3;
 
 use crate::perception::BallDetection;
-use crate::runtime::{RuntimeError, SensorSource, StopFlag};
-
-use super::driver::Observation;
-use super::rng::SimRng;
+use crate::rng::RandomStream;
+use crate::runtime::{Observation, RuntimeError, SensorSource, StopFlag};
 
 /// The kinds of fault episode, in the order they come.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
@@ -90,10 +87,8 @@ pub struct FaultStats {
 pub struct FaultySensors<'a> {
     inner: &'a mut dyn SensorSource,
     plan: FaultPlan,
-    rng: SimRng,
+    rng: RandomStream,
     colors: Vec<String>,
-    /// Ground truth of dropped frames, for the next frame delivered.
-    carried: Vec<super::WorldEvent>,
     buffer: Vec<Observation>,
     pub stats: FaultStats,
     last_episode: Option<u64>,
@@ -109,9 +104,8 @@ impl<'a> FaultySensors<'a> {
         FaultySensors {
             inner,
             plan,
-            rng: SimRng::new(seed, "faults"),
+            rng: RandomStream::new(seed, "faults"),
             colors,
-            carried: Vec::new(),
             buffer: Vec::new(),
             stats: FaultStats::default(),
             last_episode: None,
@@ -152,12 +146,8 @@ impl<'a> FaultySensors<'a> {
             } else {
                 self.stats.frames_dropped += 1;
             }
-            self.carried.append(&mut o.events);
             return None;
         }
-        let mut events = std::mem::take(&mut self.carried);
-        events.append(&mut o.events);
-        o.events = events;
         match episode.map(|e| e.1) {
             Some(FaultKind::NanDepth) => {
                 self.stats.frames_nan += 1;

@@ -8,7 +8,7 @@
 
 use nalgebra::Vector3;
 
-use super::rng::SimRng;
+use crate::rng::RandomStream;
 
 /// Where the guest stands and how they move.
 #[derive(Debug, Clone)]
@@ -31,7 +31,7 @@ pub struct Guest {
 impl Guest {
     /// A guest `distance_m` in front of the figure with a seeded sway.
     pub fn new(seed: u64, distance_m: f64) -> Guest {
-        let mut rng = SimRng::new(seed, "guest");
+        let mut rng = RandomStream::new(seed, "guest");
         let mut sway = [[(0.0, 0.0, 0.0); 2]; 3];
         let amplitude_m = [0.03, 0.04, 0.01];
         for (axis, waves) in sway.iter_mut().enumerate() {

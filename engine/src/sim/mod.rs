@@ -7,7 +7,7 @@
 //! [`world::World`]. The engine talks to it only through the same
 //! boundaries the real hardware uses: frames in, joint setpoints out.
 //!
-//! Seeded ([`rng`]) and stepped in integer nanoseconds: the same seed gives
+//! Seeded ([`crate::rng`]) and stepped in integer nanoseconds: the same seed gives
 //! the same run, byte for byte.
 
 pub mod ball;
@@ -20,7 +20,6 @@ pub mod hydraulics;
 pub mod observe;
 pub mod report;
 pub mod rig;
-pub mod rng;
 pub mod soak;
 pub mod thrower;
 pub mod world;

@@ -2,23 +2,66 @@
 //! wired up the way the theatre's hardware would be.
 //!
 //! [`SimRig::start`] spawns the world (rendering RGB-D frames when asked)
-//! and the perception thread behind it, and hands out the loop's two ends:
-//! [`SimRig::sensors`] (observations in) and [`SimRig::setpoints`] (the
-//! `sim` output's channel). [`SimRig::stop`] ends both threads and returns
-//! the world and perception's statistics.
+//! and the perception thread behind it, and hands out the engine's two
+//! doors, the same a real camera and figure use: [`SimRig::sensors`] (the
+//! engine's [`ChannelSensors`], paced by the world in lockstep) and
+//! [`SimRig::output`] (a [`SimOutput`], the `sim` figure output); and the
+//! simulator's own ground-truth tap, [`SimRig::truth`], for reports and
+//! experiments. [`SimRig::stop`] ends both threads and returns the world and
+//! perception's statistics.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use crossbeam::channel::Sender;
 
+use crate::envelope::SafePose;
+use crate::output::{FigureOutput, OutputError};
 use crate::perception::stage::{self, HeadSource, PerceptionStage, StageStats};
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
-use crate::runtime::{Clock, SimSensors};
+use crate::runtime::{ChannelSensors, Clock, Pace};
 
 use super::camera::SimCamera;
-use super::driver::{self, CameraTiming, SimHandle, WorldCmd};
+use super::driver::{self, CameraTiming, SimHandle, Truth, WorldCmd};
 use super::world::World;
+
+/// Sends setpoints to the simulated figure's thread: the `sim` output.
+pub struct SimOutput {
+    tx: Sender<WorldCmd>,
+    failed: bool,
+}
+
+impl SimOutput {
+    pub fn new(tx: Sender<WorldCmd>) -> Self {
+        SimOutput { tx, failed: false }
+    }
+}
+
+impl FigureOutput for SimOutput {
+    fn send(&mut self, _t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        let r = self
+            .tx
+            .send(WorldCmd::Setpoints(pose.pose().clone()))
+            .map_err(|_| OutputError::SimGone);
+        self.failed |= r.is_err();
+        r
+    }
+    fn flush(&mut self) -> Result<(), OutputError> {
+        Ok(())
+    }
+    fn alive(&self) -> bool {
+        !self.failed
+    }
+}
+
+/// Lockstep pacing: the world steps to each deadline when asked.
+struct WorldPace(Sender<WorldCmd>);
+
+impl Pace for WorldPace {
+    fn advance_to(&mut self, t_ns: u64) -> bool {
+        self.0.send(WorldCmd::AdvanceTo(t_ns)).is_ok()
+    }
+}
 
 /// How the rig senses.
 pub enum Sensing {
@@ -56,10 +99,21 @@ impl SimRig {
         clock: Arc<dyn Clock>,
         sensing: Sensing,
     ) -> Result<SimRig, PerceptionError> {
+        Self::start_tapped(world, clock, sensing, None)
+    }
+
+    /// [`SimRig::start`], the ground truth going to `tap` (a controller
+    /// made before the rig holds its receiver).
+    pub fn start_tapped(
+        world: World,
+        clock: Arc<dyn Clock>,
+        sensing: Sensing,
+        tap: Option<Sender<Truth>>,
+    ) -> Result<SimRig, PerceptionError> {
         let seed = world.config().seed;
         match sensing {
             Sensing::TruthOnly => Ok(SimRig {
-                sim: driver::spawn(world, clock, CameraTiming::default(), None),
+                sim: driver::spawn(world, clock, CameraTiming::default(), None, tap),
                 perception: None,
             }),
             Sensing::Camera {
@@ -69,9 +123,9 @@ impl SimRig {
             } => {
                 let camera = SimCamera::new(model.clone(), world.figure(), world.guest(), seed);
                 let detector = BallDetector::new(config, model)?;
-                let sim = driver::spawn(world, clock, CameraTiming::default(), Some(camera));
+                let sim = driver::spawn(world, clock, CameraTiming::default(), Some(camera), tap);
                 let perception =
-                    stage::spawn(detector, HeadSource::Truth, sim.sensors.clone(), colors);
+                    stage::spawn(detector, HeadSource::Source, sim.sensors.clone(), colors);
                 Ok(SimRig {
                     sim,
                     perception: Some(perception),
@@ -81,24 +135,31 @@ impl SimRig {
     }
 
     /// The loop's sensor source.
-    pub fn sensors(&self) -> SimSensors {
+    pub fn sensors(&self) -> ChannelSensors {
+        let pace: Option<Box<dyn Pace>> = Some(Box::new(WorldPace(self.sim.cmds.clone())));
         match &self.perception {
-            Some(p) => SimSensors {
-                cmds: self.sim.cmds.clone(),
+            Some(p) => ChannelSensors {
                 rx: p.rx.clone(),
+                pace,
                 perception: Some(p.cmds.clone()),
             },
-            None => SimSensors {
-                cmds: self.sim.cmds.clone(),
+            None => ChannelSensors {
                 rx: self.sim.sensors.clone(),
+                pace,
                 perception: None,
             },
         }
     }
 
-    /// The `sim` output's channel.
-    pub fn setpoints(&self) -> Sender<WorldCmd> {
-        self.sim.cmds.clone()
+    /// The `sim` figure output.
+    pub fn output(&self) -> SimOutput {
+        SimOutput::new(self.sim.cmds.clone())
+    }
+
+    /// The ground-truth tap: one [`Truth`] per camera frame (None if the
+    /// rig was started with a tap of the caller's).
+    pub fn truth(&self) -> Option<crossbeam::channel::Receiver<Truth>> {
+        self.sim.truth.clone()
     }
 
     /// Runs `controller` in the 30 Hz loop on this rig: the rig's sensors
@@ -157,6 +218,13 @@ impl SimRig {
     }
 }
 
+/// What [`run_in_sim`] runs: the controller, and where the ground truth
+/// goes (a sender whose receiver the controller holds), if anywhere.
+pub struct SimRun<'a> {
+    pub controller: &'a mut dyn crate::runtime::Controller,
+    pub truth: Option<Sender<Truth>>,
+}
+
 /// Runs `controller` in the 30 Hz loop against a fresh world of `config`,
 /// in simulated time (as fast as the CPU allows), until it is done, `stop`
 /// is requested (then the e-stop eases to rest) or `max_ticks` pass;
@@ -170,13 +238,38 @@ pub fn run_in_sim(
     extra_output: Option<Box<dyn crate::output::FigureOutput>>,
     stop: crate::runtime::StopFlag,
 ) -> Result<(crate::runtime::RunReport, World), RigError> {
-    use crate::output::{FigureOutput, SimOutput, Tee};
+    run_tapped(
+        figure,
+        config,
+        sensing,
+        SimRun {
+            controller,
+            truth: None,
+        },
+        max_ticks,
+        extra_output,
+        stop,
+    )
+}
+
+/// [`run_in_sim`] with the ground truth tapped for the controller.
+pub fn run_tapped(
+    figure: &Arc<crate::figure::Figure>,
+    config: super::WorldConfig,
+    sensing: Sensing,
+    run: SimRun,
+    max_ticks: u64,
+    extra_output: Option<Box<dyn crate::output::FigureOutput>>,
+    stop: crate::runtime::StopFlag,
+) -> Result<(crate::runtime::RunReport, World), RigError> {
+    use crate::output::Tee;
     use crate::runtime::{LoopConfig, SimClock};
 
+    let controller = run.controller;
     let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
-    let rig = SimRig::start(world, clock.clone(), sensing)?;
-    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(SimOutput::new(rig.setpoints()))];
+    let rig = SimRig::start_tapped(world, clock.clone(), sensing, run.truth)?;
+    let mut outs: Vec<Box<dyn FigureOutput>> = vec![Box::new(rig.output())];
     outs.extend(extra_output);
     let mut output = Tee(outs);
     let config = LoopConfig {

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::figure::Figure;
-use crate::output::{SimOutput, Tee};
+use crate::output::Tee;
 use crate::runtime::{Clock, Controller, LoopConfig, SimClock, StopFlag, TickInput, TickOutput};
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
@@ -143,6 +143,7 @@ fn slope(points: &[(f64, f64)]) -> Option<f64> {
 /// The show, reloaded on schedule, scored by the world's truth.
 struct SoakRun {
     rt: ShowRuntime,
+    truth: super::driver::TruthQueue,
     running: Arc<Figure>,
     log: ThrowLog,
     config: SoakConfig,
@@ -158,7 +159,9 @@ impl Controller for SoakRun {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         let now_s = input.t_ns as f64 * 1e-9;
         for o in input.new {
-            self.log.observe(&o.events);
+            for t in self.truth.up_to(o.capture_ns) {
+                self.log.observe(&t.events);
+            }
         }
         for r in self.log.take_done() {
             let hour = (r.t_release_s / 3600.0) as usize;
@@ -217,6 +220,7 @@ pub fn run(config: SoakConfig) -> Result<SoakReport, SoakError> {
         sensing,
     )?;
     let mut run = SoakRun {
+        truth: super::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
         log: ThrowLog::new(wc.plane_z_m),
         rt: ShowRuntime::new(show, config.seed),
         running: figure.clone(),
@@ -230,7 +234,7 @@ pub fn run(config: SoakConfig) -> Result<SoakReport, SoakError> {
     };
     let mut sensors = rig.sensors();
     let mut faulty = FaultySensors::new(&mut sensors, config.faults, config.seed, colors);
-    let mut output = Tee(vec![Box::new(SimOutput::new(rig.setpoints()))]);
+    let mut output = Tee(vec![Box::new(rig.output())]);
     let ticks = (config.hours * 3600.0 * figure.control_rate_hz).round() as u64;
     let report = SimRig::drive_through(
         &mut faulty,

@@ -27,7 +27,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::ball::{BallParams, BallState, rk4_step};
-use super::rng::SimRng;
+use crate::rng::RandomStream;
 
 /// The range each ball's drag coefficient is drawn from.
 pub const DRAG_COEFFICIENT_RANGE: (f64, f64) = (0.40, 0.50);
@@ -120,7 +120,7 @@ pub struct Thrower {
     pub aim_m: Vector3<f64>,
     /// The region the experts cover (None: +-40 cm around `aim_m`).
     pub expert_area: Option<AimArea>,
-    rng: SimRng,
+    rng: RandomStream,
     count: usize,
 }
 
@@ -130,7 +130,7 @@ impl Thrower {
             profile,
             aim_m,
             expert_area: None,
-            rng: SimRng::new(seed, "thrower"),
+            rng: RandomStream::new(seed, "thrower"),
             count: 0,
         }
     }

@@ -1,8 +1,10 @@
-//! Seeded randomness for the simulator: one generator per purpose.
+//! Seeded randomness: one stream per purpose, for the engine and the
+//! simulator alike.
 //!
-//! Every random draw in the simulated world comes from a [`SimRng`] built
-//! from the run's seed and a stream name, so adding a draw to one part (say,
-//! the camera's noise) does not change what another part (the thrower) sees.
+//! Every random draw (the show's `random()`, its random transitions and
+//! animations, and in the simulator the thrower, the camera's noise) comes
+//! from a [`RandomStream`] built from the run's seed and a stream name, so
+//! adding a draw to one part does not change what another part sees.
 //! ChaCha8 gives the same numbers on every platform.
 
 use rand_chacha::ChaCha8Rng;
@@ -10,22 +12,22 @@ use rand_chacha::rand_core::{Rng, SeedableRng};
 
 /// A deterministic random stream.
 #[derive(Debug, Clone)]
-pub struct SimRng {
+pub struct RandomStream {
     inner: ChaCha8Rng,
     /// A second normal deviate from the last Box-Muller draw.
     spare_normal: Option<f64>,
 }
 
-impl SimRng {
+impl RandomStream {
     /// The stream `name` of the run seeded with `seed`.
-    pub fn new(seed: u64, name: &str) -> SimRng {
+    pub fn new(seed: u64, name: &str) -> RandomStream {
         // FNV-1a of the stream name, mixed with the seed.
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in name.bytes() {
             h ^= u64::from(b);
             h = h.wrapping_mul(0x0100_0000_01b3);
         }
-        SimRng {
+        RandomStream {
             inner: ChaCha8Rng::seed_from_u64(seed ^ h.rotate_left(17)),
             spare_normal: None,
         }
@@ -86,9 +88,9 @@ mod tests {
 
     #[test]
     fn same_seed_and_stream_give_the_same_numbers() {
-        let mut a = SimRng::new(7, "thrower");
-        let mut b = SimRng::new(7, "thrower");
-        let mut c = SimRng::new(7, "camera");
+        let mut a = RandomStream::new(7, "thrower");
+        let mut b = RandomStream::new(7, "thrower");
+        let mut c = RandomStream::new(7, "camera");
         let xa: Vec<f64> = (0..5).map(|_| a.uniform()).collect();
         let xb: Vec<f64> = (0..5).map(|_| b.uniform()).collect();
         let xc: Vec<f64> = (0..5).map(|_| c.uniform()).collect();
@@ -98,7 +100,7 @@ mod tests {
 
     #[test]
     fn normal_has_unit_variance() {
-        let mut r = SimRng::new(1, "n");
+        let mut r = RandomStream::new(1, "n");
         let n = 200_000;
         let xs: Vec<f64> = (0..n).map(|_| r.normal()).collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
@@ -109,7 +111,7 @@ mod tests {
 
     #[test]
     fn below_stays_in_range() {
-        let mut r = SimRng::new(3, "b");
+        let mut r = RandomStream::new(3, "b");
         let mut seen = [0u32; 3];
         for _ in 0..3000 {
             seen[r.below(3) as usize] += 1;
