@@ -90,7 +90,14 @@ fn a_broken_figure_file_is_reported_with_its_position() {
 
 #[test]
 fn the_committed_schemas_are_current() {
-    for kind in ["figure", "perception", "show", "animation", "scenario"] {
+    for kind in [
+        "figure",
+        "perception",
+        "show",
+        "animation",
+        "scenario",
+        "camera",
+    ] {
         let out = skyshow().args(["schema", kind]).output().unwrap();
         assert!(out.status.success());
         let committed =

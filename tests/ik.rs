@@ -29,8 +29,12 @@ fn calibrate(figure: &Arc<Figure>) -> (Calibration, Vector3<f64>) {
     let mut config = WorldConfig::new(figure, 1, Profile::Novice);
     config.max_throws = Some(0);
     config.ball_on_palm = Some("red".into());
-    let sensing =
-        Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+    let sensing = Sensing::camera(
+        &repo().join("shows/perception.yaml"),
+        crate::util::camera(),
+        vec!["red".into()],
+    )
+    .unwrap();
     run_in_sim(
         figure,
         config,

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 
 use skyshow::figure::Figure;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
-use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
+use skyshow::perception::{BallDetector, PerceptionConfig, RgbdFrame};
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::guest::Guest;
 use skyshow::sim::thrower::Profile;
@@ -46,18 +46,18 @@ fn colors(names: &[&str]) -> Vec<String> {
 }
 
 fn camera(f: &Arc<Figure>) -> SimCamera {
-    SimCamera::new(CameraModel::sim_default(), f, &Guest::new(1, 2.5), 1)
+    SimCamera::new(crate::util::camera(), f, &Guest::new(1, 2.5), 1)
 }
 
 fn detector() -> BallDetector {
-    BallDetector::new(config(), CameraModel::sim_default()).unwrap()
+    BallDetector::new(config(), crate::util::camera()).unwrap()
 }
 
 #[test]
 fn balls_two_to_three_metres_away_are_found_to_a_centimetre() {
     let f = sky();
     let mut cam = camera(&f);
-    let model = CameraModel::sim_default();
+    let model = crate::util::camera();
     let mut errors = Vec::new();
     // Points along a throw's path, each colour, fresh noise every frame.
     for k in 0..30 {
@@ -152,10 +152,7 @@ fn false_detections_are_put_down_to_what_lay_there() {
     let red = Vector3::new(2.5, 0.2, 0.7);
     let green = Vector3::new(1.5, 0.3, 1.6);
     let truth = scene(&f, &[("red", red), ("green", green)]);
-    let camera = CameraModel::sim_default()
-        .camera_to_world
-        .translation
-        .vector;
+    let camera = crate::util::camera().camera_to_world.translation.vector;
     let source = |p: Vector3<f64>| false_detection_source(&truth, &camera, "red", &p);
     // The cushion's surface, a few centimetres out.
     assert_eq!(source(Vector3::new(2.1, 0.9, 1.03)), "red cushion");
@@ -265,10 +262,7 @@ fn the_face_detector_loads_debians_cascade_and_finds_no_face_on_a_sphere() {
     let mut cam = camera(&f);
     let frame = cam.render(&scene(&f, &[]), &f).frame;
     let mut heads = HeadDetector::new(Path::new(DEFAULT_CASCADE)).expect("opencv-data's cascade");
-    assert_eq!(
-        heads.detect(&frame, &CameraModel::sim_default()).unwrap(),
-        None
-    );
+    assert_eq!(heads.detect(&frame, &crate::util::camera()).unwrap(), None);
     assert!(HeadDetector::new(Path::new("/nonexistent.xml")).is_err());
 }
 
@@ -281,7 +275,7 @@ mod sequences {
     fn record(dir: &Path) -> Vec<Vector3<f64>> {
         let f = sky();
         let mut cam = camera(&f);
-        let model = CameraModel::sim_default();
+        let model = crate::util::camera();
         let mut w = SequenceWriter::create(dir, &model).unwrap();
         let mut truth = Vec::new();
         for k in 0..6 {

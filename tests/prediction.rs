@@ -318,3 +318,219 @@ mod cli {
         assert!(String::from_utf8_lossy(&out.stderr).contains("line 3: t_s 0.05 is not after"));
     }
 }
+
+/// The tracker on flights from the simulator's ball model (moved here: the
+/// engine's own tests do not use the simulator).
+mod tracker {
+    use nalgebra::Vector3;
+    use skyshow::prediction::*;
+    use skyshow::sim::ball::{BallParams, BallState, fly_to_height, rk4_step};
+
+    /// Timed measurements of one flight.
+    type Samples = Vec<(f64, Vector3<f64>)>;
+
+    /// Measurements every 1/30 s of a throw, with `noise(k)` added, and the
+    /// true crossing's time and place.
+    fn throw_samples(
+        params: &BallParams,
+        noise: impl Fn(usize) -> Vector3<f64>,
+    ) -> (Samples, f64, Vector3<f64>) {
+        throw_samples_from(params, Vector3::new(2.25, 0.18, 1.42), 0.7, noise)
+    }
+
+    /// The same, released at `from` for a flight of `flight_s` to the hand.
+    fn throw_samples_from(
+        params: &BallParams,
+        from: Vector3<f64>,
+        flight_s: f64,
+        noise: impl Fn(usize) -> Vector3<f64>,
+    ) -> (Samples, f64, Vector3<f64>) {
+        let to = Vector3::new(0.45, 0.28, 1.7);
+        let start = BallState {
+            pos_m: from,
+            vel_mps: skyshow::sim::thrower::solve_release(params, &from, &to, flight_s),
+        };
+        let c = fly_to_height(params, &start, 1.7, 0.0005, 3.0).unwrap();
+        let mut s = start;
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        let mut k = 0;
+        while t < c.t_s + 0.3 {
+            out.push((t + 1.0, s.pos_m + noise(k)));
+            for _ in 0..33 {
+                s = rk4_step(params, &s, 0.001);
+            }
+            s = rk4_step(params, &s, 1.0 / 30.0 - 0.033);
+            t += 1.0 / 30.0;
+            k += 1;
+        }
+        (out, c.t_s + 1.0, c.pos_m)
+    }
+
+    fn track(
+        kind: EstimatorKind,
+        samples: &[(f64, Vector3<f64>)],
+        cfg: BallisticConfig,
+    ) -> Vec<TrackerOutput> {
+        let mut t = ThrowTracker::new(TrackerConfig::new(1.7), kind.build(cfg));
+        samples.iter().map(|&(ts, z)| t.step(ts, Some(z))).collect()
+    }
+
+    #[test]
+    fn the_tracker_follows_the_thrown_ball_among_balls_of_its_colour() {
+        let params = BallParams::default();
+        let (samples, _, _) = throw_samples(&params, |_| Vector3::zeros());
+        let mut t = ThrowTracker::new(
+            TrackerConfig::new(1.7),
+            EstimatorKind::Skyshow.build(BallisticConfig::default()),
+        );
+        // One lying in the palm, one on the floor behind the thrower's
+        // line of flight, and the throw.
+        let palm = Vector3::new(0.5, 0.25, 1.75);
+        let mut started = false;
+        for &(ts, z) in &samples {
+            // Waiting, the one toward the thrower; tracking, the one that
+            // continues the flight, also once it is as near the figure as
+            // the palm's ball (until the throw ends below the plane).
+            let chosen = t.choose(ts, &[palm, z]);
+            assert_eq!(chosen, Some(z), "at {ts} s, tracking: {started}");
+            let active = t.step(ts, chosen).active;
+            if started && !active {
+                break;
+            }
+            started |= active;
+        }
+        assert!(started, "the throw was never tracked");
+        assert_eq!(t.choose(0.0, &[]), None);
+        let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+        assert_eq!(t.choose(0.0, &[nan, palm]), Some(palm));
+    }
+
+    #[test]
+    fn without_noise_or_drag_both_estimators_find_the_closed_form_crossing() {
+        let params = BallParams::default().without_drag();
+        let (samples, t_true, p_true) = throw_samples(&params, |_| Vector3::zeros());
+        for kind in [EstimatorKind::Paper, EstimatorKind::Skyshow] {
+            let cfg = BallisticConfig {
+                drag_k_per_m: 0.0,
+                ..BallisticConfig::default()
+            };
+            let outs = track(kind, &samples, cfg);
+            // The last prediction made before the freeze.
+            let p = outs
+                .iter()
+                .filter_map(|o| o.prediction)
+                .find(|p| p.frozen)
+                .unwrap();
+            assert!(
+                (p.t_catch_s - t_true).abs() < 0.002,
+                "{kind}: {} vs {t_true}",
+                p.t_catch_s
+            );
+            assert!(
+                (p.x_m - p_true.x).abs() < 0.003 && (p.y_m - p_true.y).abs() < 0.003,
+                "{kind}: {p:?} vs {p_true:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_prediction_freezes_66_ms_before_the_catch() {
+        let params = BallParams::default();
+        let (samples, _, _) = throw_samples(&params, |k| {
+            Vector3::new(0.0, 0.0, if k % 2 == 0 { 0.004 } else { -0.004 })
+        });
+        let outs = track(EstimatorKind::Skyshow, &samples, BallisticConfig::default());
+        let first_frozen = outs
+            .iter()
+            .position(|o| o.prediction.is_some_and(|p| p.frozen))
+            .unwrap();
+        let frozen = outs[first_frozen].prediction.unwrap();
+        let t_frozen = samples[first_frozen].0;
+        assert!(frozen.t_catch_s - t_frozen < 0.066 && frozen.t_catch_s - t_frozen > 0.0);
+        for o in &outs[first_frozen..] {
+            if let Some(p) = o.prediction {
+                assert_eq!(p, frozen, "a frozen prediction never changes");
+            }
+        }
+    }
+
+    #[test]
+    fn a_slow_high_throw_from_a_near_guest_starts_a_throw() {
+        // A seated guest 1.8 m away releases at x = 1.55 m; a 0.9 s flight
+        // crosses toward the figure at about 1.2 m/s.
+        let params = BallParams::default();
+        let (samples, _, _) =
+            throw_samples_from(&params, Vector3::new(1.55, 0.18, 1.12), 0.9, |_| {
+                Vector3::zeros()
+            });
+        let outs = track(EstimatorKind::Skyshow, &samples, BallisticConfig::default());
+        assert!(
+            outs.iter()
+                .any(|o| matches!(o.event, Some(ThrowEvent::Started { .. }))),
+            "the throw was never started"
+        );
+        assert!(outs.iter().any(|o| o.prediction.is_some()));
+    }
+
+    /// The tracker after `samples`, then `gap_s` of frames with no ball.
+    fn lost_after(samples: &[(f64, Vector3<f64>)], gap_s: f64) -> (Cues, Option<ThrowEvent>) {
+        let mut t = ThrowTracker::new(
+            TrackerConfig::new(1.7),
+            EstimatorKind::Skyshow.build(BallisticConfig::default()),
+        );
+        let mut last = None;
+        for &(ts, z) in samples {
+            last = t.step(ts, Some(z)).event.or(last);
+        }
+        let t0 = samples.last().unwrap().0;
+        let mut k = 1;
+        while k as f64 / 30.0 <= gap_s {
+            let o = t.step(t0 + k as f64 / 30.0, None);
+            last = o.event.or(last);
+            k += 1;
+        }
+        (t.step(t0 + gap_s + 0.04, None).cues, last)
+    }
+
+    #[test]
+    fn a_ball_that_vanishes_in_flight_after_the_catch_time_is_lost_and_one_at_rest_is_not() {
+        let params = BallParams::default();
+        let (samples, t_catch, _) = throw_samples(&params, |_| Vector3::zeros());
+        // Seen moving up to the catch time, then out of sight (flew past
+        // the hand, out of the camera's view).
+        let past: Vec<_> = samples
+            .iter()
+            .copied()
+            .filter(|(t, _)| *t < t_catch)
+            .collect();
+        let (cues, event) = lost_after(&past, 0.4);
+        assert!(cues.ball_lost, "{cues:?}");
+        assert!(matches!(
+            event,
+            Some(ThrowEvent::Ended {
+                reason: ThrowEnd::Lost,
+                ..
+            })
+        ));
+        // Seen until just before the catch time, then gone (before the catch:
+        // nothing is known yet about a miss).
+        let early: Vec<_> = samples
+            .iter()
+            .copied()
+            .filter(|(t, _)| *t < t_catch - 0.15)
+            .collect();
+        assert!(!lost_after(&early, 0.4).0.ball_lost);
+        // Lands in the palm and lies still, then is hidden by the fingers.
+        let mut still: Vec<_> = samples
+            .iter()
+            .copied()
+            .filter(|(t, _)| *t < t_catch)
+            .collect();
+        let at = still.last().unwrap().1;
+        for k in 1..=6 {
+            still.push((t_catch + k as f64 / 30.0, at));
+        }
+        assert!(!lost_after(&still, 0.4).0.ball_lost);
+    }
+}

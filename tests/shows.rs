@@ -233,8 +233,12 @@ mod runtime {
         let mut config = WorldConfig::new(&figure, 2, Profile::Novice);
         config.max_throws = Some(throws);
         config.plane_z_m = rt.show.calibration.plane_z_m;
-        let sensing =
-            Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+        let sensing = Sensing::camera(
+            &repo().join("shows/perception.yaml"),
+            crate::util::camera(),
+            vec!["red".into()],
+        )
+        .unwrap();
         run_in_sim(
             &figure,
             config,
@@ -298,8 +302,12 @@ mod runtime {
             rt: ShowRuntime::new(show, 1),
             truth: skyshow::sim::driver::TruthQueue::new(truth),
         };
-        let sensing =
-            Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+        let sensing = Sensing::camera(
+            &repo().join("shows/perception.yaml"),
+            crate::util::camera(),
+            vec!["red".into()],
+        )
+        .unwrap();
         skyshow::sim::rig::run_tapped(
             &figure,
             config,

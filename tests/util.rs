@@ -15,6 +15,12 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The shipped camera (`shows/camera.yaml`).
+pub fn camera() -> skyshow::perception::CameraModel {
+    skyshow::perception::CameraModel::load(&repo().join("shows/camera.yaml"))
+        .expect("the shipped camera loads")
+}
+
 pub fn sky() -> Arc<Figure> {
     Arc::new(
         Figure::load(&repo().join("shows/figures/sky.yaml")).expect("the shipped figure loads"),
@@ -77,8 +83,12 @@ pub fn run_sim(
 ) -> (RunReport, World) {
     let mut config = WorldConfig::new(figure, seed, profile);
     config.throw_interval_s = 2.5;
-    let sensing =
-        Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap();
+    let sensing = Sensing::camera(
+        &repo().join("shows/perception.yaml"),
+        camera(),
+        vec!["red".into()],
+    )
+    .unwrap();
     let extra: Option<Box<dyn FigureOutput>> =
         log.map(|p| Box::new(LogOutput::create(p, figure).unwrap()) as Box<dyn FigureOutput>);
     run_in_sim(figure, config, sensing, controller, ticks, extra, stop).expect("the loop runs")

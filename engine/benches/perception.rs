@@ -13,7 +13,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 
 use skyshow::figure::Figure;
-use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
+use skyshow::perception::{BallDetector, PerceptionConfig, RgbdFrame};
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::guest::Guest;
 use skyshow::sim::thrower::Profile;
@@ -45,7 +45,7 @@ fn setup() -> (
         in_figure_hand: false,
         in_guest_hand: false,
     }];
-    let model = CameraModel::sim_default();
+    let model = skyshow::perception::CameraModel::load(&repo().join("shows/camera.yaml")).unwrap();
     let camera = SimCamera::new(model.clone(), &figure, world.guest(), 1);
     let _ = Guest::new(1, 2.5);
     let config = PerceptionConfig::load(&repo().join("shows/perception.yaml")).unwrap();

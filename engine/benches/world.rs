@@ -49,7 +49,12 @@ fn seconds_of(figure: &Arc<Figure>, camera: bool, seconds: u64) -> u64 {
     let mut config = WorldConfig::new(figure, 1, Profile::Novice);
     config.first_throw_s = 0.3;
     let sensing = if camera {
-        Sensing::camera(&repo().join("shows/perception.yaml"), vec!["red".into()]).unwrap()
+        Sensing::camera(
+            &repo().join("shows/perception.yaml"),
+            skyshow::perception::CameraModel::load(&repo().join("shows/camera.yaml")).unwrap(),
+            vec!["red".into()],
+        )
+        .unwrap()
     } else {
         Sensing::TruthOnly
     };

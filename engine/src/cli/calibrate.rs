@@ -58,9 +58,16 @@ pub struct CalibrateArgs {
     pub figure: PathBuf,
     #[arg(long, default_value = "shows/perception.yaml")]
     pub perception: PathBuf,
+    /// The camera's intrinsics and pose (the simulator renders from it).
+    #[arg(long, default_value = "shows/camera.yaml")]
+    pub camera: PathBuf,
 }
 
 const BALL: &str = "red";
+
+fn camera(a: &CalibrateArgs) -> anyhow::Result<CameraModel> {
+    CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))
+}
 /// Throws watched to estimate gravity.
 const GRAVITY_THROWS: usize = 12;
 const SETTLE_S: f64 = 0.2;
@@ -90,7 +97,7 @@ fn evaluate(
     let mut run = GridRun::new(figure, targets.clone(), poses, SETTLE_S, MEASURE_S, BALL);
     let ticks =
         (points.len() as f64 * (SETTLE_S + MEASURE_S + 0.1) * figure.control_rate_hz) as u64 + 200;
-    let sensing = Sensing::camera(&a.perception, vec![BALL.to_string()])?;
+    let sensing = Sensing::camera(&a.perception, camera(a)?, vec![BALL.to_string()])?;
     run_in_sim(
         figure,
         world(figure, a.seed),
@@ -142,7 +149,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
     let postures: usize = plan.axes.iter().map(|x| x.steps).product();
     let ticks = ((postures as f64 * (plan.settle_s + plan.measure_s + 0.1) + 3.0)
         * figure.control_rate_hz) as u64;
-    let sensing = Sensing::camera(&a.perception, vec![BALL.to_string()])?;
+    let sensing = Sensing::camera(&a.perception, camera(&a)?, vec![BALL.to_string()])?;
     run_in_sim(
         &figure,
         world(&figure, a.seed),
@@ -229,14 +236,14 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
     let (measurements, _) = observe_throws(
         &figure,
         PerceptionConfig::load(&a.perception)?,
-        CameraModel::sim_default(),
+        camera(&a)?,
         Profile::Novice,
         GRAVITY_THROWS,
         2.0,
         a.seed,
     )?;
     let flights = segment_flights(&measurements, cal.plane_z_m);
-    let drag = skyshow::sim::ball::BallParams::default().drag_k_per_m();
+    let drag = PerceptionConfig::load(&a.perception)?.ball.drag_k_per_m();
     let gravity = estimate_gravity(&flights, drag)
         .context("no throw was seen well enough to estimate gravity")?;
     cal.gravity_mps2 = Some([

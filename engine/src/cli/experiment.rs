@@ -128,6 +128,9 @@ pub enum Which {
         figure: PathBuf,
         #[arg(long, default_value = "shows/perception.yaml")]
         perception: PathBuf,
+        /// The camera's intrinsics and pose.
+        #[arg(long, default_value = "shows/camera.yaml")]
+        camera: PathBuf,
     },
     /// The ball pipeline's accuracy on simulated throws: 3D error of balls
     /// 2-3 m from the camera, detection rate, false detections.
@@ -142,6 +145,9 @@ pub enum Which {
         figure: PathBuf,
         #[arg(long, default_value = "shows/perception.yaml")]
         perception: PathBuf,
+        /// The camera's intrinsics and pose.
+        #[arg(long, default_value = "shows/camera.yaml")]
+        camera: PathBuf,
     },
     /// Top palm speeds of catching moves and of the throwing arc.
     ArmSpeed {
@@ -168,7 +174,8 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             profile,
             figure,
             perception,
-        } => perception_accuracy(&figure, &perception, throws, seed, profile),
+            camera,
+        } => perception_accuracy(&figure, &perception, &camera, throws, seed, profile),
         Which::Reload { show, edits } => reload_latency(&show, edits),
         Which::Soak {
             hours,
@@ -223,9 +230,11 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             write_csv,
             figure,
             perception,
+            camera,
         } => prediction_accuracy(
             &figure,
             &perception,
+            &camera,
             throws,
             seed,
             profile,
@@ -316,6 +325,7 @@ fn max_speed_along(f: &Figure, pose: &Pose, arm: &[usize], dir: &Vector3<f64>) -
 fn perception_accuracy(
     figure_path: &std::path::Path,
     perception_path: &std::path::Path,
+    camera_path: &std::path::Path,
     throws: usize,
     seed: u64,
     profile: Profile,
@@ -333,7 +343,7 @@ fn perception_accuracy(
     // in the palm would lie there, in view, for the rest of the run).
     let mut world = World::new(figure.clone(), wc);
     world.command(&figure.rest_pose());
-    let model = CameraModel::sim_default();
+    let model = CameraModel::load(camera_path).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
     let mut detector = BallDetector::new(config.clone(), model.clone())?;
     let mut score = PerceptionScore::new(model.clone(), &config);
@@ -403,6 +413,7 @@ fn perception_accuracy(
 fn prediction_accuracy(
     figure_path: &std::path::Path,
     perception_path: &std::path::Path,
+    camera_path: &std::path::Path,
     throws: usize,
     seed: u64,
     profile: Profile,
@@ -416,10 +427,17 @@ fn prediction_accuracy(
     let figure = std::sync::Arc::new(Figure::load(figure_path)?);
     let config = PerceptionConfig::load(perception_path)?;
     let plane_z = figure.catch_plane_z_m;
-    let model = CameraModel::sim_default();
+    let model = CameraModel::load(camera_path).map_err(|e| anyhow::anyhow!("{e}"))?;
     let timing = CameraTiming::default();
-    let (samples, records) =
-        observe_throws(&figure, config, model.clone(), profile, throws, 2.0, seed)?;
+    let (samples, records) = observe_throws(
+        &figure,
+        config.clone(),
+        model.clone(),
+        profile,
+        throws,
+        2.0,
+        seed,
+    )?;
     if let Some(path) = csv {
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
         writeln!(f, "t_s,x_m,y_m,z_m")?;
@@ -443,6 +461,7 @@ fn prediction_accuracy(
     ];
     let ballistic = BallisticConfig {
         camera_m: Some(model.camera_to_world.translation.vector),
+        drag_k_per_m: config.ball.drag_k_per_m(),
         ..BallisticConfig::default()
     };
     let mut results = serde_json::Map::new();
@@ -619,7 +638,10 @@ impl CatchRun {
     ) -> anyhow::Result<CatchRun> {
         let figure = show.figure.clone();
         let throws = wc.max_throws.unwrap_or(0);
-        let sensing = skyshow::sim::rig::Sensing::camera(&show.perception_path, colors)?;
+        let mut sensing = skyshow::sim::rig::Sensing::for_show(&show);
+        if let skyshow::sim::rig::Sensing::Camera { colors: c, .. } = &mut sensing {
+            *c = colors;
+        }
         let (tap, truth) = crossbeam::channel::unbounded();
         let mut run = CatchRun {
             truth: skyshow::sim::driver::TruthQueue::new(truth),

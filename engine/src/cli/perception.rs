@@ -39,6 +39,9 @@ pub struct RecordArgs {
     pub interval_s: f64,
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,
+    /// The camera's intrinsics and pose (the simulator renders from it).
+    #[arg(long, default_value = "shows/camera.yaml")]
+    pub camera: PathBuf,
 }
 
 pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
@@ -52,7 +55,7 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
     config.throw_interval_s = a.interval_s;
     let mut world = World::new(figure.clone(), config);
     world.command(figure.pose("ready").unwrap_or(&figure.rest_pose()));
-    let model = CameraModel::sim_default();
+    let model = CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), a.seed);
     let mut writer = SequenceWriter::create(&a.out, &model)?;
     let fps = model.fps.round() as u64;

@@ -15,6 +15,8 @@ pub enum Kind {
     Animation,
     /// A behaviour scenario (`skyshow test`).
     Scenario,
+    /// A camera's intrinsics and pose (shows/camera.yaml, recorded sequences).
+    Camera,
 }
 
 #[derive(Debug, Args)]
@@ -30,6 +32,7 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
         Kind::Show => schemars::schema_for!(skyshow::show::ShowFile),
         Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
         Kind::Scenario => schemars::schema_for!(skyshow::show::scenario::ScenarioFile),
+        Kind::Camera => schemars::schema_for!(skyshow::perception::camera::CameraFile),
     };
     outln!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)

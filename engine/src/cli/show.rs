@@ -190,7 +190,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     } else {
         Arc::new(RealClock::new())
     };
-    let sensing = Sensing::camera(&show.perception_path, show.colors.clone())?;
+    let sensing = Sensing::for_show(&show);
     let rig = SimRig::start(world, clock.clone(), sensing)?;
     let specs = output::parse_specs(&a.output)?;
     let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))?;

@@ -56,6 +56,9 @@ pub struct SimArgs {
     /// The ball pipeline's settings.
     #[arg(long, default_value = "shows/perception.yaml")]
     pub perception: PathBuf,
+    /// The camera's intrinsics and pose (the simulator renders from it).
+    #[arg(long, default_value = "shows/camera.yaml")]
+    pub camera: PathBuf,
     /// The prediction stage's estimator: `paper` or `skyshow`.
     #[arg(long, default_value = "skyshow")]
     pub estimator: EstimatorKind,
@@ -181,7 +184,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
             .collect(),
         _ => vec!["red".to_string()],
     };
-    let sensing = Sensing::camera(&a.perception, colors)?;
+    let camera = CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let sensing = Sensing::camera(&a.perception, camera.clone(), colors)?;
     let rig = SimRig::start(world, clock.clone(), sensing)?;
     let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))
         .context("setting up the outputs")?;
@@ -199,22 +203,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
             a.estimator,
             config_plane_z,
             BallisticConfig {
-                camera_m: Some(
-                    CameraModel::sim_default()
-                        .camera_to_world
-                        .translation
-                        .vector,
-                ),
+                camera_m: Some(camera.camera_to_world.translation.vector),
+                drag_k_per_m: PerceptionConfig::load(&a.perception)?.ball.drag_k_per_m(),
                 gravity_mps2: gravity,
                 ..BallisticConfig::default()
             },
         ),
         predicted: Vec::new(),
         prediction_errors_m: Vec::new(),
-        score: PerceptionScore::new(
-            CameraModel::sim_default(),
-            &PerceptionConfig::load(&a.perception)?,
-        ),
+        score: PerceptionScore::new(camera.clone(), &PerceptionConfig::load(&a.perception)?),
     };
     let stop = StopFlag::new();
     stop.install_signal_handlers()?;

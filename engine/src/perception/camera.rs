@@ -4,7 +4,8 @@
 //! depth images store z (not the ray's length) in `depth_unit_m` steps, 0
 //! meaning no reading. `camera_to_world` maps camera coordinates to the
 //! world frame (metres, z up). The same model serves the simulated camera,
-//! recorded sequences (`camera.yaml`) and the ball pipeline.
+//! recorded sequences (`camera.yaml`) and the ball pipeline; a show names
+//! its camera's file (`camera: camera.yaml`, `shows/camera.yaml` shipped).
 
 use nalgebra::{Matrix3, Matrix4, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -23,8 +24,8 @@ pub struct CameraModel {
     pub camera_to_world: nalgebra::Isometry3<f64>,
 }
 
-/// `camera.yaml` of a recorded sequence.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A `camera.yaml` (the show's camera, or a recorded sequence's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
     pub width: u32,
@@ -40,7 +41,7 @@ pub struct CameraFile {
 }
 
 /// A 4x4 matrix as written: rows, or one flat row-major list.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum MatrixFile {
     Rows(Vec<Vec<f64>>),
@@ -105,13 +106,6 @@ impl CameraModel {
                 rotation,
             ),
         }
-    }
-
-    /// The simulator's camera: to the figure's left, about 2.6 m from the
-    /// ball's path, seeing the thrower, the flight and the catching hand
-    /// (docs/PERCEPTION.md).
-    pub fn sim_default() -> CameraModel {
-        CameraModel::xtion_looking_at(Vector3::new(1.3, 2.75, 1.95), Vector3::new(1.25, 0.0, 1.55))
     }
 
     /// Tilts the camera by `angle_rad` about its optical axis (a camera not
@@ -267,13 +261,20 @@ impl CameraModel {
     }
 }
 
+/// The shipped `shows/camera.yaml`'s camera, for unit tests.
+#[cfg(test)]
+pub(crate) fn test_camera() -> CameraModel {
+    CameraModel::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/camera.yaml"))
+        .expect("the shipped camera loads")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn projection_and_back_projection_agree() {
-        let cam = CameraModel::sim_default();
+        let cam = test_camera();
         let p = Vector3::new(0.5, 0.3, 1.7);
         let (u, v, z) = cam.project(&p).unwrap();
         assert!(
@@ -285,7 +286,7 @@ mod tests {
 
     #[test]
     fn the_default_camera_sees_the_thrower_and_the_hand() {
-        let cam = CameraModel::sim_default();
+        let cam = test_camera();
         for p in [
             Vector3::new(2.25, 0.18, 1.42),
             Vector3::new(0.45, 0.25, 1.7),
@@ -302,7 +303,7 @@ mod tests {
 
     #[test]
     fn the_file_form_round_trips() {
-        let cam = CameraModel::sim_default().rolled(0.1);
+        let cam = test_camera().rolled(0.1);
         let back = CameraModel::from_file(&cam.to_file()).unwrap();
         let p = Vector3::new(1.0, 0.2, 1.5);
         assert!((cam.to_camera(&p) - back.to_camera(&p)).norm() < 1e-9);

@@ -65,10 +65,44 @@ pub struct BallColor {
     pub ranges: Vec<HsvRange>,
 }
 
+/// The balls' physical properties, for the prediction stage's drag.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BallModel {
+    pub diameter_m: f64,
+    pub mass_kg: f64,
+    pub drag_coefficient: f64,
+}
+
+/// Air at sea level and 20 °C (kg/m^3).
+pub const AIR_DENSITY_KG_M3: f64 = 1.2;
+
+impl Default for BallModel {
+    /// The paper's juggling balls: about 7 cm across and 100 g; a sphere's
+    /// drag coefficient, 0.47.
+    fn default() -> Self {
+        BallModel {
+            diameter_m: 0.07,
+            mass_kg: 0.100,
+            drag_coefficient: 0.47,
+        }
+    }
+}
+
+impl BallModel {
+    /// `k` in the drag acceleration `-k |v| v`, in 1/m:
+    /// `rho Cd A / (2 m)`.
+    pub fn drag_k_per_m(&self) -> f64 {
+        let area_m2 = std::f64::consts::PI * (0.5 * self.diameter_m).powi(2);
+        0.5 * AIR_DENSITY_KG_M3 * self.drag_coefficient * area_m2 / self.mass_kg
+    }
+}
+
 /// The pipeline's settings (`shows/perception.yaml`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PerceptionConfig {
     pub ball_diameter_m: f64,
+    /// The ball's mass and drag (with `ball_diameter_m`), for prediction.
+    pub ball: BallModel,
     pub depth_near_m: f64,
     pub depth_far_m: f64,
     pub colors: Vec<BallColor>,
@@ -79,6 +113,12 @@ pub struct PerceptionConfig {
 #[serde(deny_unknown_fields)]
 pub struct PerceptionFile {
     pub ball_diameter_m: f64,
+    /// The ball's mass (default 0.100 kg: the paper's balls).
+    #[serde(default)]
+    pub ball_mass_kg: Option<f64>,
+    /// The ball's drag coefficient (default 0.47: a sphere).
+    #[serde(default)]
+    pub ball_drag_coefficient: Option<f64>,
     pub depth_near_m: f64,
     pub depth_far_m: f64,
     pub colors: BTreeMap<String, ColorFile>,
@@ -151,6 +191,22 @@ impl PerceptionConfig {
             "m",
         );
         c.range(yaml_path!["depth_far_m"], file.depth_far_m, 0.1, 20.0, "m");
+        let defaults = BallModel::default();
+        let ball = BallModel {
+            diameter_m: file.ball_diameter_m,
+            mass_kg: file.ball_mass_kg.unwrap_or(defaults.mass_kg),
+            drag_coefficient: file
+                .ball_drag_coefficient
+                .unwrap_or(defaults.drag_coefficient),
+        };
+        c.range(yaml_path!["ball_mass_kg"], ball.mass_kg, 0.001, 5.0, "kg");
+        c.range(
+            yaml_path!["ball_drag_coefficient"],
+            ball.drag_coefficient,
+            0.0,
+            2.0,
+            "",
+        );
         let mut diags = c.diags;
         if file.depth_far_m <= file.depth_near_m {
             diags.push(loc.error(
@@ -202,6 +258,7 @@ impl PerceptionConfig {
         }
         Ok(PerceptionConfig {
             ball_diameter_m: file.ball_diameter_m,
+            ball,
             depth_near_m: file.depth_near_m,
             depth_far_m: file.depth_far_m,
             colors,

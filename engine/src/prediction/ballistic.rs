@@ -45,7 +45,7 @@ impl Default for BallisticConfig {
     fn default() -> Self {
         BallisticConfig {
             gravity_mps2: Vector3::new(0.0, 0.0, -9.81),
-            drag_k_per_m: crate::sim::ball::BallParams::default().drag_k_per_m(),
+            drag_k_per_m: crate::perception::BallModel::default().drag_k_per_m(),
             sigma_along_m: 0.010,
             sigma_across_m: 0.004,
             camera_m: None,

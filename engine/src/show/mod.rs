@@ -218,6 +218,9 @@ pub struct ShowFile {
     /// The ball pipeline's settings, relative to the show file.
     #[serde(default = "default_perception")]
     pub perception: String,
+    /// The camera's intrinsics and pose, relative to the show file.
+    #[serde(default = "default_camera")]
+    pub camera: String,
     /// The Rhai script, relative to the show file.
     pub script: String,
     /// Which IK (default: the figure's).
@@ -261,6 +264,9 @@ pub struct VariantFile {
 
 fn default_perception() -> String {
     "perception.yaml".into()
+}
+fn default_camera() -> String {
+    "camera.yaml".into()
 }
 fn default_colors() -> Vec<String> {
     vec!["red".into()]
@@ -360,6 +366,11 @@ pub struct Show {
     pub figure: Arc<Figure>,
     pub calibration: Arc<Calibration>,
     pub perception_path: PathBuf,
+    /// The ball pipeline's settings (the ball's size, mass and drag too).
+    pub perception: crate::perception::PerceptionConfig,
+    /// The camera (`camera:`): the pipeline's geometry, the prediction's
+    /// noise shape, and where the simulator's camera stands.
+    pub camera: crate::perception::CameraModel,
     pub ik: IkKind,
     pub estimator: EstimatorKind,
     pub colors: Vec<String>,
@@ -540,9 +551,11 @@ impl Show {
         let perception_path = dir.join(&file.perception);
         sources.push(perception_path.clone());
         let mut known_colors = Vec::new();
+        let mut perception = None;
         match crate::perception::PerceptionConfig::load(&perception_path) {
             Ok(p) => {
                 known_colors = p.color_names();
+                perception = Some(p.clone());
                 for (i, c) in file.colors.iter().enumerate() {
                     if p.color(c).is_none() {
                         d.push(loc.error(
@@ -560,6 +573,19 @@ impl Show {
                 format!("the ball pipeline's settings cannot be used: {e}"),
             )),
         }
+        // The camera.
+        let camera_path = dir.join(&file.camera);
+        sources.push(camera_path.clone());
+        let camera = match crate::perception::CameraModel::load(&camera_path) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                d.push(loc.error(
+                    yaml_path!["camera"],
+                    format!("the camera cannot be used: {e}"),
+                ));
+                None
+            }
+        };
         // The script.
         let script_path = dir.join(&file.script);
         sources.push(script_path.clone());
@@ -640,10 +666,15 @@ impl Show {
                 ));
             }
         }
+        let (Some(perception), Some(camera)) = (perception, camera) else {
+            return Err(d);
+        };
         if !d.is_empty() {
             return Err(d);
         }
         Ok(Show {
+            perception,
+            camera,
             name: file.show.clone(),
             path: path.to_path_buf(),
             ik: file.ik.unwrap_or(figure.ik),

@@ -119,12 +119,8 @@ impl ShowRuntime {
     pub fn new(show: Show, seed: u64) -> ShowRuntime {
         let figure = show.figure.clone();
         let mut ballistic = BallisticConfig {
-            camera_m: Some(
-                crate::perception::CameraModel::sim_default()
-                    .camera_to_world
-                    .translation
-                    .vector,
-            ),
+            camera_m: Some(show.camera.camera_to_world.translation.vector),
+            drag_k_per_m: show.perception.ball.drag_k_per_m(),
             ..BallisticConfig::default()
         };
         if let Some(g) = show.calibration.gravity_mps2 {

@@ -9,6 +9,8 @@
 
 use nalgebra::Vector3;
 
+use crate::perception::BallModel;
+
 /// Physical parameters of a ball and the air it flies through.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BallParams {
@@ -24,13 +26,15 @@ pub struct BallParams {
 }
 
 impl Default for BallParams {
-    /// The paper's juggling balls: about 7 cm across and 100 g.
+    /// The paper's juggling balls (the engine's [`BallModel`] default):
+    /// about 7 cm across and 100 g.
     fn default() -> Self {
+        let ball = BallModel::default();
         BallParams {
-            diameter_m: 0.07,
-            mass_kg: 0.100,
-            drag_coefficient: 0.47,
-            air_density_kg_m3: 1.2,
+            diameter_m: ball.diameter_m,
+            mass_kg: ball.mass_kg,
+            drag_coefficient: ball.drag_coefficient,
+            air_density_kg_m3: crate::perception::AIR_DENSITY_KG_M3,
             gravity_mps2: Vector3::new(0.0, 0.0, -9.81),
             floor_restitution: 0.45,
             floor_friction: 0.7,

@@ -67,7 +67,7 @@ impl Pace for WorldPace {
 pub enum Sensing {
     /// Render frames and run the ball pipeline on every one.
     Camera {
-        model: CameraModel,
+        model: Box<CameraModel>,
         config: PerceptionConfig,
         colors: Vec<String>,
     },
@@ -76,14 +76,28 @@ pub enum Sensing {
 }
 
 impl Sensing {
-    /// The default camera with the shipped perception settings from
+    /// The camera `model` (the simulator renders from it, the pipeline
+    /// back-projects through it) with the perception settings from
     /// `perception_yaml`, looking for `colors`.
-    pub fn camera(perception_yaml: &Path, colors: Vec<String>) -> Result<Sensing, PerceptionError> {
+    pub fn camera(
+        perception_yaml: &Path,
+        model: CameraModel,
+        colors: Vec<String>,
+    ) -> Result<Sensing, PerceptionError> {
         Ok(Sensing::Camera {
-            model: CameraModel::sim_default(),
+            model: Box::new(model),
             config: PerceptionConfig::load(perception_yaml)?,
             colors,
         })
+    }
+
+    /// A show's camera and perception settings, looking for its colours.
+    pub fn for_show(show: &crate::show::Show) -> Sensing {
+        Sensing::Camera {
+            model: Box::new(show.camera.clone()),
+            config: show.perception.clone(),
+            colors: show.colors.clone(),
+        }
     }
 }
 
@@ -121,8 +135,8 @@ impl SimRig {
                 config,
                 colors,
             } => {
-                let camera = SimCamera::new(model.clone(), world.figure(), world.guest(), seed);
-                let detector = BallDetector::new(config, model)?;
+                let camera = SimCamera::new((*model).clone(), world.figure(), world.guest(), seed);
+                let detector = BallDetector::new(config, *model)?;
                 let sim = driver::spawn(world, clock, CameraTiming::default(), Some(camera), tap);
                 let perception =
                     stage::spawn(detector, HeadSource::Source, sim.sensors.clone(), colors);

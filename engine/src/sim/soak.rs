@@ -212,7 +212,7 @@ pub fn run(config: SoakConfig) -> Result<SoakReport, SoakError> {
     let mut wc = WorldConfig::new(&figure, config.seed, config.profile);
     wc.throw_interval_s = config.throw_interval_s;
     wc.plane_z_m = show.calibration.plane_z_m;
-    let sensing = Sensing::camera(&show.perception_path, colors.clone())?;
+    let sensing = Sensing::for_show(&show);
     let clock: Arc<dyn Clock> = Arc::new(SimClock::new());
     let rig = SimRig::start(
         World::new(figure.clone(), wc.clone()),
