@@ -1057,7 +1057,8 @@ fn a_short_soak_with_faults_and_reloads_misses_no_tick() {
     config.sample_every_s = 30.0;
     config.faults.episode_every_s = 20.0;
     let r = skyshow::sim::soak::run(config).expect("the soak runs");
-    assert_eq!(r.ticks, 5400);
+    // 5400 ticks, then the ease to rest.
+    assert!(r.ticks >= 5400 && r.ticks < 5400 + 90, "{}", r.ticks);
     assert_eq!(r.missed_ticks, 0);
     assert!(r.estop.is_none(), "{:?}", r.estop);
     let f = &r.faults;

@@ -80,6 +80,27 @@ impl Diagnostic {
         )
     }
 
+    /// [`Diagnostic::from_yaml`], with the text to place errors that give a
+    /// byte position instead of a line (a control character in the file).
+    pub fn from_yaml_in(file: &Path, text: &str, err: &serde_yaml::Error) -> Self {
+        let mut d = Self::from_yaml(file, err);
+        let msg = err.to_string();
+        if let Some(i) = msg.find(" at position ")
+            && let Ok(pos) = msg[i + 13..].trim().parse::<usize>()
+            && pos <= text.len()
+        {
+            let mut cut = pos;
+            while !text.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            let before = &text[..cut];
+            d.loc.line = before.matches('\n').count() + 1;
+            d.loc.col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            d.message = msg[..i].to_string();
+        }
+        d
+    }
+
     /// Converts a `serde_yaml` parse or type error, keeping its position.
     pub fn from_yaml(file: &Path, err: &serde_yaml::Error) -> Self {
         let (line, col) = err
@@ -113,13 +134,30 @@ impl fmt::Display for Diagnostic {
 pub fn printable(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
-        if c.is_control() && c != '\t' {
+        if (c.is_control() && c != '\t') || is_format_char(c) {
             out.extend(c.escape_unicode());
         } else {
             out.push(c);
         }
     }
     out
+}
+
+/// Invisible characters that change how text around them shows: the
+/// bidirectional overrides and isolates (U+202A-202E, U+2066-2069), marks,
+/// zero-width characters and the byte-order mark.
+fn is_format_char(c: char) -> bool {
+    matches!(c, '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2060}'..='\u{2069}' | '\u{FEFF}')
+}
+
+/// A number for a message: plain when it reads well, in exponent form
+/// when it is huge or tiny (1e308, not 309 digits).
+pub fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// [`printable`], keeping line breaks (a message of several lines).
@@ -207,6 +245,97 @@ pub fn open_capped(path: &Path, cap: u64) -> Result<std::io::Take<std::fs::File>
     }
     let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
     Ok(file.take(cap))
+}
+
+/// The deepest nesting a YAML file may have (flow brackets, or block
+/// indentation in columns): parsing cost grows with its square, and no
+/// file people write comes near it.
+pub const MAX_FLOW_DEPTH: usize = 64;
+pub const MAX_INDENT_COLS: usize = 256;
+
+/// Parses a YAML file people write, refusing before the typed parse what
+/// it would let through: nesting deeper than [`MAX_FLOW_DEPTH`] or
+/// [`MAX_INDENT_COLS`], a key given twice in the same mapping, NaN or
+/// infinity anywhere; then the typed parse, whose errors keep their place.
+pub fn parse_yaml<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    text: &str,
+) -> Result<T, Diagnostics> {
+    if let Some(d) = too_deep(path, text) {
+        return Err(Diagnostics(vec![d]));
+    }
+    let value: serde_yaml::Value = serde_yaml::from_str(text)
+        .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml_in(path, text, &e)]))?;
+    let file: T = serde_yaml::from_str(text)
+        .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml_in(path, text, &e)]))?;
+    let loc = YamlLocator::new(path, text);
+    let mut d = Diagnostics::default();
+    let mut at = Vec::new();
+    walk_numbers(&value, &mut at, &mut |p, v| {
+        d.push(loc.error(
+            p,
+            format!(
+                "`{}` must be a finite number, got {v} (NaN and infinity are not allowed in any file)",
+                path_text(p)
+            ),
+        ));
+    });
+    if d.is_empty() { Ok(file) } else { Err(d) }
+}
+
+/// Nesting past the limits, located where it goes too deep.
+fn too_deep(path: &Path, text: &str) -> Option<Diagnostic> {
+    let at = |line: usize, col: usize| SourceLoc {
+        file: path.to_path_buf(),
+        line: line + 1,
+        col: col + 1,
+    };
+    let mut depth = 0usize;
+    let mut quote: Option<char> = None;
+    for (i, line) in text.lines().enumerate() {
+        let indent = line.len() - line.trim_start_matches(' ').len();
+        if indent > MAX_INDENT_COLS && !line.trim().is_empty() {
+            return Some(Diagnostic::error(
+                at(i, indent),
+                format!(
+                    "this line is indented {indent} columns, more than the {MAX_INDENT_COLS} a file may nest"
+                ),
+            ));
+        }
+        let mut prev = ' ';
+        let mut escaped = false;
+        for (j, c) in line.char_indices() {
+            match quote {
+                Some(q) => {
+                    if q == '"' && c == '\\' && !escaped {
+                        escaped = true;
+                        continue;
+                    }
+                    if c == q && !escaped {
+                        quote = None;
+                    }
+                    escaped = false;
+                }
+                None => match c {
+                    '#' if prev.is_whitespace() => break,
+                    '"' | '\'' => quote = Some(c),
+                    '[' | '{' => {
+                        depth += 1;
+                        if depth > MAX_FLOW_DEPTH {
+                            return Some(Diagnostic::error(
+                                at(i, j),
+                                format!("brackets nested deeper than {MAX_FLOW_DEPTH}"),
+                            ));
+                        }
+                    }
+                    ']' | '}' => depth = depth.saturating_sub(1),
+                    _ => {}
+                },
+            }
+            prev = c;
+        }
+    }
+    None
 }
 
 /// Every NaN or infinite number in a YAML document, as an error at its
@@ -312,7 +441,12 @@ impl<'a> Checks<'a> {
             let name = path_text(&path);
             self.fail(
                 path,
-                format!("`{name}` must be from {lo} to {hi} {unit}, got {value}"),
+                format!(
+                    "`{name}` must be from {} to {} {unit}, got {}",
+                    num(lo),
+                    num(hi),
+                    num(value)
+                ),
             );
         }
     }
@@ -323,7 +457,11 @@ impl<'a> Checks<'a> {
             let name = path_text(&path);
             self.fail(
                 path,
-                format!("`{name}` must be more than 0 and at most {hi} {unit}, got {value}"),
+                format!(
+                    "`{name}` must be more than 0 and at most {} {unit}, got {}",
+                    num(hi),
+                    num(value)
+                ),
             );
         }
     }

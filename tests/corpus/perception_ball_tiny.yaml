@@ -8,5 +8,5 @@ path: shows/perception.yaml
 expect:
   file: shows/perception.yaml
   at: 'ball_diameter_m: 1e-300'
-  message: '`ball_diameter_m` must be from 0.02 to 0.5 m, got 0.000'
+  message: '`ball_diameter_m` must be from 0.02 to 0.5 m, got 1e-300'
   any_col: true

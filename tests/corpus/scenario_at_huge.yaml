@@ -8,5 +8,5 @@ path: shows/scenarios/catch_miss.yaml
 expect:
   file: shows/scenarios/catch_miss.yaml
   at: 'at_s: 1e9'
-  message: '`steps[11].at_s` must be from 0 to 3600 s, got 1000000000'
+  message: '`steps[11].at_s` must be from 0 to 3600 s, got 1e9'
   any_col: true

@@ -146,13 +146,8 @@ impl Clip {
         text: &str,
         figure: &Figure,
     ) -> Result<Clip, Diagnostics> {
-        let file: ClipFile = serde_yaml::from_str(text)
-            .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+        let file: ClipFile = crate::diag::parse_yaml(path, text)?;
         let loc = YamlLocator::new(path, text);
-        let bad = crate::diag::non_finite_numbers(&loc, text);
-        if !bad.is_empty() {
-            return Err(bad);
-        }
         let mut c = crate::diag::Checks::new(&loc);
         c.count(
             yaml_path!["tracks"],

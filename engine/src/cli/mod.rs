@@ -36,6 +36,7 @@ macro_rules! errln {
 
 mod args;
 mod calibrate;
+mod console;
 mod experiment;
 mod perception;
 mod predict;
@@ -97,7 +98,10 @@ fn exit_code(report: &skyshow::runtime::RunReport) -> i32 {
         Some(e) if !e.reached_rest => 1,
         Some(e) => i32::from(!matches!(
             e.reason,
-            StopReason::Requested | StopReason::Signal(_)
+            StopReason::Requested
+                | StopReason::Signal(_)
+                | StopReason::Finished
+                | StopReason::OutOfTicks
         )),
         None => i32::from(!report.output_errors.is_empty()),
     }

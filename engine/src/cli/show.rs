@@ -7,7 +7,6 @@
 //! with everything they use and prints `file:line:col: error: message`
 //! lines. `graph SHOW` prints the state graph for Graphviz or Mermaid.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -74,21 +73,19 @@ struct Console {
     max_throws: Option<usize>,
     status_s: f64,
     next_status_s: f64,
+    /// Where the lines go, without ever holding up a tick.
+    term: super::console::Terminal,
 }
 
 impl Console {
     fn print(&mut self) {
-        let out = std::io::stdout();
-        let mut out = out.lock();
-        for m in self.rt.messages.drain(..) {
-            let _ = writeln!(
-                out,
+        for m in std::mem::take(&mut self.rt.messages) {
+            self.term.line(format!(
                 "[{:8.2} s] {}",
                 m.t_s,
                 skyshow::diag::printable_lines(&m.text)
-            );
+            ));
         }
-        let _ = out.flush();
     }
 }
 
@@ -193,7 +190,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     let sensing = Sensing::for_show(&show);
     let rig = SimRig::start(world, clock.clone(), sensing)?;
     let specs = output::parse_specs(&a.output)?;
-    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))?;
+    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())), &show.sources)?;
     let reloader = if a.no_reload {
         None
     } else {
@@ -227,6 +224,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         max_throws: a.throws,
         status_s: a.status_s,
         next_status_s: a.status_s,
+        term: super::console::Terminal::stdout(),
     };
     console.print();
     let stop = StopFlag::new();
@@ -241,7 +239,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     )?;
     rig.stop();
     console.print();
-    outln!(
+    let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
         report.ticks,
         report.missed_ticks,
@@ -256,6 +254,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
             None => String::new(),
         }
     );
+    console.term.line(summary);
+    console.term.finish(std::time::Duration::from_secs(2));
     Ok(super::exit_code(&report))
 }
 

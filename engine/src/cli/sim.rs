@@ -5,7 +5,6 @@
 //! safety envelope and the chosen outputs. Each throw is printed when its
 //! ball comes to rest (in the hand or on the floor).
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -71,6 +70,8 @@ pub struct SimArgs {
 /// Holds the ready pose, turns the world's events into throw records, and
 /// scores perception against the ground truth.
 struct Standby {
+    /// Where the rows go, without ever holding up a tick.
+    term: super::console::Terminal,
     pose: Pose,
     log: ThrowLog,
     truth: skyshow::sim::driver::TruthQueue,
@@ -89,8 +90,6 @@ impl Standby {
     /// Prints each record with what the running prediction stage said
     /// about its throw.
     fn print(&mut self, records: Vec<skyshow::sim::report::ThrowRecord>) {
-        let stdout = std::io::stdout();
-        let mut out = stdout.lock();
         for r in records {
             let mut row = serde_json::to_value(&r).unwrap_or_default();
             let end = r.plane.map_or(f64::INFINITY, |p| p.t_s);
@@ -104,10 +103,9 @@ impl Standby {
                     .push(((p.x_m - truth.x_m).powi(2) + (p.y_m - truth.y_m).powi(2)).sqrt());
             }
             row["predicted"] = serde_json::to_value(predicted).unwrap_or_default();
-            let _ = writeln!(out, "{row}");
+            self.term.line(row.to_string());
             self.printed += 1;
         }
-        let _ = out.flush();
     }
 }
 
@@ -187,13 +185,20 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let camera = CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sensing = Sensing::camera(&a.perception, camera.clone(), colors)?;
     let rig = SimRig::start(world, clock.clone(), sensing)?;
-    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())))
+    let protected = [
+        a.figure.clone(),
+        a.perception.clone(),
+        a.camera.clone(),
+        a.calibration.clone(),
+    ];
+    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())), &protected)
         .context("setting up the outputs")?;
     let ready = figure
         .pose("ready")
         .cloned()
         .unwrap_or_else(|| figure.rest_pose());
     let mut standby = Standby {
+        term: super::console::Terminal::stdout(),
         pose: ready,
         log,
         truth: skyshow::sim::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
@@ -224,6 +229,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let (_, stats) = rig.stop();
     let open = standby.log.take_open();
     standby.print(open);
+    // Every row out before the summaries on stderr.
+    std::mem::replace(&mut standby.term, super::console::Terminal::closed())
+        .finish(std::time::Duration::from_secs(5));
     errln!("skyshow sim: {}", standby.score.summary());
     let errors = &mut standby.prediction_errors_m;
     errors.sort_by(f64::total_cmp);

@@ -313,7 +313,15 @@ impl Envelope {
         let q = self.pos_rad[i];
         // Braking: v <= sqrt(2 a d) - a dt keeps a stop possible within the
         // remaining distance d, tick after tick (see docs/ARCHITECTURE.md).
-        let brake = |d: f64| ((2.0 * a * d.max(0.0)).sqrt() - a * dt).max(0.0);
+        // Within one tick's deceleration of the limit (d <= a dt^2) that
+        // bound is 0; the joint may still creep onto the limit in one tick
+        // (v = d / dt), from which it stops within the acceleration limit,
+        // so a joint can reach a rest value that lies on its limit.
+        let brake = |d: f64| {
+            let d = d.max(0.0);
+            let v = ((2.0 * a * d).sqrt() - a * dt).max(0.0);
+            if d <= a * dt * dt { v.max(d / dt) } else { v }
+        };
         let upper = vmax.min(v0 + a * dt).min(brake(self.max_rad[i] - q));
         let lower = (-vmax).max(v0 - a * dt).max(-brake(q - self.min_rad[i]));
         if lower <= upper {
@@ -480,9 +488,8 @@ mod tests {
         }
         // 0.43 rad at 4 rad/s and 40 rad/s^2: about 0.2 s.
         assert!(ticks_outside <= 8, "{ticks_outside} ticks outside");
-        // It settles at the new limit (short of it by the braking margin,
-        // a d_t^2 / 2 = 0.022 rad).
-        assert!((0.87..=0.90 + 1e-9).contains(&last), "{last}");
+        // It settles on the new limit.
+        assert!((last - 0.90).abs() < 1e-9, "{last}");
     }
 
     #[test]
@@ -532,6 +539,22 @@ mod tests {
         assert!(env.adopt(Arc::new(g)).is_err());
         // The running limits stay in force.
         assert!(Arc::ptr_eq(env.figure(), &f));
+    }
+
+    #[test]
+    fn a_joint_whose_rest_is_on_its_limit_reaches_rest() {
+        // Before: it stopped a dt^2 / 2 short of the limit (0.011 rad for
+        // the shrugs), so an e-stop after a shrug never reached rest.
+        let f = sky();
+        let j = f.joint_id("l_shrug").unwrap();
+        assert_eq!(f.joint(j).rest_rad, f.joint(j).min_rad);
+        let mut start = f.rest_pose();
+        start.set(j, 0.35);
+        let mut env = Envelope::new(f.clone(), &start);
+        let rest = f.rest_pose();
+        let settled = (0..60).any(|_| env.ease_toward(&rest).1);
+        assert!(settled, "{}", env.current().pose().get(j));
+        assert_eq!(env.current().pose().get(j), 0.0);
     }
 
     #[test]

@@ -377,13 +377,8 @@ fn read(path: &Path) -> Result<String, FigureError> {
 
 /// Parses figure text, refusing NaN and infinity anywhere.
 fn parse(path: &Path, text: &str, loc: &YamlLocator) -> Result<FigureFile, FigureError> {
-    let file: FigureFile = serde_yaml::from_str(text)
-        .map_err(|e| FigureError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)])))?;
-    let bad = crate::diag::non_finite_numbers(loc, text);
-    if !bad.is_empty() {
-        return Err(FigureError::Invalid(bad));
-    }
-    Ok(file)
+    let _ = loc;
+    crate::diag::parse_yaml(path, text).map_err(FigureError::Invalid)
 }
 
 // ---------------------------------------------------------------------------

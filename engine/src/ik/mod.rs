@@ -136,13 +136,9 @@ impl Calibration {
     }
 
     pub fn from_str(path: &Path, text: &str, figure: &Figure) -> Result<Calibration, IkError> {
-        let file: CalibrationFile = serde_yaml::from_str(text)
-            .map_err(|e| IkError::Invalid(Diagnostics(vec![Diagnostic::from_yaml(path, &e)])))?;
+        let file: CalibrationFile =
+            crate::diag::parse_yaml(path, text).map_err(IkError::Invalid)?;
         let loc = YamlLocator::new(path, text);
-        let bad = crate::diag::non_finite_numbers(&loc, text);
-        if !bad.is_empty() {
-            return Err(IkError::Invalid(bad));
-        }
         let mut c = crate::diag::Checks::new(&loc);
         c.count(
             yaml_path!["joints"],

@@ -40,6 +40,8 @@ pub enum OutputError {
     NoOutput,
     #[error("the output `{0}` is given twice")]
     Duplicate(String),
+    #[error("the log {0} would overwrite one of the show's own files: choose another name")]
+    Protected(PathBuf),
 }
 
 /// Where setpoints go.
@@ -94,25 +96,50 @@ pub fn parse_specs(s: &str) -> Result<Vec<OutputSpec>, OutputError> {
     Ok(specs)
 }
 
-/// Writes one JSON line per tick.
+/// Writes one JSON line per tick, on a thread of its own: the tick only
+/// queues the line, so a slow disk or a reader that stops reading a FIFO
+/// never holds up the loop. When the queue is full (ten seconds of ticks
+/// behind) or a write fails, the log has failed: the error is reported once
+/// and the loop eases the figure to rest through its other outputs.
 pub struct LogOutput {
     path: PathBuf,
     names: Vec<String>,
-    out: BufWriter<File>,
+    queue: Option<crossbeam::channel::Sender<LogCmd>>,
+    /// The writer's first error, if it had one.
+    error: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
     line: String,
     failed: bool,
 }
 
+enum LogCmd {
+    Line(String),
+    Flush(crossbeam::channel::Sender<()>),
+}
+
+/// Lines the log's writer may fall behind by: ten seconds at 30 Hz.
+pub const LOG_QUEUE_LINES: usize = 300;
+/// How long the end of a run waits for the log to be written.
+pub const LOG_FLUSH_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
+
 impl LogOutput {
     pub fn create(path: &Path, figure: &Figure) -> Result<Self, OutputError> {
-        let file = File::create(path).map_err(|source| OutputError::Log {
+        let err = |source| OutputError::Log {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let file = open_for_log(path).map_err(err)?;
+        let (tx, rx) = crossbeam::channel::bounded::<LogCmd>(LOG_QUEUE_LINES);
+        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let slot = error.clone();
+        std::thread::Builder::new()
+            .name("log-writer".into())
+            .spawn(move || write_log(file, &rx, &slot))
+            .map_err(err)?;
         Ok(LogOutput {
             path: path.to_path_buf(),
             names: figure.joints.iter().map(|j| j.name.clone()).collect(),
-            out: BufWriter::new(file),
+            queue: Some(tx),
+            error,
             line: String::with_capacity(2048),
             failed: false,
         })
@@ -123,6 +150,80 @@ impl LogOutput {
             path: self.path.clone(),
             source,
         }
+    }
+
+    /// The writer's error, if it had one (then the log has failed).
+    fn writer_error(&mut self) -> Option<OutputError> {
+        let e = self
+            .error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()?;
+        self.failed = true;
+        self.queue = None;
+        Some(self.io(e))
+    }
+}
+
+/// Opens a log file for writing without waiting: a FIFO that no process
+/// reads is an error now, not a start that hangs.
+fn open_for_log(path: &Path) -> std::io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create(true).truncate(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        use std::os::unix::io::AsRawFd;
+        options.custom_flags(libc::O_NONBLOCK);
+        let file = options.open(path).map_err(|e| {
+            if e.raw_os_error() == Some(libc::ENXIO) {
+                std::io::Error::other("it is a FIFO that no process is reading")
+            } else {
+                e
+            }
+        })?;
+        // Writes may wait (on the writer's thread, not the loop's).
+        // SAFETY: fcntl on a descriptor this function owns.
+        unsafe {
+            let fd = file.as_raw_fd();
+            let flags = libc::fcntl(fd, libc::F_GETFL);
+            if flags >= 0 {
+                libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK);
+            }
+        }
+        Ok(file)
+    }
+    #[cfg(not(unix))]
+    {
+        options.open(path)
+    }
+}
+
+/// The log's writer thread: lines until the queue closes or a write fails.
+fn write_log(
+    file: File,
+    rx: &crossbeam::channel::Receiver<LogCmd>,
+    error: &std::sync::Mutex<Option<std::io::Error>>,
+) {
+    let mut out = BufWriter::new(file);
+    let fail = |e: std::io::Error| *error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+    for cmd in rx {
+        match cmd {
+            LogCmd::Line(line) => {
+                if let Err(e) = out.write_all(line.as_bytes()) {
+                    return fail(e);
+                }
+            }
+            LogCmd::Flush(done) => {
+                if let Err(e) = out.flush() {
+                    return fail(e);
+                }
+                let _ = done.send(());
+            }
+        }
+    }
+    if let Err(e) = out.flush() {
+        fail(e);
     }
 }
 
@@ -155,21 +256,58 @@ impl FigureOutput for LogOutput {
         if self.failed {
             return Ok(());
         }
+        if let Some(e) = self.writer_error() {
+            return Err(e);
+        }
         let mut line = std::mem::take(&mut self.line);
         format_log_line(&mut line, &self.names, t_ns, pose.pose());
-        let r = self.out.write_all(line.as_bytes());
+        let queued = self
+            .queue
+            .as_ref()
+            .map(|q| q.try_send(LogCmd::Line(line.clone())));
         self.line = line;
-        self.failed |= r.is_err();
-        r.map_err(|e| self.io(e))
+        match queued {
+            Some(Ok(())) => Ok(()),
+            Some(Err(crossbeam::channel::TrySendError::Full(_))) => {
+                self.failed = true;
+                self.queue = None;
+                Err(self.io(std::io::Error::other(format!(
+                    "the log's reader is not keeping up ({LOG_QUEUE_LINES} lines behind): the log stops here"
+                ))))
+            }
+            _ => {
+                self.failed = true;
+                Err(self
+                    .writer_error()
+                    .unwrap_or_else(|| self.io(std::io::Error::other("the log's writer stopped"))))
+            }
+        }
     }
+
     fn flush(&mut self) -> Result<(), OutputError> {
         if self.failed {
             return Ok(());
         }
-        let r = self.out.flush();
-        self.failed |= r.is_err();
-        r.map_err(|e| self.io(e))
+        let (done_tx, done_rx) = crossbeam::channel::bounded(1);
+        let sent = self.queue.as_ref().is_some_and(|q| {
+            q.send_timeout(LogCmd::Flush(done_tx), LOG_FLUSH_WAIT)
+                .is_ok()
+        });
+        if sent && done_rx.recv_timeout(LOG_FLUSH_WAIT).is_ok() {
+            return match self.writer_error() {
+                Some(e) => Err(e),
+                None => Ok(()),
+            };
+        }
+        self.failed = true;
+        Err(self.writer_error().unwrap_or_else(|| {
+            self.io(std::io::Error::other(format!(
+                "could not be written out within {} s (its reader stopped reading?)",
+                LOG_FLUSH_WAIT.as_secs()
+            )))
+        }))
     }
+
     fn alive(&self) -> bool {
         !self.failed
     }
@@ -208,14 +346,36 @@ impl FigureOutput for Tee {
 }
 
 /// Builds the backends named by `specs`; `sim` is the simulated figure's
-/// backend, if a simulator runs.
+/// backend, if a simulator runs. A log may not replace any of `protected`
+/// (the show's own files).
 pub fn build(
     specs: &[OutputSpec],
     figure: &Arc<Figure>,
     mut sim: Option<Box<dyn FigureOutput>>,
+    protected: &[PathBuf],
 ) -> Result<Tee, OutputError> {
+    let resolved = |p: &Path| -> PathBuf {
+        let name = p.file_name().map(PathBuf::from).unwrap_or_default();
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::canonicalize(dir)
+            .unwrap_or_else(|_| dir.to_path_buf())
+            .join(name)
+    };
+    let protected: Vec<PathBuf> = protected
+        .iter()
+        .map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| resolved(p)))
+        .collect();
     let mut outs: Vec<Box<dyn FigureOutput>> = Vec::new();
     for spec in specs {
+        if let OutputSpec::Log(path) = spec {
+            let target = std::fs::canonicalize(path).unwrap_or_else(|_| resolved(path));
+            if protected.contains(&target) {
+                return Err(OutputError::Protected(path.clone()));
+            }
+        }
         match spec {
             OutputSpec::Sim => outs.push(sim.take().ok_or(OutputError::SimGone)?),
             OutputSpec::Log(path) => outs.push(Box::new(LogOutput::create(path, figure)?)),

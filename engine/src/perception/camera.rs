@@ -74,14 +74,14 @@ impl CameraModel {
     pub fn load(path: &std::path::Path) -> Result<CameraModel, String> {
         let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES)
             .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let file: CameraFile = serde_yaml::from_str(&text)
-            .map_err(|e| crate::diag::Diagnostic::from_yaml(path, &e).to_string())?;
-        let loc = crate::diag::YamlLocator::new(path, &text);
-        let bad = crate::diag::non_finite_numbers(&loc, &text);
-        if !bad.is_empty() {
-            return Err(bad.to_string());
-        }
-        CameraModel::from_file(&file).map_err(|m| format!("{}: error: {m}", path.display()))
+        let file: CameraFile = crate::diag::parse_yaml(path, &text).map_err(|d| d.to_string())?;
+        CameraModel::from_file(&file).map_err(|m| {
+            // Placed at the key the message names, if it names one.
+            let loc = crate::diag::YamlLocator::new(path, &text);
+            let key = m.split_whitespace().next().unwrap_or("").trim_matches('`');
+            let at = loc.locate(&[crate::diag::PathSeg::Key(key.to_string())]);
+            crate::diag::Diagnostic::error(at, m).to_string()
+        })
     }
 
     /// An ASUS Xtion PRO LIVE class camera (640x480, f about 570 px, 30 Hz;

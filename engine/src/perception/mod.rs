@@ -143,14 +143,9 @@ impl PerceptionConfig {
     }
 
     pub fn from_str(path: &Path, text: &str) -> Result<PerceptionConfig, PerceptionError> {
-        let file: PerceptionFile = serde_yaml::from_str(text).map_err(|e| {
-            PerceptionError::Config(Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))
-        })?;
+        let file: PerceptionFile =
+            crate::diag::parse_yaml(path, text).map_err(PerceptionError::Config)?;
         let loc = YamlLocator::new(path, text);
-        let bad = crate::diag::non_finite_numbers(&loc, text);
-        if !bad.is_empty() {
-            return Err(PerceptionError::Config(bad));
-        }
         let mut c = crate::diag::Checks::new(&loc);
         c.count(
             yaml_path!["colors"],

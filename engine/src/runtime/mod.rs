@@ -94,6 +94,10 @@ pub trait Controller {
 /// Why the loop eased the figure to rest.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum StopReason {
+    /// The controller had nothing more to do (`--throws N` were thrown).
+    Finished,
+    /// The run's tick limit ([`LoopConfig::max_ticks`]) was reached.
+    OutOfTicks,
     /// [`StopFlag::request`] (a test, a tool, the console).
     Requested,
     /// A signal: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal closed),
@@ -112,6 +116,8 @@ pub enum StopReason {
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            StopReason::Finished => write!(f, "the show is done"),
+            StopReason::OutOfTicks => write!(f, "the run's time is up"),
             StopReason::Requested => write!(f, "stop requested"),
             StopReason::Signal(s) => write!(f, "{s}"),
             StopReason::OutputFailed(e) => write!(f, "an output failed: {e}"),
@@ -264,11 +270,10 @@ impl ControlLoop<'_> {
     /// This is the loop: one iteration per control tick, at the figure's rate.
     ///
     /// Every way a run ends goes through the e-stop, which eases the figure
-    /// to rest through the envelope and then flushes the outputs: a signal,
-    /// a stop request, an output failing (the others carry on), the
-    /// sensors stopping, the controller panicking, a figure change the
-    /// envelope refuses. Only a run that reaches `max_ticks` or whose
-    /// controller is done ends where it is.
+    /// to rest through the envelope and then flushes the outputs: the
+    /// controller done, the tick limit reached, a signal, a stop request,
+    /// an output failing (the others carry on), the sensors stopping, the
+    /// controller panicking, a figure change the envelope refuses.
     pub fn run(&mut self) -> Result<RunReport, RuntimeError> {
         let rate_hz = self.figure.control_rate_hz.round().max(1.0) as u64;
         let lockstep = self.clock.is_simulated();
@@ -430,9 +435,14 @@ impl ControlLoop<'_> {
                     report.missed_ticks += 1;
                 }
             }
-            let out_of_ticks = self.config.max_ticks.is_some_and(|n| k >= n);
-            if estop.is_none() && (out_of_ticks || self.controller.done()) {
-                break;
+            // The end of the run: the controller is done, or the ticks are
+            // used up. Like every ending, it eases the figure to rest.
+            if estop.is_none() {
+                if self.controller.done() {
+                    self.begin_estop(&mut estop, next, StopReason::Finished);
+                } else if self.config.max_ticks.is_some_and(|n| k >= n) {
+                    self.begin_estop(&mut estop, next, StopReason::OutOfTicks);
+                }
             }
         }
         if let Err(e) = self.output.flush() {

@@ -415,13 +415,8 @@ impl Show {
                 format!("cannot read show file: {e}"),
             )])
         })?;
-        let mut file: ShowFile = serde_yaml::from_str(&text)
-            .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+        let mut file: ShowFile = crate::diag::parse_yaml(path, &text)?;
         let loc = YamlLocator::new(path, &text);
-        let bad = crate::diag::non_finite_numbers(&loc, &text);
-        if !bad.is_empty() {
-            return Err(bad);
-        }
         check_sizes_and_names(&file, &loc)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut d = Diagnostics::default();
@@ -494,6 +489,14 @@ impl Show {
         sources.push(calibration_path.clone());
         let calibration = match Calibration::load(&calibration_path, &figure) {
             Ok(c) => Arc::new(c),
+            Err(crate::ik::IkError::Invalid(ds)) => {
+                d.push(loc.error(
+                    yaml_path!["calibration"],
+                    format!("the calibration {} has errors:", calibration_path.display()),
+                ));
+                d.0.extend(ds.0);
+                return Err(d);
+            }
             Err(e) => {
                 d.push(loc.error(
                     yaml_path!["calibration"],
@@ -907,7 +910,18 @@ fn build_states(
                 None => None,
                 Some(g) => match script.compile_guard(g) {
                     Ok(ast) => {
-                        if let Err(msg) = script.dry_run_guard(&ast) {
+                        let commands = ScriptHost::guard_commands(&ast);
+                        if !commands.is_empty() {
+                            let mut path = at.clone();
+                            path.push(PathSeg::Key("guard".into()));
+                            d.push(loc.error(
+                                path,
+                                format!(
+                                    "guard `{g}` calls {}, which command the figure or the show: a guard only reads (call them in a state's enter, tick or exit)",
+                                    commands.iter().map(|c| format!("`{c}()`")).collect::<Vec<_>>().join(", ")
+                                ),
+                            ));
+                        } else if let Err(msg) = script.dry_run_guard(&ast) {
                             let mut path = at.clone();
                             path.push(PathSeg::Key("guard".into()));
                             d.push(loc.error(path, format!("guard `{g}`: {msg}")));

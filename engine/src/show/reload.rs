@@ -81,6 +81,7 @@ impl Reloader {
         let show_path = show.path.clone();
         let variant = show.variant.clone();
         let running = show.figure.clone();
+        let sources = show.sources.clone();
         let (change_tx, change_rx) = channel::unbounded::<(Instant, PathBuf)>();
         let (result_tx, result_rx) = channel::unbounded();
         let watched = files.clone();
@@ -120,6 +121,7 @@ impl Reloader {
                     &show_path,
                     variant.as_deref(),
                     &running,
+                    sources,
                     &change_rx,
                     &result_tx,
                 )
@@ -151,24 +153,90 @@ impl Reloader {
     }
 }
 
-/// Waits for changes, lets the files settle, rebuilds the show.
+/// How often the show's files are looked at besides the file watch, which
+/// loses a folder that is deleted or replaced (a `git checkout`, a folder
+/// copied over) and does not know files a reload added.
+pub const POLL: Duration = Duration::from_millis(500);
+
+/// What a file looks like from outside: kind, size, time, identity (and
+/// for a link, where it leads). A change in any is a save.
+type Stamp = Option<(
+    bool,
+    u64,
+    Option<std::time::SystemTime>,
+    u64,
+    Option<PathBuf>,
+)>;
+
+fn stamp(p: &Path) -> Stamp {
+    let link = std::fs::symlink_metadata(p).ok()?;
+    let target = link
+        .file_type()
+        .is_symlink()
+        .then(|| std::fs::read_link(p).ok())
+        .flatten();
+    let meta = std::fs::metadata(p).ok();
+    #[cfg(unix)]
+    let ino = {
+        use std::os::unix::fs::MetadataExt;
+        meta.as_ref().map_or(link.ino(), |m| m.ino())
+    };
+    #[cfg(not(unix))]
+    let ino = 0;
+    Some((
+        meta.as_ref().is_some_and(|m| m.is_file()),
+        meta.as_ref().map_or(0, |m| m.len()),
+        meta.as_ref().and_then(|m| m.modified().ok()),
+        ino,
+        target,
+    ))
+}
+
+/// Waits for changes (from the watch, or found by looking every [`POLL`]),
+/// lets the files settle, rebuilds the show.
 fn rebuild_loop(
     show: &Path,
     variant: Option<&str>,
     running: &Arc<Figure>,
+    mut files: Vec<PathBuf>,
     changes: &Receiver<(Instant, PathBuf)>,
     results: &Sender<(Instant, ReloadResult)>,
 ) {
-    while let Ok((mut first_seen, mut path)) = changes.recv() {
+    let mut stamps: Vec<Stamp> = files.iter().map(|f| stamp(f)).collect();
+    loop {
+        let (mut first_seen, mut path) = match changes.recv_timeout(POLL) {
+            Ok(change) => change,
+            Err(channel::RecvTimeoutError::Disconnected) => return,
+            Err(channel::RecvTimeoutError::Timeout) => {
+                let now: Vec<Stamp> = files.iter().map(|f| stamp(f)).collect();
+                match files
+                    .iter()
+                    .zip(now.iter().zip(&stamps))
+                    .find(|(_, (a, b))| a != b)
+                {
+                    Some((f, _)) => (Instant::now(), f.clone()),
+                    None => continue,
+                }
+            }
+        };
         // Take every change already queued: one rebuild for a burst.
         while let Ok((t, p)) = changes.try_recv() {
             first_seen = first_seen.min(t);
             path = p;
         }
         settle(&path);
+        // Later changes are seen by the next look.
+        stamps = files.iter().map(|f| stamp(f)).collect();
         let load = std::panic::catch_unwind(|| Show::load_for_run(show, variant, Some(running)));
         let r = match load {
-            Ok(Ok(s)) => Ok(Box::new(s)),
+            Ok(Ok(s)) => {
+                // A reload may bring files (a new animation, a module).
+                if s.sources != files {
+                    files = s.sources.clone();
+                    stamps = files.iter().map(|f| stamp(f)).collect();
+                }
+                Ok(Box::new(s))
+            }
             Ok(Err(d)) => Err(d.to_string()),
             Err(_) => Err(format!(
                 "{}: error: internal error while loading the show (a skyshow defect; please report it)",

@@ -87,13 +87,8 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
             format!("cannot read scenario: {e}"),
         )])
     })?;
-    let file: ScenarioFile = serde_yaml::from_str(&text)
-        .map_err(|e| Diagnostics(vec![Diagnostic::from_yaml(path, &e)]))?;
+    let file: ScenarioFile = crate::diag::parse_yaml(path, &text)?;
     let loc = YamlLocator::new(path, &text);
-    let bad = crate::diag::non_finite_numbers(&loc, &text);
-    if !bad.is_empty() {
-        return Err(bad);
-    }
     let mut c = crate::diag::Checks::new(&loc);
     c.count(yaml_path!["steps"], file.steps.len(), MAX_STEPS, "steps");
     for (i, s) in file.steps.iter().enumerate().take(MAX_STEPS) {

@@ -887,17 +887,35 @@ impl ScriptHost {
             })
     }
 
-    /// Evaluates a guard.
+    /// Evaluates a guard. Whatever it asks for is dropped: a guard reads.
     pub fn eval_guard(&mut self, guard: &AST) -> Result<bool, GuardError> {
-        self.engine
-            .eval_ast_with_scope::<bool>(&mut self.scope, guard)
-            .map_err(|e| GuardError {
-                over_budget: matches!(
-                    *e,
-                    EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..)
-                ),
-                message: self.describe(&e),
-            })
+        let r = self
+            .engine
+            .eval_ast_with_scope::<bool>(&mut self.scope, guard);
+        self.ctx().clear_requests();
+        r.map_err(|e| GuardError {
+            over_budget: matches!(
+                *e,
+                EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..)
+            ),
+            message: self.describe(&e),
+        })
+    }
+
+    /// The API functions a guard calls that command something (a guard
+    /// only reads: its calls would take effect whenever it is tried).
+    pub fn guard_commands(guard: &AST) -> Vec<String> {
+        let mut found = Vec::new();
+        guard.walk(&mut |path: &[rhai::ASTNode]| {
+            if let Some(rhai::ASTNode::Expr(rhai::Expr::FnCall(call, _))) = path.last()
+                && COMMANDS.contains(&call.name.as_str())
+                && !found.contains(&call.name.to_string())
+            {
+                found.push(call.name.to_string());
+            }
+            true
+        });
+        found
     }
 
     /// Tries a guard once at load time, in a neutral moment (no ball, no
@@ -1012,6 +1030,26 @@ impl ScriptHost {
         lock(&self.ctx)
     }
 }
+
+/// The API functions that command the figure, the show or the console.
+const COMMANDS: [&str; 16] = [
+    "hand_to",
+    "hand_to_catch",
+    "hand_rest",
+    "allow_twist",
+    "fingers",
+    "play",
+    "play_at_rate",
+    "stop",
+    "gaze",
+    "color",
+    "colors",
+    "log",
+    "print",
+    "debug",
+    "set_joint",
+    "release_joint",
+];
 
 /// An argument known at load time, and the parameter it came from.
 struct Constant {

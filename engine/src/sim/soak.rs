@@ -99,7 +99,7 @@ pub struct SoakReport {
     /// Ticks the loop did not run on time (lockstep: must be 0).
     pub missed_ticks: u64,
     pub overruns: u64,
-    /// The run ended by an e-stop (it must not).
+    /// The run ended otherwise than by running out its time (it must not).
     pub estop: Option<String>,
     pub throws: usize,
     pub caught: usize,
@@ -281,7 +281,10 @@ pub fn run(config: SoakConfig) -> Result<SoakReport, SoakError> {
         ticks: report.ticks,
         missed_ticks: report.missed_ticks,
         overruns: report.overruns,
-        estop: report.estop.map(|e| e.to_string()),
+        estop: report
+            .estop
+            .filter(|e| e.reason != crate::runtime::StopReason::OutOfTicks || !e.reached_rest)
+            .map(|e| e.to_string()),
         throws,
         caught,
         catch_rate: caught as f64 / throws.max(1) as f64,
