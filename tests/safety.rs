@@ -654,6 +654,194 @@ mod command {
         assert!(stderr.contains("No space left on device"), "{stderr}");
     }
 
+    /// The setpoint log's times, and the longest gap between two lines.
+    fn log_gaps(path: &std::path::Path) -> (usize, f64) {
+        let text = std::fs::read_to_string(path).unwrap();
+        let t: Vec<f64> = text
+            .lines()
+            .map(|l| {
+                serde_json::from_str::<serde_json::Value>(l).unwrap()["t_s"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect();
+        let gap = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        (t.len(), gap)
+    }
+
+    #[test]
+    fn a_terminal_that_stops_reading_does_not_hold_up_the_figure() {
+        // Before: with stdout in a pipe nobody read, the loop stopped at the
+        // first full pipe (a 9 s gap in the setpoints) and Ctrl-C waited.
+        let s = crate::util::Sandbox::new();
+        // Every state logs 20 lines a tick (the most a tick may).
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_wait() {",
+            "fn flood() { for i in 0..20 { log(\"a line to fill the terminal's pipe, and more of it\"); } }\nfn on_wait() {",
+        );
+        s.edit(
+            "shows/catch.rhai",
+            "fn catch_tick() {",
+            "fn catch_tick() {\n    flood();",
+        );
+        let yaml = std::fs::read_to_string(s.show()).unwrap();
+        let mut out = String::new();
+        let mut in_catch = false;
+        for line in yaml.lines() {
+            if line.starts_with("  ") && !line.starts_with("   ") {
+                in_catch = line == "  catch:";
+            }
+            if line == "    on:" && !in_catch {
+                out.push_str("    tick: flood\n");
+            }
+            out.push_str(line);
+            out.push('\n');
+        }
+        std::fs::write(s.show(), out).unwrap();
+        let log = s.path("run.jsonl");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .current_dir(s.dir.path())
+            .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
+            .arg("--output")
+            .arg(format!("sim,log:{}", log.display()))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // Nobody reads stdout for 4 s: the pipe fills in about one.
+        std::thread::sleep(Duration::from_secs(4));
+        kill(child.id(), "-INT");
+        let started = Instant::now();
+        let mut out = child.stdout.take().unwrap();
+        let reader = std::thread::spawn(move || {
+            let mut sink = Vec::new();
+            let _ = std::io::Read::read_to_end(&mut out, &mut sink);
+            String::from_utf8_lossy(&sink).to_string()
+        });
+        let status = wait(&mut child, Duration::from_secs(20));
+        let text = reader.join().unwrap();
+        assert!(status.success(), "{status:?}");
+        assert!(started.elapsed() < Duration::from_secs(10));
+        let (lines, gap) = log_gaps(&log);
+        assert!(lines >= 110, "{lines} setpoints in about 4 s");
+        assert!(gap < 0.1, "a {gap} s gap in the setpoints");
+        assert!(
+            text.contains("lines dropped: the terminal was not reading"),
+            "{}",
+            &text[text.len().saturating_sub(500)..]
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_log_fifo_with_a_stalled_reader_does_not_hold_up_the_figure() {
+        // Before: the loop froze at the first full pipe; Ctrl-C was ignored
+        // until the reader left. And a FIFO with no reader hung at start.
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("log.fifo");
+        assert!(
+            Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let out = skyshow()
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--throws",
+                "1",
+                "--no-reload",
+            ])
+            .arg("--output")
+            .arg(format!("sim,log:{}", fifo.display()))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("it is a FIFO that no process is reading"),
+            "{err}"
+        );
+        // A reader that opens the FIFO and never reads.
+        let mut holder = Command::new("sh")
+            .arg("-c")
+            .arg(format!("exec 3<'{}'; sleep 30", fifo.display()))
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        let mirror = dir.path().join("mirror.jsonl");
+        let mut child = skyshow()
+            .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
+            .arg("--output")
+            .arg(format!(
+                "sim,log:{},log:{}",
+                fifo.display(),
+                mirror.display()
+            ))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs(4));
+        kill(child.id(), "-INT");
+        let status = wait(&mut child, Duration::from_secs(20));
+        let _ = holder.kill();
+        let _ = holder.wait();
+        let out = child.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(status.code(), Some(1), "{stdout}{stderr}");
+        assert!(
+            stdout.contains("e-stop (SIGINT (Ctrl-C)): at rest after"),
+            "{stdout}"
+        );
+        assert!(
+            stderr.contains("could not be written out within 3 s"),
+            "{stderr}"
+        );
+        let (lines, gap) = log_gaps(&mirror);
+        assert!(lines >= 110 && gap < 0.1, "{lines} lines, gap {gap} s");
+    }
+
+    #[test]
+    fn a_finished_run_eases_the_figure_to_rest() {
+        // Before: `--throws N` ended the run wherever the figure was (the
+        // last setpoint the catch pose).
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("run.jsonl");
+        let out = skyshow()
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--throws",
+                "2",
+                "--no-reload",
+                "--status-s",
+                "0",
+            ])
+            .arg("--output")
+            .arg(format!("sim,log:{}", log.display()))
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{stdout}");
+        assert!(
+            stdout.contains("e-stop (the show is done): at rest after"),
+            "{stdout}"
+        );
+        let text = std::fs::read_to_string(&log).unwrap();
+        let row: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        for j in &sky().joints {
+            let v = row["setpoints_rad"][&j.name].as_f64().unwrap();
+            assert!((v - j.rest_rad).abs() < 1e-3, "{} at {v}", j.name);
+        }
+    }
+
     #[test]
     fn a_closed_stdout_does_not_stop_or_crash_anything() {
         // Before: `skyshow run ... | head -1` (and check, test, schema)
@@ -1002,7 +1190,7 @@ mod scripts {
         .err()
         .expect("refused");
         assert!(
-            e.contains("allow_twist(-5): the twist must be zero or more radians (`twist_max_rad` is -5 in the show's params)"),
+            e.contains("allow_twist(-5): the twist must be from 0 to pi radians (`twist_max_rad` is -5 in the show's params)"),
             "{e}"
         );
     }
@@ -1118,6 +1306,60 @@ mod reloads {
             text.contains("an import cycle: catch.rhai imports catch.rhai"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn a_folder_deleted_and_put_back_is_still_watched() {
+        // Before: after `rm -rf animations; cp -r ... animations` (a git
+        // checkout does as much), no later edit was ever reloaded or
+        // reported.
+        let s = Sandbox::new();
+        let mut r = watch(&s);
+        let anims = s.path("animations");
+        let keep = s.path("animations.keep");
+        std::fs::rename(&anims, &keep).unwrap();
+        std::fs::create_dir(&anims).unwrap();
+        for e in std::fs::read_dir(&keep).unwrap() {
+            let p = e.unwrap().path();
+            std::fs::copy(&p, anims.join(p.file_name().unwrap())).unwrap();
+        }
+        // Whatever the folder swap itself triggered.
+        while r.wait(Duration::from_secs(2)).is_some() {}
+        s.edit("animations/shrug.yaml", "duration_s: 1.4", "duration_s: -1");
+        let text = refusal(&mut r);
+        assert!(
+            text.contains("shrug.yaml") && text.contains("duration_s must be more than 0"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn an_animation_a_reload_added_is_watched() {
+        // Before: edits to a clip added by a reload were ignored until the
+        // show file was saved again.
+        let s = Sandbox::new();
+        let mut r = watch(&s);
+        std::fs::write(
+            s.path("animations/wave.yaml"),
+            "duration_s: 1.0\ntracks:\n  neck_nod: [{t_s: 0.0, value_rad: 0.0}, {t_s: 1.0, value_rad: 0.1}]\n",
+        )
+        .unwrap();
+        s.edit(
+            "shows/catch.yaml",
+            "  shrug: ../animations/shrug.yaml\n",
+            "  shrug: ../animations/shrug.yaml\n  wave: ../animations/wave.yaml\n",
+        );
+        s.edit(
+            "shows/catch.yaml",
+            "    play: [from_throw]\n",
+            "    play: [from_throw, wave]\n",
+        );
+        let (_, first) = r.wait(Duration::from_secs(10)).expect("a reload");
+        assert!(first.is_ok(), "{:?}", first.err());
+        while r.wait(Duration::from_secs(1)).is_some() {}
+        s.edit("animations/wave.yaml", "duration_s: 1.0", "duration_s: -2");
+        let text = refusal(&mut r);
+        assert!(text.contains("wave.yaml"), "{text}");
     }
 
     #[cfg(unix)]

@@ -98,6 +98,34 @@ impl Diagnostic {
             d.loc.col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
             d.message = msg[..i].to_string();
         }
+        // A duplicate key is reported at its mapping's first key: point at
+        // the second time the key is given instead.
+        if let Some(i) = d.message.find("duplicate entry with key \"") {
+            let key = d.message[i + 26..]
+                .split('"')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            let indent = d.loc.col - 1;
+            let mut seen = 0;
+            for (n, line) in text.lines().enumerate().skip(d.loc.line - 1) {
+                let Some(c) = content_start(line) else {
+                    continue;
+                };
+                if c < indent {
+                    break;
+                }
+                let at = &line[c..];
+                let at = at.strip_prefix("- ").unwrap_or(at);
+                if c == indent && key_of(at).as_deref() == Some(key.as_str()) {
+                    seen += 1;
+                    if seen == 2 {
+                        d.loc.line = n + 1;
+                        break;
+                    }
+                }
+            }
+        }
         d
     }
 

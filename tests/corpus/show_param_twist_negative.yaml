@@ -6,4 +6,4 @@ edit:
 expect:
   file: shows/catch.rhai
   at: 'allow_twist(twist_max_rad)'
-  message: 'allow_twist(-5): the twist must be zero or more radians (`twist_max_rad` is -5 in the show''s params)'
+  message: 'allow_twist(-5): the twist must be from 0 to pi radians (`twist_max_rad` is -5 in the show''s params)'

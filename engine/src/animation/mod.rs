@@ -176,12 +176,12 @@ impl Clip {
                 ),
             ));
         }
-        if !(file.blend_s >= 0.0 && file.blend_s <= MAX_DURATION_S) {
+        if !(file.blend_s >= 0.0 && file.blend_s <= file.duration_s.min(MAX_DURATION_S)) {
             diags.push(loc.error(
                 yaml_path!["blend_s"],
                 format!(
-                    "blend_s must be from 0 to {MAX_DURATION_S} s, got {}",
-                    file.blend_s
+                    "blend_s must be from 0 to the clip's duration ({} s), got {}",
+                    file.duration_s, file.blend_s
                 ),
             ));
         }

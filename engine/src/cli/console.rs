@@ -7,15 +7,16 @@
 //! again. [`Terminal::finish`] waits (a bounded time) for the queue to drain.
 
 use std::io::Write;
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crossbeam::channel::{Receiver, Sender, TrySendError, bounded};
+
 /// Lines the console may fall behind by.
-const QUEUE_LINES: usize = 2000;
+const QUEUE_LINES: usize = 1000;
 
 pub struct Terminal {
-    tx: Option<SyncSender<String>>,
+    tx: Option<Sender<String>>,
     dropped: usize,
     join: Option<JoinHandle<()>>,
 }
@@ -23,7 +24,7 @@ pub struct Terminal {
 impl Terminal {
     /// A console printing to stdout.
     pub fn stdout() -> Terminal {
-        let (tx, rx) = sync_channel::<String>(QUEUE_LINES);
+        let (tx, rx) = bounded::<String>(QUEUE_LINES);
         let join = std::thread::Builder::new()
             .name("console".into())
             .spawn(move || print_lines(&rx))
@@ -63,6 +64,22 @@ impl Terminal {
         }
     }
 
+    /// Queues `text`, waiting up to `limit` for room (the last lines of a
+    /// run: its summary should not be the line that is dropped).
+    pub fn last_line(&mut self, text: String, limit: Duration) {
+        let Some(tx) = &self.tx else { return };
+        if self.dropped > 0 {
+            let note = format!(
+                "(console: {} lines dropped: the terminal was not reading)",
+                self.dropped
+            );
+            if tx.send_timeout(note, limit).is_ok() {
+                self.dropped = 0;
+            }
+        }
+        let _ = tx.send_timeout(text, limit);
+    }
+
     /// Lets the queue drain, for at most `limit`.
     pub fn finish(mut self, limit: Duration) {
         drop(self.tx.take());
@@ -82,11 +99,11 @@ fn print_lines(rx: &Receiver<String>) {
     let stdout = std::io::stdout();
     for line in rx {
         let mut out = stdout.lock();
-        let _ = writeln!(out, "{line}");
+        super::note_write(writeln!(out, "{line}"));
         // Print what is queued in one go, then flush.
         while let Ok(more) = rx.try_recv() {
-            let _ = writeln!(out, "{more}");
+            super::note_write(writeln!(out, "{more}"));
         }
-        let _ = out.flush();
+        super::note_write(out.flush());
     }
 }

@@ -8,21 +8,21 @@
 //! panic: a closed pipe (`skyshow check ... | head -1`) or a terminal that
 //! went away loses the text, not the run (`println!` would panic).
 
-/// `println!` that ignores a closed stdout.
+/// `println!` that never panics: a closed pipe loses the text quietly,
+/// any other failure (a full disk) is remembered for the exit code.
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+        $crate::cli::note_write(writeln!(std::io::stdout().lock(), $($arg)*));
     }};
 }
 
-/// `print!` that ignores a closed stdout.
+/// `print!`, as [`outln!`].
 macro_rules! out {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
         let mut o = std::io::stdout().lock();
-        let _ = write!(o, $($arg)*);
-        let _ = o.flush();
+        $crate::cli::note_write(write!(o, $($arg)*).and_then(|_| o.flush()));
     }};
 }
 
@@ -86,6 +86,24 @@ pub enum Command {
     Schema(schema::SchemaArgs),
 }
 
+/// Set when writing the command's output failed otherwise than by a
+/// closed pipe: the command then exits 1 (its output is lost).
+static OUTPUT_LOST: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Remembers a failed write of the command's output.
+pub fn note_write(r: std::io::Result<()>) {
+    if let Err(e) = r
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
+        OUTPUT_LOST.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// True if some of the command's output could not be written.
+pub fn output_lost() -> bool {
+    OUTPUT_LOST.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A run's exit code: 0 when it ended as asked (its end, Ctrl-C, a signal),
 /// 1 when it ended because something failed (an output, the sensors, the
 /// engine) or the figure did not reach rest. Failures are printed here.
@@ -93,6 +111,9 @@ fn exit_code(report: &skyshow::runtime::RunReport) -> i32 {
     use skyshow::runtime::StopReason;
     for e in &report.output_errors {
         errln!("skyshow: error: output: {e}");
+    }
+    if !report.output_errors.is_empty() {
+        return 1;
     }
     match &report.estop {
         Some(e) if !e.reached_rest => 1,

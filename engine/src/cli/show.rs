@@ -254,7 +254,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
             None => String::new(),
         }
     );
-    console.term.line(summary);
+    console
+        .term
+        .last_line(summary, std::time::Duration::from_secs(2));
     console.term.finish(std::time::Duration::from_secs(2));
     Ok(super::exit_code(&report))
 }

@@ -731,6 +731,13 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
             );
             continue;
         }
+        if links.iter().any(|k: &kinematics::Link| k.joint == id) {
+            c.fail(
+                yaml_path!["left_arm", "links", i, "joint"],
+                format!("joint `{}` is in the arm's chain twice", l.joint),
+            );
+            continue;
+        }
         links.push(kinematics::Link {
             joint: id,
             offset_m: vec3(l.offset_m),
@@ -773,9 +780,19 @@ fn build(path: &Path, file: FigureFile, loc: &YamlLocator) -> Result<Figure, Dia
         );
     }
 
+    if file.left_arm.links.is_empty() {
+        c.fail(
+            yaml_path!["left_arm", "links"],
+            "the arm needs at least one link (its chain of joints, shoulder to wrist)",
+        );
+    }
     let mut fingers = Vec::new();
     for (i, name) in file.hand.fingers.iter().enumerate() {
         match by_name.get(name) {
+            Some(&id) if fingers.contains(&id) => c.fail(
+                yaml_path!["hand", "fingers", i],
+                format!("finger joint `{name}` is listed twice"),
+            ),
             Some(&id) => fingers.push(id),
             None => c.fail(
                 yaml_path!["hand", "fingers", i],

@@ -165,6 +165,15 @@ impl Calibration {
         );
         if let Some(g) = file.gravity_mps2 {
             let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+            if norm > 0.0 && -g[2] / norm < 0.7 {
+                c.fail(
+                    yaml_path!["gravity_mps2"],
+                    format!(
+                        "gravity_mps2 points {:.0} degrees away from straight down: a camera frame tilted that far is a mistake (z is up in the world frame)",
+                        (-g[2] / norm).clamp(-1.0, 1.0).acos().to_degrees()
+                    ),
+                );
+            }
             if !(5.0..=15.0).contains(&norm) {
                 c.fail(
                     yaml_path!["gravity_mps2"],
@@ -237,14 +246,14 @@ impl Calibration {
         let mut linear = DMatrix::zeros(4, n);
         for (j, name) in file.joints.iter().enumerate() {
             match file.linear.get(name) {
-                Some(c) if c.len() == 4 && c.iter().all(|v| v.is_finite()) => {
+                Some(c) if c.len() == 4 && c.iter().all(|v| v.is_finite() && v.abs() <= 1e3) => {
                     for r in 0..4 {
                         linear[(r, j)] = c[r];
                     }
                 }
                 Some(_) => diags.push(loc.error(
                     yaml_path!["linear", name],
-                    format!("joint `{name}`'s linear model must be 4 finite numbers [a_x, a_y, a_z, a_0]"),
+                    format!("joint `{name}`'s linear model must be 4 numbers [a_x, a_y, a_z, a_0], each within 1000"),
                 )),
                 None => diags.push(loc.error(
                     yaml_path!["linear"],

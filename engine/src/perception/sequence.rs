@@ -109,6 +109,12 @@ impl Sequence {
         let mut frames = Vec::new();
         for (line_no, fields) in read_csv(&frames_path, &["t_s", "color", "depth"])? {
             let t_s = parse_f64(&frames_path, line_no, "t_s", &fields[0])?;
+            if frames.last().is_some_and(|f: &FrameEntry| t_s <= f.t_s) {
+                return Err(bad(
+                    &frames_path,
+                    format!("line {line_no}: t_s {t_s} is not after the previous frame's"),
+                ));
+            }
             frames.push(FrameEntry {
                 t_s,
                 color: PathBuf::from(&fields[1]),
@@ -185,9 +191,41 @@ impl Sequence {
     }
 }
 
+/// A PNG's width and height from its header, without decoding it.
+fn png_size(path: &Path) -> Option<(u32, u32)> {
+    use std::io::Read;
+    let mut head = [0u8; 24];
+    File::open(path).ok()?.read_exact(&mut head).ok()?;
+    if &head[..8] != b"\x89PNG\r\n\x1a\n" || &head[12..16] != b"IHDR" {
+        return None;
+    }
+    let w = u32::from_be_bytes([head[16], head[17], head[18], head[19]]);
+    let h = u32::from_be_bytes([head[20], head[21], head[22], head[23]]);
+    Some((w, h))
+}
+
+/// The largest image a sequence may hold (the camera's size is checked
+/// after decoding; this keeps a forged header from taking gigabytes).
+const MAX_IMAGE_PIXELS: u64 = 4096 * 4096;
+
 fn read_image(path: &Path) -> Result<Mat, SequenceError> {
-    if !path.is_file() {
-        return Err(bad(path, "missing image"));
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => {}
+        Ok(_) => {
+            return Err(bad(
+                path,
+                "not a regular file (a folder, a device or a FIFO)",
+            ));
+        }
+        Err(_) => return Err(bad(path, "missing image")),
+    }
+    if let Some((w, h)) = png_size(path)
+        && u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
+    {
+        return Err(bad(
+            path,
+            format!("a {w}x{h} image is larger than a camera frame may be"),
+        ));
     }
     let m = imgcodecs::imread(path, imgcodecs::IMREAD_UNCHANGED).map_err(cv(path))?;
     if m.empty() {

@@ -127,8 +127,22 @@ fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagn
         caps::COLORS,
         "colours",
     );
+    if file.colors.is_empty() {
+        c.fail(
+            yaml_path!["colors"],
+            "`colors: []` leaves the figure blind: give at least one ball colour",
+        );
+    }
     if !c.diags.is_empty() {
         return Err(c.diags);
+    }
+    for name in file.params.keys() {
+        if !valid_name(name) {
+            c.fail(
+                yaml_path!["params", name],
+                format!("parameter name `{name}`: use letters, digits and `_` (at most 64, starting with a letter): it becomes a script constant"),
+            );
+        }
     }
     if file.show.is_empty()
         || file.show.chars().count() > 100
@@ -140,6 +154,12 @@ fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagn
         );
     }
     for (name, st) in &file.states {
+        if st.use_.as_deref() == Some(name.as_str()) {
+            c.fail(
+                yaml_path!["states", name, "use"],
+                format!("state `{name}` uses itself"),
+            );
+        }
         if !valid_name(name) {
             c.fail(
                 yaml_path!["states", name],
@@ -752,16 +772,27 @@ fn dot_escape(text: &str) -> String {
     out
 }
 
-/// A Mermaid transition label: one line, none of the characters Mermaid
-/// reads as syntax (`:`, `;`, `#`, `{}`, `<>`, quotes).
+/// A Mermaid transition label: one line, the characters Mermaid reads as
+/// syntax (`:`, `;`, `#`, `{}`, `<>`, quotes) written as its entity codes,
+/// so the drawing still says `ball_x() < 0.9`.
 fn mermaid_label(text: &str) -> String {
-    text.chars()
-        .map(|c| match c {
-            ':' | ';' | '#' | '{' | '}' | '<' | '>' | '"' | '`' => ' ',
-            c if c.is_control() => ' ',
-            c => c,
-        })
-        .collect()
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '#' => out.push_str("#35;"),
+            ':' => out.push_str("#58;"),
+            ';' => out.push_str("#59;"),
+            '<' => out.push_str("#lt;"),
+            '>' => out.push_str("#gt;"),
+            '"' => out.push_str("#quot;"),
+            '{' => out.push_str("#123;"),
+            '}' => out.push_str("#125;"),
+            '`' => out.push_str("#96;"),
+            c if c.is_control() => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 fn label(t: &Transition) -> String {
@@ -987,4 +1018,19 @@ fn build_states(
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mermaid_labels_keep_their_comparisons() {
+        // Before: `<`, `>` and quotes were dropped ("ball_x()   0.9").
+        assert_eq!(
+            mermaid_label("ball_x() < 0.9 && state() == \"settle\": x"),
+            "ball_x() #lt; 0.9 && state() == #quot;settle#quot;#58; x"
+        );
+        assert_eq!(dot_escape("a\"b\\c\nd"), "a\\\"b\\\\c d");
+    }
 }

@@ -102,7 +102,12 @@ pub struct ShowRuntime {
     figure_changed: Option<std::sync::Arc<crate::figure::Figure>>,
     /// The last script error said, and how often it came again since.
     repeated: Option<Repeated>,
+    /// After a script error the show stays in its fallback until then.
+    fallback_hold_until_s: f64,
 }
+
+/// How long the show stays in its fallback state after a script error.
+pub const FALLBACK_HOLD_S: f64 = 1.0;
 
 /// A script error that keeps happening.
 #[derive(Debug, Clone)]
@@ -170,6 +175,7 @@ impl ShowRuntime {
             procedural: Default::default(),
             figure_changed: None,
             repeated: None,
+            fallback_hold_until_s: f64::NEG_INFINITY,
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -451,6 +457,9 @@ impl ShowRuntime {
                 .start_budget(super::script::FALLBACK_BUDGET);
             self.switch(&fallback, now_s, "script error", current, false);
         }
+        // Rest there a moment: a transition straight back into the state
+        // that failed would fail again, tick after tick.
+        self.fallback_hold_until_s = now_s + FALLBACK_HOLD_S;
     }
 
     fn enter(&mut self, name: &str, now_s: f64, _why: &str) {
@@ -655,8 +664,16 @@ impl Controller for ShowRuntime {
         // Every script call of this tick shares one CPU budget.
         self.show.script.start_budget(super::script::TICK_BUDGET);
 
-        // Transitions, in order; the first that fires wins.
-        if let Some(st) = self.show.states.get(&self.state).cloned() {
+        // Transitions, in order; the first that fires wins (none while the
+        // show rests in its fallback after a script error).
+        let holding = self.state == self.show.fallback && now_s < self.fallback_hold_until_s;
+        if let Some(st) = self
+            .show
+            .states
+            .get(&self.state)
+            .cloned()
+            .filter(|_| !holding)
+        {
             for t in &st.on {
                 let fired = match &t.trigger {
                     Trigger::Event(e) => events.contains(&e.as_str()),

@@ -210,8 +210,19 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
             new: &[],
             commanded: &commanded,
         };
+        let errors_before = rt.script_errors;
         let out = rt.tick(&input);
         envelope.apply(&out.pose);
+        // A script that fails fails the scenario, with the script's place.
+        if rt.script_errors > errors_before {
+            for m in rt.messages.iter().filter(|m| m.text.contains(": error: ")) {
+                failures.push(loc.error(
+                    yaml_path!["show"],
+                    format!("at {:.2} s the show's script failed: {}", t_s, m.text),
+                ));
+            }
+        }
+        rt.messages.clear();
         k += 1;
     }
     let _ = Arc::strong_count(&figure);

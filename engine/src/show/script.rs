@@ -447,11 +447,11 @@ impl Known {
 
 /// `allow_twist`'s argument.
 fn twist_problem(max_rad: f64) -> Result<(), String> {
-    if max_rad.is_finite() && max_rad >= 0.0 {
+    if (0.0..=std::f64::consts::PI).contains(&max_rad) {
         Ok(())
     } else {
         Err(format!(
-            "allow_twist({max_rad}): the twist must be zero or more radians"
+            "allow_twist({max_rad}): the twist must be from 0 to pi radians"
         ))
     }
 }
@@ -678,6 +678,14 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             "colors",
             move |names: rhai::Array| -> Result<(), Box<EvalAltResult>> {
                 let mut c = lock(&ctx);
+                if names.len() > crate::show::caps::COLORS {
+                    return Err(format!(
+                        "colors([...]): {} colours, more than the {} perception can look for",
+                        names.len(),
+                        crate::show::caps::COLORS
+                    )
+                    .into());
+                }
                 if names.is_empty() {
                     return Err("colors([]): give at least one ball colour (an empty list would leave the figure blind)".into());
                 }
@@ -749,13 +757,19 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     }
     {
         let ctx = ctx.clone();
-        e.register_fn("random_int", move |n: i64| -> i64 {
-            let mut c = lock(&ctx);
-            if n <= 0 {
-                return 0;
-            }
-            c.rng.as_mut().map_or(0, |r| r.below(n as u64) as i64)
-        });
+        e.register_fn(
+            "random_int",
+            move |n: i64| -> Result<i64, Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                if n <= 0 {
+                    return Err(format!(
+                        "random_int({n}): n must be 1 or more (it gives 0 to n - 1)"
+                    )
+                    .into());
+                }
+                Ok(c.rng.as_mut().map_or(0, |r| r.below(n as u64) as i64))
+            },
+        );
     }
 }
 
