@@ -574,13 +574,18 @@ mod command {
         c
     }
 
+    /// Sends `signal` (`-INT`, `-HUP`, ...) to the process `pid`.
     fn kill(pid: u32, signal: &str) {
-        let ok = Command::new("kill")
-            .args([signal, &pid.to_string()])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "kill {signal} {pid}");
+        let sig = match signal {
+            "-INT" => libc::SIGINT,
+            "-HUP" => libc::SIGHUP,
+            "-TERM" => libc::SIGTERM,
+            "-QUIT" => libc::SIGQUIT,
+            other => panic!("no signal {other}"),
+        };
+        // SAFETY: kill(2) on a child process of this test.
+        let r = unsafe { libc::kill(pid as libc::pid_t, sig) };
+        assert_eq!(r, 0, "kill {signal} {pid}");
     }
 
     /// Waits for the child to exit, at most `limit`.
