@@ -23,3 +23,4 @@ pub mod rng;
 pub mod runtime;
 pub mod show;
 pub mod sim;
+pub mod stats;

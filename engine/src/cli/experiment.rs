@@ -24,6 +24,7 @@ use skyshow::sim::camera::SimCamera;
 use skyshow::sim::report::{PerceptionScore, quantile};
 use skyshow::sim::thrower::{Profile, Thrower};
 use skyshow::sim::{World, WorldConfig};
+use skyshow::stats::LogHistogram;
 
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
@@ -356,8 +357,8 @@ fn perception_accuracy(
     };
     let fps = model.fps.round() as u64;
     let mut k = 0;
-    let mut tracking_us = Vec::new();
-    let mut search_us = Vec::new();
+    let mut tracking_us = LogHistogram::new();
+    let mut search_us = LogHistogram::new();
     while !(world.finished() && k > 0) {
         world.advance_to(deadline_ns(k, fps));
         let snap = world.snapshot();
@@ -366,15 +367,13 @@ fn perception_accuracy(
         let found = detector.detect(&rendered.frame, &colors)?;
         let us = start.elapsed().as_secs_f64() * 1e6;
         if detector.last_full_searches == 0 {
-            tracking_us.push(us)
+            tracking_us.record(us)
         } else {
-            search_us.push(us)
+            search_us.record(us)
         }
         score.observe(&snap, &rendered.ball_visible, &found);
         k += 1;
     }
-    tracking_us.sort_by(f64::total_cmp);
-    search_us.sort_by(f64::total_cmp);
     let (n_all, all) = score.in_range(0.0, f64::INFINITY);
     let (n_23, e_23) = score.in_range(2.0, 3.0);
     let report = json!({
@@ -397,9 +396,9 @@ fn perception_accuracy(
         "false_detections_by_source": score.false_by_source,
         "false_detection_frame_rate": score.false_frames as f64 / score.frames.max(1) as f64,
         "frame_us": {
-            "tracking_median": quantile(&tracking_us, 0.5),
+            "tracking_median": tracking_us.quantile(0.5),
             "tracking_frames": tracking_us.len(),
-            "search_median": quantile(&search_us, 0.5),
+            "search_median": search_us.quantile(0.5),
             "search_frames": search_us.len(),
         },
     });

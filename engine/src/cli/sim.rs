@@ -241,16 +241,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         errors.len(),
         skyshow::sim::report::quantile(errors, 0.5) * 100.0
     );
-    if let Some(mut stats) = stats {
-        let median = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-        };
+    if let Some(stats) = stats {
         errln!(
             "skyshow sim: perception took a median {:.0} µs a frame while tracking ({} frames), {:.0} µs with a full search ({} frames); {} unusable frames",
-            median(&mut stats.tracking_us),
+            stats.tracking_us.quantile(0.5),
             stats.tracking_us.len(),
-            median(&mut stats.search_us),
+            stats.search_us.quantile(0.5),
             stats.search_us.len(),
             stats.bad_frames
         );

@@ -18,6 +18,7 @@ use std::time::Instant;
 use crossbeam::channel::{self, Receiver, Sender};
 
 use crate::runtime::SensorMsg;
+use crate::stats::LogHistogram;
 
 use super::BallDetector;
 
@@ -44,9 +45,9 @@ pub struct StageStats {
     pub bad_frames: u64,
     /// Per-frame processing times, microseconds, of frames where every
     /// active colour was found in its tracking window...
-    pub tracking_us: Vec<f64>,
+    pub tracking_us: LogHistogram,
     /// ...and of frames that needed a full-frame search.
-    pub search_us: Vec<f64>,
+    pub search_us: LogHistogram,
 }
 
 /// The loop's end of the stage.
@@ -100,9 +101,9 @@ pub fn spawn(
                             stats.frames += 1;
                             let us = start.elapsed().as_secs_f64() * 1e6;
                             if detector.last_full_searches == 0 {
-                                stats.tracking_us.push(us);
+                                stats.tracking_us.record(us);
                             } else {
-                                stats.search_us.push(us);
+                                stats.search_us.record(us);
                             }
                         }
                         if let HeadSource::None = head {
