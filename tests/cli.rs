@@ -97,6 +97,7 @@ fn the_committed_schemas_are_current() {
         "animation",
         "scenario",
         "camera",
+        "patch",
     ] {
         let out = skyshow().args(["schema", kind]).output().unwrap();
         assert!(out.status.success());

@@ -3,9 +3,11 @@
 mod util;
 
 mod architecture;
+mod cameras;
 mod cli;
 mod corpus;
 mod determinism;
+mod dmx;
 mod envelope;
 mod estop;
 mod flight;

@@ -12,6 +12,7 @@
 //! [`runtime`] holding the one 30 Hz loop that calls the stages in order.
 
 pub mod animation;
+pub mod camera;
 pub mod diag;
 pub mod envelope;
 pub mod figure;

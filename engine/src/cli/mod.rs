@@ -38,6 +38,7 @@ mod args;
 mod calibrate;
 mod console;
 mod experiment;
+mod outputs;
 mod perception;
 mod predict;
 mod schema;

@@ -17,6 +17,8 @@ pub enum Kind {
     Scenario,
     /// A camera's intrinsics and pose (shows/camera.yaml, recorded sequences).
     Camera,
+    /// Which DMX channels carry which joint (shows/figures/*.patch.yaml).
+    Patch,
 }
 
 #[derive(Debug, Args)]
@@ -33,6 +35,7 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
         Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
         Kind::Scenario => schemars::schema_for!(skyshow::show::scenario::ScenarioFile),
         Kind::Camera => schemars::schema_for!(skyshow::perception::camera::CameraFile),
+        Kind::Patch => schemars::schema_for!(skyshow::output::patch::PatchFile),
     };
     outln!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(0)

@@ -1,6 +1,8 @@
 //! `skyshow run`, `skyshow check`, `skyshow graph`: shows from the command line.
 //!
-//! `run SHOW` runs a show against the simulator (real time, or `--fast`),
+//! `run SHOW` runs a show (real time, or `--fast`) with the camera
+//! `--camera` names (the simulator's, or a recorded take) and the outputs
+//! `--output` names (the simulated figure, a setpoint log, Art-Net, sACN),
 //! printing every transition, script log line, error and reload as it
 //! happens, and a status line (state, last transition and why, throws,
 //! catches and misses) every few seconds. `check SHOW...` validates shows
@@ -9,14 +11,21 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Args, ValueEnum};
 
 use super::args;
 
-use skyshow::output;
+use skyshow::camera::CameraSpec;
+use skyshow::camera::recording::{self, Recording};
+use skyshow::output::{self, OutputSpec};
+use skyshow::perception::BallDetector;
+use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
+use skyshow::perception::stage::{self, HeadSource};
 use skyshow::runtime::{
-    Clock, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput, TickOutput,
+    ChannelSensors, Clock, Controller, LoopConfig, RealClock, SensorSource, SimClock, StopFlag,
+    TickInput, TickOutput,
 };
 use skyshow::show::Show;
 use skyshow::show::reload::Reloader;
@@ -30,10 +39,18 @@ use skyshow::sim::{World, WorldConfig};
 pub struct RunArgs {
     /// The show file.
     pub show: PathBuf,
-    /// Run as fast as the CPU allows instead of in real time.
+    /// Run as fast as the CPU allows instead of in real time (a recorded
+    /// take then plays in lockstep with the loop).
     #[arg(long)]
     pub fast: bool,
-    /// Stop after this many throws (default: run until Ctrl-C).
+    /// Where frames come from: `sim` (the simulator's camera, filming the
+    /// world it simulates), `recording:DIR` (a recorded take, at its own
+    /// pace) or `openni2[:URI]` (a PrimeSense/Xtion camera; see
+    /// docs/HARDWARE.md).
+    #[arg(long, default_value = "sim")]
+    pub camera: CameraSpec,
+    /// Stop after this many throws (default: run until Ctrl-C; the
+    /// simulator's throws only).
     #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>)]
     pub throws: Option<usize>,
     #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
@@ -43,9 +60,13 @@ pub struct RunArgs {
     /// Seconds between the guest's throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
-    /// Where setpoints go: `sim`, `log:FILE`, or both.
+    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn`
+    /// or `sacn:HOST[:PORT]`, several joined by commas.
     #[arg(long, default_value = "sim")]
     pub output: String,
+    /// Which DMX channels carry which joint (for `artnet:` and `sacn`).
+    #[arg(long, default_value = "shows/figures/sky.patch.yaml")]
+    pub patch: PathBuf,
     /// Do not watch the show's files for changes.
     #[arg(long)]
     pub no_reload: bool,
@@ -65,17 +86,34 @@ struct Console {
     rt: ShowRuntime,
     reloader: Option<Reloader>,
     log: ThrowLog,
-    /// The simulator's truth, for its verdict on each throw.
-    truth: skyshow::sim::driver::TruthQueue,
+    /// The simulator's truth, for its verdict on each throw (a real camera
+    /// has none).
+    truth: Option<skyshow::sim::driver::TruthQueue>,
     caught: usize,
     missed: usize,
     done_throws: usize,
     max_throws: Option<usize>,
     status_s: f64,
     next_status_s: f64,
+    /// Set by a recorded take once its last frame is out.
+    source_finished: Option<Arc<AtomicBool>>,
+    /// When the take was seen to end.
+    source_ended_s: Option<f64>,
+    now_s: f64,
+    /// Frames the camera or the ball pipeline could not use, and when the
+    /// last was reported (at most one line per [`FRAME_ERROR_EVERY_S`]).
+    frame_errors: u64,
+    frame_error_said_s: Option<f64>,
     /// Where the lines go, without ever holding up a tick.
     term: super::console::Terminal,
 }
+
+/// The least time between two lines about unusable frames.
+const FRAME_ERROR_EVERY_S: f64 = 5.0;
+
+/// How long a run goes on after a recorded take's last frame (its last
+/// balls reach the show, the show reacts).
+const AFTER_TAKE_S: f64 = 1.0;
 
 impl Console {
     fn print(&mut self) {
@@ -105,10 +143,43 @@ impl Controller for Console {
                 }
             }
         }
+        self.now_s = now_s;
         for o in input.new {
-            for t in self.truth.up_to(o.capture_ns) {
-                self.log.observe(&t.events);
+            let Some(e) = &o.frame_error else { continue };
+            self.frame_errors += 1;
+            if self
+                .frame_error_said_s
+                .is_none_or(|t| now_s - t >= FRAME_ERROR_EVERY_S)
+            {
+                self.frame_error_said_s = Some(now_s);
+                self.rt.messages.push(skyshow::show::runtime::ShowMessage {
+                    t_s: now_s,
+                    text: format!(
+                        "camera: the frame of {:.2} s is unusable, the show goes on without it: {e} ({} unusable so far)",
+                        o.capture_ns as f64 * 1e-9,
+                        self.frame_errors
+                    ),
+                });
             }
+        }
+        if let Some(truth) = &mut self.truth {
+            for o in input.new {
+                for t in truth.up_to(o.capture_ns) {
+                    self.log.observe(&t.events);
+                }
+            }
+        }
+        if self.source_ended_s.is_none()
+            && self
+                .source_finished
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
+            self.source_ended_s = Some(now_s);
+            self.rt.messages.push(skyshow::show::runtime::ShowMessage {
+                t_s: now_s,
+                text: "the recording has ended".to_string(),
+            });
         }
         // The figure's throws back are not reported here.
         self.log.throw_backs.clear();
@@ -153,6 +224,9 @@ impl Controller for Console {
 
     fn done(&self) -> bool {
         self.max_throws.is_some_and(|n| self.done_throws >= n)
+            || self
+                .source_ended_s
+                .is_some_and(|t| self.now_s - t >= AFTER_TAKE_S)
     }
 }
 
@@ -165,39 +239,73 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         }
     };
     let figure = show.figure.clone();
-    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
-    config.max_throws = a.throws;
-    config.plane_z_m = show.calibration.plane_z_m;
-    anyhow::ensure!(
-        (1.0..=5.0).contains(&a.guest_m),
-        "--guest-m must be from 1 to 5 m"
-    );
-    config.guest_distance_m = a.guest_m;
-    if let Some(s) = a.interval_s {
-        anyhow::ensure!(
-            s.is_finite() && s > 0.5,
-            "--interval-s must be more than 0.5 s"
-        );
-        config.throw_interval_s = s;
-    }
-    let log = ThrowLog::new(config.plane_z_m);
-    let world = World::new(figure.clone(), config);
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())
     } else {
         Arc::new(RealClock::new())
     };
-    let sensing = Sensing::for_show(&show);
-    let rig = SimRig::start(world, clock.clone(), sensing)?;
-    let specs = output::parse_specs(&a.output)?;
-    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())), &show.sources)?;
+    let (specs, patch) = super::outputs::parse(&a.output, &a.patch, &figure)?;
+    // The camera: the simulator's (which also simulates the world it
+    // films and the figure behind `--output sim`), or a real source.
+    let mut rig = None;
+    let mut live = None;
+    let mut truth = None;
+    let mut sensors: Box<dyn SensorSource> = match &a.camera {
+        CameraSpec::Sim => {
+            let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+            config.max_throws = a.throws;
+            config.plane_z_m = show.calibration.plane_z_m;
+            anyhow::ensure!(
+                (1.0..=5.0).contains(&a.guest_m),
+                "--guest-m must be from 1 to 5 m"
+            );
+            config.guest_distance_m = a.guest_m;
+            if let Some(s) = a.interval_s {
+                anyhow::ensure!(
+                    s.is_finite() && s > 0.5,
+                    "--interval-s must be more than 0.5 s"
+                );
+                config.throw_interval_s = s;
+            }
+            let world = World::new(figure.clone(), config);
+            let r = SimRig::start(world, clock.clone(), Sensing::for_show(&show))?;
+            truth = Some(skyshow::sim::driver::TruthQueue::new(
+                r.truth().expect("the rig's own tap"),
+            ));
+            let sensors = Box::new(r.sensors());
+            rig = Some(r);
+            sensors
+        }
+        CameraSpec::Recording(dir) => {
+            anyhow::ensure!(
+                !specs.contains(&OutputSpec::Sim),
+                "`--output sim` drives the simulated figure, which runs only with `--camera sim`: use log:FILE, artnet:HOST or sacn with a recording"
+            );
+            let source = Live::recording(dir, clock.clone(), &show)?;
+            let sensors = Box::new(source.sensors());
+            live = Some(source);
+            sensors
+        }
+        CameraSpec::OpenNi2(_) => anyhow::bail!(
+            "this skyshow was built without OpenNI2 support (docs/HARDWARE.md says how to build it with `--features openni2`)"
+        ),
+    };
+    let mut outputs = output::build(
+        &specs,
+        &figure,
+        rig.as_ref()
+            .map(|r| Box::new(r.output()) as Box<dyn output::FigureOutput>),
+        patch.as_ref(),
+        &show.sources,
+    )?;
     let reloader = if a.no_reload {
         None
     } else {
         Some(Reloader::watch(&show)?)
     };
+    let plane_z_m = show.calibration.plane_z_m;
     outln!(
-        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}; Ctrl-C stops{}",
+        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
         show.name,
         show.states.len(),
         if a.fast {
@@ -207,6 +315,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         },
         show.ik,
         show.estimator,
+        match (&a.camera, &live) {
+            (CameraSpec::Recording(dir), Some(l)) => format!(
+                "the recording {} ({} frames)",
+                dir.display(),
+                l.recording.frame_count
+            ),
+            _ => "the simulator's".to_string(),
+        },
         if reloader.is_some() {
             "; edit the show's files to reload them"
         } else {
@@ -216,28 +332,42 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     let mut console = Console {
         rt: ShowRuntime::new(show, a.seed),
         reloader,
-        log,
-        truth: skyshow::sim::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
+        log: ThrowLog::new(plane_z_m),
+        truth,
         caught: 0,
         missed: 0,
         done_throws: 0,
         max_throws: a.throws,
         status_s: a.status_s,
         next_status_s: a.status_s,
+        source_finished: live.as_ref().map(|l| l.recording.finished()),
+        source_ended_s: None,
+        now_s: 0.0,
+        frame_errors: 0,
+        frame_error_said_s: None,
         term: super::console::Terminal::stdout(),
     };
     console.print();
     let stop = StopFlag::new();
     stop.install_signal_handlers()?;
-    let report = rig.drive(
+    let report = skyshow::runtime::drive(
+        sensors.as_mut(),
         clock,
         &figure,
         &mut console,
         &mut outputs,
         stop,
         LoopConfig::default(),
-    )?;
-    rig.stop();
+    );
+    drop(sensors);
+    drop(outputs);
+    if let Some(r) = rig {
+        r.stop();
+    }
+    if let Some(l) = live {
+        l.stop();
+    }
+    let report = report?;
     console.print();
     let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
@@ -259,6 +389,59 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         .last_line(summary, std::time::Duration::from_secs(2));
     console.term.finish(std::time::Duration::from_secs(2));
     Ok(super::exit_code(&report))
+}
+
+/// A real camera source and the perception stage reading it.
+struct Live {
+    recording: Recording,
+    stage: stage::PerceptionStage,
+}
+
+impl Live {
+    /// Plays the take in `dir` through the show's ball pipeline (with the
+    /// take's own camera) and the face detector for the guest's head.
+    fn recording(
+        dir: &std::path::Path,
+        clock: Arc<dyn Clock>,
+        show: &Show,
+    ) -> anyhow::Result<Live> {
+        let recording = Recording::open(dir, clock, recording::DEFAULT_LATENCY_NS)?;
+        let detector = BallDetector::new(show.perception.clone(), recording.camera.clone())?;
+        let head = match HeadDetector::new(std::path::Path::new(DEFAULT_CASCADE)) {
+            Ok(d) => HeadSource::Faces {
+                detector: Box::new(d),
+                camera: Box::new(recording.camera.clone()),
+                every: 3,
+            },
+            Err(e) => {
+                errln!(
+                    "skyshow run: warning: no head tracking (the guest's distance is assumed): {e}"
+                );
+                HeadSource::None
+            }
+        };
+        let stage = stage::spawn(
+            detector,
+            head,
+            recording.frames.clone(),
+            show.colors.clone(),
+        );
+        Ok(Live { recording, stage })
+    }
+
+    fn sensors(&self) -> ChannelSensors {
+        ChannelSensors {
+            rx: self.stage.rx.clone(),
+            pace: self.recording.pace(),
+            perception: Some(self.stage.cmds.clone()),
+        }
+    }
+
+    /// Stops the player, then the stage.
+    fn stop(self) {
+        drop(self.recording);
+        let _ = self.stage.join();
+    }
 }
 
 #[derive(Debug, Args)]

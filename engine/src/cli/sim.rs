@@ -49,9 +49,13 @@ pub struct SimArgs {
     /// The figure file.
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,
-    /// Where setpoints go: `sim`, `log:FILE`, or both (`sim,log:FILE`).
+    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn`
+    /// or `sacn:HOST[:PORT]`, several joined by commas.
     #[arg(long, default_value = "sim")]
     pub output: String,
+    /// Which DMX channels carry which joint (for `artnet:` and `sacn`).
+    #[arg(long, default_value = "shows/figures/sky.patch.yaml")]
+    pub patch: PathBuf,
     /// The ball pipeline's settings.
     #[arg(long, default_value = "shows/perception.yaml")]
     pub perception: PathBuf,
@@ -174,7 +178,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     } else {
         Arc::new(RealClock::new())
     };
-    let specs = output::parse_specs(&a.output)?;
+    let (specs, patch) = super::outputs::parse(&a.output, &a.patch, &figure)?;
     let colors = match a.profile {
         Profile::Juggler => Thrower::JUGGLING_COLORS
             .iter()
@@ -191,8 +195,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         a.camera.clone(),
         a.calibration.clone(),
     ];
-    let mut outputs = output::build(&specs, &figure, Some(Box::new(rig.output())), &protected)
-        .context("setting up the outputs")?;
+    let mut outputs = output::build(
+        &specs,
+        &figure,
+        Some(Box::new(rig.output())),
+        patch.as_ref(),
+        &protected,
+    )
+    .context("setting up the outputs")?;
     let ready = figure
         .pose("ready")
         .cloned()

@@ -8,9 +8,12 @@
 //!   handed to [`build`] by whoever started the simulator).
 //! - `log:FILE` ([`LogOutput`]): one JSON line per tick,
 //!   `{"t_s": ..., "setpoints_rad": {"l_shoulder_flex": ..., ...}}`.
+//! - `artnet:HOST[:PORT]`, `sacn` and `sacn:HOST[:PORT]`
+//!   ([`dmx::DmxOutput`]): DMX512 on a show-control network, each joint on
+//!   the channels its [`patch::Patch`] gives (docs/HARDWARE.md).
 //!
 //! [`OutputSpec`] parses the `--output` flag; several backends can run at
-//! once (`sim,log:run.jsonl`). A backend that fails (a full disk, a reader
+//! once (`sim,log:run.jsonl`, `artnet:10.0.0.20,log:take.jsonl`). A backend that fails (a full disk, a reader
 //! that went away) reports its error once and is dropped from the [`Tee`];
 //! the others go on, so the loop can still ease the figure to rest through
 //! them.
@@ -24,6 +27,12 @@ use std::sync::Arc;
 use crate::envelope::SafePose;
 use crate::figure::{Figure, Pose};
 
+pub mod dmx;
+pub mod patch;
+
+pub use dmx::{DmxOutput, DmxTarget};
+pub use patch::Patch;
+
 /// Errors from an output backend.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
@@ -34,10 +43,20 @@ pub enum OutputError {
     },
     #[error("the simulated figure is gone (its thread ended)")]
     SimGone,
-    #[error("unknown output `{0}` (expected `sim` or `log:FILE`)")]
+    #[error(
+        "unknown output `{0}` (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn` or `sacn:HOST[:PORT]`)"
+    )]
     UnknownSpec(String),
-    #[error("no output given (expected `sim`, `log:FILE`, or both: `sim,log:FILE`)")]
+    #[error(
+        "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn` or `sacn:HOST[:PORT]`, several joined by commas)"
+    )]
     NoOutput,
+    #[error("{target}: {message}")]
+    Dmx { target: String, message: String },
+    #[error("the {0} output needs a patch (--patch FILE): which DMX channels carry which joint")]
+    NoPatch(String),
+    #[error("{0}")]
+    Patch(crate::diag::Diagnostics),
     #[error("the output `{0}` is given twice")]
     Duplicate(String),
     #[error("the log {0} would overwrite one of the show's own files: choose another name")]
@@ -59,18 +78,49 @@ pub trait FigureOutput: Send {
 pub enum OutputSpec {
     Sim,
     Log(PathBuf),
+    Dmx(DmxTarget),
+}
+
+impl std::fmt::Display for OutputSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OutputSpec::Sim => f.write_str("sim"),
+            OutputSpec::Log(p) => write!(f, "log:{}", p.display()),
+            OutputSpec::Dmx(t) => f.write_str(&t.spec()),
+        }
+    }
 }
 
 impl FromStr for OutputSpec {
     type Err = OutputError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "sim" => Ok(OutputSpec::Sim),
-            _ => match s.strip_prefix("log:") {
-                Some(path) if !path.is_empty() => Ok(OutputSpec::Log(PathBuf::from(path))),
-                _ => Err(OutputError::UnknownSpec(s.to_string())),
-            },
+        let unknown = || OutputError::UnknownSpec(s.to_string());
+        if s == "sim" {
+            return Ok(OutputSpec::Sim);
         }
+        if s == "sacn" {
+            return Ok(OutputSpec::Dmx(DmxTarget::Sacn {
+                host: None,
+                port: dmx::SACN_PORT,
+            }));
+        }
+        if let Some(path) = s.strip_prefix("log:") {
+            return (!path.is_empty())
+                .then(|| OutputSpec::Log(PathBuf::from(path)))
+                .ok_or_else(unknown);
+        }
+        if let Some(rest) = s.strip_prefix("artnet:") {
+            let (host, port) = DmxTarget::parse_host(rest, dmx::ARTNET_PORT).ok_or_else(unknown)?;
+            return Ok(OutputSpec::Dmx(DmxTarget::ArtNet { host, port }));
+        }
+        if let Some(rest) = s.strip_prefix("sacn:") {
+            let (host, port) = DmxTarget::parse_host(rest, dmx::SACN_PORT).ok_or_else(unknown)?;
+            return Ok(OutputSpec::Dmx(DmxTarget::Sacn {
+                host: Some(host),
+                port,
+            }));
+        }
+        Err(unknown())
     }
 }
 
@@ -87,10 +137,7 @@ pub fn parse_specs(s: &str) -> Result<Vec<OutputSpec>, OutputError> {
     }
     for (i, a) in specs.iter().enumerate() {
         if specs[..i].contains(a) {
-            return Err(OutputError::Duplicate(match a {
-                OutputSpec::Sim => "sim".into(),
-                OutputSpec::Log(p) => format!("log:{}", p.display()),
-            }));
+            return Err(OutputError::Duplicate(a.to_string()));
         }
     }
     Ok(specs)
@@ -346,12 +393,14 @@ impl FigureOutput for Tee {
 }
 
 /// Builds the backends named by `specs`; `sim` is the simulated figure's
-/// backend, if a simulator runs. A log may not replace any of `protected`
-/// (the show's own files).
+/// backend, if a simulator runs, `patch` the DMX channels if a DMX output
+/// is named. A log may not replace any of `protected` (the show's own
+/// files).
 pub fn build(
     specs: &[OutputSpec],
     figure: &Arc<Figure>,
     mut sim: Option<Box<dyn FigureOutput>>,
+    patch: Option<&Patch>,
     protected: &[PathBuf],
 ) -> Result<Tee, OutputError> {
     let resolved = |p: &Path| -> PathBuf {
@@ -379,6 +428,14 @@ pub fn build(
         match spec {
             OutputSpec::Sim => outs.push(sim.take().ok_or(OutputError::SimGone)?),
             OutputSpec::Log(path) => outs.push(Box::new(LogOutput::create(path, figure)?)),
+            OutputSpec::Dmx(target) => {
+                let patch = patch.ok_or_else(|| OutputError::NoPatch(target.spec()))?;
+                outs.push(Box::new(DmxOutput::open(
+                    target.clone(),
+                    patch.clone(),
+                    figure,
+                )?))
+            }
         }
     }
     Ok(Tee(outs))
@@ -398,6 +455,25 @@ mod tests {
             ]
         );
         assert!(parse_specs("serial:/dev/tty").is_err());
+        assert_eq!(
+            parse_specs("artnet:10.0.0.20,sacn,sacn:10.0.0.21:6000").unwrap(),
+            vec![
+                OutputSpec::Dmx(DmxTarget::ArtNet {
+                    host: "10.0.0.20".into(),
+                    port: 6454
+                }),
+                OutputSpec::Dmx(DmxTarget::Sacn {
+                    host: None,
+                    port: 5568
+                }),
+                OutputSpec::Dmx(DmxTarget::Sacn {
+                    host: Some("10.0.0.21".into()),
+                    port: 6000
+                }),
+            ]
+        );
+        assert!(parse_specs("artnet:").is_err());
+        assert!(parse_specs("artnet:host:99999").is_err());
         assert!(parse_specs("log:").is_err());
         assert!(matches!(parse_specs(""), Err(OutputError::NoOutput)));
         assert!(matches!(parse_specs(" , "), Err(OutputError::NoOutput)));

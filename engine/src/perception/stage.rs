@@ -34,6 +34,13 @@ pub enum HeadSource {
     /// The source's own head tracker, if it has one (the simulated camera
     /// reports the guest's head with each frame).
     Source,
+    /// OpenCV's face detector on every `every`-th frame, the head held
+    /// between detections (a real camera: [`super::head`]).
+    Faces {
+        detector: Box<super::head::HeadDetector>,
+        camera: Box<super::CameraModel>,
+        every: u32,
+    },
     /// Nowhere: the head is unknown.
     None,
 }
@@ -72,7 +79,7 @@ impl PerceptionStage {
 /// Starts the stage on `input`, looking for `colors`.
 pub fn spawn(
     mut detector: BallDetector,
-    head: HeadSource,
+    mut head: HeadSource,
     input: Receiver<SensorMsg>,
     colors: Vec<String>,
 ) -> PerceptionStage {
@@ -83,11 +90,30 @@ pub fn spawn(
         .spawn(move || {
             let mut colors = colors;
             let mut stats = StageStats::default();
+            let mut frame_k: u32 = 0;
+            let mut last_head = None;
             for msg in input {
                 let msg = match msg {
                     SensorMsg::Observation(mut o) => {
                         while let Ok(PerceptionCmd::SetColors(c)) = cmd_rx.try_recv() {
                             colors = c;
+                        }
+                        if let (
+                            Some(frame),
+                            HeadSource::Faces {
+                                detector,
+                                camera,
+                                every,
+                            },
+                        ) = (&o.frame, &mut head)
+                        {
+                            if frame_k % (*every).max(1) == 0 {
+                                // A frame the face detector cannot read has
+                                // no head; the ball search reports why.
+                                last_head = detector.detect(frame, camera).ok().flatten();
+                            }
+                            frame_k = frame_k.wrapping_add(1);
+                            o.head_m = last_head;
                         }
                         if let Some(frame) = o.frame.take() {
                             let start = Instant::now();

@@ -257,6 +257,34 @@ pub struct ControlLoop<'a> {
     pub config: LoopConfig,
 }
 
+/// The one place a run is assembled: runs `controller` in the loop on
+/// `clock`, `sensors` in, the envelope starting from the figure's rest
+/// pose, `output` out, until the controller is done, `stop` is requested or
+/// `config.max_ticks` pass. `skyshow run` (any camera, any outputs), `sim`,
+/// `calibrate`, the experiments and the tests all come through here; the
+/// simulator only provides a source and an output (`sim::rig`).
+pub fn drive(
+    sensors: &mut dyn SensorSource,
+    clock: Arc<dyn Clock>,
+    figure: &Arc<Figure>,
+    controller: &mut dyn Controller,
+    output: &mut dyn FigureOutput,
+    stop: StopFlag,
+    config: LoopConfig,
+) -> Result<RunReport, RuntimeError> {
+    ControlLoop {
+        clock,
+        figure: figure.clone(),
+        sensors,
+        controller,
+        envelope: Envelope::new(figure.clone(), &figure.rest_pose()),
+        output,
+        stop,
+        config,
+    }
+    .run()
+}
+
 /// The text of a panic's payload.
 fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     payload

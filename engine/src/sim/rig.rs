@@ -211,17 +211,7 @@ impl SimRig {
         stop: crate::runtime::StopFlag,
         config: crate::runtime::LoopConfig,
     ) -> Result<crate::runtime::RunReport, crate::runtime::RuntimeError> {
-        crate::runtime::ControlLoop {
-            clock,
-            figure: figure.clone(),
-            sensors,
-            controller,
-            envelope: crate::envelope::Envelope::new(figure.clone(), &figure.rest_pose()),
-            output,
-            stop,
-            config,
-        }
-        .run()
+        crate::runtime::drive(sensors, clock, figure, controller, output, stop, config)
     }
 
     /// Stops the world, then perception; returns both.

@@ -1,0 +1,73 @@
+//! Camera sources: where the engine's RGB-D frames come from.
+//!
+//! A source turns frames into [`crate::runtime::SensorMsg`]s on a thread of
+//! its own; the perception stage finds the balls (and, for a real camera,
+//! the guest's face) in them, and the loop collects the observations
+//! through [`crate::runtime::ChannelSensors`]. `--camera` names one:
+//!
+//! - `sim`: the simulator's camera (`sim::rig`, which also simulates the
+//!   world it films);
+//! - `recording:DIR`: a recorded sequence ([`recording`], the folder format
+//!   of `perception::sequence`), played at its own pace in real time, or in
+//!   lockstep with the loop's simulated clock;
+//! - `openni2[:URI]`: a PrimeSense/Xtion camera through OpenNI2, when the
+//!   engine is built with the `openni2` feature (docs/HARDWARE.md).
+
+use std::path::PathBuf;
+use std::str::FromStr;
+
+pub mod recording;
+
+/// The `--camera` flag.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CameraSpec {
+    Sim,
+    Recording(PathBuf),
+    /// A device URI (the first camera found if `None`).
+    OpenNi2(Option<String>),
+}
+
+/// A `--camera` value that names no source.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown camera `{0}` (expected `sim`, `recording:DIR` or `openni2[:URI]`)")]
+pub struct UnknownCamera(pub String);
+
+impl FromStr for CameraSpec {
+    type Err = UnknownCamera;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sim" => Ok(CameraSpec::Sim),
+            "openni2" => Ok(CameraSpec::OpenNi2(None)),
+            _ => {
+                if let Some(dir) = s.strip_prefix("recording:").filter(|d| !d.is_empty()) {
+                    Ok(CameraSpec::Recording(PathBuf::from(dir)))
+                } else if let Some(uri) = s.strip_prefix("openni2:").filter(|u| !u.is_empty()) {
+                    Ok(CameraSpec::OpenNi2(Some(uri.to_string())))
+                } else {
+                    Err(UnknownCamera(s.to_string()))
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn specs_parse() {
+        assert_eq!("sim".parse(), Ok(CameraSpec::Sim));
+        assert_eq!(
+            "recording:takes/a".parse(),
+            Ok(CameraSpec::Recording(PathBuf::from("takes/a")))
+        );
+        assert_eq!("openni2".parse(), Ok(CameraSpec::OpenNi2(None)));
+        assert_eq!(
+            "openni2:1d27/0601@2/5".parse(),
+            Ok(CameraSpec::OpenNi2(Some("1d27/0601@2/5".into())))
+        );
+        assert!("recording:".parse::<CameraSpec>().is_err());
+        assert!("usb".parse::<CameraSpec>().is_err());
+    }
+}

@@ -1,0 +1,234 @@
+//! A recorded sequence as a camera: `--camera recording:DIR`.
+//!
+//! Plays the frames of a sequence folder (`perception::sequence`: the format
+//! `skyshow record-sim` writes and docs/PERCEPTION.md tells how to record
+//! from any RGB-D camera) as if a camera were taking them now: frame `i` is
+//! captured at the engine time the playing started plus its `t_s` after the
+//! first frame's, and becomes available `latency_ns` later. With a real
+//! clock the player sleeps to each frame's time (so a take is seen at the
+//! pace it was filmed); with a simulated clock it plays in lockstep with the
+//! loop (each tick's [`Pace::advance_to`] releases the frames due by then,
+//! and a barrier), as fast as the CPU allows and the same every time.
+//!
+//! A frame whose images cannot be read reaches the loop as an observation
+//! with its error (the show goes on, blind for that frame). When the last
+//! frame has been sent, [`Recording::finished`] turns true; the channel
+//! stays open until the recording is dropped, so the end of a take is not
+//! mistaken for a camera failure.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use crossbeam::channel::{self, Receiver, Sender};
+
+use crate::perception::CameraModel;
+use crate::perception::sequence::{Sequence, SequenceError};
+use crate::runtime::{Clock, Observation, Pace, SensorMsg};
+
+/// A USB RGB-D camera's usual delay from exposure to the frame in memory.
+pub const DEFAULT_LATENCY_NS: u64 = 50_000_000;
+
+enum Cmd {
+    Advance(u64),
+}
+
+/// A sequence being played.
+pub struct Recording {
+    /// The frames, for the perception stage.
+    pub frames: Receiver<SensorMsg>,
+    /// The camera the sequence was recorded with.
+    pub camera: CameraModel,
+    /// How many frames it has.
+    pub frame_count: usize,
+    cmds: Sender<Cmd>,
+    lockstep: bool,
+    finished: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
+    join: Option<JoinHandle<()>>,
+}
+
+/// The loop's handle for pacing a recording in lockstep.
+struct RecordingPace(Sender<Cmd>);
+
+impl Pace for RecordingPace {
+    fn advance_to(&mut self, t_ns: u64) -> bool {
+        self.0.send(Cmd::Advance(t_ns)).is_ok()
+    }
+}
+
+impl Recording {
+    /// Opens the sequence in `dir` (its `camera.yaml` and `frames.csv`
+    /// checked now; images are read as they are played) and starts playing
+    /// it on `clock`.
+    pub fn open(
+        dir: &Path,
+        clock: Arc<dyn Clock>,
+        latency_ns: u64,
+    ) -> Result<Recording, SequenceError> {
+        let seq = Sequence::open(dir)?;
+        let camera = seq.camera.clone();
+        let frame_count = seq.frames.len();
+        let (tx, frames) = channel::bounded::<SensorMsg>(64);
+        let (cmds, cmd_rx) = channel::unbounded::<Cmd>();
+        let finished = Arc::new(AtomicBool::new(false));
+        let stop = Arc::new(AtomicBool::new(false));
+        let lockstep = clock.is_simulated();
+        let player = Player {
+            seq,
+            start_ns: clock.now_ns(),
+            clock,
+            latency_ns,
+            tx,
+            finished: finished.clone(),
+            stop: stop.clone(),
+        };
+        let join = std::thread::Builder::new()
+            .name("recording".into())
+            .spawn(move || {
+                if lockstep {
+                    player.lockstep(&cmd_rx)
+                } else {
+                    player.real_time(&cmd_rx)
+                }
+            })
+            .map_err(|source| SequenceError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        Ok(Recording {
+            frames,
+            camera,
+            frame_count,
+            cmds,
+            lockstep,
+            finished,
+            stop,
+            join: Some(join),
+        })
+    }
+
+    /// The lockstep pace, if the clock is simulated.
+    pub fn pace(&self) -> Option<Box<dyn Pace>> {
+        self.lockstep
+            .then(|| Box::new(RecordingPace(self.cmds.clone())) as Box<dyn Pace>)
+    }
+
+    /// True once the last frame has been sent.
+    pub fn finished(&self) -> Arc<AtomicBool> {
+        self.finished.clone()
+    }
+}
+
+impl Drop for Recording {
+    fn drop(&mut self) {
+        // The player looks at the flag at least every 50 ms.
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}
+
+struct Player {
+    seq: Sequence,
+    clock: Arc<dyn Clock>,
+    start_ns: u64,
+    latency_ns: u64,
+    tx: Sender<SensorMsg>,
+    finished: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Player {
+    /// Frame `i`, read now, stamped with its capture and availability.
+    fn observation(&self, i: usize) -> Observation {
+        let dt_s = self.seq.frames[i].t_s - self.seq.frames[0].t_s;
+        let capture_ns = self.start_ns + (dt_s * 1e9).round() as u64;
+        let available_ns = capture_ns + self.latency_ns;
+        match self.seq.load(i) {
+            Ok(frame) => Observation::new(capture_ns, available_ns, Some(Arc::new(frame))),
+            Err(e) => {
+                let mut o = Observation::new(capture_ns, available_ns, None);
+                o.frame_error = Some(e.to_string());
+                o
+            }
+        }
+    }
+
+    fn send(&self, msg: SensorMsg) -> bool {
+        // The channel is bounded: wait for room, but not past a stop.
+        let mut msg = msg;
+        loop {
+            match self.tx.send_timeout(msg, Duration::from_millis(50)) {
+                Ok(()) => return true,
+                Err(channel::SendTimeoutError::Timeout(m)) => {
+                    if self.stop.load(Ordering::Relaxed) {
+                        return false;
+                    }
+                    msg = m;
+                }
+                Err(channel::SendTimeoutError::Disconnected(_)) => return false,
+            }
+        }
+    }
+
+    fn lockstep(self, cmds: &Receiver<Cmd>) {
+        let mut next = 0;
+        let mut loaded: Option<Observation> = None;
+        loop {
+            let t_ns = match cmds.recv_timeout(Duration::from_millis(50)) {
+                Ok(Cmd::Advance(t_ns)) => t_ns,
+                Err(channel::RecvTimeoutError::Timeout) if !self.stop.load(Ordering::Relaxed) => {
+                    continue;
+                }
+                Err(_) => return,
+            };
+            while next < self.seq.frames.len() {
+                let o = loaded.take().unwrap_or_else(|| self.observation(next));
+                if o.available_ns > t_ns {
+                    loaded = Some(o);
+                    break;
+                }
+                if !self.send(SensorMsg::Observation(Box::new(o))) {
+                    return;
+                }
+                next += 1;
+            }
+            if next == self.seq.frames.len() {
+                self.finished.store(true, Ordering::Relaxed);
+            }
+            if !self.send(SensorMsg::Barrier(t_ns)) {
+                return;
+            }
+        }
+    }
+
+    fn real_time(self, cmds: &Receiver<Cmd>) {
+        for i in 0..self.seq.frames.len() {
+            let o = self.observation(i);
+            // Sleep in short steps, so a stop is never kept waiting.
+            while self.clock.now_ns() < o.available_ns {
+                if self.stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let left = o.available_ns - self.clock.now_ns().min(o.available_ns);
+                std::thread::sleep(Duration::from_nanos(left.min(50_000_000)));
+            }
+            if !self.send(SensorMsg::Observation(Box::new(o))) {
+                return;
+            }
+        }
+        self.finished.store(true, Ordering::Relaxed);
+        // Keep the channel open until the recording is dropped.
+        while !self.stop.load(Ordering::Relaxed) {
+            if let Err(channel::RecvTimeoutError::Disconnected) =
+                cmds.recv_timeout(Duration::from_millis(100))
+            {
+                return;
+            }
+        }
+    }
+}

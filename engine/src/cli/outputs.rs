@@ -1,0 +1,31 @@
+//! The `--output` and `--patch` flags shared by `run` and `sim`: parses the
+//! outputs and loads the patch when a DMX output needs one.
+
+use std::path::Path;
+
+use skyshow::figure::Figure;
+use skyshow::output::{self, OutputSpec, Patch};
+
+/// The outputs named by `--output`, and the patch if one of them is DMX.
+pub fn parse(
+    output: &str,
+    patch: &Path,
+    figure: &Figure,
+) -> anyhow::Result<(Vec<OutputSpec>, Option<Patch>)> {
+    let specs = output::parse_specs(output)?;
+    if !specs.iter().any(|s| matches!(s, OutputSpec::Dmx(_))) {
+        return Ok((specs, None));
+    }
+    let patch = Patch::load(patch, figure).map_err(|d| anyhow::anyhow!("{d}"))?;
+    if !patch.unpatched.is_empty() {
+        errln!(
+            "{}: warning: {} of {}'s {} joints are not patched and get no setpoints: {}",
+            patch.path.display(),
+            patch.unpatched.len(),
+            figure.name,
+            figure.joints.len(),
+            patch.unpatched.join(", ")
+        );
+    }
+    Ok((specs, Some(patch)))
+}

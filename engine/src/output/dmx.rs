@@ -1,0 +1,471 @@
+//! Setpoints to a figure on a show-control network: DMX512 over Art-Net or
+//! sACN (ANSI E1.31), through a [`Patch`].
+//!
+//! Every tick each universe the patch uses goes out as one UDP packet with
+//! all its 512 slots: controllers hold the last values they got and treat a
+//! silent source as lost after a timeout (Art-Net nodes and E1.31 receivers
+//! both), so a setpoint is sent whether it changed or not. The socket never
+//! blocks the loop: a packet the network does not take is counted as
+//! dropped, and the output fails (the loop eases the figure to rest through
+//! the others, and the figure's controllers fall back to their own
+//! loss-of-signal behaviour) only after [`FAIL_AFTER`] of nothing sent.
+//! At the end of a run an sACN stream is terminated as E1.31 6.2.6 asks
+//! (three packets with the Stream_Terminated option), so receivers release
+//! the figure at once instead of waiting out their timeout.
+//!
+//! Packet layouts: Art-Net 4's ArtDmx (`Art-Net\0`, OpCode 0x5000, protocol
+//! 14, a sequence, the 15-bit port-address, 512 slots) to port 6454; E1.31's
+//! root, framing and DMP layers (638 bytes for 512 slots, start code 0 in
+//! slot 0 of the property values) to port 5568, multicast to
+//! 239.255.{universe high}.{universe low} unless a host is given.
+
+use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, ToSocketAddrs, UdpSocket};
+use std::time::Duration;
+
+use crate::envelope::SafePose;
+use crate::figure::Figure;
+
+use super::patch::{Patch, SLOTS};
+use super::{FigureOutput, OutputError};
+
+/// Art-Net's UDP port.
+pub const ARTNET_PORT: u16 = 6454;
+/// sACN's UDP port.
+pub const SACN_PORT: u16 = 5568;
+/// The longest the network may refuse every packet before the output has
+/// failed.
+pub const FAIL_AFTER: Duration = Duration::from_secs(1);
+/// E1.31's default priority.
+pub const SACN_PRIORITY: u8 = 100;
+
+/// Which protocol, and where to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DmxTarget {
+    /// `artnet:HOST[:PORT]` (a node's address, or a broadcast address).
+    ArtNet { host: String, port: u16 },
+    /// `sacn` (multicast per universe) or `sacn:HOST[:PORT]` (unicast).
+    Sacn { host: Option<String>, port: u16 },
+}
+
+impl DmxTarget {
+    /// Parses the part after `artnet:` or `sacn:` (`HOST`, `HOST:PORT`,
+    /// `[v6]:PORT`).
+    pub fn parse_host(s: &str, default_port: u16) -> Option<(String, u16)> {
+        if s.is_empty() {
+            return None;
+        }
+        if let Ok(addr) = s.parse::<SocketAddr>() {
+            return Some((addr.ip().to_string(), addr.port()));
+        }
+        match s.rsplit_once(':') {
+            Some((host, port)) if !host.contains(':') => {
+                let port: u16 = port.parse().ok().filter(|&p| p > 0)?;
+                (!host.is_empty()).then(|| (host.to_string(), port))
+            }
+            _ => Some((s.trim_matches(['[', ']']).to_string(), default_port)),
+        }
+    }
+
+    /// How the target is written on the command line.
+    pub fn spec(&self) -> String {
+        match self {
+            DmxTarget::ArtNet { host, port } => format!("artnet:{host}:{port}"),
+            DmxTarget::Sacn { host: None, .. } => "sacn".to_string(),
+            DmxTarget::Sacn {
+                host: Some(h),
+                port,
+            } => format!("sacn:{h}:{port}"),
+        }
+    }
+}
+
+/// Writes an ArtDmx packet for `universe` (15-bit port-address) into `out`.
+pub fn artdmx_packet(universe: u16, sequence: u8, data: &[u8; SLOTS], out: &mut Vec<u8>) {
+    out.clear();
+    out.extend_from_slice(b"Art-Net\0");
+    out.extend_from_slice(&0x5000u16.to_le_bytes());
+    out.extend_from_slice(&14u16.to_be_bytes());
+    out.push(sequence);
+    out.push(0); // physical port
+    out.push((universe & 0xff) as u8); // SubUni
+    out.push(((universe >> 8) & 0x7f) as u8); // Net
+    out.extend_from_slice(&(SLOTS as u16).to_be_bytes());
+    out.extend_from_slice(data);
+}
+
+/// What an E1.31 data packet says beyond its slots.
+#[derive(Debug, Clone, Copy)]
+pub struct SacnHeader<'a> {
+    pub cid: &'a [u8; 16],
+    pub source_name: &'a str,
+    pub priority: u8,
+    pub sequence: u8,
+    pub universe: u16,
+    pub terminated: bool,
+}
+
+/// Writes an E1.31 data packet (512 slots after the start code) into `out`.
+pub fn sacn_packet(h: &SacnHeader, data: &[u8; SLOTS], out: &mut Vec<u8>) {
+    const LEN: usize = 126 + SLOTS;
+    let flags_len = |from: usize| (0x7000 | (LEN - from) as u16).to_be_bytes();
+    out.clear();
+    // Root layer.
+    out.extend_from_slice(&0x0010u16.to_be_bytes());
+    out.extend_from_slice(&0u16.to_be_bytes());
+    out.extend_from_slice(b"ASC-E1.17\0\0\0");
+    out.extend_from_slice(&flags_len(16));
+    out.extend_from_slice(&4u32.to_be_bytes()); // VECTOR_ROOT_E131_DATA
+    out.extend_from_slice(h.cid);
+    // Framing layer.
+    out.extend_from_slice(&flags_len(38));
+    out.extend_from_slice(&2u32.to_be_bytes()); // VECTOR_E131_DATA_PACKET
+    let mut name = [0u8; 64];
+    let bytes = h.source_name.as_bytes();
+    let n = bytes.len().min(63);
+    name[..n].copy_from_slice(&bytes[..n]);
+    out.extend_from_slice(&name);
+    out.push(h.priority);
+    out.extend_from_slice(&0u16.to_be_bytes()); // synchronization address
+    out.push(h.sequence);
+    out.push(if h.terminated { 0x40 } else { 0 });
+    out.extend_from_slice(&h.universe.to_be_bytes());
+    // DMP layer.
+    out.extend_from_slice(&flags_len(115));
+    out.push(0x02); // VECTOR_DMP_SET_PROPERTY
+    out.push(0xa1);
+    out.extend_from_slice(&0u16.to_be_bytes());
+    out.extend_from_slice(&1u16.to_be_bytes());
+    out.extend_from_slice(&(SLOTS as u16 + 1).to_be_bytes());
+    out.push(0); // start code
+    out.extend_from_slice(data);
+    debug_assert_eq!(out.len(), LEN);
+}
+
+/// One universe on its way out.
+struct Universe {
+    number: u16,
+    to: SocketAddr,
+    sequence: u8,
+    slots: [u8; SLOTS],
+}
+
+/// The Art-Net or sACN figure output.
+pub struct DmxOutput {
+    target: DmxTarget,
+    patch: Patch,
+    socket: UdpSocket,
+    universes: Vec<Universe>,
+    /// The universe (index into `universes`) of each of the patch's channels.
+    routes: Vec<usize>,
+    cid: [u8; 16],
+    source_name: String,
+    packet: Vec<u8>,
+    /// When a packet last went out (engine time), and the last refusal.
+    last_sent_ns: Option<u64>,
+    first_refused_ns: Option<u64>,
+    last_error: Option<std::io::Error>,
+    pub packets_sent: u64,
+    pub packets_dropped: u64,
+    failed: bool,
+}
+
+impl DmxOutput {
+    /// Opens the socket and resolves the destinations (a host name is
+    /// looked up once, here).
+    pub fn open(target: DmxTarget, patch: Patch, figure: &Figure) -> Result<Self, OutputError> {
+        let fail = |message: String| OutputError::Dmx {
+            target: target.spec(),
+            message,
+        };
+        let numbers = patch.universes();
+        if numbers.is_empty() {
+            return Err(fail(format!(
+                "the patch {} has no channels",
+                patch.path.display()
+            )));
+        }
+        let mut universes = Vec::new();
+        for &number in &numbers {
+            let to = match &target {
+                DmxTarget::ArtNet { host, port } => {
+                    if number > 0x7fff {
+                        return Err(fail(format!(
+                            "universe {number} does not exist in Art-Net (0 to 32767)"
+                        )));
+                    }
+                    resolve(host, *port).map_err(&fail)?
+                }
+                DmxTarget::Sacn { host, port } => {
+                    if number == 0 {
+                        return Err(fail(
+                            "universe 0 does not exist in sACN (1 to 63999)".to_string(),
+                        ));
+                    }
+                    match host {
+                        Some(h) => resolve(h, *port).map_err(&fail)?,
+                        None => SocketAddr::V4(SocketAddrV4::new(
+                            Ipv4Addr::new(239, 255, (number >> 8) as u8, (number & 0xff) as u8),
+                            *port,
+                        )),
+                    }
+                }
+            };
+            universes.push(Universe {
+                number,
+                to,
+                sequence: 0,
+                slots: [0; SLOTS],
+            });
+        }
+        let bind: SocketAddr = if universes.iter().all(|u| u.to.is_ipv6()) {
+            "[::]:0".parse().expect("a literal address")
+        } else {
+            "0.0.0.0:0".parse().expect("a literal address")
+        };
+        let socket =
+            UdpSocket::bind(bind).map_err(|e| fail(format!("cannot open a socket: {e}")))?;
+        socket
+            .set_nonblocking(true)
+            .and_then(|_| socket.set_broadcast(true))
+            .map_err(|e| fail(format!("cannot set up the socket: {e}")))?;
+        let _ = socket.set_multicast_ttl_v4(4);
+        let routes = patch
+            .channels
+            .iter()
+            .map(|c| numbers.iter().position(|&n| n == c.universe).unwrap_or(0))
+            .collect();
+        Ok(DmxOutput {
+            routes,
+            cid: component_id(&figure.name),
+            source_name: format!("skyshow {}", figure.name),
+            target,
+            patch,
+            socket,
+            universes,
+            packet: Vec::with_capacity(700),
+            last_sent_ns: None,
+            first_refused_ns: None,
+            last_error: None,
+            packets_sent: 0,
+            packets_dropped: 0,
+            failed: false,
+        })
+    }
+
+    /// The patch it sends through.
+    pub fn patch(&self) -> &Patch {
+        &self.patch
+    }
+
+    fn send_all(&mut self, terminated: bool) -> Result<bool, std::io::Error> {
+        let mut all = true;
+        let mut last_err = None;
+        for u in &mut self.universes {
+            u.sequence = u.sequence.wrapping_add(1);
+            match &self.target {
+                DmxTarget::ArtNet { .. } => {
+                    // Art-Net's sequence 0 means "no sequence": skip it.
+                    if u.sequence == 0 {
+                        u.sequence = 1;
+                    }
+                    artdmx_packet(u.number, u.sequence, &u.slots, &mut self.packet)
+                }
+                DmxTarget::Sacn { .. } => sacn_packet(
+                    &SacnHeader {
+                        cid: &self.cid,
+                        source_name: &self.source_name,
+                        priority: SACN_PRIORITY,
+                        sequence: u.sequence,
+                        universe: u.number,
+                        terminated,
+                    },
+                    &u.slots,
+                    &mut self.packet,
+                ),
+            }
+            match self.socket.send_to(&self.packet, u.to) {
+                Ok(_) => self.packets_sent += 1,
+                Err(e) => {
+                    self.packets_dropped += 1;
+                    all = false;
+                    last_err = Some(e);
+                }
+            }
+        }
+        match last_err {
+            Some(e) if !all => Err(e),
+            _ => Ok(all),
+        }
+    }
+}
+
+/// A host and port to one address (IPv4 preferred).
+fn resolve(host: &str, port: u16) -> Result<SocketAddr, String> {
+    let addrs: Vec<SocketAddr> = (host, port)
+        .to_socket_addrs()
+        .map_err(|e| format!("cannot find the host `{host}`: {e}"))?
+        .collect();
+    addrs
+        .iter()
+        .find(|a| a.is_ipv4())
+        .or(addrs.first())
+        .copied()
+        .ok_or_else(|| format!("the host `{host}` has no address"))
+}
+
+/// A component identifier (E1.31's CID, a UUID) that stays the same for a
+/// figure on a machine: receivers tell sources apart by it.
+fn component_id(figure: &str) -> [u8; 16] {
+    let host = std::fs::read_to_string("/etc/machine-id").unwrap_or_default();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut out = [0u8; 16];
+    for (k, b) in host.trim().bytes().chain(figure.bytes()).enumerate() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+        out[k % 16] ^= (h >> 24) as u8;
+    }
+    out[..8]
+        .iter_mut()
+        .zip(h.to_be_bytes())
+        .for_each(|(o, b)| *o ^= b);
+    // A version-4-shaped UUID.
+    out[6] = (out[6] & 0x0f) | 0x40;
+    out[8] = (out[8] & 0x3f) | 0x80;
+    out
+}
+
+impl FigureOutput for DmxOutput {
+    fn send(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        if self.failed {
+            return Ok(());
+        }
+        let rad = &pose.pose().rad;
+        for (ch, &k) in self.patch.channels.iter().zip(&self.routes) {
+            // A value that is not a number keeps the channel's last bytes
+            // (the envelope never hands one over).
+            let Some(&value) = rad.get(ch.joint).filter(|v| v.is_finite()) else {
+                continue;
+            };
+            let (bytes, n) = ch.encode(value);
+            self.universes[k].slots[ch.slot..ch.slot + n].copy_from_slice(&bytes[..n]);
+        }
+        match self.send_all(false) {
+            Ok(_) => {
+                self.last_sent_ns = Some(t_ns);
+                self.first_refused_ns = None;
+                Ok(())
+            }
+            Err(e) => {
+                let since = *self.first_refused_ns.get_or_insert(t_ns);
+                self.last_error = Some(e);
+                if t_ns.saturating_sub(since) >= FAIL_AFTER.as_nanos() as u64 {
+                    self.failed = true;
+                    let e = self.last_error.take().expect("just set");
+                    return Err(OutputError::Dmx {
+                        target: self.target.spec(),
+                        message: format!(
+                            "the network took nothing for {:.1} s ({} packets dropped): {e}",
+                            (t_ns - since) as f64 * 1e-9,
+                            self.packets_dropped
+                        ),
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn flush(&mut self) -> Result<(), OutputError> {
+        Ok(())
+    }
+
+    fn alive(&self) -> bool {
+        !self.failed
+    }
+}
+
+impl Drop for DmxOutput {
+    fn drop(&mut self) {
+        if matches!(self.target, DmxTarget::Sacn { .. }) && !self.failed {
+            for _ in 0..3 {
+                let _ = self.send_all(true);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hosts_parse() {
+        assert_eq!(
+            DmxTarget::parse_host("10.0.0.5", 6454),
+            Some(("10.0.0.5".into(), 6454))
+        );
+        assert_eq!(
+            DmxTarget::parse_host("10.0.0.5:7000", 6454),
+            Some(("10.0.0.5".into(), 7000))
+        );
+        assert_eq!(
+            DmxTarget::parse_host("node-3.local", 6454),
+            Some(("node-3.local".into(), 6454))
+        );
+        assert_eq!(
+            DmxTarget::parse_host("[::1]:6000", 6454),
+            Some(("::1".into(), 6000))
+        );
+        assert_eq!(
+            DmxTarget::parse_host("::1", 5568),
+            Some(("::1".into(), 5568))
+        );
+        assert_eq!(DmxTarget::parse_host("host:0", 6454), None);
+        assert_eq!(DmxTarget::parse_host("host:x", 6454), None);
+        assert_eq!(DmxTarget::parse_host("", 6454), None);
+    }
+
+    #[test]
+    fn artdmx_layout() {
+        let mut data = [0u8; SLOTS];
+        data[0] = 0xab;
+        data[511] = 0xcd;
+        let mut p = Vec::new();
+        artdmx_packet(0x1234, 7, &data, &mut p);
+        assert_eq!(p.len(), 18 + 512);
+        assert_eq!(&p[..8], b"Art-Net\0");
+        assert_eq!(&p[8..12], &[0x00, 0x50, 0x00, 14]);
+        assert_eq!(p[12], 7);
+        assert_eq!((p[14], p[15]), (0x34, 0x12));
+        assert_eq!(&p[16..18], &[2, 0]);
+        assert_eq!((p[18], p[529]), (0xab, 0xcd));
+    }
+
+    #[test]
+    fn e131_layout() {
+        let data = [9u8; SLOTS];
+        let mut p = Vec::new();
+        sacn_packet(
+            &SacnHeader {
+                cid: &[1; 16],
+                source_name: "skyshow Sky",
+                priority: 100,
+                sequence: 3,
+                universe: 258,
+                terminated: true,
+            },
+            &data,
+            &mut p,
+        );
+        assert_eq!(p.len(), 638);
+        assert_eq!(&p[4..16], b"ASC-E1.17\0\0\0");
+        assert_eq!(u16::from_be_bytes([p[16], p[17]]), 0x7000 | 622);
+        assert_eq!(u16::from_be_bytes([p[38], p[39]]), 0x7000 | 600);
+        assert_eq!(u16::from_be_bytes([p[115], p[116]]), 0x7000 | 523);
+        assert_eq!(&p[44..55], b"skyshow Sky");
+        assert_eq!((p[108], p[111], p[112]), (100, 3, 0x40));
+        assert_eq!(u16::from_be_bytes([p[113], p[114]]), 258);
+        assert_eq!(u16::from_be_bytes([p[123], p[124]]), 513);
+        assert_eq!((p[125], p[126], p[637]), (0, 9, 9));
+    }
+}

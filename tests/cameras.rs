@@ -1,0 +1,210 @@
+//! Camera sources behind the engine's boundary: a recorded take played as
+//! the camera of `skyshow run`, with no simulator, to a setpoint log.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use crate::util::Sandbox;
+
+fn skyshow(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
+    c.current_dir(dir);
+    c
+}
+
+/// One simulated throw, recorded once for every test here.
+fn take() -> &'static Path {
+    static TAKE: OnceLock<PathBuf> = OnceLock::new();
+    TAKE.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("skyshow-take-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = skyshow(&crate::util::repo())
+            .args(["record-sim", "--throws", "1", "--interval-s", "1"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        dir
+    })
+}
+
+fn run_take(sandbox: &Sandbox, take: &Path, log: &str, extra: &[&str]) -> Output {
+    skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
+        .arg("--camera")
+        .arg(format!("recording:{}", take.display()))
+        .arg("--output")
+        .arg(format!("log:{log}"))
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_recorded_take_drives_the_show_without_the_simulator() {
+    let sandbox = Sandbox::new();
+    let out = run_take(&sandbox, take(), "a.jsonl", &["--fast"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The take's ball reached the show through the ball pipeline.
+    assert!(stdout.contains("wait -> catch (ball_incoming)"), "{stdout}");
+    assert!(stdout.contains("the recording has ended"), "{stdout}");
+    assert!(
+        stdout.contains("e-stop (the show is done): at rest"),
+        "{stdout}"
+    );
+    let log = std::fs::read_to_string(sandbox.path("a.jsonl")).unwrap();
+    let frames = std::fs::read_to_string(take().join("frames.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    // As many ticks as the take lasts, plus a second and the easing.
+    let ticks = log.lines().count();
+    assert!(
+        ticks >= frames && ticks < frames + 90,
+        "{ticks} ticks, {frames} frames"
+    );
+
+    // In lockstep the same take gives the same setpoints, to the byte.
+    let again = run_take(&sandbox, take(), "b.jsonl", &["--fast"]);
+    assert!(again.status.success());
+    assert_eq!(
+        log,
+        std::fs::read_to_string(sandbox.path("b.jsonl")).unwrap()
+    );
+}
+
+#[test]
+fn a_damaged_frame_costs_that_frame_only() {
+    let sandbox = Sandbox::new();
+    let copy = sandbox.path("take");
+    std::fs::create_dir_all(copy.join("color")).unwrap();
+    std::fs::create_dir_all(copy.join("depth")).unwrap();
+    for entry in walk(take()) {
+        let rel = entry.strip_prefix(take()).unwrap();
+        std::fs::copy(&entry, copy.join(rel)).unwrap();
+    }
+    // Frame 10's colour image is cut short, frame 11's is not an image.
+    let frames = std::fs::read_to_string(copy.join("frames.csv")).unwrap();
+    let row = |k: usize| {
+        frames
+            .lines()
+            .nth(k + 1)
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .to_string()
+    };
+    let png = copy.join(row(10));
+    let bytes = std::fs::read(&png).unwrap();
+    std::fs::write(&png, &bytes[..bytes.len() / 3]).unwrap();
+    std::fs::write(copy.join(row(11)), "not a PNG").unwrap();
+    let out = run_take(&sandbox, &copy, "c.jsonl", &["--fast"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("wait -> catch (ball_incoming)"), "{stdout}");
+    // Said once, with the file and the reason (the second within 5 s is
+    // counted, not repeated).
+    let said: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("camera: the frame"))
+        .collect();
+    assert_eq!(said.len(), 1, "{stdout}");
+    assert!(
+        said[0].contains(&row(10)) && said[0].contains("unusable so far"),
+        "{}",
+        said[0]
+    );
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            files.extend(walk(&p));
+        } else {
+            files.push(p);
+        }
+    }
+    files
+}
+
+#[test]
+fn a_recording_in_real_time_keeps_its_pace() {
+    let sandbox = Sandbox::new();
+    let started = std::time::Instant::now();
+    let out = run_take(&sandbox, take(), "r.jsonl", &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frames: Vec<f64> = std::fs::read_to_string(take().join("frames.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let take_s = frames.last().unwrap() - frames[0];
+    // It cannot finish before the take has played (a bound, not a timing).
+    assert!(started.elapsed().as_secs_f64() >= take_s, "{take_s} s take");
+}
+
+#[test]
+fn camera_mistakes_are_explained() {
+    let sandbox = Sandbox::new();
+    for (args, words) in [
+        (
+            vec!["--camera", "usb0"],
+            "unknown camera `usb0` (expected `sim`, `recording:DIR` or `openni2[:URI]`)",
+        ),
+        (
+            vec!["--camera", "recording:no/such/take"],
+            "no/such/take: not a folder",
+        ),
+        (vec!["--camera", "openni2"], "built without OpenNI2 support"),
+    ] {
+        let out = skyshow(&sandbox.path(""))
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--output",
+                "log:x.jsonl",
+            ])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(words),
+            "{args:?}: {err}"
+        );
+    }
+    let out = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--output", "sim"])
+        .arg(format!("--camera=recording:{}", take().display()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("runs only with `--camera sim`"),
+        "{err}"
+    );
+}

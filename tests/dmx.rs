@@ -1,0 +1,378 @@
+//! The DMX outputs: the patch's checks, and Art-Net and sACN packets from a
+//! real run, received on loopback, matched against the setpoint log and
+//! decoded by Wireshark's dissectors (tshark) as a second opinion.
+
+use std::net::UdpSocket;
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use skyshow::output::Patch;
+
+use crate::util::{Sandbox, repo, sky};
+
+fn patch_errors(text: &str) -> String {
+    let figure = sky();
+    match Patch::from_str(Path::new("p.patch.yaml"), text, &figure) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(d) => d.to_string(),
+    }
+}
+
+#[test]
+fn the_shipped_patch_carries_every_joint() {
+    let figure = sky();
+    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &figure).unwrap();
+    assert!(patch.unpatched.is_empty(), "{:?}", patch.unpatched);
+    assert_eq!(patch.channels.len(), figure.joints.len());
+    assert_eq!(patch.universes(), vec![1]);
+    // 16-bit everywhere: steps well under a milliradian.
+    for ch in &patch.channels {
+        assert!(ch.bits16 && ch.resolution_rad() < 1e-4, "{ch:?}");
+    }
+}
+
+#[test]
+fn patch_mistakes_are_located() {
+    for (text, place, words) in [
+        (
+            "channels:\n  l_elbow_flex: {address: 1}\n  no_such_joint: {address: 3}\n",
+            "p.patch.yaml:3:3",
+            "is not a joint of Sky",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 512}\n",
+            "p.patch.yaml:2:18",
+            "from 1 to 511 for a 16-bit channel",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 1}\n  jaw: {address: 2}\n",
+            "p.patch.yaml:3:",
+            "slot 2 of universe 1 is already `l_elbow_flex`'s",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 1, max_rad: 1.0}\n",
+            "p.patch.yaml:2:30",
+            "must cover the joint's limits 0 to 2.3 rad",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 1, bits: 12}\n",
+            "p.patch.yaml:2:30",
+            "`bits` must be 8 or 16",
+        ),
+        (
+            "universe: 70000\nchannels:\n  l_elbow_flex: {address: 1}\n",
+            "p.patch.yaml:1:1",
+            "`universe` must be from 0 to 63999",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 1, min_rad: .nan}\n",
+            "p.patch.yaml:2:30",
+            "must be a finite number, got NaN",
+        ),
+        (
+            "channels:\n  l_elbow_flex: {address: 1, colour: red}\n",
+            "p.patch.yaml:2:",
+            "unknown field `colour`",
+        ),
+    ] {
+        let e = patch_errors(text);
+        assert!(e.contains(place) && e.contains(words), "{text}\n=> {e}");
+    }
+}
+
+#[test]
+fn eight_and_sixteen_bit_channels_round_trip() {
+    let figure = sky();
+    let text =
+        "channels:\n  l_elbow_flex: {address: 1}\n  jaw: {address: 3, bits: 8, invert: true}\n";
+    let patch = Patch::from_str(Path::new("p.yaml"), text, &figure).unwrap();
+    assert_eq!(patch.unpatched.len(), figure.joints.len() - 2);
+    for ch in &patch.channels {
+        let j = &figure.joints[ch.joint];
+        for k in 0..=20 {
+            let rad = j.min_rad + (j.max_rad - j.min_rad) * k as f64 / 20.0;
+            let (bytes, n) = ch.encode(rad);
+            let back = ch.decode(&bytes[..n]);
+            assert!((back - rad).abs() <= ch.resolution_rad() / 2.0 + 1e-12);
+        }
+        // Outside the range: clamped to its ends.
+        let (lo, n) = ch.encode(j.min_rad - 5.0);
+        assert!((ch.decode(&lo[..n]) - j.min_rad).abs() < 1e-12);
+    }
+    // Coarse byte first; inverted 8-bit: full scale at min_rad.
+    let elbow = &patch.channels[0];
+    assert_eq!(elbow.encode(2.3).0, [0xff, 0xff]);
+    assert_eq!(elbow.encode(0.0).0, [0, 0]);
+    let jaw = &patch.channels[1];
+    assert_eq!(jaw.encode(figure.joints[jaw.joint].min_rad).0[0], 255);
+}
+
+/// Packets sent to a socket, until `quiet` passes with none.
+fn receive(socket: UdpSocket, quiet: Duration) -> std::thread::JoinHandle<Vec<Vec<u8>>> {
+    std::thread::spawn(move || {
+        socket.set_read_timeout(Some(quiet)).unwrap();
+        let mut packets = Vec::new();
+        let mut buf = [0u8; 2048];
+        // The first packet may take the run's start-up time.
+        let mut waited = Duration::ZERO;
+        loop {
+            match socket.recv(&mut buf) {
+                Ok(n) => packets.push(buf[..n].to_vec()),
+                Err(_) if packets.is_empty() && waited < Duration::from_secs(60) => {
+                    waited += quiet;
+                }
+                Err(_) => return packets,
+            }
+        }
+    })
+}
+
+/// Runs the catch show in real time for two throws with `output` added.
+fn run_with(sandbox: &Sandbox, output: &str) -> (std::process::Output, Vec<Vec<f64>>) {
+    let log = sandbox.path("take.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .current_dir(sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--throws",
+            "2",
+            "--interval-s",
+            "1.5",
+            "--no-reload",
+            "--status-s",
+            "0",
+            "--output",
+        ])
+        .arg(format!("sim,{output},log:{}", log.display()))
+        .output()
+        .unwrap();
+    let names: Vec<String> = sky().joints.iter().map(|j| j.name.clone()).collect();
+    let lines = std::fs::read_to_string(&log).unwrap_or_default();
+    let rows = lines
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            names
+                .iter()
+                .map(|n| v["setpoints_rad"][n].as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    (out, rows)
+}
+
+/// Every packet's slots, decoded through the shipped patch, against the
+/// log's setpoints, tick by tick.
+fn check_against_log(slots: &[&[u8]], log: &[Vec<f64>]) {
+    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &sky()).unwrap();
+    assert!(log.len() > 90, "a run of two throws: {} ticks", log.len());
+    assert_eq!(slots.len(), log.len(), "one packet per tick");
+    let mut moved = 0.0f64;
+    for (tick, (data, rad)) in slots.iter().zip(log).enumerate() {
+        for ch in &patch.channels {
+            let got = ch.decode(&data[ch.slot..ch.slot + 2]);
+            let want = rad[ch.joint];
+            assert!(
+                (got - want).abs() <= ch.resolution_rad() / 2.0 + 1e-9,
+                "tick {tick}, joint {}: DMX says {got}, the log {want}",
+                ch.joint
+            );
+            moved = moved.max((want - log[0][ch.joint]).abs());
+        }
+    }
+    // The catch moved the arm: the test saw real motion, not a rest pose.
+    assert!(moved > 0.3, "largest move {moved} rad");
+}
+
+/// Writes UDP payloads as a pcap file (raw IPv4, loopback) for tshark.
+fn write_pcap(path: &Path, port: u16, packets: &[Vec<u8>]) {
+    let mut f = Vec::new();
+    f.extend_from_slice(&0xa1b2_c3d4u32.to_le_bytes());
+    f.extend_from_slice(&2u16.to_le_bytes());
+    f.extend_from_slice(&4u16.to_le_bytes());
+    f.extend_from_slice(&[0; 8]);
+    f.extend_from_slice(&65_535u32.to_le_bytes());
+    f.extend_from_slice(&101u32.to_le_bytes()); // LINKTYPE_RAW
+    for (k, p) in packets.iter().enumerate() {
+        let total = 28 + p.len();
+        f.extend_from_slice(&(k as u32).to_le_bytes());
+        f.extend_from_slice(&0u32.to_le_bytes());
+        f.extend_from_slice(&(total as u32).to_le_bytes());
+        f.extend_from_slice(&(total as u32).to_le_bytes());
+        let mut ip = vec![0x45, 0];
+        ip.extend_from_slice(&(total as u16).to_be_bytes());
+        ip.extend_from_slice(&[0, 0, 0x40, 0, 64, 17, 0, 0, 127, 0, 0, 1, 127, 0, 0, 1]);
+        let sum = ip
+            .chunks(2)
+            .map(|c| u32::from(u16::from_be_bytes([c[0], c[1]])))
+            .sum::<u32>();
+        let sum = !(((sum & 0xffff) + (sum >> 16)) as u16);
+        ip[10..12].copy_from_slice(&sum.to_be_bytes());
+        f.extend_from_slice(&ip);
+        f.extend_from_slice(&40_000u16.to_be_bytes());
+        f.extend_from_slice(&port.to_be_bytes());
+        f.extend_from_slice(&((8 + p.len()) as u16).to_be_bytes());
+        f.extend_from_slice(&0u16.to_be_bytes());
+        f.extend_from_slice(p);
+    }
+    std::fs::write(path, f).unwrap();
+}
+
+/// tshark's fields, one line per packet, tab-separated.
+fn tshark(pcap: &Path, extra: &[&str], fields: &[&str]) -> Vec<Vec<String>> {
+    let mut c = Command::new("tshark");
+    c.arg("-r").arg(pcap).args(extra).args(["-T", "fields"]);
+    for f in fields {
+        c.args(["-e", f]);
+    }
+    let out = c
+        .output()
+        .expect("tshark (Debian's tshark package; .ci/setup installs it)");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.split('\t').map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn artnet_carries_every_setpoint_of_a_run() {
+    let sandbox = Sandbox::new();
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = socket.local_addr().unwrap().port();
+    let rx = receive(socket, Duration::from_millis(1500));
+    let (out, log) = run_with(&sandbox, &format!("artnet:127.0.0.1:{port}"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let packets = rx.join().unwrap();
+    for p in &packets {
+        assert_eq!(p.len(), 530);
+        assert_eq!(&p[..12], b"Art-Net\0\x00\x50\x00\x0e");
+        assert_eq!((p[14], p[15]), (1, 0), "universe 1");
+    }
+    // Sequence numbers count 1..=255 and round again (0 means "none").
+    for w in packets.windows(2) {
+        let next = if w[0][12] == 255 { 1 } else { w[0][12] + 1 };
+        assert_eq!(w[1][12], next);
+    }
+    let slots: Vec<&[u8]> = packets.iter().map(|p| &p[18..]).collect();
+    check_against_log(&slots, &log);
+
+    let pcap = sandbox.path("artnet.pcap");
+    write_pcap(&pcap, 6454, &packets);
+    let rows = tshark(
+        &pcap,
+        &[],
+        &[
+            "artnet.header.opcode",
+            "artnet.output.universe",
+            "artnet.output.length",
+            "artnet.output.sequence",
+        ],
+    );
+    assert_eq!(rows.len(), packets.len());
+    for (r, p) in rows.iter().zip(&packets) {
+        assert_eq!(r[0], "0x5000", "{r:?}");
+        assert_eq!(r[1], "1");
+        assert_eq!(r[2], "512");
+        assert_eq!(r[3], p[12].to_string());
+    }
+}
+
+#[test]
+fn sacn_carries_every_setpoint_and_ends_its_stream() {
+    let sandbox = Sandbox::new();
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = socket.local_addr().unwrap().port();
+    let rx = receive(socket, Duration::from_millis(1500));
+    let (out, log) = run_with(&sandbox, &format!("sacn:127.0.0.1:{port}"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let packets = rx.join().unwrap();
+    assert!(packets.len() > 3);
+    let (data, ends) = packets.split_at(packets.len() - 3);
+    for p in &packets {
+        assert_eq!(p.len(), 638);
+        assert_eq!(&p[4..16], b"ASC-E1.17\0\0\0");
+        assert_eq!(u16::from_be_bytes([p[113], p[114]]), 1, "universe 1");
+        assert_eq!(p[125], 0, "start code");
+    }
+    assert!(data.iter().all(|p| p[112] == 0));
+    assert!(
+        ends.iter().all(|p| p[112] == 0x40),
+        "three stream-terminated packets"
+    );
+    for w in packets.windows(2) {
+        assert_eq!(w[1][111], w[0][111].wrapping_add(1));
+    }
+    let slots: Vec<&[u8]> = data.iter().map(|p| &p[126..]).collect();
+    check_against_log(&slots, &log);
+
+    let pcap = sandbox.path("sacn.pcap");
+    write_pcap(&pcap, 5568, &packets);
+    let rows = tshark(
+        &pcap,
+        &["--enable-heuristic", "acn", "-o", "acn.dmx_enable:TRUE"],
+        &[
+            "acn.dmx.universe",
+            "acn.dmx.source_name",
+            "acn.dmx.priority",
+            "acn.dmx.option_s",
+            "acn.dmx.count",
+        ],
+    );
+    assert_eq!(rows.len(), packets.len());
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], "1", "{r:?}");
+        assert_eq!(r[1], "skyshow Sky");
+        assert_eq!(r[2], "100");
+        let terminated = k >= data.len();
+        assert!(
+            (r[3] == "1" || r[3] == "True") == terminated,
+            "packet {k}: {r:?}"
+        );
+        assert_eq!(r[4], "513");
+    }
+}
+
+#[test]
+fn a_dmx_output_needs_a_patch_that_fits() {
+    let sandbox = Sandbox::new();
+    let bad = sandbox.path("bad.patch.yaml");
+    std::fs::write(&bad, "channels:\n  l_elbow_flex: {address: 600}\n").unwrap();
+    for (patch, words) in [
+        (bad.display().to_string(), "bad.patch.yaml:2:18"),
+        ("missing.patch.yaml".to_string(), "cannot read the patch"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .current_dir(sandbox.path(""))
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--throws",
+                "1",
+                "--output",
+                "sim,artnet:127.0.0.1:9",
+                "--patch",
+                &patch,
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(words), "{err}");
+    }
+}
