@@ -360,6 +360,22 @@ impl FigureOutput for LogOutput {
     }
 }
 
+/// Setpoints to nowhere: behaviour scenarios (`skyshow test`), which need
+/// the envelope's effect on the commanded pose but no figure.
+pub struct Discard;
+
+impl FigureOutput for Discard {
+    fn send(&mut self, _t_ns: u64, _pose: &SafePose) -> Result<(), OutputError> {
+        Ok(())
+    }
+    fn flush(&mut self) -> Result<(), OutputError> {
+        Ok(())
+    }
+    fn alive(&self) -> bool {
+        true
+    }
+}
+
 /// Several backends at once, in order. A backend that fails is reported
 /// once and skipped from then on; the others go on.
 pub struct Tee(pub Vec<Box<dyn FigureOutput>>);

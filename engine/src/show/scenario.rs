@@ -2,10 +2,11 @@
 //!
 //! A scenario file (YAML) names a show and lists timed steps: inject a throw
 //! (its predicted catch time and point), raise an engine event, or expect
-//! the show to be in a state. [`run`] plays the show at 30 Hz on a
-//! simulated clock with those inputs instead of the camera (the poses still
-//! go through the safety envelope) and reports each failed expectation at
-//! its line in the scenario file.
+//! the show to be in a state. [`run`] plays the show through the engine's
+//! one loop (`runtime::drive`) on a simulated clock, with those inputs
+//! instead of a camera (the poses still go through the safety envelope, to
+//! no output) and reports each failed expectation at its line in the
+//! scenario file.
 //!
 //! ```yaml
 //! show: ../catch.yaml
@@ -24,7 +25,6 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
-use crate::envelope::Envelope;
 use crate::runtime::{Controller, TickInput};
 use crate::yaml_path;
 
@@ -153,30 +153,82 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
         return Err(d);
     }
     let figure = show.figure.clone();
-    let mut envelope = Envelope::new(figure.clone(), &figure.rest_pose());
-    let mut rt = ShowRuntime::new(show, file.seed);
-    let rate = figure.control_rate_hz.round() as u64;
+    let rate = figure.control_rate_hz.round().max(1.0) as u64;
     let end_s = file.steps.last().map_or(0.0, |s| s.at_s);
-    let mut next = 0;
-    let mut failures = Diagnostics::default();
-    let mut checks = 0;
-    let mut k: u64 = 0;
-    loop {
-        let t_ns = crate::runtime::deadline_ns(k, rate);
-        let t_s = t_ns as f64 * 1e-9;
-        // Steps due by this tick act before it.
-        while next < file.steps.len() && file.steps[next].at_s <= t_s + 1e-9 {
-            let s = &file.steps[next];
+    let mut play = Playback {
+        rt: ShowRuntime::new(show, file.seed),
+        steps: &file.steps,
+        loc: &loc,
+        next: 0,
+        end_s,
+        finished: false,
+        checks: 0,
+        failures: Diagnostics::default(),
+    };
+    // The loop every run goes through, on a simulated clock, with no
+    // camera and the setpoints discarded after the envelope.
+    let report = crate::runtime::drive(
+        &mut crate::runtime::NoSensors,
+        Arc::new(crate::runtime::SimClock::new()),
+        &figure,
+        &mut play,
+        &mut crate::output::Discard,
+        crate::runtime::StopFlag::new(),
+        crate::runtime::LoopConfig {
+            // Every step's tick and one more, then the show is done.
+            max_ticks: Some((end_s * rate as f64).ceil() as u64 + 2),
+            ..crate::runtime::LoopConfig::default()
+        },
+    );
+    let mut failures = play.failures;
+    match report {
+        Ok(r) => {
+            if let Some(e) = r.estop.filter(|e| {
+                !matches!(
+                    e.reason,
+                    crate::runtime::StopReason::Finished | crate::runtime::StopReason::OutOfTicks
+                )
+            }) {
+                failures.push(loc.error(yaml_path!["show"], format!("the run stopped: {e}")));
+            }
+        }
+        Err(e) => failures.push(loc.error(yaml_path!["show"], format!("the run failed: {e}"))),
+    }
+    Ok(Outcome {
+        checks: play.checks,
+        failures,
+    })
+}
+
+/// The show, fed the scenario's steps instead of a camera.
+struct Playback<'a> {
+    rt: ShowRuntime,
+    steps: &'a [Step],
+    loc: &'a YamlLocator<'a>,
+    next: usize,
+    end_s: f64,
+    finished: bool,
+    checks: usize,
+    failures: Diagnostics,
+}
+
+impl Playback<'_> {
+    /// The steps due by `t_s`, in order: they act before the tick.
+    fn steps_due(&mut self, t_s: f64) {
+        let rt = &mut self.rt;
+        while self.next < self.steps.len() && self.steps[self.next].at_s <= t_s + 1e-9 {
+            let s = &self.steps[self.next];
             if let Some(th) = s.throw {
                 rt.inject_throw(s.at_s + th.catch_in_s, th.x_m, th.y_m);
             }
             if let Some(e) = &s.event
                 && let Err(msg) = rt.inject_event(e)
             {
-                failures.push(loc.error(yaml_path!["steps", next, "event"], msg));
+                self.failures
+                    .push(self.loc.error(yaml_path!["steps", self.next, "event"], msg));
             }
             if let Some(want) = &s.expect {
-                checks += 1;
+                self.checks += 1;
                 if rt.state() != want {
                     let last = rt
                         .last_transition
@@ -188,8 +240,8 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
                             )
                         })
                         .unwrap_or_default();
-                    failures.push(loc.error(
-                        yaml_path!["steps", next, "expect"],
+                    self.failures.push(self.loc.error(
+                        yaml_path!["steps", self.next, "expect"],
                         format!(
                             "at {:.2} s the show should be in `{want}` but is in `{}`{last}",
                             s.at_s,
@@ -198,33 +250,41 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
                     ));
                 }
             }
-            next += 1;
+            self.next += 1;
         }
-        if t_s > end_s + 1e-9 {
-            break;
+    }
+}
+
+impl Controller for Playback<'_> {
+    fn tick(&mut self, input: &TickInput) -> crate::runtime::TickOutput {
+        let t_s = input.t_ns as f64 * 1e-9;
+        self.steps_due(t_s);
+        if t_s > self.end_s + 1e-9 {
+            // Past the last step: hold still while the loop ends the run.
+            self.finished = true;
+            return input.commanded.pose().clone().into();
         }
-        let commanded = envelope.current();
-        let input = TickInput {
-            tick: k,
-            t_ns,
-            new: &[],
-            commanded: &commanded,
-        };
-        let errors_before = rt.script_errors;
-        let out = rt.tick(&input);
-        envelope.apply(&out.pose);
+        let errors_before = self.rt.script_errors;
+        let out = self.rt.tick(input);
         // A script that fails fails the scenario, with the script's place.
-        if rt.script_errors > errors_before {
-            for m in rt.messages.iter().filter(|m| m.text.contains(": error: ")) {
-                failures.push(loc.error(
+        if self.rt.script_errors > errors_before {
+            for m in self
+                .rt
+                .messages
+                .iter()
+                .filter(|m| m.text.contains(": error: "))
+            {
+                self.failures.push(self.loc.error(
                     yaml_path!["show"],
                     format!("at {:.2} s the show's script failed: {}", t_s, m.text),
                 ));
             }
         }
-        rt.messages.clear();
-        k += 1;
+        self.rt.messages.clear();
+        out
     }
-    let _ = Arc::strong_count(&figure);
-    Ok(Outcome { checks, failures })
+
+    fn done(&self) -> bool {
+        self.finished
+    }
 }
