@@ -369,6 +369,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     }
     let report = report?;
     console.print();
+    console.term.line(timing_line(&report));
     let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
         report.ticks,
@@ -389,6 +390,26 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         .last_line(summary, std::time::Duration::from_secs(2));
     console.term.finish(std::time::Duration::from_secs(2));
     Ok(super::exit_code(&report))
+}
+
+/// How punctual the loop was, and how old the frames were when used.
+fn timing_line(report: &skyshow::runtime::RunReport) -> String {
+    let late = &report.lateness_us;
+    let age = &report.frame_age_ms;
+    let mut line = format!(
+        "skyshow run: ticks started {:.3} ms after their deadlines (median; p99 {:.3} ms, max {:.3} ms)",
+        late.quantile(0.5) * 1e-3,
+        late.quantile(0.99) * 1e-3,
+        report.max_late_ns as f64 * 1e-6
+    );
+    if !age.is_empty() {
+        line.push_str(&format!(
+            "; camera frames were {:.0} ms old when the show used them (median; p99 {:.0} ms)",
+            age.quantile(0.5),
+            age.quantile(0.99)
+        ));
+    }
+    line
 }
 
 /// A real camera source and the perception stage reading it.

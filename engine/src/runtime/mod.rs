@@ -26,6 +26,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use crate::envelope::{ClampCounts, Envelope, LimitChange, SafePose};
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
+use crate::stats::LogHistogram;
 
 pub use clock::{Clock, RealClock, SimClock, deadline_ns};
 pub use sensors::{
@@ -206,6 +207,12 @@ pub struct RunReport {
     pub missed_ticks: u64,
     /// The latest any tick started after its deadline.
     pub max_late_ns: u64,
+    /// How late each tick started after its deadline, microseconds.
+    pub lateness_us: LogHistogram,
+    /// How old each observation was when the tick that used it started:
+    /// from the camera's exposure to the decision its setpoint carries,
+    /// milliseconds (the camera's latency and the wait for the next tick).
+    pub frame_age_ms: LogHistogram,
     /// Set if the run ended by an e-stop: why, how long easing to rest
     /// took, and whether the figure got there.
     pub estop: Option<EstopReport>,
@@ -311,6 +318,8 @@ impl ControlLoop<'_> {
             overruns: 0,
             missed_ticks: 0,
             max_late_ns: 0,
+            lateness_us: LogHistogram::new(),
+            frame_age_ms: LogHistogram::new(),
             estop: None,
             clamps: ClampCounts::default(),
             output_errors: Vec::new(),
@@ -326,6 +335,9 @@ impl ControlLoop<'_> {
             self.clock.sleep_until_ns(deadline);
             let now = self.clock.now_ns();
             report.max_late_ns = report.max_late_ns.max(now.saturating_sub(deadline));
+            report
+                .lateness_us
+                .record(now.saturating_sub(deadline) as f64 * 1e-3);
 
             // 1. Sense: what the camera has delivered by now (in lockstep
             // the sensors also move the simulated world, e-stop or not).
@@ -345,6 +357,9 @@ impl ControlLoop<'_> {
             ready.clear();
             pending.retain(|o| {
                 if o.available_ns <= deadline {
+                    report
+                        .frame_age_ms
+                        .record(deadline.saturating_sub(o.capture_ns) as f64 * 1e-6);
                     ready.push(o.clone());
                     false
                 } else {
