@@ -11,6 +11,7 @@
 //! map follows the arm's curvature over a wider region.
 //!
 //! Files: [`fit`] (ridge regression), [`local`] (the local models),
+//! [`plan`] (the calibration grid a figure file describes),
 //! [`procedure`] (the calibration run and the reference-grid evaluation as
 //! controllers in the 30 Hz loop), [`map`] (error maps and their PNG).
 //! A [`Calibration`] is what `skyshow calibrate` writes and the engine loads.
@@ -18,19 +19,32 @@
 pub mod fit;
 pub mod local;
 pub mod map;
+pub mod plan;
 pub mod procedure;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use nalgebra::{DMatrix, Vector3};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
 use crate::figure::{Figure, JointId, Pose};
 use crate::yaml_path;
 
-pub use crate::figure::IkKind;
+pub use plan::{CalibrationAxis, CalibrationPlan};
+
+/// Which inverse kinematics the engine uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum IkKind {
+    /// The paper's single linear model per joint.
+    Linear,
+    /// Locally weighted linear models.
+    #[default]
+    Local,
+}
 
 /// Errors from calibration files and fitting.
 #[derive(Debug, thiserror::Error)]
