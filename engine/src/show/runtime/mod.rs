@@ -1,0 +1,279 @@
+//! A running show: the loop's controller.
+//!
+//! Each tick, in order: the prediction stage takes the new observations;
+//! the engine's events are raised (`ball_incoming`, `catch_time`,
+//! `ball_below_plane`, `ball_behind`, `ball_lost`, `throw_ended`,
+//! `animation_done`); the
+//! current state's transitions are tried in order (the first that fires
+//! wins: `exit()`, then the new state's animations, gaze and `enter()`); the
+//! state's `tick()` runs; then the pose is built: the base pose, the arm from
+//! the IK for the script's hand target, the fingers, the animation layers,
+//! and the gaze on the eyes, neck and body where no animation plays. The
+//! envelope comes after, in the loop.
+//!
+//! A script that fails or runs away sends the show to its fallback state and
+//! the error, with its file:line:col, to the console; the tick completes.
+//! [`ShowRuntime::swap`] replaces the show on a tick boundary (hot reload),
+//! keeping the active state by name, and timers and animations running.
+//!
+//! This file holds [`ShowRuntime`] and its tick (the order above); the
+//! stages are beside it: `events.rs` (observations to the prediction stage
+//! and the engine's events, scenario injections), `transitions.rs` (trying
+//! the transitions, leaving and entering states, the fallback),
+//! `bridge.rs` (the calls into the Rhai script: its inputs, what it asks
+//! for, its errors said once) and `pose.rs` (the pose: base, IK arm with the
+//! torso-twist search, fingers, animations, procedural joints, gaze).
+
+mod bridge;
+mod events;
+mod pose;
+mod transitions;
+
+use nalgebra::Vector3;
+
+use crate::animation::Player;
+use crate::animation::gaze::{Gaze, GazeConfig, GazeTarget};
+use crate::figure::Pose;
+use crate::prediction::{BallisticConfig, Predictor};
+use crate::rng::RandomStream;
+use crate::runtime::{Controller, TickInput, TickOutput};
+
+use super::Show;
+use bridge::Repeated;
+use pose::ReachMemo;
+
+pub use transitions::FALLBACK_HOLD_S;
+
+/// A line for the console and the log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShowMessage {
+    pub t_s: f64,
+    pub text: String,
+}
+
+/// The last transition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LastTransition {
+    pub t_s: f64,
+    pub from: String,
+    pub to: String,
+    pub why: String,
+}
+
+/// Runs a [`Show`].
+pub struct ShowRuntime {
+    pub show: Show,
+    predictor: Predictor,
+    player: Player,
+    gaze: Gaze,
+    gaze_target: GazeTarget,
+    state: String,
+    state_since_s: f64,
+    hand_target: Option<Vector3<f64>>,
+    /// Where the IK is sent this tick: follows `hand_target` at most at the
+    /// figure's positioning speed (a filtered step, paper II-E).
+    hand_cmd_m: Option<Vector3<f64>>,
+    /// How far the script lets the torso twist to reach a target (0: the
+    /// arm alone, as the paper).
+    twist_allow_rad: f64,
+    /// The most twist the script has allowed so far (for reports).
+    pub twist_allowed_max_rad: f64,
+    twist_joint: Option<crate::figure::JointId>,
+    /// The last reach query and its answer: the same catch point is asked
+    /// about by every guard and script call in a tick.
+    reach_memo: std::cell::Cell<Option<ReachMemo>>,
+    fingers: f64,
+    base: Pose,
+    rng: RandomStream,
+    colors: Vec<String>,
+    colors_changed: bool,
+    // What the world looks like to the show this tick.
+    ball_m: Option<Vector3<f64>>,
+    guest_m: Option<Vector3<f64>>,
+    catch: Option<crate::prediction::CatchPrediction>,
+    throw_active: bool,
+    /// Whether the throw's latest catch prediction was within the IK's
+    /// reach (kept after the throw, for attributing a miss).
+    last_reachable: Option<bool>,
+    incoming_raised: bool,
+    catch_time_raised: bool,
+    cues: crate::prediction::Cues,
+    /// Console lines not yet taken.
+    pub messages: Vec<ShowMessage>,
+    pub last_transition: Option<LastTransition>,
+    /// Every transition so far, if `keep_history` (experiments and
+    /// reports; off by default, so a long run does not grow).
+    pub history: Vec<LastTransition>,
+    pub keep_history: bool,
+    /// How many throws the tracker has started (numbers them for
+    /// [`ShowRuntime::catch_prediction`]).
+    pub throws_tracked: u64,
+    pub script_errors: u64,
+    pub transitions: u64,
+    /// Events injected by a scenario, raised on the next tick.
+    injected: Vec<&'static str>,
+    /// Procedural animation: joints a script holds at a value.
+    procedural: std::collections::BTreeMap<String, f64>,
+    /// A reload brought a new figure file: handed to the loop with the next
+    /// tick's pose, so the envelope takes its limits.
+    figure_changed: Option<std::sync::Arc<crate::figure::Figure>>,
+    /// The last script error said, and how often it came again since.
+    repeated: Option<Repeated>,
+    /// After a script error the show stays in its fallback until then.
+    fallback_hold_until_s: f64,
+}
+
+impl ShowRuntime {
+    pub fn new(show: Show, seed: u64) -> ShowRuntime {
+        let figure = show.figure.clone();
+        let mut ballistic = BallisticConfig {
+            camera_m: Some(show.camera.camera_to_world.translation.vector),
+            drag_k_per_m: show.perception.ball.drag_k_per_m(),
+            ..BallisticConfig::default()
+        };
+        if let Some(g) = show.calibration.gravity_mps2 {
+            ballistic.gravity_mps2 = Vector3::from(g);
+        }
+        let predictor = Predictor::new(show.estimator, show.calibration.plane_z_m, ballistic);
+        let base = figure
+            .pose("ready")
+            .cloned()
+            .unwrap_or_else(|| figure.rest_pose());
+        let state = show.initial.clone();
+        let colors = show.colors.clone();
+        let mut rt = ShowRuntime {
+            predictor,
+            player: Player::default(),
+            gaze: Gaze::new(&figure, GazeConfig::default()),
+            gaze_target: GazeTarget::User,
+            state: state.clone(),
+            state_since_s: 0.0,
+            hand_target: None,
+            hand_cmd_m: None,
+            twist_allow_rad: 0.0,
+            twist_allowed_max_rad: 0.0,
+            twist_joint: figure.joint_id("torso_twist"),
+            reach_memo: std::cell::Cell::new(None),
+            fingers: 0.1,
+            base,
+            rng: RandomStream::new(seed, "show"),
+            colors,
+            colors_changed: true,
+            ball_m: None,
+            guest_m: None,
+            catch: None,
+            throw_active: false,
+            last_reachable: None,
+            incoming_raised: false,
+            catch_time_raised: false,
+            cues: Default::default(),
+            messages: Vec::new(),
+            throws_tracked: 0,
+            last_transition: None,
+            history: Vec::new(),
+            keep_history: false,
+            script_errors: 0,
+            transitions: 0,
+            injected: Vec::new(),
+            procedural: Default::default(),
+            figure_changed: None,
+            repeated: None,
+            fallback_hold_until_s: f64::NEG_INFINITY,
+            show,
+        };
+        rt.enter(&state, 0.0, "start");
+        rt
+    }
+
+    /// The anticipated catch of the throw being tracked (the latest
+    /// prediction; frozen in the last 66 ms), if a throw is being tracked.
+    pub fn catch_prediction(&self) -> Option<crate::prediction::CatchPrediction> {
+        self.catch.filter(|_| self.throw_active)
+    }
+
+    /// The current state's name.
+    pub fn state(&self) -> &str {
+        &self.state
+    }
+
+    /// Replaces the show (a hot reload) between ticks: the state is kept by
+    /// name (or the fallback, if it is gone), timers and animations go on.
+    pub fn swap(&mut self, show: Show, now_s: f64) {
+        let keep = show.states.contains_key(&self.state);
+        let note = if keep {
+            format!("show reloaded; staying in `{}`", self.state)
+        } else {
+            format!(
+                "show reloaded; state `{}` is gone, going to the fallback `{}`",
+                self.state, show.fallback
+            )
+        };
+        let fallback = show.fallback.clone();
+        let changes = crate::envelope::limit_changes(&self.show.figure, &show.figure);
+        self.show = show;
+        // The new show may bring another calibration, IK or figure file.
+        self.reach_memo.set(None);
+        let figure = self.show.figure.clone();
+        self.base = figure
+            .pose("ready")
+            .cloned()
+            .unwrap_or_else(|| figure.rest_pose());
+        self.twist_joint = figure.joint_id("torso_twist");
+        self.figure_changed = Some(figure);
+        self.say(now_s, note);
+        if !changes.is_empty() {
+            let list: Vec<String> = changes.iter().map(ToString::to_string).collect();
+            self.say(
+                now_s,
+                format!(
+                    "the figure's limits changed, in force from this tick: {}",
+                    list.join("; ")
+                ),
+            );
+        }
+        if !keep {
+            self.enter(&fallback, now_s, "reload");
+        }
+    }
+
+    fn say(&mut self, t_s: f64, text: String) {
+        self.messages.push(ShowMessage { t_s, text });
+    }
+}
+
+impl Controller for ShowRuntime {
+    fn tick(&mut self, input: &TickInput) -> TickOutput {
+        let now_s = input.t_ns as f64 * 1e-9;
+        let current = input.commanded.pose().clone();
+        let finished = self.player.take_finished();
+        let events = self.events(input, now_s, &finished);
+        // Every script call of this tick shares one CPU budget.
+        self.show.script.start_budget(super::script::TICK_BUDGET);
+
+        // Transitions, in order; the first that fires wins (none while the
+        // show rests in its fallback after a script error).
+        self.fire_transitions(&events, now_s, &current);
+
+        // The state's tick.
+        let tick = self
+            .show
+            .states
+            .get(&self.state)
+            .and_then(|s| s.tick.clone());
+        self.call(tick, now_s, &current);
+
+        // The pose: base, IK arm, fingers, animations, gaze.
+        let pose = self.compose_pose(now_s, &current);
+        let active_colors = if self.colors_changed {
+            self.colors_changed = false;
+            Some(self.colors.clone())
+        } else {
+            None
+        };
+        TickOutput {
+            pose,
+            active_colors,
+            figure: self.figure_changed.take(),
+        }
+    }
+}
