@@ -3,7 +3,8 @@
 //! engine's own doors, the sensor source, the figure output and the clock,
 //! like a real camera and a real figure; only the simulator itself and the
 //! command line (which assembles simulated runs) may name it. This test
-//! reads every engine source file and fails on any use of `sim`.
+//! reads every engine source file and fails on any use of `sim`; another
+//! checks that the loop is assembled in one place, `runtime::drive`.
 
 use std::path::{Path, PathBuf};
 
@@ -69,4 +70,24 @@ fn the_rule_is_checked_by_what_it_reads() {
     assert!(code("use crate::sim::rng; // x").contains("crate::sim"));
     assert_eq!(code("    // see sim::driver"), "");
     assert!(!code("let x = 1; // sim::world").contains("sim::"));
+}
+
+#[test]
+fn the_loop_is_assembled_in_one_place() {
+    // Every run goes through runtime::drive: no other engine file builds
+    // the loop itself (tests may, to test the loop).
+    let src = repo().join("engine/src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let builders: Vec<String> = files
+        .iter()
+        .filter(|f| {
+            std::fs::read_to_string(f)
+                .unwrap()
+                .lines()
+                .any(|l| code(l).contains("ControlLoop {") && !code(l).contains("impl"))
+        })
+        .map(|f| f.strip_prefix(&src).unwrap().display().to_string())
+        .collect();
+    assert_eq!(builders, vec!["runtime/mod.rs".to_string()]);
 }
