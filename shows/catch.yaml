@@ -95,9 +95,11 @@ states:
       - {event: ball_lost, guard: "miss_when_lost_frac > 0.5", to: missed}
       - {event: animation_done, to: throw}
 
+  # The figure believes it holds the ball: it throws it back.
   throw:
     enter: on_throw
     gaze: user
+    tags: [caught]
     on:
       - {event: animation_done, to: back}
 
@@ -109,6 +111,7 @@ states:
   missed:
     enter: on_missed
     play_one_of: [shrug, head_shake, look_down]
+    tags: [miss]
     on:
       - {event: ball_incoming, to: catch}
       - {event: animation_done, guard: "catch_was_reachable()", to: apologise}
@@ -117,6 +120,7 @@ states:
   missed_behind:
     enter: on_missed
     play: [look_behind]
+    tags: [miss]
     on:
       - {event: ball_incoming, to: catch}
       - {event: animation_done, guard: "catch_was_reachable()", to: apologise}

@@ -45,6 +45,7 @@ states:
   lost:
     enter: on_lost
     gaze: ball
+    tags: [miss]
     on:
       - {after_s: 0.0, to: wait}
 
@@ -52,5 +53,6 @@ states:
     enter: on_throw
     play: [juggle_throw]
     gaze: ball
+    tags: [caught]
     on:
       - {event: animation_done, to: wait}

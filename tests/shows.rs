@@ -653,3 +653,65 @@ fn an_unknown_ball_colour() {
         "{e}"
     );
 }
+
+#[test]
+fn tags_are_identifiers_listed_once_at_most_sixteen() {
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "    play: [look_behind]\n    tags: [miss]",
+        "    play: [look_behind]\n    tags: [miss, 9lives, miss]",
+    );
+    let line = line_of(&s, "shows/catch.yaml", "tags: [miss, 9lives, miss]");
+    let text = std::fs::read_to_string(s.show()).unwrap();
+    let row = text.lines().nth(line - 1).unwrap();
+    let bad_col = row.find("9lives").unwrap() + 1;
+    let twice_col = row.rfind("miss").unwrap() + 1;
+    assert!(
+        e.contains(&format!(
+            "catch.yaml:{line}:{bad_col}: error: tag `9lives`: use letters, digits and `_`"
+        )),
+        "{e}"
+    );
+    assert!(
+        e.contains(&format!(
+            "catch.yaml:{line}:{twice_col}: error: state `missed_behind` has the tag `miss` twice"
+        )),
+        "{e}"
+    );
+
+    let many: Vec<String> = (0..17).map(|k| format!("t{k}")).collect();
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "    tags: [caught]",
+        &format!("    tags: [{}]", many.join(", ")),
+    );
+    let line = line_of(&s, "shows/catch.yaml", "tags: [t0, t1");
+    assert!(
+        e.contains(&format!("catch.yaml:{line}:"))
+            && e.contains("has 17 tags, more than the 16 allowed"),
+        "{e}"
+    );
+    // A show designer's tags in a block list are located too.
+    let (e, s) = errors_after(
+        "shows/catch.yaml",
+        "    tags: [caught]",
+        "    tags:\n      - caught\n      - has space",
+    );
+    // (A block list's item is placed at its dash.)
+    let line = line_of(&s, "shows/catch.yaml", "- has space");
+    assert!(
+        e.contains(&format!("catch.yaml:{line}:7: error: tag `has space`")),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_shipped_shows_tag_their_miss_and_caught_states() {
+    let catch = Show::load(&repo().join("shows/catch.yaml")).unwrap();
+    assert_eq!(catch.states_tagged("miss"), ["missed", "missed_behind"]);
+    assert_eq!(catch.states_tagged("caught"), ["throw"]);
+    let juggle = Show::load(&repo().join("shows/juggle.yaml")).unwrap();
+    assert_eq!(juggle.states_tagged("miss"), ["lost"]);
+    assert_eq!(juggle.states_tagged("caught"), ["throw"]);
+    assert!(catch.states_tagged("nothing").is_empty());
+}

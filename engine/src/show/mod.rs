@@ -9,7 +9,9 @@
 //! in the state (`after_s`), at a time relative to the predicted catch
 //! (`after_catch_s`), each optionally guarded by a Rhai expression, to a
 //! state or to one of several at random. `use:` copies another state's
-//! settings, so similar states stay short.
+//! settings, so similar states stay short. `tags:` say what a state means
+//! to the tools that read the show (the experiments find the show's miss
+//! and catch verdicts by them, [`Show::states_tagged`]).
 //!
 //! [`Show::load`] parses, validates and compiles everything and reports
 //! every problem as `file:line:col: error: ...`. [`runtime::ShowRuntime`]
@@ -90,6 +92,8 @@ pub mod caps {
     pub const COLORS: usize = 16;
     /// States a transition may pick from at random.
     pub const TARGETS: usize = 32;
+    /// Tags on one state.
+    pub const TAGS_PER_STATE: usize = 16;
 }
 
 /// The show's lists within their caps, and its names fit to print and to
@@ -174,6 +178,25 @@ fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagn
             caps::TRANSITIONS_PER_STATE,
             "transitions",
         );
+        c.count(
+            yaml_path!["states", name, "tags"],
+            st.tags.len(),
+            caps::TAGS_PER_STATE,
+            "tags",
+        );
+        for (i, tag) in st.tags.iter().enumerate() {
+            if !valid_name(tag) {
+                c.fail(
+                    yaml_path!["states", name, "tags", i],
+                    format!("tag `{tag}`: use letters, digits and `_` (at most 64, starting with a letter)"),
+                );
+            } else if st.tags[..i].contains(tag) {
+                c.fail(
+                    yaml_path!["states", name, "tags", i],
+                    format!("state `{name}` has the tag `{tag}` twice"),
+                );
+            }
+        }
         for (i, t) in st.on.iter().enumerate() {
             if let Targets::AnyOf(v) = &t.to {
                 c.count(
@@ -314,6 +337,11 @@ pub struct StateFile {
     pub body_follows: Option<bool>,
     #[serde(default)]
     pub on: Vec<TransitionFile>,
+    /// Words that say what the state means to tools reading the show (the
+    /// experiments score a `miss` state as the show's verdict "missed" and
+    /// a `caught` state as "caught"); the engine does not act on them.
+    #[serde(default)]
+    pub tags: Vec<String>,
 }
 
 /// A number, or the name of a parameter.
@@ -377,6 +405,8 @@ pub struct State {
     pub gaze: GazeTarget,
     pub body_follows: bool,
     pub on: Vec<Transition>,
+    /// The state's tags (`tags:`), in the order written.
+    pub tags: Vec<String>,
 }
 
 /// A loaded, validated show.
@@ -718,6 +748,16 @@ impl Show {
         })
     }
 
+    /// The names of the states tagged `tag` (`tags:` in the show file), in
+    /// name order.
+    pub fn states_tagged(&self, tag: &str) -> Vec<&str> {
+        self.states
+            .values()
+            .filter(|s| s.tags.iter().any(|t| t == tag))
+            .map(|s| s.name.as_str())
+            .collect()
+    }
+
     /// The state graph in Graphviz's dot language. State names are plain
     /// identifiers (checked at load); every quoted string is escaped.
     pub fn to_dot(&self) -> String {
@@ -842,6 +882,9 @@ fn build_states(
                     st.body_follows = st.body_follows.or(b.body_follows);
                     if st.on.is_empty() {
                         st.on = b.on.clone();
+                    }
+                    if st.tags.is_empty() {
+                        st.tags = b.tags.clone();
                     }
                 }
                 None => d.push(loc.error(
@@ -1014,6 +1057,7 @@ fn build_states(
                 gaze: st.gaze.unwrap_or(GazeTarget::User),
                 body_follows: st.body_follows.unwrap_or(false),
                 on,
+                tags: st.tags,
             }),
         );
     }
