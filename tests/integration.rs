@@ -8,6 +8,7 @@ mod corpus;
 mod determinism;
 mod envelope;
 mod estop;
+mod experiments;
 mod flight;
 mod fuzz;
 mod ik;

@@ -9,10 +9,17 @@
 //!
 //! Seeded ([`crate::rng`]) and stepped in integer nanoseconds: the same seed gives
 //! the same run, byte for byte.
+//!
+//! Beside the world, the sessions run in it: the experiments behind
+//! docs/BENCHMARKS.md ([`experiments`], and the [`soak`]) and the IK's
+//! calibration session ([`calibrate`]), each a setup, a `run` and a typed
+//! report that the command line prints.
 
 pub mod ball;
+pub mod calibrate;
 pub mod camera;
 pub mod driver;
+pub mod experiments;
 pub mod faults;
 pub mod guest;
 pub mod hand;

@@ -1,0 +1,157 @@
+//! The perception experiment: the ball pipeline's accuracy on simulated
+//! throws.
+//!
+//! [`run`] renders every camera frame of [`PerceptionSetup::throws`]
+//! simulated throws (the figure at rest, arm down, so every ball flies
+//! freely), runs the ball pipeline on each and scores it against the
+//! simulator's truth ([`PerceptionScore`]): the 3D error overall and of
+//! balls 2-3 m from the camera, the detection rate, the false detections
+//! and what they saw, and the pipeline's time per frame (wall clock),
+//! tracking and full-frame searches apart.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use crate::figure::Figure;
+use crate::perception::{BallDetector, CameraModel, PerceptionConfig};
+use crate::runtime::deadline_ns;
+use crate::stats::LogHistogram;
+
+use super::super::camera::SimCamera;
+use super::super::report::{PerceptionScore, quantile};
+use super::super::thrower::{Profile, Thrower};
+use super::super::{World, WorldConfig};
+use super::{ExperimentError, Spread};
+
+/// The files and throws to measure with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerceptionSetup {
+    pub figure: PathBuf,
+    pub perception: PathBuf,
+    pub camera: PathBuf,
+    pub throws: usize,
+    pub seed: u64,
+    pub profile: Profile,
+}
+
+/// How the ball pipeline did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PerceptionReport {
+    pub throws: usize,
+    pub profile: String,
+    pub seed: u64,
+    pub frames: u64,
+    /// Sightings of a ball in flight, at least half visible, inside the
+    /// depth window.
+    pub sightings: usize,
+    pub detected: usize,
+    pub detection_rate: f64,
+    pub error_cm: Spread,
+    pub at_2_to_3_m: AtTwoToThreeM,
+    pub false_detections: u64,
+    pub false_detection_frames: u64,
+    pub false_detections_by_source: BTreeMap<String, u64>,
+    pub false_detection_frame_rate: f64,
+    /// The pipeline's time per frame (wall clock).
+    pub frame_us: FrameTimes,
+}
+
+/// The balls 2-3 m from the camera (the paper's measure).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AtTwoToThreeM {
+    pub sightings: usize,
+    pub detected: usize,
+    pub median_error_cm: f64,
+    pub p90_error_cm: f64,
+}
+
+/// Median times of a frame while tracking and of a full-frame search, µs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrameTimes {
+    pub tracking_median: f64,
+    pub tracking_frames: u64,
+    pub search_median: f64,
+    pub search_frames: u64,
+}
+
+/// Runs the perception experiment.
+pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError> {
+    let (throws, seed, profile) = (setup.throws, setup.seed, setup.profile);
+    let figure = Arc::new(Figure::load(&setup.figure)?);
+    let config = PerceptionConfig::load(&setup.perception)?;
+    let mut wc = WorldConfig::new(&figure, seed, profile);
+    wc.max_throws = Some(throws);
+    wc.throw_interval_s = if profile == Profile::Juggler {
+        1.0
+    } else {
+        2.5
+    };
+    // The figure at rest, arm down: every ball flies freely (a ball caught
+    // in the palm would lie there, in view, for the rest of the run).
+    let mut world = World::new(figure.clone(), wc);
+    world.command(&figure.rest_pose());
+    let model = CameraModel::load(&setup.camera).map_err(ExperimentError::Camera)?;
+    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
+    let mut detector = BallDetector::new(config.clone(), model.clone())?;
+    let mut score = PerceptionScore::new(model.clone(), &config);
+    let colors: Vec<String> = match profile {
+        Profile::Juggler => Thrower::JUGGLING_COLORS
+            .iter()
+            .map(|c| c.to_string())
+            .collect(),
+        _ => vec!["red".to_string()],
+    };
+    let fps = model.fps.round() as u64;
+    let mut k = 0;
+    let mut tracking_us = LogHistogram::new();
+    let mut search_us = LogHistogram::new();
+    while !(world.finished() && k > 0) {
+        world.advance_to(deadline_ns(k, fps));
+        let snap = world.snapshot();
+        let rendered = camera.render(&snap, &figure);
+        let start = std::time::Instant::now();
+        let found = detector.detect(&rendered.frame, &colors)?;
+        let us = start.elapsed().as_secs_f64() * 1e6;
+        if detector.last_full_searches == 0 {
+            tracking_us.record(us)
+        } else {
+            search_us.record(us)
+        }
+        score.observe(&snap, &rendered.ball_visible, &found);
+        k += 1;
+    }
+    let (n_all, all) = score.in_range(0.0, f64::INFINITY);
+    let (n_23, e_23) = score.in_range(2.0, 3.0);
+    Ok(PerceptionReport {
+        throws,
+        profile: profile.to_string(),
+        seed,
+        frames: score.frames,
+        sightings: n_all,
+        detected: all.len(),
+        detection_rate: all.len() as f64 / n_all.max(1) as f64,
+        error_cm: Spread {
+            median: quantile(&all, 0.5) * 100.0,
+            p90: quantile(&all, 0.9) * 100.0,
+        },
+        at_2_to_3_m: AtTwoToThreeM {
+            sightings: n_23,
+            detected: e_23.len(),
+            median_error_cm: quantile(&e_23, 0.5) * 100.0,
+            p90_error_cm: quantile(&e_23, 0.9) * 100.0,
+        },
+        false_detections: score.false_detections,
+        false_detection_frames: score.false_frames,
+        false_detections_by_source: score.false_by_source.clone(),
+        false_detection_frame_rate: score.false_frames as f64 / score.frames.max(1) as f64,
+        frame_us: FrameTimes {
+            tracking_median: tracking_us.quantile(0.5),
+            tracking_frames: tracking_us.len(),
+            search_median: search_us.quantile(0.5),
+            search_frames: search_us.len(),
+        },
+    })
+}
