@@ -10,6 +10,7 @@ mod determinism;
 mod dmx;
 mod envelope;
 mod estop;
+mod experiments;
 mod flight;
 mod fuzz;
 mod ik;
