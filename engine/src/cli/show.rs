@@ -426,13 +426,14 @@ impl Live {
         clock: Arc<dyn Clock>,
         show: &Show,
     ) -> anyhow::Result<Live> {
-        let recording = Recording::open(dir, clock, recording::DEFAULT_LATENCY_NS)?;
+        let recording = Recording::open(dir, clock.clone(), recording::DEFAULT_LATENCY_NS)?;
         let detector = BallDetector::new(show.perception.clone(), recording.camera.clone())?;
         let head = match HeadDetector::new(std::path::Path::new(DEFAULT_CASCADE)) {
             Ok(d) => HeadSource::Faces {
                 detector: Box::new(d),
                 camera: Box::new(recording.camera.clone()),
-                every: 3,
+                every: 6,
+                threaded: !clock.is_simulated(),
             },
             Err(e) => {
                 errln!(

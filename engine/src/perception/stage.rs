@@ -17,6 +17,11 @@ use std::time::Instant;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
+use std::sync::{Arc, Mutex};
+
+use nalgebra::Vector3;
+
+use super::RgbdFrame;
 use crate::runtime::SensorMsg;
 use crate::stats::LogHistogram;
 
@@ -35,11 +40,15 @@ pub enum HeadSource {
     /// reports the guest's head with each frame).
     Source,
     /// OpenCV's face detector on every `every`-th frame, the head held
-    /// between detections (a real camera: [`super::head`]).
+    /// between detections (a real camera: [`super::head`]). `threaded`: on a
+    /// thread of its own, so the ball pipeline never waits behind it (real
+    /// time); otherwise inline, so a lockstep replay sees the same head
+    /// every time.
     Faces {
         detector: Box<super::head::HeadDetector>,
         camera: Box<super::CameraModel>,
         every: u32,
+        threaded: bool,
     },
     /// Nowhere: the head is unknown.
     None,
@@ -55,6 +64,79 @@ pub struct StageStats {
     pub tracking_us: LogHistogram,
     /// ...and of frames that needed a full-frame search.
     pub search_us: LogHistogram,
+}
+
+/// The face detector as the stage runs it.
+enum Faces {
+    Inline {
+        detector: Box<super::head::HeadDetector>,
+        camera: Box<super::CameraModel>,
+        last: Option<Vector3<f64>>,
+    },
+    Threaded {
+        /// Frames to the detector's thread (one at a time: a frame that
+        /// arrives while it is busy is skipped).
+        frames: Sender<Arc<RgbdFrame>>,
+        head: Arc<Mutex<Option<Vector3<f64>>>>,
+    },
+}
+
+impl Faces {
+    fn start(
+        detector: Box<super::head::HeadDetector>,
+        camera: Box<super::CameraModel>,
+        threaded: bool,
+    ) -> Faces {
+        if !threaded {
+            return Faces::Inline {
+                detector,
+                camera,
+                last: None,
+            };
+        }
+        let (frames, rx) = channel::bounded::<Arc<RgbdFrame>>(1);
+        let head = Arc::new(Mutex::new(None));
+        let slot = head.clone();
+        let mut detector = detector;
+        let spawned = std::thread::Builder::new()
+            .name("faces".into())
+            .spawn(move || {
+                for frame in rx {
+                    // A frame the detector cannot read has no head; the
+                    // ball search reports why.
+                    let found = detector.detect(&frame, &camera).ok().flatten();
+                    *slot.lock().unwrap_or_else(|p| p.into_inner()) = found;
+                }
+            });
+        if spawned.is_err() {
+            // No thread to be had: no head (the show assumes a distance).
+            let (dead, _) = channel::bounded(1);
+            return Faces::Threaded { frames: dead, head };
+        }
+        Faces::Threaded { frames, head }
+    }
+
+    /// Looks at `frame` if it is its turn; the head as last found.
+    fn head(&mut self, frame: &Arc<RgbdFrame>, look: bool) -> Option<Vector3<f64>> {
+        match self {
+            Faces::Inline {
+                detector,
+                camera,
+                last,
+            } => {
+                if look {
+                    *last = detector.detect(frame, camera).ok().flatten();
+                }
+                *last
+            }
+            Faces::Threaded { frames, head } => {
+                if look {
+                    let _ = frames.try_send(frame.clone());
+                }
+                *head.lock().unwrap_or_else(|p| p.into_inner())
+            }
+        }
+    }
 }
 
 /// The loop's end of the stage.
@@ -79,10 +161,25 @@ impl PerceptionStage {
 /// Starts the stage on `input`, looking for `colors`.
 pub fn spawn(
     mut detector: BallDetector,
-    mut head: HeadSource,
+    head: HeadSource,
     input: Receiver<SensorMsg>,
     colors: Vec<String>,
 ) -> PerceptionStage {
+    let mut faces = None;
+    let mut every_frames = 1;
+    let head = match head {
+        HeadSource::Faces {
+            detector,
+            camera,
+            every,
+            threaded,
+        } => {
+            faces = Some(Faces::start(detector, camera, threaded));
+            every_frames = every.max(1);
+            HeadSource::Source
+        }
+        other => other,
+    };
     let (tx, rx) = channel::unbounded::<SensorMsg>();
     let (cmd_tx, cmd_rx) = channel::unbounded::<PerceptionCmd>();
     let join = std::thread::Builder::new()
@@ -91,29 +188,15 @@ pub fn spawn(
             let mut colors = colors;
             let mut stats = StageStats::default();
             let mut frame_k: u32 = 0;
-            let mut last_head = None;
             for msg in input {
                 let msg = match msg {
                     SensorMsg::Observation(mut o) => {
                         while let Ok(PerceptionCmd::SetColors(c)) = cmd_rx.try_recv() {
                             colors = c;
                         }
-                        if let (
-                            Some(frame),
-                            HeadSource::Faces {
-                                detector,
-                                camera,
-                                every,
-                            },
-                        ) = (&o.frame, &mut head)
-                        {
-                            if frame_k % (*every).max(1) == 0 {
-                                // A frame the face detector cannot read has
-                                // no head; the ball search reports why.
-                                last_head = detector.detect(frame, camera).ok().flatten();
-                            }
+                        if let (Some(frame), Some(faces)) = (&o.frame, faces.as_mut()) {
+                            o.head_m = faces.head(frame, frame_k % every_frames == 0);
                             frame_k = frame_k.wrapping_add(1);
-                            o.head_m = last_head;
                         }
                         if let Some(frame) = o.frame.take() {
                             let start = Instant::now();
