@@ -178,16 +178,27 @@ fn camera_mistakes_are_explained() {
             vec!["--camera", "recording:no/such/take"],
             "no/such/take: not a folder",
         ),
+        #[cfg(not(feature = "openni2"))]
         (vec!["--camera", "openni2"], "built without OpenNI2 support"),
+        // Built with the feature, on a machine without a camera (CI).
+        #[cfg(feature = "openni2")]
+        (
+            vec!["--camera", "openni2"],
+            "OpenNI2: no camera could be opened",
+        ),
+        #[cfg(feature = "openni2")]
+        (
+            vec!["--camera", "openni2:no/such/device"],
+            "OpenNI2: no camera could be opened",
+        ),
+        #[cfg(feature = "openni2")]
+        (
+            vec!["--camera", "openni2", "--fast"],
+            "a live camera cannot follow",
+        ),
     ] {
         let out = skyshow(&sandbox.path(""))
-            .args([
-                "run",
-                "shows/catch.yaml",
-                "--fast",
-                "--output",
-                "log:x.jsonl",
-            ])
+            .args(["run", "shows/catch.yaml", "--output", "log:x.jsonl"])
             .args(&args)
             .output()
             .unwrap();

@@ -16,6 +16,8 @@
 use std::path::PathBuf;
 use std::str::FromStr;
 
+#[cfg(feature = "openni2")]
+pub mod openni2;
 pub mod recording;
 
 /// The `--camera` flag.

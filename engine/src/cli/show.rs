@@ -286,6 +286,22 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
             live = Some(source);
             sensors
         }
+        #[cfg(feature = "openni2")]
+        CameraSpec::OpenNi2(uri) => {
+            anyhow::ensure!(
+                !specs.contains(&OutputSpec::Sim),
+                "`--output sim` drives the simulated figure, which runs only with `--camera sim`: use log:FILE, artnet:HOST or sacn with a camera"
+            );
+            anyhow::ensure!(
+                !a.fast,
+                "--fast runs on simulated time, which a live camera cannot follow"
+            );
+            let source = Live::openni2(uri.as_deref(), clock.clone(), &show)?;
+            let sensors = Box::new(source.sensors());
+            live = Some(source);
+            sensors
+        }
+        #[cfg(not(feature = "openni2"))]
         CameraSpec::OpenNi2(_) => anyhow::bail!(
             "this skyshow was built without OpenNI2 support (docs/HARDWARE.md says how to build it with `--features openni2`)"
         ),
@@ -315,13 +331,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         },
         show.ik,
         show.estimator,
-        match (&a.camera, &live) {
-            (CameraSpec::Recording(dir), Some(l)) => format!(
-                "the recording {} ({} frames)",
-                dir.display(),
-                l.recording.frame_count
-            ),
-            _ => "the simulator's".to_string(),
+        match &live {
+            Some(l) => l.describe(),
+            None => "the simulator's".to_string(),
         },
         if reloader.is_some() {
             "; edit the show's files to reload them"
@@ -340,7 +352,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         max_throws: a.throws,
         status_s: a.status_s,
         next_status_s: a.status_s,
-        source_finished: live.as_ref().map(|l| l.recording.finished()),
+        source_finished: live.as_ref().and_then(Live::finished),
         source_ended_s: None,
         now_s: 0.0,
         frame_errors: 0,
@@ -414,8 +426,15 @@ fn timing_line(report: &skyshow::runtime::RunReport) -> String {
 
 /// A real camera source and the perception stage reading it.
 struct Live {
-    recording: Recording,
+    source: LiveSource,
     stage: stage::PerceptionStage,
+}
+
+/// Where a live run's frames come from.
+enum LiveSource {
+    Recording(Recording),
+    #[cfg(feature = "openni2")]
+    OpenNi2(skyshow::camera::openni2::OpenNi2),
 }
 
 impl Live {
@@ -427,11 +446,43 @@ impl Live {
         show: &Show,
     ) -> anyhow::Result<Live> {
         let recording = Recording::open(dir, clock.clone(), recording::DEFAULT_LATENCY_NS)?;
-        let detector = BallDetector::new(show.perception.clone(), recording.camera.clone())?;
+        let camera = recording.camera.clone();
+        let frames = recording.frames.clone();
+        Self::start(
+            LiveSource::Recording(recording),
+            frames,
+            camera,
+            &clock,
+            show,
+        )
+    }
+
+    /// Streams an OpenNI2 camera standing where the show's camera.yaml says.
+    #[cfg(feature = "openni2")]
+    fn openni2(uri: Option<&str>, clock: Arc<dyn Clock>, show: &Show) -> anyhow::Result<Live> {
+        let cam = skyshow::camera::openni2::OpenNi2::open(uri, &show.camera, clock.clone())?;
+        let frames = cam.frames.clone();
+        Self::start(
+            LiveSource::OpenNi2(cam),
+            frames,
+            show.camera.clone(),
+            &clock,
+            show,
+        )
+    }
+
+    fn start(
+        source: LiveSource,
+        frames: crossbeam::channel::Receiver<skyshow::runtime::SensorMsg>,
+        camera: skyshow::perception::CameraModel,
+        clock: &Arc<dyn Clock>,
+        show: &Show,
+    ) -> anyhow::Result<Live> {
+        let detector = BallDetector::new(show.perception.clone(), camera.clone())?;
         let head = match HeadDetector::new(std::path::Path::new(DEFAULT_CASCADE)) {
             Ok(d) => HeadSource::Faces {
                 detector: Box::new(d),
-                camera: Box::new(recording.camera.clone()),
+                camera: Box::new(camera),
                 every: 6,
                 threaded: !clock.is_simulated(),
             },
@@ -442,26 +493,45 @@ impl Live {
                 HeadSource::None
             }
         };
-        let stage = stage::spawn(
-            detector,
-            head,
-            recording.frames.clone(),
-            show.colors.clone(),
-        );
-        Ok(Live { recording, stage })
+        let stage = stage::spawn(detector, head, frames, show.colors.clone());
+        Ok(Live { source, stage })
     }
 
     fn sensors(&self) -> ChannelSensors {
         ChannelSensors {
             rx: self.stage.rx.clone(),
-            pace: self.recording.pace(),
+            pace: match &self.source {
+                LiveSource::Recording(r) => r.pace(),
+                #[cfg(feature = "openni2")]
+                LiveSource::OpenNi2(_) => None,
+            },
             perception: Some(self.stage.cmds.clone()),
         }
     }
 
-    /// Stops the player, then the stage.
+    /// Set once a recorded take has sent its last frame.
+    fn finished(&self) -> Option<Arc<AtomicBool>> {
+        match &self.source {
+            LiveSource::Recording(r) => Some(r.finished()),
+            #[cfg(feature = "openni2")]
+            LiveSource::OpenNi2(_) => None,
+        }
+    }
+
+    /// A line for the start of the run.
+    fn describe(&self) -> String {
+        match &self.source {
+            LiveSource::Recording(r) => format!("a recorded take ({} frames)", r.frame_count),
+            #[cfg(feature = "openni2")]
+            LiveSource::OpenNi2(cam) => {
+                format!("an OpenNI2 camera ({} frames waiting)", cam.frames.len())
+            }
+        }
+    }
+
+    /// Stops the source, then the stage.
     fn stop(self) {
-        drop(self.recording);
+        drop(self.source);
         let _ = self.stage.join();
     }
 }
