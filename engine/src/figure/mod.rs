@@ -35,7 +35,7 @@ pub use model::{
 pub use validate::valid_name;
 
 /// The IK's choice of model, named in the figure file (`ik:`); it lives in
-/// [`crate::ik`]. Re-exported for the show format (`show/mod.rs`), which
+/// [`crate::ik`]. Re-exported for the show format (`show/file.rs`), which
 /// names it here.
 pub use crate::ik::IkKind;
 

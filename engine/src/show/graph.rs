@@ -1,0 +1,115 @@
+//! The graph export: a loaded show's state graph as Graphviz dot or as a
+//! Mermaid state diagram (`skyshow graph`), one edge per transition target,
+//! labelled with its trigger and guard. Text from the show file is escaped
+//! for each language.
+
+use super::{Show, Transition, Trigger};
+
+impl Show {
+    /// The state graph in Graphviz's dot language. State names are plain
+    /// identifiers (checked at load); every quoted string is escaped.
+    pub fn to_dot(&self) -> String {
+        let mut s = format!(
+            "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, style=rounded];\n",
+            dot_escape(&self.name)
+        );
+        s += &format!("  \"{}\" [penwidth=2];\n", dot_escape(&self.initial));
+        for st in self.states.values() {
+            for t in &st.on {
+                for to in &t.to {
+                    s += &format!(
+                        "  \"{}\" -> \"{}\" [label=\"{}\"];\n",
+                        dot_escape(&st.name),
+                        dot_escape(to),
+                        dot_escape(&label(t))
+                    );
+                }
+            }
+        }
+        s + "}\n"
+    }
+
+    /// The state graph as a Mermaid diagram.
+    pub fn to_mermaid(&self) -> String {
+        let mut s = format!("stateDiagram-v2\n  [*] --> {}\n", self.initial);
+        for st in self.states.values() {
+            for t in &st.on {
+                for to in &t.to {
+                    s += &format!("  {} --> {}: {}\n", st.name, to, mermaid_label(&label(t)));
+                }
+            }
+        }
+        s
+    }
+}
+
+/// Text for inside a dot string: quotes and backslashes escaped, line
+/// breaks and control characters dropped.
+fn dot_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '"' | '\\' => {
+                out.push('\\');
+                out.push(c);
+            }
+            c if c.is_control() => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A Mermaid transition label: one line, the characters Mermaid reads as
+/// syntax (`:`, `;`, `#`, `{}`, `<>`, quotes) written as its entity codes,
+/// so the drawing still says `ball_x() < 0.9`.
+fn mermaid_label(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '#' => out.push_str("#35;"),
+            ':' => out.push_str("#58;"),
+            ';' => out.push_str("#59;"),
+            '<' => out.push_str("#lt;"),
+            '>' => out.push_str("#gt;"),
+            '"' => out.push_str("#quot;"),
+            '{' => out.push_str("#123;"),
+            '}' => out.push_str("#125;"),
+            '`' => out.push_str("#96;"),
+            c if c.is_control() => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+fn label(t: &Transition) -> String {
+    let mut l = match &t.trigger {
+        Trigger::Event(e) => e.clone(),
+        Trigger::AfterS(s) => format!("after {s} s"),
+        Trigger::AfterCatchS(s) => format!("catch {s:+} s"),
+        Trigger::Always => "when".to_string(),
+    };
+    if let Some((g, _)) = &t.guard {
+        l += &format!(" [{g}]");
+    }
+    if t.to.len() > 1 {
+        l += " (random)";
+    }
+    l
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mermaid_labels_keep_their_comparisons() {
+        // Before: `<`, `>` and quotes were dropped ("ball_x()   0.9").
+        assert_eq!(
+            mermaid_label("ball_x() < 0.9 && state() == \"settle\": x"),
+            "ball_x() #lt; 0.9 && state() == #quot;settle#quot;#58; x"
+        );
+        assert_eq!(dot_escape("a\"b\\c\nd"), "a\\\"b\\\\c d");
+    }
+}
