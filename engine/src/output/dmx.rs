@@ -397,6 +397,40 @@ impl Drop for DmxOutput {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
+
+    #[test]
+    fn a_network_that_takes_nothing_fails_the_output_after_a_second() {
+        let figure = Arc::new(
+            Figure::load(std::path::Path::new("shows/figures/sky.yaml"))
+                .expect("the shipped figure"),
+        );
+        let patch = Patch::load(
+            std::path::Path::new("shows/figures/sky.patch.yaml"),
+            &figure,
+        )
+        .expect("the shipped patch");
+        // Port 0 cannot be sent to (EINVAL): every packet is refused.
+        let target = DmxTarget::ArtNet {
+            host: "127.0.0.1".into(),
+            port: 0,
+        };
+        let mut out = DmxOutput::open(target, patch, &figure).unwrap();
+        let pose = crate::envelope::Envelope::new(figure.clone(), &figure.rest_pose()).current();
+        let t = |k| crate::runtime::deadline_ns(k, 30);
+        for k in 0..30 {
+            assert!(out.send(t(k), &pose).is_ok(), "tick {k}: within the second");
+            assert!(out.alive());
+        }
+        let e = out.send(t(30), &pose).unwrap_err().to_string();
+        assert!(e.contains("the network took nothing for 1.0 s"), "{e}");
+        assert!(e.contains("artnet:127.0.0.1:0"), "{e}");
+        assert!(!out.alive());
+        assert_eq!(out.packets_dropped, 31);
+        // Once failed, it takes nothing more and says nothing more.
+        assert!(out.send(t(31), &pose).is_ok());
+        assert_eq!(out.packets_dropped, 31);
+    }
 
     #[test]
     fn hosts_parse() {
