@@ -12,8 +12,9 @@
 //! frame beside it, and sends the pair as an observation stamped with the
 //! engine's clock: captured [`EXPOSURE_TO_HOST_NS`] before it arrived,
 //! available on arrival. A camera that sends nothing for
-//! [`SILENT_FAIL_NS`] has failed: the thread ends, and the loop's e-stop
-//! eases the figure to rest (the source is gone).
+//! [`SILENT_FAIL_NS`] is a sensor outage: reported once (an observation
+//! with its error), the loop keeps ticking and the show sees no ball until
+//! frames come back.
 //!
 //! Not tested against a device (none was at hand); the tests check that a
 //! build with the feature reports a missing camera clearly.
@@ -32,7 +33,7 @@ use crate::runtime::{Clock, Observation, SensorMsg};
 /// An assumed delay from exposure to the frame reaching the host (USB 2,
 /// one frame of buffering).
 pub const EXPOSURE_TO_HOST_NS: u64 = 40_000_000;
-/// How long the camera may send nothing before it has failed.
+/// How long the camera may send nothing before the outage is reported.
 pub const SILENT_FAIL_NS: u64 = 2_000_000_000;
 /// How long opening the device may take.
 const OPEN_WAIT: Duration = Duration::from_secs(15);
@@ -173,17 +174,30 @@ fn stream(
     };
     let _ = ready.send(Ok(()));
     let mut last_frame_ns = clock.now_ns();
+    let mut silent = false;
     while !stop.load(Ordering::Relaxed) {
         let mut handle = depth.handle();
         let mut index = 0;
         // SAFETY: one valid stream handle, and an index to write.
         let waited = unsafe { openni2_sys::oniWaitForAnyStream(&mut handle, 1, &mut index, 100) };
         if waited != openni2_sys::ONI_STATUS_OK {
-            if clock.now_ns().saturating_sub(last_frame_ns) > SILENT_FAIL_NS {
-                break;
+            // A camera lost mid-run is a sensor outage: said once, and the
+            // loop keeps ticking with no ball until frames come back.
+            let now = clock.now_ns();
+            if !silent && now.saturating_sub(last_frame_ns) > SILENT_FAIL_NS {
+                silent = true;
+                let mut o = Observation::new(now, now, None);
+                o.frame_error = Some(format!(
+                    "the camera has sent nothing for {:.0} s (unplugged, or its USB link lost?); waiting for it",
+                    SILENT_FAIL_NS as f64 * 1e-9
+                ));
+                if tx.send(SensorMsg::Observation(Box::new(o))).is_err() {
+                    break;
+                }
             }
             continue;
         }
+        silent = false;
         let (d, c) = match (
             depth.read_frame::<OniDepthPixel>(),
             color.read_frame::<OniRGB888Pixel>(),

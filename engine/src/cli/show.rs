@@ -333,7 +333,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         show.estimator,
         match &live {
             Some(l) => l.describe(),
-            None => "the simulator's".to_string(),
+            None => {
+                let t = skyshow::sim::driver::CameraTiming::default();
+                format!(
+                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture)",
+                    t.rate_hz,
+                    t.latency_ns as f64 * 1e-6
+                )
+            }
         },
         if reloader.is_some() {
             "; edit the show's files to reload them"
@@ -521,11 +528,18 @@ impl Live {
     /// A line for the start of the run.
     fn describe(&self) -> String {
         match &self.source {
-            LiveSource::Recording(r) => format!("a recorded take ({} frames)", r.frame_count),
+            LiveSource::Recording(r) => format!(
+                "a recorded take ({} frames at {:.0} Hz, each available {:.0} ms after its capture)",
+                r.frame_count,
+                r.camera.fps,
+                recording::DEFAULT_LATENCY_NS as f64 * 1e-6
+            ),
             #[cfg(feature = "openni2")]
-            LiveSource::OpenNi2(cam) => {
-                format!("an OpenNI2 camera ({} frames waiting)", cam.frames.len())
-            }
+            LiveSource::OpenNi2(cam) => format!(
+                "an OpenNI2 camera (30 Hz, each frame taken as captured {:.0} ms before it arrives; {} waiting)",
+                skyshow::camera::openni2::EXPOSURE_TO_HOST_NS as f64 * 1e-6,
+                cam.frames.len()
+            ),
         }
     }
 
