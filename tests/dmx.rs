@@ -148,19 +148,8 @@ fn run_with(sandbox: &Sandbox, output: &str) -> (std::process::Output, Vec<Vec<f
         .arg(format!("sim,{output},log:{}", log.display()))
         .output()
         .unwrap();
-    let names: Vec<String> = sky().joints.iter().map(|j| j.name.clone()).collect();
     let lines = std::fs::read_to_string(&log).unwrap_or_default();
-    let rows = lines
-        .lines()
-        .map(|l| {
-            let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            names
-                .iter()
-                .map(|n| v["setpoints_rad"][n].as_f64().unwrap())
-                .collect()
-        })
-        .collect();
-    (out, rows)
+    (out, crate::util::setpoint_rows(&lines, &sky()))
 }
 
 /// Every packet's slots, decoded through the shipped patch, against the

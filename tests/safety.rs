@@ -394,18 +394,7 @@ fn reload_run(s: &Sandbox, edit: Box<dyn Fn(String) -> String>) -> (Reloading, V
         StopFlag::new(),
         config(180),
     );
-    let names: Vec<String> = f.joints.iter().map(|j| j.name.clone()).collect();
-    let rows = std::fs::read_to_string(&log)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            names
-                .iter()
-                .map(|n| v["setpoints_rad"][n].as_f64().unwrap())
-                .collect()
-        })
-        .collect();
+    let rows = crate::util::setpoint_rows(&std::fs::read_to_string(&log).unwrap(), &f);
     (c, rows)
 }
 

@@ -11,6 +11,21 @@ use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
+/// A setpoint log's lines (`log:FILE`), each as the joints' values in
+/// `figure`'s order.
+pub fn setpoint_rows(text: &str, figure: &Figure) -> Vec<Vec<f64>> {
+    text.lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            figure
+                .joints
+                .iter()
+                .map(|j| v["setpoints_rad"][&j.name].as_f64().unwrap())
+                .collect()
+        })
+        .collect()
+}
+
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

@@ -160,10 +160,8 @@ pub struct DmxOutput {
     cid: [u8; 16],
     source_name: String,
     packet: Vec<u8>,
-    /// When a packet last went out (engine time), and the last refusal.
-    last_sent_ns: Option<u64>,
+    /// When the packets started being refused (engine time), if they are.
     first_refused_ns: Option<u64>,
-    last_error: Option<std::io::Error>,
     pub packets_sent: u64,
     pub packets_dropped: u64,
     failed: bool,
@@ -243,9 +241,7 @@ impl DmxOutput {
             socket,
             universes,
             packet: Vec::with_capacity(700),
-            last_sent_ns: None,
             first_refused_ns: None,
-            last_error: None,
             packets_sent: 0,
             packets_dropped: 0,
             failed: false,
@@ -257,9 +253,9 @@ impl DmxOutput {
         &self.patch
     }
 
-    fn send_all(&mut self, terminated: bool) -> Result<bool, std::io::Error> {
-        let mut all = true;
-        let mut last_err = None;
+    /// Sends every universe's packet; the last refusal if any was refused.
+    fn send_all(&mut self, terminated: bool) -> Result<(), std::io::Error> {
+        let mut refused = None;
         for u in &mut self.universes {
             u.sequence = u.sequence.wrapping_add(1);
             match &self.target {
@@ -287,15 +283,11 @@ impl DmxOutput {
                 Ok(_) => self.packets_sent += 1,
                 Err(e) => {
                     self.packets_dropped += 1;
-                    all = false;
-                    last_err = Some(e);
+                    refused = Some(e);
                 }
             }
         }
-        match last_err {
-            Some(e) if !all => Err(e),
-            _ => Ok(all),
-        }
+        refused.map_or(Ok(()), Err)
     }
 }
 
@@ -350,17 +342,14 @@ impl FigureOutput for DmxOutput {
             self.universes[k].slots[ch.slot..ch.slot + n].copy_from_slice(&bytes[..n]);
         }
         match self.send_all(false) {
-            Ok(_) => {
-                self.last_sent_ns = Some(t_ns);
+            Ok(()) => {
                 self.first_refused_ns = None;
                 Ok(())
             }
             Err(e) => {
                 let since = *self.first_refused_ns.get_or_insert(t_ns);
-                self.last_error = Some(e);
                 if t_ns.saturating_sub(since) >= FAIL_AFTER.as_nanos() as u64 {
                     self.failed = true;
-                    let e = self.last_error.take().expect("just set");
                     return Err(OutputError::Dmx {
                         target: self.target.spec(),
                         message: format!(

@@ -236,20 +236,7 @@ mod tests {
 
     #[test]
     fn episodes_cycle_through_every_kind_on_schedule() {
-        struct Nothing;
-        impl SensorSource for Nothing {
-            fn collect(
-                &mut self,
-                _: u64,
-                _: bool,
-                _: &StopFlag,
-                _: &mut Vec<Observation>,
-            ) -> Result<(), RuntimeError> {
-                Ok(())
-            }
-            fn set_active_colors(&mut self, _: &[String]) {}
-        }
-        let mut inner = Nothing;
+        let mut inner = crate::runtime::NoSensors;
         let f = FaultySensors::new(&mut inner, FaultPlan::default(), 1, vec!["red".into()]);
         let s = 1_000_000_000u64;
         // The first episode at 22.5 s, then one every 45 s.
