@@ -243,11 +243,20 @@ fn artnet_carries_every_setpoint_of_a_run() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let packets = rx.join().unwrap();
+    let all = rx.join().unwrap();
+    // Each tick: the frame's ArtDmx, then an ArtSync that releases it.
+    assert_eq!(all.len() % 2, 0, "{} packets", all.len());
+    let (packets, syncs): (Vec<Vec<u8>>, Vec<Vec<u8>>) = all
+        .chunks(2)
+        .map(|pair| (pair[0].clone(), pair[1].clone()))
+        .unzip();
     for p in &packets {
         assert_eq!(p.len(), 530);
         assert_eq!(&p[..12], b"Art-Net\0\x00\x50\x00\x0e");
         assert_eq!((p[14], p[15]), (1, 0), "universe 1");
+    }
+    for p in &syncs {
+        assert_eq!(p, b"Art-Net\0\x00\x52\x00\x0e\x00\x00");
     }
     // Sequence numbers count 1..=255 and round again (0 means "none").
     for w in packets.windows(2) {
@@ -258,7 +267,7 @@ fn artnet_carries_every_setpoint_of_a_run() {
     check_against_log(&slots, &log);
 
     let pcap = sandbox.path("artnet.pcap");
-    write_pcap(&pcap, 6454, &packets);
+    write_pcap(&pcap, 6454, &all);
     let rows = tshark(
         &pcap,
         &[],
@@ -269,12 +278,14 @@ fn artnet_carries_every_setpoint_of_a_run() {
             "artnet.output.sequence",
         ],
     );
-    assert_eq!(rows.len(), packets.len());
-    for (r, p) in rows.iter().zip(&packets) {
+    assert_eq!(rows.len(), all.len());
+    for (pair, p) in rows.chunks(2).zip(&packets) {
+        let (r, sync) = (&pair[0], &pair[1]);
         assert_eq!(r[0], "0x5000", "{r:?}");
         assert_eq!(r[1], "1");
         assert_eq!(r[2], "512");
         assert_eq!(r[3], p[12].to_string());
+        assert_eq!(sync[0], "0x5200", "ArtSync: {sync:?}");
     }
 }
 
@@ -290,14 +301,44 @@ fn sacn_carries_every_setpoint_and_ends_its_stream() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let packets = rx.join().unwrap();
+    let all = rx.join().unwrap();
+    // Each tick: the data packet, then a Universe Synchronization packet on
+    // universe 1 (the data names it); the stream ends with three
+    // terminated data packets.
+    let (syncs, packets): (Vec<Vec<u8>>, Vec<Vec<u8>>) =
+        all.iter().cloned().partition(|p| p.len() == 49);
     assert!(packets.len() > 3);
+    assert_eq!(syncs.len(), packets.len() - 3, "a sync after every frame");
+    for (k, p) in all.iter().enumerate() {
+        let want = if k < 2 * syncs.len() && k % 2 == 1 {
+            49
+        } else {
+            638
+        };
+        assert_eq!(p.len(), want, "packet {k}");
+    }
     let (data, ends) = packets.split_at(packets.len() - 3);
     for p in &packets {
         assert_eq!(p.len(), 638);
         assert_eq!(&p[4..16], b"ASC-E1.17\0\0\0");
         assert_eq!(u16::from_be_bytes([p[113], p[114]]), 1, "universe 1");
+        assert_eq!(
+            u16::from_be_bytes([p[109], p[110]]),
+            1,
+            "synchronised by universe 1"
+        );
         assert_eq!(p[125], 0, "start code");
+    }
+    for (k, p) in syncs.iter().enumerate() {
+        assert_eq!(&p[18..22], &[0, 0, 0, 8], "VECTOR_ROOT_E131_EXTENDED");
+        assert_eq!(
+            &p[40..44],
+            &[0, 0, 0, 1],
+            "VECTOR_E131_EXTENDED_SYNCHRONIZATION"
+        );
+        assert_eq!(p[44], (k as u8).wrapping_add(1), "sync sequence");
+        assert_eq!(u16::from_be_bytes([p[45], p[46]]), 1);
+        assert_eq!(&p[22..38], &packets[0][22..38], "the same CID");
     }
     assert!(data.iter().all(|p| p[112] == 0));
     assert!(
@@ -364,4 +405,33 @@ fn a_dmx_output_needs_a_patch_that_fits() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && err.contains(words), "{err}");
     }
+    let run = |output: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .current_dir(sandbox.path(""))
+            .args(["run", "shows/catch.yaml", "--fast", "--throws", "1"])
+            .arg("--output")
+            .arg(output)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    // The figure file's patch carries universe 1 only.
+    let err = run("sim,sacn:2@127.0.0.1:9");
+    assert!(
+        err.contains("puts no joint on universe 2 (it uses 1)") && err.contains("sky.patch.yaml"),
+        "{err}"
+    );
+    // Without `patch:` in the figure file and no --patch, nothing to send.
+    let figure = sandbox.path("shows/figures/sky.yaml");
+    let text = std::fs::read_to_string(&figure).unwrap();
+    assert!(text.contains("\npatch: sky.patch.yaml\n"));
+    std::fs::write(&figure, text.replace("\npatch: sky.patch.yaml\n", "\n")).unwrap();
+    let err = run("sim,artnet:127.0.0.1:9");
+    assert!(
+        err.contains(
+            "sky.yaml: the figure file names no DMX patch for the artnet:127.0.0.1:9 output"
+        ),
+        "{err}"
+    );
 }

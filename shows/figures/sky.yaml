@@ -149,6 +149,11 @@ catch_plane_z_m: 1.70
 # model, II-E-1) or `local` (locally weighted linear models, the default).
 ik: local
 
+# Which DMX channels carry which joint when the figure is driven over
+# Art-Net or sACN (`--output artnet:HOST`, docs/HARDWARE.md); `--patch`
+# overrides it.
+patch: sky.patch.yaml
+
 # The predetermined calibration trajectory (paper II-E-1): with a ball on
 # the open palm, the arm steps through a grid of postures, each the `pose`
 # plus, per axis, a value between `from` and `to` times the axis's joint

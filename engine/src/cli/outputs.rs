@@ -1,5 +1,6 @@
 //! The `--output` and `--patch` flags shared by `run` and `sim`: parses the
-//! outputs and loads the patch when a DMX output needs one.
+//! outputs and loads the patch when a DMX output needs one (`--patch`, or
+//! else the one the figure file names).
 
 use std::path::Path;
 
@@ -9,13 +10,24 @@ use skyshow::output::{self, OutputSpec, Patch};
 /// The outputs named by `--output`, and the patch if one of them is DMX.
 pub fn parse(
     output: &str,
-    patch: &Path,
+    patch: Option<&Path>,
     figure: &Figure,
 ) -> anyhow::Result<(Vec<OutputSpec>, Option<Patch>)> {
     let specs = output::parse_specs(output)?;
     if !specs.iter().any(|s| matches!(s, OutputSpec::Dmx(_))) {
         return Ok((specs, None));
     }
+    let Some(patch) = patch.or(figure.patch.as_deref()) else {
+        anyhow::bail!(
+            "{}: the figure file names no DMX patch for the {} output: add `patch: FILE` to it, or give --patch FILE (docs/HARDWARE.md)",
+            figure.source.display(),
+            specs
+                .iter()
+                .find(|s| matches!(s, OutputSpec::Dmx(_)))
+                .map(|s| s.to_string())
+                .unwrap_or_default()
+        );
+    };
     let patch = Patch::load(patch, figure).map_err(|d| anyhow::anyhow!("{d}"))?;
     if !patch.unpatched.is_empty() {
         errln!(

@@ -60,13 +60,14 @@ pub struct RunArgs {
     /// Seconds between the guest's throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
-    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn`
-    /// or `sacn:HOST[:PORT]`, several joined by commas.
+    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`,
+    /// `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas.
     #[arg(long, default_value = "sim")]
     pub output: String,
-    /// Which DMX channels carry which joint (for `artnet:` and `sacn`).
-    #[arg(long, default_value = "shows/figures/sky.patch.yaml")]
-    pub patch: PathBuf,
+    /// Which DMX channels carry which joint (for `artnet:` and `sacn`);
+    /// without it, the patch the figure file names.
+    #[arg(long)]
+    pub patch: Option<PathBuf>,
     /// Do not watch the show's files for changes.
     #[arg(long)]
     pub no_reload: bool,
@@ -244,7 +245,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     } else {
         Arc::new(RealClock::new())
     };
-    let (specs, patch) = super::outputs::parse(&a.output, &a.patch, &figure)?;
+    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure)?;
     // The camera: the simulator's (which also simulates the world it
     // films and the figure behind `--output sim`), or a real source.
     let mut rig = None;

@@ -49,13 +49,14 @@ pub struct SimArgs {
     /// The figure file.
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,
-    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn`
-    /// or `sacn:HOST[:PORT]`, several joined by commas.
+    /// Where setpoints go: `sim`, `log:FILE`, `artnet:HOST[:PORT]`,
+    /// `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas.
     #[arg(long, default_value = "sim")]
     pub output: String,
-    /// Which DMX channels carry which joint (for `artnet:` and `sacn`).
-    #[arg(long, default_value = "shows/figures/sky.patch.yaml")]
-    pub patch: PathBuf,
+    /// Which DMX channels carry which joint (for `artnet:` and `sacn`);
+    /// without it, the patch the figure file names.
+    #[arg(long)]
+    pub patch: Option<PathBuf>,
     /// The ball pipeline's settings.
     #[arg(long, default_value = "shows/perception.yaml")]
     pub perception: PathBuf,
@@ -178,7 +179,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     } else {
         Arc::new(RealClock::new())
     };
-    let (specs, patch) = super::outputs::parse(&a.output, &a.patch, &figure)?;
+    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure)?;
     let colors = match a.profile {
         Profile::Juggler => Thrower::JUGGLING_COLORS
             .iter()

@@ -10,7 +10,7 @@
 //! [`Diagnostic`] at `file:line:col`.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -144,6 +144,10 @@ pub struct FigureFile {
     #[serde(default)]
     pub ik: IkKind,
     pub calibration: CalibrationFile,
+    /// The DMX patch for `artnet:` and `sacn` outputs (a file beside this
+    /// one, or a path relative to it).
+    #[serde(default)]
+    pub patch: Option<PathBuf>,
 }
 
 #[derive(Debug, Deserialize, Serialize, JsonSchema)]

@@ -141,6 +141,8 @@ pub struct Figure {
     pub catch_plane_z_m: f64,
     pub ik: IkKind,
     pub calibration: CalibrationPlan,
+    /// The DMX patch the figure file names, relative to the working folder.
+    pub patch: Option<PathBuf>,
     pub(super) by_name: BTreeMap<String, JointId>,
 }
 

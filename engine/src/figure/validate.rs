@@ -362,6 +362,9 @@ pub(super) fn build(
     }
 
     Ok(Figure {
+        patch: file
+            .patch
+            .map(|p| path.parent().unwrap_or_else(|| Path::new("")).join(p)),
         ik: file.ik,
         calibration,
         name: file.name,

@@ -18,6 +18,14 @@
 //! root, framing and DMP layers (638 bytes for 512 slots, start code 0 in
 //! slot 0 of the property values) to port 5568, multicast to
 //! 239.255.{universe high}.{universe low} unless a host is given.
+//!
+//! Each tick's frame ends with a sync packet, so a figure whose joints span
+//! several universes (or several nodes) moves them all on the same edge:
+//! Art-Net's ArtSync (OpCode 0x5200) to every address the tick's ArtDmx
+//! went to, and E1.31's Universe Synchronization packet (E1.31-2016 6.3) on
+//! the synchronization universe, which is the lowest universe sent and which
+//! every data packet names in its framing layer. A receiver that does not
+//! know sync ignores both and acts on the data at once.
 
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, ToSocketAddrs, UdpSocket};
 use std::time::Duration;
@@ -43,8 +51,14 @@ pub const SACN_PRIORITY: u8 = 100;
 pub enum DmxTarget {
     /// `artnet:HOST[:PORT]` (a node's address, or a broadcast address).
     ArtNet { host: String, port: u16 },
-    /// `sacn` (multicast per universe) or `sacn:HOST[:PORT]` (unicast).
-    Sacn { host: Option<String>, port: u16 },
+    /// `sacn` (every patched universe, multicast), `sacn:UNIVERSE` (that
+    /// universe only), `sacn:HOST[:PORT]` (every universe, unicast) or
+    /// `sacn:UNIVERSE@HOST[:PORT]`.
+    Sacn {
+        universe: Option<u16>,
+        host: Option<String>,
+        port: u16,
+    },
 }
 
 impl DmxTarget {
@@ -66,15 +80,50 @@ impl DmxTarget {
         }
     }
 
+    /// Parses the part after `sacn:` (`UNIVERSE`, `HOST[:PORT]`,
+    /// `UNIVERSE@HOST[:PORT]`); a universe is 1 to 63999.
+    pub fn parse_sacn(s: &str) -> Option<DmxTarget> {
+        let universe = |u: &str| u.parse::<u16>().ok().filter(|n| (1..=63_999).contains(n));
+        let (universe, host) = match s.split_once('@') {
+            Some((u, h)) => (Some(universe(u)?), Some(h)),
+            None if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) => {
+                (Some(universe(s)?), None)
+            }
+            None => (None, Some(s)),
+        };
+        let (host, port) = match host {
+            Some(h) => {
+                let (h, p) = Self::parse_host(h, SACN_PORT)?;
+                (Some(h), p)
+            }
+            None => (None, SACN_PORT),
+        };
+        Some(DmxTarget::Sacn {
+            universe,
+            host,
+            port,
+        })
+    }
+
     /// How the target is written on the command line.
     pub fn spec(&self) -> String {
         match self {
             DmxTarget::ArtNet { host, port } => format!("artnet:{host}:{port}"),
-            DmxTarget::Sacn { host: None, .. } => "sacn".to_string(),
             DmxTarget::Sacn {
-                host: Some(h),
+                universe,
+                host,
                 port,
-            } => format!("sacn:{h}:{port}"),
+            } => {
+                let mut s = "sacn".to_string();
+                if let Some(u) = universe {
+                    s += &format!(":{u}");
+                }
+                if let Some(h) = host {
+                    s += if universe.is_some() { "@" } else { ":" };
+                    s += &format!("{h}:{port}");
+                }
+                s
+            }
         }
     }
 }
@@ -101,6 +150,8 @@ pub struct SacnHeader<'a> {
     pub priority: u8,
     pub sequence: u8,
     pub universe: u16,
+    /// The universe whose sync packets release this frame (0: none).
+    pub sync_universe: u16,
     pub terminated: bool,
 }
 
@@ -125,7 +176,7 @@ pub fn sacn_packet(h: &SacnHeader, data: &[u8; SLOTS], out: &mut Vec<u8>) {
     name[..n].copy_from_slice(&bytes[..n]);
     out.extend_from_slice(&name);
     out.push(h.priority);
-    out.extend_from_slice(&0u16.to_be_bytes()); // synchronization address
+    out.extend_from_slice(&h.sync_universe.to_be_bytes());
     out.push(h.sequence);
     out.push(if h.terminated { 0x40 } else { 0 });
     out.extend_from_slice(&h.universe.to_be_bytes());
@@ -139,6 +190,44 @@ pub fn sacn_packet(h: &SacnHeader, data: &[u8; SLOTS], out: &mut Vec<u8>) {
     out.push(0); // start code
     out.extend_from_slice(data);
     debug_assert_eq!(out.len(), LEN);
+}
+
+/// Writes an ArtSync packet into `out`.
+pub fn artsync_packet(out: &mut Vec<u8>) {
+    out.clear();
+    out.extend_from_slice(b"Art-Net\0");
+    out.extend_from_slice(&0x5200u16.to_le_bytes());
+    out.extend_from_slice(&14u16.to_be_bytes());
+    out.extend_from_slice(&[0, 0]); // Aux1, Aux2
+}
+
+/// Writes an E1.31 Universe Synchronization packet (49 bytes) into `out`.
+pub fn sacn_sync_packet(cid: &[u8; 16], sequence: u8, sync_universe: u16, out: &mut Vec<u8>) {
+    const LEN: usize = 49;
+    let flags_len = |from: usize| (0x7000 | (LEN - from) as u16).to_be_bytes();
+    out.clear();
+    out.extend_from_slice(&0x0010u16.to_be_bytes());
+    out.extend_from_slice(&0u16.to_be_bytes());
+    out.extend_from_slice(b"ASC-E1.17\0\0\0");
+    out.extend_from_slice(&flags_len(16));
+    out.extend_from_slice(&8u32.to_be_bytes()); // VECTOR_ROOT_E131_EXTENDED
+    out.extend_from_slice(cid);
+    out.extend_from_slice(&flags_len(38));
+    out.extend_from_slice(&1u32.to_be_bytes()); // VECTOR_E131_EXTENDED_SYNCHRONIZATION
+    out.push(sequence);
+    out.extend_from_slice(&sync_universe.to_be_bytes());
+    out.extend_from_slice(&[0, 0]); // reserved
+    debug_assert_eq!(out.len(), LEN);
+}
+
+/// Where and how a tick's sync packet goes.
+struct Sync {
+    /// Art-Net: every distinct address the ArtDmx packets went to; sACN:
+    /// the synchronization universe's address.
+    to: Vec<SocketAddr>,
+    /// sACN's synchronization universe (0 for Art-Net).
+    universe: u16,
+    sequence: u8,
 }
 
 /// One universe on its way out.
@@ -155,15 +244,16 @@ pub struct DmxOutput {
     patch: Patch,
     socket: UdpSocket,
     universes: Vec<Universe>,
-    /// The universe (index into `universes`) of each of the patch's channels.
-    routes: Vec<usize>,
+    /// The universe (index into `universes`) of each of the patch's
+    /// channels, if this output carries it.
+    routes: Vec<Option<usize>>,
+    sync: Sync,
     cid: [u8; 16],
     source_name: String,
     packet: Vec<u8>,
     /// When the packets started being refused (engine time), if they are.
     first_refused_ns: Option<u64>,
-    pub packets_sent: u64,
-    pub packets_dropped: u64,
+    pub counts: PacketCounts,
     failed: bool,
 }
 
@@ -175,12 +265,30 @@ impl DmxOutput {
             target: target.spec(),
             message,
         };
-        let numbers = patch.universes();
+        let mut numbers = patch.universes();
         if numbers.is_empty() {
             return Err(fail(format!(
                 "the patch {} has no channels",
                 patch.path.display()
             )));
+        }
+        if let DmxTarget::Sacn {
+            universe: Some(only),
+            ..
+        } = &target
+        {
+            if !numbers.contains(only) {
+                return Err(fail(format!(
+                    "the patch {} puts no joint on universe {only} (it uses {})",
+                    patch.path.display(),
+                    numbers
+                        .iter()
+                        .map(u16::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+            numbers = vec![*only];
         }
         let mut universes = Vec::new();
         for &number in &numbers {
@@ -193,7 +301,7 @@ impl DmxOutput {
                     }
                     resolve(host, *port).map_err(&fail)?
                 }
-                DmxTarget::Sacn { host, port } => {
+                DmxTarget::Sacn { host, port, .. } => {
                     if number == 0 {
                         return Err(fail(
                             "universe 0 does not exist in sACN (1 to 63999)".to_string(),
@@ -201,10 +309,7 @@ impl DmxOutput {
                     }
                     match host {
                         Some(h) => resolve(h, *port).map_err(&fail)?,
-                        None => SocketAddr::V4(SocketAddrV4::new(
-                            Ipv4Addr::new(239, 255, (number >> 8) as u8, (number & 0xff) as u8),
-                            *port,
-                        )),
+                        None => sacn_multicast(number, *port),
                     }
                 }
             };
@@ -227,13 +332,38 @@ impl DmxOutput {
             .and_then(|_| socket.set_broadcast(true))
             .map_err(|e| fail(format!("cannot set up the socket: {e}")))?;
         let _ = socket.set_multicast_ttl_v4(4);
+        // A channel on a universe this output does not carry has no route.
         let routes = patch
             .channels
             .iter()
-            .map(|c| numbers.iter().position(|&n| n == c.universe).unwrap_or(0))
+            .map(|c| numbers.iter().position(|&n| n == c.universe))
             .collect();
+        let sync = match &target {
+            DmxTarget::ArtNet { .. } => {
+                let mut to: Vec<SocketAddr> = universes.iter().map(|u| u.to).collect();
+                to.dedup();
+                Sync {
+                    to,
+                    universe: 0,
+                    sequence: 0,
+                }
+            }
+            DmxTarget::Sacn { host, port, .. } => {
+                let universe = numbers[0];
+                let to = match host {
+                    Some(_) => universes[0].to,
+                    None => sacn_multicast(universe, *port),
+                };
+                Sync {
+                    to: vec![to],
+                    universe,
+                    sequence: 0,
+                }
+            }
+        };
         Ok(DmxOutput {
             routes,
+            sync,
             cid: component_id(&figure.name),
             source_name: format!("skyshow {}", figure.name),
             target,
@@ -242,8 +372,7 @@ impl DmxOutput {
             universes,
             packet: Vec::with_capacity(700),
             first_refused_ns: None,
-            packets_sent: 0,
-            packets_dropped: 0,
+            counts: PacketCounts::default(),
             failed: false,
         })
     }
@@ -273,22 +402,70 @@ impl DmxOutput {
                         priority: SACN_PRIORITY,
                         sequence: u.sequence,
                         universe: u.number,
+                        sync_universe: self.sync.universe,
                         terminated,
                     },
                     &u.slots,
                     &mut self.packet,
                 ),
             }
-            match self.socket.send_to(&self.packet, u.to) {
-                Ok(_) => self.packets_sent += 1,
-                Err(e) => {
-                    self.packets_dropped += 1;
+            if let Err(e) = send(&self.socket, &self.packet, u.to, &mut self.counts) {
+                refused = Some(e);
+            }
+        }
+        if !terminated {
+            self.sync.sequence = self.sync.sequence.wrapping_add(1);
+            match &self.target {
+                DmxTarget::ArtNet { .. } => artsync_packet(&mut self.packet),
+                DmxTarget::Sacn { .. } => sacn_sync_packet(
+                    &self.cid,
+                    self.sync.sequence,
+                    self.sync.universe,
+                    &mut self.packet,
+                ),
+            }
+            for &to in &self.sync.to {
+                if let Err(e) = send(&self.socket, &self.packet, to, &mut self.counts) {
                     refused = Some(e);
                 }
             }
         }
         refused.map_or(Ok(()), Err)
     }
+}
+
+/// Packets the network took and refused.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PacketCounts {
+    pub sent: u64,
+    pub dropped: u64,
+}
+
+/// Sends one packet without blocking, counting it.
+fn send(
+    socket: &UdpSocket,
+    packet: &[u8],
+    to: SocketAddr,
+    counts: &mut PacketCounts,
+) -> Result<(), std::io::Error> {
+    match socket.send_to(packet, to) {
+        Ok(_) => {
+            counts.sent += 1;
+            Ok(())
+        }
+        Err(e) => {
+            counts.dropped += 1;
+            Err(e)
+        }
+    }
+}
+
+/// E1.31's multicast group for a universe.
+fn sacn_multicast(universe: u16, port: u16) -> SocketAddr {
+    SocketAddr::V4(SocketAddrV4::new(
+        Ipv4Addr::new(239, 255, (universe >> 8) as u8, (universe & 0xff) as u8),
+        port,
+    ))
 }
 
 /// A host and port to one address (IPv4 preferred).
@@ -332,7 +509,8 @@ impl FigureOutput for DmxOutput {
             return Ok(());
         }
         let rad = &pose.pose().rad;
-        for (ch, &k) in self.patch.channels.iter().zip(&self.routes) {
+        for (ch, &route) in self.patch.channels.iter().zip(&self.routes) {
+            let Some(k) = route else { continue };
             // A value that is not a number keeps the channel's last bytes
             // (the envelope never hands one over).
             let Some(&value) = rad.get(ch.joint).filter(|v| v.is_finite()) else {
@@ -355,7 +533,7 @@ impl FigureOutput for DmxOutput {
                         message: format!(
                             "the network took nothing for {:.1} s ({} packets dropped): {e}",
                             (t_ns - since) as f64 * 1e-9,
-                            self.packets_dropped
+                            self.counts.dropped
                         ),
                     });
                 }
@@ -415,10 +593,12 @@ mod tests {
         assert!(e.contains("the network took nothing for 1.0 s"), "{e}");
         assert!(e.contains("artnet:127.0.0.1:0"), "{e}");
         assert!(!out.alive());
-        assert_eq!(out.packets_dropped, 31);
+        // Each tick: one ArtDmx and one ArtSync.
+        assert_eq!(out.counts.dropped, 62);
         // Once failed, it takes nothing more and says nothing more.
         assert!(out.send(t(31), &pose).is_ok());
-        assert_eq!(out.packets_dropped, 31);
+        // Each tick: one ArtDmx and one ArtSync.
+        assert_eq!(out.counts.dropped, 62);
     }
 
     #[test]
@@ -475,6 +655,7 @@ mod tests {
                 priority: 100,
                 sequence: 3,
                 universe: 258,
+                sync_universe: 7,
                 terminated: true,
             },
             &data,
@@ -487,6 +668,7 @@ mod tests {
         assert_eq!(u16::from_be_bytes([p[115], p[116]]), 0x7000 | 523);
         assert_eq!(&p[44..55], b"skyshow Sky");
         assert_eq!((p[108], p[111], p[112]), (100, 3, 0x40));
+        assert_eq!(u16::from_be_bytes([p[109], p[110]]), 7);
         assert_eq!(u16::from_be_bytes([p[113], p[114]]), 258);
         assert_eq!(u16::from_be_bytes([p[123], p[124]]), 513);
         assert_eq!((p[125], p[126], p[637]), (0, 9, 9));

@@ -8,7 +8,8 @@
 //!   handed to [`build`] by whoever started the simulator).
 //! - `log:FILE` ([`LogOutput`]): one JSON line per tick,
 //!   `{"t_s": ..., "setpoints_rad": {"l_shoulder_flex": ..., ...}}`.
-//! - `artnet:HOST[:PORT]`, `sacn` and `sacn:HOST[:PORT]`
+//! - `artnet:HOST[:PORT]` and `sacn[:UNIVERSE][@HOST[:PORT]]` (also
+//!   `sacn:HOST[:PORT]`)
 //!   ([`dmx::DmxOutput`]): DMX512 on a show-control network, each joint on
 //!   the channels its [`patch::Patch`] gives (docs/HARDWARE.md).
 //!
@@ -44,11 +45,11 @@ pub enum OutputError {
     #[error("the simulated figure is gone (its thread ended)")]
     SimGone,
     #[error(
-        "unknown output `{0}` (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn` or `sacn:HOST[:PORT]`)"
+        "unknown output `{0}` (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`)"
     )]
     UnknownSpec(String),
     #[error(
-        "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn` or `sacn:HOST[:PORT]`, several joined by commas)"
+        "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas)"
     )]
     NoOutput,
     #[error("{target}: {message}")]
@@ -100,6 +101,7 @@ impl FromStr for OutputSpec {
         }
         if s == "sacn" {
             return Ok(OutputSpec::Dmx(DmxTarget::Sacn {
+                universe: None,
                 host: None,
                 port: dmx::SACN_PORT,
             }));
@@ -114,11 +116,9 @@ impl FromStr for OutputSpec {
             return Ok(OutputSpec::Dmx(DmxTarget::ArtNet { host, port }));
         }
         if let Some(rest) = s.strip_prefix("sacn:") {
-            let (host, port) = DmxTarget::parse_host(rest, dmx::SACN_PORT).ok_or_else(unknown)?;
-            return Ok(OutputSpec::Dmx(DmxTarget::Sacn {
-                host: Some(host),
-                port,
-            }));
+            return DmxTarget::parse_sacn(rest)
+                .map(OutputSpec::Dmx)
+                .ok_or_else(unknown);
         }
         Err(unknown())
     }
@@ -472,23 +472,39 @@ mod tests {
         );
         assert!(parse_specs("serial:/dev/tty").is_err());
         assert_eq!(
-            parse_specs("artnet:10.0.0.20,sacn,sacn:10.0.0.21:6000").unwrap(),
+            parse_specs("artnet:10.0.0.20,sacn,sacn:10.0.0.21:6000,sacn:2,sacn:3@node-1").unwrap(),
             vec![
                 OutputSpec::Dmx(DmxTarget::ArtNet {
                     host: "10.0.0.20".into(),
                     port: 6454
                 }),
                 OutputSpec::Dmx(DmxTarget::Sacn {
+                    universe: None,
                     host: None,
                     port: 5568
                 }),
                 OutputSpec::Dmx(DmxTarget::Sacn {
+                    universe: None,
                     host: Some("10.0.0.21".into()),
                     port: 6000
+                }),
+                OutputSpec::Dmx(DmxTarget::Sacn {
+                    universe: Some(2),
+                    host: None,
+                    port: 5568
+                }),
+                OutputSpec::Dmx(DmxTarget::Sacn {
+                    universe: Some(3),
+                    host: Some("node-1".into()),
+                    port: 5568
                 }),
             ]
         );
         assert!(parse_specs("artnet:").is_err());
+        assert!(parse_specs("sacn:0").is_err());
+        assert!(parse_specs("sacn:64000").is_err());
+        assert!(parse_specs("sacn:2@").is_err());
+        assert!(parse_specs("sacn:x@host").is_err());
         assert!(parse_specs("artnet:host:99999").is_err());
         assert!(parse_specs("log:").is_err());
         assert!(matches!(parse_specs(""), Err(OutputError::NoOutput)));
