@@ -423,7 +423,7 @@ proptest! {
                     rt.inject_throw(t_ns as f64 * 1e-9 + 0.4, 0.45, 0.28);
                 }
                 let commanded = env.current();
-                let out = rt.tick(&TickInput { tick: k, t_ns, new: &[], commanded: &commanded });
+                let out = rt.tick(&TickInput { tick: k, t_ns, late_ns: 0, clock_start_ns: 0, new: &[], commanded: &commanded });
                 let safe = env.apply(&out.pose);
                 for (j, q) in f.joints.iter().zip(&safe.pose().rad) {
                     if !(q.is_finite() && *q >= j.min_rad && *q <= j.max_rad) {

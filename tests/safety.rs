@@ -908,6 +908,8 @@ mod scripts {
             let out = rt.tick(&TickInput {
                 tick: k,
                 t_ns,
+                late_ns: 0,
+                clock_start_ns: 0,
                 new: &[],
                 commanded: &commanded,
             });

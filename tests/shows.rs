@@ -428,6 +428,8 @@ mod runtime {
             let input = skyshow::runtime::TickInput {
                 tick: k,
                 t_ns: k * 100_000_000,
+                late_ns: 0,
+                clock_start_ns: 0,
                 new: &[],
                 commanded: &commanded,
             };
@@ -465,6 +467,8 @@ mod runtime {
         let input = skyshow::runtime::TickInput {
             tick: 0,
             t_ns: 0,
+            late_ns: 0,
+            clock_start_ns: 0,
             new: &[],
             commanded: &commanded,
         };

@@ -20,6 +20,7 @@ pub mod ik;
 pub mod output;
 pub mod perception;
 pub mod prediction;
+pub mod record;
 pub mod rng;
 pub mod runtime;
 pub mod show;

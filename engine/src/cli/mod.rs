@@ -41,6 +41,8 @@ mod experiment;
 mod outputs;
 mod perception;
 mod predict;
+mod record;
+mod replay;
 mod schema;
 mod show;
 mod sim;
@@ -85,6 +87,9 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Print the JSON schema of a file format (for editors).
     Schema(schema::SchemaArgs),
+    /// Replay a take against its own show or an edited one: the decision
+    /// trace, and where it first differs from the take.
+    Replay(replay::ReplayArgs),
 }
 
 /// Set when writing the command's output failed otherwise than by a
@@ -139,6 +144,7 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Graph(a) => show::graph(a),
         Command::Test(a) => show::test(a),
         Command::Schema(a) => schema::run(a),
+        Command::Replay(a) => replay::run(a),
         Command::Experiment(a) => experiment::run(a),
         Command::RecordSim(a) => perception::record(a),
         Command::Perceive(a) => perception::perceive(a),

@@ -80,6 +80,8 @@ pub struct RunArgs {
     /// How far in front of the figure the simulated guest sits.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
     pub guest_m: f64,
+    #[command(flatten)]
+    pub record: super::record::RecordArgs,
 }
 
 /// The show plus the console: messages, status, reloads, the sim's truth.
@@ -107,6 +109,8 @@ struct Console {
     frame_error_said_s: Option<f64>,
     /// Where the lines go, without ever holding up a tick.
     term: super::console::Terminal,
+    /// The take being recorded (and served live), if any.
+    recorder: Option<skyshow::record::Recorder>,
 }
 
 /// The least time between two lines about unusable frames.
@@ -118,7 +122,13 @@ const AFTER_TAKE_S: f64 = 1.0;
 
 impl Console {
     fn print(&mut self) {
+        if let Some(p) = self.recorder.as_mut().and_then(|r| r.take_problem()) {
+            self.term.line(format!("skyshow: warning: {p}"));
+        }
         for m in std::mem::take(&mut self.rt.messages) {
+            if let Some(r) = &self.recorder {
+                r.log((m.t_s.max(0.0) * 1e9) as u64, &m.text);
+            }
             self.term.line(format!(
                 "[{:8.2} s] {}",
                 m.t_s,
@@ -133,6 +143,12 @@ impl Controller for Console {
         let now_s = input.t_ns as f64 * 1e-9;
         if let Some(r) = &mut self.reloader {
             for event in r.poll() {
+                if let Some(rec) = &self.recorder {
+                    match &event {
+                        Ok(_) => rec.reload(input.t_ns, true, "show reloaded"),
+                        Err(text) => rec.reload(input.t_ns, false, text),
+                    }
+                }
                 match event {
                     Ok(show) => self.rt.swap(*show, now_s),
                     Err(text) => self.rt.messages.push(skyshow::show::runtime::ShowMessage {
@@ -165,8 +181,12 @@ impl Controller for Console {
         }
         if let Some(truth) = &mut self.truth {
             for o in input.new {
-                for t in truth.up_to(o.capture_ns) {
+                for t in truth.up_to(o.capture_ns + input.clock_start_ns) {
                     self.log.observe(&t.events);
+                    if let Some(rec) = &self.recorder {
+                        let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
+                        rec.truth(t_ns, truth_json(t_ns, &t));
+                    }
                 }
             }
         }
@@ -199,6 +219,12 @@ impl Controller for Console {
             });
         }
         let out = self.rt.tick(input);
+        if let Some(rec) = &mut self.recorder {
+            for t in std::mem::take(&mut self.rt.history) {
+                rec.transition(input.t_ns, &t);
+            }
+            rec.tick(input, &self.rt.view(), &out.pose);
+        }
         if self.status_s > 0.0 && now_s >= self.next_status_s {
             self.next_status_s = now_s + self.status_s;
             let last = self
@@ -320,6 +346,21 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     } else {
         Some(Reloader::watch(&show)?)
     };
+    let mut metadata = std::collections::BTreeMap::new();
+    metadata.insert("seed".to_string(), a.seed.to_string());
+    metadata.insert("camera".to_string(), format!("{:?}", a.camera));
+    metadata.insert("output".to_string(), a.output.clone());
+    metadata.insert("fast".to_string(), a.fast.to_string());
+    metadata.insert("variant".to_string(), a.variant.clone().unwrap_or_default());
+    let recorder = super::record::start(
+        a.record.path(&a.show, true),
+        a.record.live()?,
+        &show,
+        metadata,
+    )?;
+    if let Some(r) = &recorder {
+        outputs.0.push(Box::new(r.output()));
+    }
     let plane_z_m = show.calibration.plane_z_m;
     outln!(
         "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
@@ -349,8 +390,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
             ""
         }
     );
+    let mut rt = ShowRuntime::new(show, a.seed);
+    // Drained every tick into the take.
+    rt.keep_history = recorder.is_some();
     let mut console = Console {
-        rt: ShowRuntime::new(show, a.seed),
+        recorder,
+        rt,
         reloader,
         log: ThrowLog::new(plane_z_m),
         truth,
@@ -390,6 +435,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     let report = report?;
     console.print();
     console.term.line(timing_line(&report));
+    if let Some(line) = console.recorder.take().and_then(super::record::finished) {
+        console.term.line(line);
+    }
     let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
         report.ticks,
@@ -641,4 +689,29 @@ pub fn test(a: TestArgs) -> anyhow::Result<i32> {
         }
     }
     Ok(i32::from(failed))
+}
+
+/// The simulator's truth for one frame, for the take's `/sim/truth`.
+fn truth_json(t_ns: u64, t: &skyshow::sim::driver::Truth) -> serde_json::Value {
+    let balls: Vec<serde_json::Value> = t
+        .snapshot
+        .balls
+        .iter()
+        .map(|b| {
+            serde_json::json!({
+                "id": b.id,
+                "color": b.color,
+                "pos_m": [b.pos_m.x, b.pos_m.y, b.pos_m.z],
+                "vel_mps": [b.vel_mps.x, b.vel_mps.y, b.vel_mps.z],
+                "in_figure_hand": b.in_figure_hand,
+                "in_guest_hand": b.in_guest_hand,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "capture_ns": t_ns,
+        "balls": balls,
+        "visible": t.ball_visible,
+        "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
+    })
 }

@@ -117,9 +117,11 @@ impl Standby {
 impl Controller for Standby {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
-            for t in self.truth.up_to(o.capture_ns) {
+            // The truth is stamped on the clock, the observation in engine time.
+            let stamp_ns = o.capture_ns + input.clock_start_ns;
+            for t in self.truth.up_to(stamp_ns) {
                 self.log.observe(&t.events);
-                if t.capture_ns == o.capture_ns {
+                if t.capture_ns == stamp_ns {
                     self.score.observe(&t.snapshot, &t.ball_visible, &o.balls);
                 }
             }

@@ -92,6 +92,46 @@ impl Clock for SimClock {
     }
 }
 
+/// Simulated time that keeps pace with the wall: a replay watched in real
+/// time. Like [`SimClock`] the loop runs in lockstep with its source (the
+/// same ticks get the same observations every time), but each deadline is
+/// also waited for on the wall clock.
+#[derive(Debug)]
+pub struct PacedClock {
+    sim: SimClock,
+    wall: RealClock,
+}
+
+impl PacedClock {
+    pub fn new() -> Self {
+        PacedClock {
+            sim: SimClock::new(),
+            wall: RealClock::new(),
+        }
+    }
+}
+
+impl Default for PacedClock {
+    fn default() -> Self {
+        PacedClock::new()
+    }
+}
+
+impl Clock for PacedClock {
+    fn now_ns(&self) -> u64 {
+        self.sim.now_ns()
+    }
+
+    fn sleep_until_ns(&self, t_ns: u64) {
+        self.wall.sleep_until_ns(t_ns);
+        self.sim.sleep_until_ns(t_ns);
+    }
+
+    fn is_simulated(&self) -> bool {
+        true
+    }
+}
+
 /// CPU time this thread has used, in nanoseconds (a script's cost, blind
 /// to the thread being preempted on a loaded machine). Falls back to the
 /// process's monotonic clock where the thread clock is not available.

@@ -28,7 +28,7 @@ use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
 use crate::stats::LogHistogram;
 
-pub use clock::{Clock, RealClock, SimClock, deadline_ns};
+pub use clock::{Clock, PacedClock, RealClock, SimClock, deadline_ns};
 pub use sensors::{
     ChannelSensors, LOCKSTEP_WAIT_MAX, NoSensors, Observation, Pace, SensorMsg, SensorSource,
 };
@@ -47,9 +47,22 @@ pub enum RuntimeError {
 }
 
 /// What the controller gets each tick.
+///
+/// Times are engine time: nanoseconds since the loop's first deadline. The
+/// observations' capture and availability times are moved onto the same
+/// base before the controller sees them (a source stamps them with the
+/// clock, which started earlier), so a prediction made from them and the
+/// tick's own time agree.
 pub struct TickInput<'a> {
     pub tick: u64,
     pub t_ns: u64,
+    /// How late the tick started after its deadline (wall time in real
+    /// time; 0 in lockstep).
+    pub late_ns: u64,
+    /// The clock's reading at engine time 0: add it to an observation's
+    /// time to compare it with the source's own stamps (the simulator's
+    /// truth).
+    pub clock_start_ns: u64,
     /// Observations that became available since the last tick, oldest first.
     pub new: &'a [Observation],
     /// The pose the envelope let through last tick.
@@ -334,6 +347,7 @@ impl ControlLoop<'_> {
             let deadline = start_ns + deadline_ns(k, rate_hz);
             self.clock.sleep_until_ns(deadline);
             let now = self.clock.now_ns();
+            let late_ns = now.saturating_sub(deadline);
             report.max_late_ns = report.max_late_ns.max(now.saturating_sub(deadline));
             report
                 .lateness_us
@@ -360,7 +374,10 @@ impl ControlLoop<'_> {
                     report
                         .frame_age_ms
                         .record(deadline.saturating_sub(o.capture_ns) as f64 * 1e-6);
-                    ready.push(o.clone());
+                    let mut o = o.clone();
+                    o.capture_ns = o.capture_ns.saturating_sub(start_ns);
+                    o.available_ns = o.available_ns.saturating_sub(start_ns);
+                    ready.push(o);
                     false
                 } else {
                     true
@@ -379,6 +396,8 @@ impl ControlLoop<'_> {
                     let input = TickInput {
                         tick: k,
                         t_ns: deadline - start_ns,
+                        late_ns,
+                        clock_start_ns: start_ns,
                         new: &ready,
                         commanded: &commanded,
                     };

@@ -159,7 +159,7 @@ impl Controller for SoakRun {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         let now_s = input.t_ns as f64 * 1e-9;
         for o in input.new {
-            for t in self.truth.up_to(o.capture_ns) {
+            for t in self.truth.up_to(o.capture_ns + input.clock_start_ns) {
                 self.log.observe(&t.events);
             }
         }

@@ -51,13 +51,38 @@ pub struct ShowMessage {
     pub text: String,
 }
 
-/// The last transition.
+/// A transition that happened: when, between which states, and what
+/// decided it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LastTransition {
     pub t_s: f64,
     pub from: String,
     pub to: String,
+    /// The trigger (an event, `after 2 s`, `catch time +0.3 s`, `guard`),
+    /// or `start`, `script error`, `reload`.
     pub why: String,
+    /// Where the transition is written (`file:line:col`), if in the show.
+    pub at: Option<String>,
+    /// The guard's text, if it had one (it held: the transition fired).
+    pub guard: Option<String>,
+    /// The miss cues set when it fired (`ball_below_plane`, `ball_behind`,
+    /// `ball_lost`).
+    pub cues: Vec<&'static str>,
+}
+
+/// What the show is looking at and aiming for this tick, for recordings
+/// and views.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShowView {
+    pub state: String,
+    /// The ball the tracker follows, world frame, metres.
+    pub ball_m: Option<Vector3<f64>>,
+    /// The tracked throw's predicted catch on the plane, if any.
+    pub catch: Option<crate::prediction::CatchPrediction>,
+    pub plane_z_m: f64,
+    /// Where the IK sends the palm this tick.
+    pub hand_target_m: Option<Vector3<f64>>,
+    pub guest_m: Option<Vector3<f64>>,
 }
 
 /// Runs a [`Show`].
@@ -100,6 +125,9 @@ pub struct ShowRuntime {
     cues: crate::prediction::Cues,
     /// Console lines not yet taken.
     pub messages: Vec<ShowMessage>,
+    /// Where the transition being fired is written and its guard (set
+    /// while it fires).
+    firing: Option<(String, Option<String>)>,
     pub last_transition: Option<LastTransition>,
     /// Every transition so far, if `keep_history` (experiments and
     /// reports; off by default, so a long run does not grow).
@@ -168,6 +196,7 @@ impl ShowRuntime {
             catch_time_raised: false,
             cues: Default::default(),
             messages: Vec::new(),
+            firing: None,
             throws_tracked: 0,
             last_transition: None,
             history: Vec::new(),
@@ -194,6 +223,31 @@ impl ShowRuntime {
     /// The current state's name.
     pub fn state(&self) -> &str {
         &self.state
+    }
+
+    /// What the show sees and aims for now.
+    pub fn view(&self) -> ShowView {
+        ShowView {
+            state: self.state.clone(),
+            ball_m: self.ball_m,
+            catch: self.catch_prediction(),
+            plane_z_m: self.show.calibration.plane_z_m,
+            hand_target_m: self.hand_cmd_m,
+            guest_m: self.guest_m,
+        }
+    }
+
+    /// The miss cues set now.
+    fn cue_names(&self) -> Vec<&'static str> {
+        let c = &self.cues;
+        [
+            (c.ball_below_plane, "ball_below_plane"),
+            (c.ball_behind, "ball_behind"),
+            (c.ball_lost, "ball_lost"),
+        ]
+        .into_iter()
+        .filter_map(|(set, name)| set.then_some(name))
+        .collect()
     }
 
     /// Replaces the show (a hot reload) between ticks: the state is kept by

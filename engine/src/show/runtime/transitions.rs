@@ -82,7 +82,9 @@ impl ShowRuntime {
                     Trigger::AfterCatchS(s) => format!("catch time {s:+} s"),
                     Trigger::Always => "guard".to_string(),
                 };
+                self.firing = Some((t.at.clone(), t.guard.as_ref().map(|g| g.0.clone())));
                 self.switch(&to, now_s, &why, current, true);
+                self.firing = None;
                 break;
             }
         }
@@ -140,11 +142,18 @@ impl ShowRuntime {
         let from = std::mem::replace(&mut self.state, to.to_string());
         self.state_since_s = now_s;
         self.transitions += 1;
+        let (at, guard) = match self.firing.take() {
+            Some((at, guard)) => (Some(at), guard),
+            None => (None, None),
+        };
         let t = LastTransition {
             t_s: now_s,
             from: from.clone(),
             to: to.to_string(),
             why: why.to_string(),
+            at,
+            guard,
+            cues: self.cue_names(),
         };
         if self.keep_history {
             self.history.push(t.clone());

@@ -88,7 +88,7 @@ impl CatchRun {
 impl Controller for CatchRun {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
-            for t in self.truth.up_to(o.capture_ns) {
+            for t in self.truth.up_to(o.capture_ns + input.clock_start_ns) {
                 self.log.observe(&t.events);
             }
         }

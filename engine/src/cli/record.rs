@@ -1,0 +1,211 @@
+//! `--record FILE`, `--no-record` and `--foxglove [ADDR]`: starting a
+//! take's recorder for `run` and `replay`, with the files, the command line
+//! and the seed it carries.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use skyshow::record::{RecordConfig, Recorder};
+use skyshow::show::Show;
+
+/// The folder `run` records into when no `--record FILE` is given.
+pub const RECORDINGS: &str = "recordings";
+/// Where `--foxglove` serves when given no address.
+pub const FOXGLOVE_DEFAULT: &str = "127.0.0.1:8765";
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// Record the run to this MCAP file (default for `run`: a time-stamped
+    /// file under recordings/).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Do not record the run.
+    #[arg(long, conflicts_with = "record")]
+    pub no_record: bool,
+    /// Serve the run live to Foxglove (a WebSocket server; default
+    /// 127.0.0.1:8765). Open it in Foxglove with "Open connection".
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = FOXGLOVE_DEFAULT)]
+    pub foxglove: Option<String>,
+}
+
+impl RecordArgs {
+    /// The file to record to: `--record`, else (if `by_default`) a new
+    /// time-stamped one under recordings/, else none.
+    pub fn path(&self, show: &Path, by_default: bool) -> Option<PathBuf> {
+        if self.no_record {
+            return None;
+        }
+        if let Some(p) = &self.record {
+            return Some(p.clone());
+        }
+        by_default.then(|| {
+            let stem = show
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("show")
+                .to_string();
+            let mut path = Path::new(RECORDINGS).join(format!("{}-{stem}.mcap", utc_stamp()));
+            let mut n = 2;
+            while path.exists() {
+                path = Path::new(RECORDINGS).join(format!("{}-{stem}-{n}.mcap", utc_stamp()));
+                n += 1;
+            }
+            path
+        })
+    }
+
+    /// Where to serve live, parsed.
+    pub fn live(&self) -> anyhow::Result<Option<(String, u16)>> {
+        let Some(addr) = &self.foxglove else {
+            return Ok(None);
+        };
+        let (host, port) = addr.rsplit_once(':').unwrap_or((addr.as_str(), "8765"));
+        let port: u16 = port.parse().ok().filter(|p| *p > 0).ok_or_else(|| {
+            anyhow::anyhow!("--foxglove {addr}: expected HOST:PORT, for example {FOXGLOVE_DEFAULT}")
+        })?;
+        anyhow::ensure!(
+            !host.is_empty(),
+            "--foxglove {addr}: no host (for example {FOXGLOVE_DEFAULT})"
+        );
+        Ok(Some((host.trim_matches(['[', ']']).to_string(), port)))
+    }
+}
+
+/// The current UTC time as `YYYYMMDD-HHMMSS`.
+fn utc_stamp() -> String {
+    let s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, secs) = (s.div_euclid(86_400), s.rem_euclid(86_400));
+    // Civil from days (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        secs / 3600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
+/// Starts the recorder for `show`, if anything is to be recorded or
+/// served. A take that cannot be created is said and the run goes on
+/// without it; a live server that cannot start is an error (it was asked
+/// for by name).
+pub fn start(
+    path: Option<PathBuf>,
+    live: Option<(String, u16)>,
+    show: &Show,
+    mut metadata: BTreeMap<String, String>,
+) -> anyhow::Result<Option<Recorder>> {
+    if path.is_none() && live.is_none() {
+        return Ok(None);
+    }
+    if let Some(p) = &path {
+        anyhow::ensure!(
+            !show.sources.iter().any(|s| same_file(s, p)),
+            "--record {}: that is one of the show's own files: choose another name",
+            p.display()
+        );
+    }
+    let mut attachments = Vec::new();
+    for s in &show.sources {
+        let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
+        if let Ok(data) = std::fs::read(s) {
+            attachments.push((name.display().to_string(), data));
+        }
+    }
+    let show_path = show
+        .sources
+        .first()
+        .map(|s| std::fs::canonicalize(s).unwrap_or_else(|_| s.clone()))
+        .unwrap_or_default();
+    metadata.insert("show".into(), show_path.display().to_string());
+    metadata.insert("show_name".into(), show.name.clone());
+    metadata.insert("rate_hz".into(), show.figure.control_rate_hz.to_string());
+    metadata.insert(
+        "command".into(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    metadata.insert(
+        "engine".into(),
+        format!("skyshow {}", env!("CARGO_PKG_VERSION")),
+    );
+    if let Ok(cwd) = std::env::current_dir() {
+        metadata.insert("cwd".into(), cwd.display().to_string());
+    }
+    let config = RecordConfig {
+        path: path.clone(),
+        live: live.clone(),
+        figure: show.figure.clone(),
+        camera_to_world: show.camera.camera_to_world,
+        metadata: metadata.clone(),
+        attachments: attachments.clone(),
+    };
+    match Recorder::start(config) {
+        Ok(r) => {
+            if let Some(p) = &path {
+                outln!("skyshow: recording to {}", p.display());
+            }
+            if let (Some((host, _)), Some(port)) = (&live, r.live_port()) {
+                outln!(
+                    "skyshow: serving Foxglove on ws://{host}:{port} (layout: docs/foxglove/rehearsal.json)"
+                );
+            }
+            Ok(Some(r))
+        }
+        Err(e @ skyshow::record::RecordError::Live { .. }) => Err(e.into()),
+        Err(e) => {
+            errln!("skyshow: warning: {e}; the run goes on unrecorded");
+            // The live view may still be wanted.
+            if live.is_some() {
+                let config = RecordConfig {
+                    path: None,
+                    live,
+                    figure: show.figure.clone(),
+                    camera_to_world: show.camera.camera_to_world,
+                    metadata,
+                    attachments,
+                };
+                return Ok(Some(Recorder::start(config)?));
+            }
+            Ok(None)
+        }
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// The end of a take, in one line.
+pub fn finished(recorder: Recorder) -> Option<String> {
+    let s = recorder.finish(std::time::Duration::from_secs(10));
+    let path = s.path.as_ref()?;
+    let mut line = format!(
+        "skyshow: recorded {:.1} MB to {} ({} messages",
+        s.bytes as f64 / 1e6,
+        path.display(),
+        s.messages
+    );
+    if s.dropped > 0 {
+        line += &format!(", {} dropped: the writer fell behind", s.dropped);
+    }
+    line += ")";
+    if let Some(why) = &s.stopped {
+        line += &format!("; {why}");
+    }
+    Some(line)
+}

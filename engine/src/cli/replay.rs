@@ -1,0 +1,203 @@
+//! `skyshow replay TAKE.mcap [--show EDITED.yaml] [--fast]`: a take's
+//! camera findings played into the loop again, with the show the take ran
+//! (from the files it carries) or an edited one; prints the decision trace
+//! and where it first differs from the take.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use clap::Args;
+
+use skyshow::record::replay::{self, first_divergence};
+use skyshow::record::{Take, topics::TransitionRecord};
+use skyshow::runtime::{Clock, PacedClock, SimClock};
+use skyshow::show::Show;
+use skyshow::show::runtime::ShowRuntime;
+
+use super::record::RecordArgs;
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The take (an MCAP file that `skyshow run` recorded).
+    pub take: PathBuf,
+    /// Replay against this show instead of the files the take carries.
+    #[arg(long)]
+    pub show: Option<PathBuf>,
+    /// The show variant (default: the one the take ran).
+    #[arg(long)]
+    pub variant: Option<String>,
+    /// As fast as the CPU allows instead of at the take's own pace.
+    #[arg(long)]
+    pub fast: bool,
+    /// Print only the summary, not every line of the trace.
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
+    let take = match Take::open(&a.take) {
+        Ok(t) => t,
+        Err(e) => {
+            errln!("skyshow replay: error: {e}");
+            return Ok(1);
+        }
+    };
+    if let Some(why) = &take.truncated {
+        errln!("skyshow replay: warning: {}: {why}", a.take.display());
+    }
+    let changed = replay::changed_on_disk(&take);
+    if !changed.is_empty() {
+        outln!(
+            "skyshow replay: the take's files differ from the ones on disk: {}",
+            changed.join(", ")
+        );
+    }
+    let unpacked = std::env::temp_dir().join(format!("skyshow-replay-{}", std::process::id()));
+    let show_path = match &a.show {
+        Some(p) => p.clone(),
+        None => match replay::unpack(&take, &unpacked) {
+            Ok(p) => p,
+            Err(e) => {
+                errln!("skyshow replay: error: {}: {e}", a.take.display());
+                let _ = std::fs::remove_dir_all(&unpacked);
+                return Ok(1);
+            }
+        },
+    };
+    let result = replay_with(&a, &take, &show_path);
+    let _ = std::fs::remove_dir_all(&unpacked);
+    result
+}
+
+fn replay_with(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Result<i32> {
+    let variant = a
+        .variant
+        .clone()
+        .or_else(|| take.run.get("variant").cloned().filter(|v| !v.is_empty()));
+    let show = match Show::load_variant(show_path, variant.as_deref()) {
+        Ok(s) => s,
+        Err(d) => {
+            errln!("{d}");
+            return Ok(1);
+        }
+    };
+    let joints: Vec<String> = show.figure.joints.iter().map(|j| j.name.clone()).collect();
+    anyhow::ensure!(
+        joints == take.joints(),
+        "{}: the show's figure has other joints than the take's figure ({} against {}): replay needs the same figure",
+        show_path.display(),
+        joints.len(),
+        take.joints().len()
+    );
+    let seed: u64 = take
+        .run
+        .get("seed")
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| anyhow::anyhow!("{}: the take has no seed", a.take.display()))?;
+    let mut metadata = BTreeMap::new();
+    metadata.insert("seed".to_string(), seed.to_string());
+    metadata.insert("replay_of".to_string(), a.take.display().to_string());
+    metadata.insert("variant".to_string(), variant.clone().unwrap_or_default());
+    let mut recorder = super::record::start(
+        a.record.path(&a.take, false),
+        a.record.live()?,
+        &show,
+        metadata,
+    )?;
+    let clock: Arc<dyn Clock> = if a.fast {
+        Arc::new(SimClock::new())
+    } else {
+        Arc::new(PacedClock::new())
+    };
+    let ticks = take.ticks.len();
+    outln!(
+        "skyshow replay: {} ({} ticks, {:.1} s, {} frames) against {}, {}",
+        a.take.display(),
+        ticks,
+        ticks as f64 / show.figure.control_rate_hz,
+        take.observations.len(),
+        match &a.show {
+            Some(p) => p.display().to_string(),
+            None => "the show it recorded".to_string(),
+        },
+        if a.fast {
+            "as fast as the CPU allows"
+        } else {
+            "at the take's pace"
+        }
+    );
+    let started = std::time::Instant::now();
+    let rt = ShowRuntime::new(show, seed);
+    let run = replay::replay(take, rt, clock, recorder.as_mut())?;
+    let wall_s = started.elapsed().as_secs_f64();
+    if !a.quiet {
+        for line in &run.lines {
+            outln!("{}", skyshow::diag::printable_lines(line));
+        }
+    }
+    let (transition, setpoints) = first_divergence(take, &run);
+    match (&transition, &setpoints) {
+        (None, None) => outln!(
+            "skyshow replay: the same as the take: {} transitions and {} setpoints, bit for bit",
+            run.transitions.len(),
+            run.safe.len()
+        ),
+        _ => {
+            if let Some(d) = &transition {
+                outln!("skyshow replay: first divergence: {d}");
+            } else {
+                outln!("skyshow replay: the transitions are the take's");
+            }
+            if let Some(d) = &setpoints {
+                outln!("skyshow replay: first setpoint divergence: {d}");
+            }
+        }
+    }
+    outln!(
+        "skyshow replay: states entered, recorded -> now: {}",
+        entered(&take.transitions, &run.transitions)
+    );
+    outln!(
+        "skyshow replay: {} ticks in {wall_s:.2} s ({:.0}x real time)",
+        run.report.ticks,
+        run.report.ticks as f64 / take_rate(take) / wall_s.max(1e-9)
+    );
+    if let Some(r) = recorder
+        && let Some(line) = super::record::finished(r)
+    {
+        outln!("{line}");
+    }
+    Ok(0)
+}
+
+fn take_rate(take: &Take) -> f64 {
+    take.run
+        .get("rate_hz")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30.0)
+}
+
+/// How often each state was entered, recorded and now, for the states
+/// where the two differ (or all, if none differ).
+fn entered(recorded: &[TransitionRecord], now: &[TransitionRecord]) -> String {
+    let mut counts: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+    for t in recorded {
+        counts.entry(&t.to).or_default().0 += 1;
+    }
+    for t in now {
+        counts.entry(&t.to).or_default().1 += 1;
+    }
+    let differ: Vec<String> = counts
+        .iter()
+        .filter(|(_, (a, b))| a != b)
+        .map(|(s, (a, b))| format!("{s} {a} -> {b}"))
+        .collect();
+    if differ.is_empty() {
+        format!("the same ({} states)", counts.len())
+    } else {
+        differ.join(", ")
+    }
+}
