@@ -14,7 +14,7 @@ fn skyshow(dir: &Path) -> Command {
 }
 
 /// One simulated throw, recorded once for every test here.
-fn take() -> &'static Path {
+pub fn take() -> &'static Path {
     static TAKE: OnceLock<PathBuf> = OnceLock::new();
     TAKE.get_or_init(|| {
         let dir = std::env::temp_dir().join(format!("skyshow-take-{}", std::process::id()));

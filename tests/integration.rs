@@ -16,5 +16,6 @@ mod fuzz;
 mod ik;
 mod perception;
 mod prediction;
+mod record;
 mod safety;
 mod shows;

@@ -560,6 +560,11 @@ mod command {
     fn skyshow() -> Command {
         let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
         c.current_dir(repo());
+        // Runs record by default: not into the repository.
+        c.env(
+            "SKYSHOW_RECORDINGS",
+            std::env::temp_dir().join(format!("skyshow-test-takes-{}", std::process::id())),
+        );
         c
     }
 

@@ -10,7 +10,8 @@ use clap::Args;
 use skyshow::record::{RecordConfig, Recorder};
 use skyshow::show::Show;
 
-/// The folder `run` records into when no `--record FILE` is given.
+/// The folder `run` records into when no `--record FILE` is given
+/// (`SKYSHOW_RECORDINGS` names another, a larger disk for example).
 pub const RECORDINGS: &str = "recordings";
 /// Where `--foxglove` serves when given no address.
 pub const FOXGLOVE_DEFAULT: &str = "127.0.0.1:8765";
@@ -41,15 +42,18 @@ impl RecordArgs {
             return Some(p.clone());
         }
         by_default.then(|| {
+            let folder = std::env::var_os("SKYSHOW_RECORDINGS")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from(RECORDINGS));
             let stem = show
                 .file_stem()
                 .and_then(|s| s.to_str())
                 .unwrap_or("show")
                 .to_string();
-            let mut path = Path::new(RECORDINGS).join(format!("{}-{stem}.mcap", utc_stamp()));
+            let mut path = folder.join(format!("{}-{stem}.mcap", utc_stamp()));
             let mut n = 2;
             while path.exists() {
-                path = Path::new(RECORDINGS).join(format!("{}-{stem}-{n}.mcap", utc_stamp()));
+                path = folder.join(format!("{}-{stem}-{n}.mcap", utc_stamp()));
                 n += 1;
             }
             path

@@ -214,7 +214,12 @@ pub fn first_divergence(take: &Take, run: &ReplayRun) -> (Option<Divergence>, Op
     let rec = &take.transitions;
     let now = &run.transitions;
     let mut transition = None;
-    for k in 0..rec.len().max(now.len()) {
+    let n = if take.truncated.is_some() {
+        rec.len()
+    } else {
+        rec.len().max(now.len())
+    };
+    for k in 0..n {
         match (rec.get(k), now.get(k)) {
             (Some(a), Some(b)) if same_decision(a, b) => continue,
             (Some(a), Some(b)) => {
@@ -253,7 +258,13 @@ pub fn first_divergence(take: &Take, run: &ReplayRun) -> (Option<Divergence>, Op
     }
     let joints = take.joints();
     let mut setpoints = None;
-    for k in 0..take.safe.len().max(run.safe.len()) {
+    // A take cut short (a killed run) is compared as far as it goes.
+    let n = if take.truncated.is_some() {
+        take.safe.len().min(run.safe.len())
+    } else {
+        take.safe.len().max(run.safe.len())
+    };
+    for k in 0..n {
         match (take.safe.get(k), run.safe.get(k)) {
             (Some(a), Some(b)) if a.0 == b.0 && bitwise_eq(&a.1, &b.1) => continue,
             (Some(a), Some(b)) if a.0 == b.0 => {

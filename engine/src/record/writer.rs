@@ -6,8 +6,9 @@
 //! records are dropped and counted, never waited for. The writer thread
 //! logs them through one Foxglove context, which feeds the MCAP file and,
 //! with `--foxglove`, the WebSocket server: the same channels live and on
-//! disk. Every second it closes the current chunk and flushes the file, so a
-//! run killed outright leaves a take readable up to its last second. A write
+//! disk. Every second (of the wall, and of engine time when a run goes
+//! faster than real time) it closes the current chunk and flushes the file,
+//! so a run killed outright leaves a take readable up to its last second. A write
 //! that fails (a full disk, a removed drive) stops the recording with one
 //! message ([`Recorder::take_problem`]); the run and the figure go on.
 
@@ -211,6 +212,7 @@ impl Recorder {
             track: VecDeque::new(),
             desired: None,
             next_tf_ns: 0,
+            next_flush_ns: FLUSH_EVERY.as_nanos() as u64,
             messages: 0,
             dropped: dropped.clone(),
         };
@@ -539,6 +541,9 @@ struct Writer {
     /// The last tick's desired pose, to compare with its safe pose.
     desired: Option<(u64, Vec<f64>)>,
     next_tf_ns: u64,
+    /// The engine time of the next flush (a take played faster than real
+    /// time is flushed every second of it, too).
+    next_flush_ns: u64,
     messages: u64,
     dropped: Arc<AtomicU64>,
 }
@@ -547,12 +552,21 @@ impl Writer {
     fn run(&mut self) -> RecordSummary {
         let mut last_flush = Instant::now();
         loop {
+            let mut engine_second = false;
             match self.rx.recv_timeout(Duration::from_millis(100)) {
-                Ok(event) => self.write(event),
+                Ok(event) => {
+                    if let Event::Tick(t) = &event
+                        && t.rec.t_ns >= self.next_flush_ns
+                    {
+                        self.next_flush_ns = t.rec.t_ns + FLUSH_EVERY.as_nanos() as u64;
+                        engine_second = true;
+                    }
+                    self.write(event)
+                }
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
-            if last_flush.elapsed() >= FLUSH_EVERY {
+            if engine_second || last_flush.elapsed() >= FLUSH_EVERY {
                 last_flush = Instant::now();
                 if let Some((_, h)) = &self.mcap {
                     let _ = h.flush();

@@ -1,0 +1,387 @@
+//! Every run is a take: what it holds (read back by the Python `mcap`
+//! reader, an independent implementation), replay against its own show
+//! (bit for bit) and an edited one, a killed run, broken takes, a full disk
+//! and the live Foxglove stream.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+use crate::util::Sandbox;
+
+fn skyshow(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
+    c.current_dir(dir);
+    c
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// A simulated run of `throws` throws, as fast as the CPU allows, recorded.
+fn record(sandbox: &Sandbox, take: &str, throws: &str) -> Output {
+    skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--no-reload"])
+        .args(["--status-s", "0", "--throws", throws, "--record", take])
+        .output()
+        .unwrap()
+}
+
+fn replay(sandbox: &Sandbox, args: &[&str]) -> Output {
+    skyshow(&sandbox.path(""))
+        .args(["replay", "--fast", "--quiet"])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The Python reader's summary of a take.
+fn python_summary(take: &Path, stream: bool) -> serde_json::Value {
+    let mut c = Command::new("python3");
+    c.arg(crate::util::repo().join("tests/python/read_take.py"))
+        .arg(take);
+    if stream {
+        c.arg("--stream");
+    }
+    let out = c
+        .output()
+        .expect("python3 with mcap and mcap-protobuf-support (.ci/test installs them)");
+    assert!(out.status.success(), "{}", text(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn a_take_holds_the_run_in_foxglove_schemas_with_its_files() {
+    let sandbox = Sandbox::new();
+    let out = record(&sandbox, "takes/two.mcap", "2");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("recorded "), "{}", text(&out));
+    let take = sandbox.path("takes/two.mcap");
+    for stream in [false, true] {
+        let s = python_summary(&take, stream);
+        assert_eq!(s["profile"], "skyshow");
+        assert_eq!(s["ended"], "cleanly", "{s}");
+        let run = &s["metadata"]["skyshow.run"];
+        assert_eq!(run["seed"], "1");
+        assert_eq!(run["figure"], "Sky");
+        assert!(run["command"].as_str().unwrap().contains("--throws 2"));
+        let files: Vec<&str> = s["attachments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        for f in [
+            "shows/catch.yaml",
+            "shows/catch.rhai",
+            "shows/figures/sky.yaml",
+            "shows/calibration.yaml",
+            "shows/camera.yaml",
+            "animations/shrug.yaml",
+        ] {
+            assert!(files.iter().any(|a| a.ends_with(f)), "{f} in {files:?}");
+        }
+        let topics = &s["topics"];
+        for (topic, schema) in [
+            ("/joints/desired", "foxglove.JointStates"),
+            ("/joints/safe", "foxglove.JointStates"),
+            ("/scene", "foxglove.SceneUpdate"),
+            ("/tf", "foxglove.FrameTransform"),
+            ("/log", "foxglove.Log"),
+            ("/skyshow/ticks", "skyshow.TickRecord"),
+            ("/skyshow/observations", "skyshow.ObservationRecord"),
+            ("/skyshow/transitions", "skyshow.TransitionRecord"),
+            ("/joints/clamped", "skyshow.ClampRecord"),
+        ] {
+            assert_eq!(topics[topic]["schema"], schema, "{topic}: {s}");
+        }
+        let count = |t: &str| topics[t]["count"].as_u64().unwrap();
+        // Two throws 4 s apart: about 8 s of ticks at 30 Hz, a frame each.
+        assert!(count("/skyshow/ticks") > 200, "{s}");
+        assert!(count("/joints/safe") >= count("/skyshow/ticks"));
+        assert_eq!(count("/joints/desired"), count("/skyshow/ticks"));
+        assert!(count("/skyshow/observations") > 200);
+        assert!(count("/sim/truth") > 200);
+        assert!(count("/skyshow/transitions") >= 8, "{s}");
+        if stream {
+            let safe = &topics["/joints/safe"]["first"]["joints"];
+            assert_eq!(safe.as_array().unwrap().len(), 39, "{safe}");
+            let t = &topics["/skyshow/transitions"]["first"];
+            assert!(
+                t["at"].as_str().unwrap().contains("shows/catch.yaml:"),
+                "{t}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_take_replays_bit_for_bit_and_an_edit_shows_where_it_first_differs() {
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "take.mcap", "2").status.success());
+    let out = replay(&sandbox, &["take.mcap"]);
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("the same as the take:") && said.contains("bit for bit"),
+        "{said}"
+    );
+    assert!(!said.contains("differ from the ones on disk"), "{said}");
+
+    // A longer settle: the first decision it changes is the one named.
+    sandbox.edit("shows/catch.yaml", "settle_s: 0.25", "settle_s: 0.6");
+    let out = replay(&sandbox, &["take.mcap"]);
+    let said = text(&out);
+    assert!(
+        said.contains("catch.yaml (changed since the take)"),
+        "{said}"
+    );
+    assert!(
+        said.contains("the same as the take:"),
+        "the take's own files: {said}"
+    );
+    let out = replay(&sandbox, &["take.mcap", "--show", "shows/catch.yaml"]);
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    let line = said
+        .lines()
+        .find(|l| l.starts_with("skyshow replay: first divergence: "))
+        .unwrap_or_else(|| panic!("{said}"));
+    assert!(
+        line.contains(
+            "settle -> to_throw (after 0.25 s) recorded, settle -> to_throw (after 0.6 s) at"
+        ),
+        "{line}"
+    );
+    assert!(said.contains("first setpoint divergence: "), "{said}");
+}
+
+#[test]
+fn a_take_from_a_recorded_camera_replays_bit_for_bit() {
+    let sandbox = Sandbox::new();
+    let camera = crate::cameras::take();
+    let out = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--fast",
+            "--no-reload",
+            "--status-s",
+            "0",
+        ])
+        .arg("--camera")
+        .arg(format!("recording:{}", camera.display()))
+        .args(["--output", "log:setpoints.jsonl", "--record", "camera.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let out = replay(&sandbox, &["camera.mcap"]);
+    let said = text(&out);
+    assert!(said.contains("the same as the take:"), "{said}");
+    // The show saw the throw: the take is not an empty one.
+    let s = python_summary(&sandbox.path("camera.mcap"), false);
+    assert!(
+        s["topics"]["/skyshow/transitions"]["count"]
+            .as_u64()
+            .unwrap()
+            >= 2,
+        "{s}"
+    );
+    assert!(
+        s["topics"]
+            .get("/sim/truth")
+            .is_none_or(|t| t["count"] == 0),
+        "no truth from a camera: {s}"
+    );
+}
+
+#[test]
+fn a_killed_run_leaves_a_take_that_reads_to_its_last_second() {
+    let sandbox = Sandbox::new();
+    let mut child = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
+        .args(["--record", "killed.mcap"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the take has data, then give it about 3 s of run.
+    let take = sandbox.path("killed.mcap");
+    let mut waited = Duration::ZERO;
+    while std::fs::metadata(&take).map_or(0, |m| m.len()) == 0 && waited < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(100));
+        waited += Duration::from_millis(100);
+    }
+    std::thread::sleep(Duration::from_millis(3500));
+    child.kill().unwrap(); // SIGKILL: nothing runs after it
+    child.wait().unwrap();
+
+    let s = python_summary(&take, true);
+    assert_ne!(s["ended"], "cleanly", "a killed take has no footer: {s}");
+    let ticks = s["topics"]["/skyshow/ticks"]["count"].as_u64().unwrap_or(0);
+    // At least the first two flushed seconds (30 ticks each).
+    assert!(ticks >= 60, "{ticks} ticks readable: {s}");
+
+    let out = replay(&sandbox, &["killed.mcap"]);
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("it was not closed") || said.contains("ends early"),
+        "{said}"
+    );
+    assert!(said.contains("the same as the take:"), "{said}");
+}
+
+#[test]
+fn broken_takes_are_refused_with_the_file_and_the_reason() {
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "good.mcap", "1").status.success());
+    let good = std::fs::read(sandbox.path("good.mcap")).unwrap();
+    std::fs::write(sandbox.path("empty.mcap"), b"").unwrap();
+    std::fs::write(sandbox.path("text.mcap"), b"not a take at all\n").unwrap();
+    std::fs::write(sandbox.path("cut.mcap"), &good[..12]).unwrap();
+    let mut garbled = good.clone();
+    for b in &mut garbled[8..400] {
+        *b ^= 0x5a;
+    }
+    std::fs::write(sandbox.path("garbled.mcap"), &garbled).unwrap();
+    // Another program's MCAP: a header with its own profile, then the end.
+    let mut foreign = b"\x89MCAP0\r\n".to_vec();
+    let profile = b"ros2";
+    let library = b"other";
+    let body_len = 4 + profile.len() + 4 + library.len();
+    foreign.push(0x01);
+    foreign.extend_from_slice(&(body_len as u64).to_le_bytes());
+    foreign.extend_from_slice(&(profile.len() as u32).to_le_bytes());
+    foreign.extend_from_slice(profile);
+    foreign.extend_from_slice(&(library.len() as u32).to_le_bytes());
+    foreign.extend_from_slice(library);
+    std::fs::write(sandbox.path("foreign.mcap"), &foreign).unwrap();
+    for (file, words) in [
+        ("missing.mcap", "cannot read the take"),
+        ("empty.mcap", "not an MCAP file"),
+        ("text.mcap", "not an MCAP file"),
+        ("cut.mcap", "damaged"),
+        ("garbled.mcap", "damaged"),
+        ("foreign.mcap", "not a skyshow take (its profile is `ros2`)"),
+    ] {
+        let out = replay(&sandbox, &[file]);
+        let said = text(&out);
+        assert_eq!(out.status.code(), Some(1), "{file}: {said}");
+        assert!(
+            said.contains(file) && said.contains(words),
+            "{file}: {said}"
+        );
+        assert!(!said.contains("panicked"), "{file}: {said}");
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_recording_not_the_run() {
+    let sandbox = Sandbox::new();
+    // A file-size limit the take outgrows mid-run (EFBIG, as a full disk
+    // gives ENOSPC); SIGXFSZ ignored, as a disk has no such signal.
+    let out = Command::new("sh")
+        .current_dir(sandbox.path(""))
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 400; exec {} run shows/catch.yaml --fast --no-reload --status-s 0 --throws 3 --record full.mcap",
+            env!("CARGO_BIN_EXE_skyshow")
+        ))
+        .output()
+        .unwrap();
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert_eq!(
+        said.matches("recording stopped: cannot write full.mcap")
+            .count(),
+        1,
+        "said once: {said}"
+    );
+    assert!(said.contains("throws 3, caught"), "the run went on: {said}");
+    // What was flushed before the disk filled still reads (the 200 KB
+    // hold the files and some seconds of the run, not all 12).
+    let s = python_summary(&sandbox.path("full.mcap"), true);
+    let ticks = s["topics"]["/skyshow/ticks"]["count"].as_u64().unwrap_or(0);
+    assert!((30..357).contains(&ticks), "{ticks} ticks: {s}");
+
+    // A folder that cannot be written: the run goes on unrecorded.
+    let out = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--fast",
+            "--no-reload",
+            "--status-s",
+            "0",
+        ])
+        .args(["--throws", "1", "--record", "/proc/skyshow/take.mcap"])
+        .output()
+        .unwrap();
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("cannot create the recording /proc/skyshow/take.mcap")
+            && said.contains("the run goes on unrecorded"),
+        "{said}"
+    );
+}
+
+#[test]
+fn the_live_stream_speaks_foxglove_and_keeps_the_loop_rate() {
+    let sandbox = Sandbox::new();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut run = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--no-reload",
+            "--status-s",
+            "0",
+            "--no-record",
+        ])
+        .args(["--throws", "2", "--foxglove"])
+        .arg(format!("127.0.0.1:{port}"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let client = Command::new("python3")
+        .arg(crate::util::repo().join("tests/python/live_client.py"))
+        .arg(format!("ws://127.0.0.1:{port}"))
+        .args(["3", "/skyshow/ticks", "/joints/safe", "/scene"])
+        .output()
+        .expect("python3 with websockets (.ci/test installs it)");
+    let _ = run.kill();
+    let ran = run.wait_with_output().unwrap();
+    assert!(client.status.success(), "{}\n{}", text(&client), text(&ran));
+    let s: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    assert_eq!(s["subprotocol"], "foxglove.sdk.v1");
+    assert_eq!(s["schemas"]["/joints/safe"], "foxglove.JointStates");
+    assert_eq!(s["schemas"]["/scene"], "foxglove.SceneUpdate");
+    let ticks = &s["topics"]["/skyshow/ticks"];
+    let n = ticks["count"].as_u64().unwrap();
+    // 3 s at 30 Hz: 90 ticks; the subscription starts mid-second.
+    assert!((70..=100).contains(&n), "{n} ticks in 3 s: {s}");
+    let k: Vec<u64> = ticks["ticks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_u64().unwrap())
+        .collect();
+    assert!(
+        k.windows(2).all(|w| w[1] == w[0] + 1),
+        "consecutive ticks: {k:?}"
+    );
+    let safe = s["topics"]["/joints/safe"]["count"].as_u64().unwrap();
+    assert!(safe + 3 >= n, "{safe} setpoints for {n} ticks");
+}
