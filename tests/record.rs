@@ -385,3 +385,102 @@ fn the_live_stream_speaks_foxglove_and_keeps_the_loop_rate() {
     let safe = s["topics"]["/joints/safe"]["count"].as_u64().unwrap();
     assert!(safe + 3 >= n, "{safe} setpoints for {n} ticks");
 }
+
+#[test]
+fn a_recorded_sequence_played_as_the_camera_gives_the_balls_perceive_finds() {
+    let sandbox = Sandbox::new();
+    let camera = crate::cameras::take();
+    let out = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--fast",
+            "--no-reload",
+            "--status-s",
+            "0",
+        ])
+        .arg("--camera")
+        .arg(format!("recording:{}", camera.display()))
+        .args(["--output", "log:setpoints.jsonl", "--record", "camera.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let take = skyshow::record::Take::open(&sandbox.path("camera.mcap")).unwrap();
+    let out = skyshow(&sandbox.path(""))
+        .args(["perceive", "--colors", "red"])
+        .arg(camera)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        take.observations.len(),
+        lines.len(),
+        "one observation per frame"
+    );
+    let mut seen = 0;
+    for (o, line) in take.observations.iter().zip(&lines) {
+        let t_s = line["t_s"].as_f64().unwrap();
+        assert!(
+            (o.capture_ns as f64 * 1e-9 - t_s).abs() < 1e-6,
+            "{} vs {t_s}",
+            o.capture_ns
+        );
+        let balls = line["balls"].as_array().unwrap();
+        assert_eq!(o.balls.len(), balls.len(), "frame at {t_s} s");
+        for (b, want) in o.balls.iter().zip(balls) {
+            assert_eq!(b.color, want["color"]);
+            for (k, key) in ["x_m", "y_m", "z_m"].iter().enumerate() {
+                assert_eq!(
+                    b.pos_m[k],
+                    want[key].as_f64().unwrap(),
+                    "frame at {t_s} s, {key}"
+                );
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen > 10, "the throw was seen in {seen} frames");
+}
+
+#[test]
+fn the_shipped_foxglove_layout_names_the_takes_own_topics() {
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "take.mcap", "1").status.success());
+    let take = skyshow::record::Take::open(&sandbox.path("take.mcap")).unwrap();
+    assert!(!take.ticks.is_empty());
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(crate::util::repo().join("docs/foxglove/rehearsal.json")).unwrap(),
+    )
+    .unwrap();
+    let summary = python_summary(&sandbox.path("take.mcap"), false);
+    let topics = summary["topics"].as_object().unwrap();
+    let text = layout["configById"].to_string();
+    let mut named = 0;
+    for t in [
+        "/scene",
+        "/skyshow/ticks",
+        "/joints/safe",
+        "/joints/desired",
+        "/joints/clamped",
+        "/skyshow/transitions",
+        "/log",
+    ] {
+        if text.contains(&format!("\"{t}")) {
+            assert!(
+                topics.contains_key(t),
+                "the layout shows {t}, which takes do not have"
+            );
+            named += 1;
+        }
+    }
+    assert_eq!(named, 7, "{text}");
+    // Every panel the layout places is configured.
+    let placed = layout["layout"].to_string();
+    for id in layout["configById"].as_object().unwrap().keys() {
+        assert!(placed.contains(&format!("\"{id}\"")), "{id} is not placed");
+    }
+}
