@@ -484,3 +484,28 @@ fn the_shipped_foxglove_layout_names_the_takes_own_topics() {
         assert!(placed.contains(&format!("\"{id}\"")), "{id} is not placed");
     }
 }
+
+#[test]
+fn skyshow_sim_records_with_record_file_and_replay_says_it_has_no_show() {
+    let sandbox = Sandbox::new();
+    let out = skyshow(&sandbox.path(""))
+        .args(["sim", "--throws", "1", "--fast", "--record", "sim.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let take = skyshow::record::Take::open(&sandbox.path("sim.mcap")).unwrap();
+    assert!(take.ticks.len() > 100 && take.truth.len() > 100);
+    assert!(take.ticks.iter().all(|t| t.state == "standby"));
+    assert!(
+        take.files
+            .keys()
+            .any(|f| f.ends_with("shows/figures/sky.yaml"))
+    );
+    let out = replay(&sandbox, &["sim.mcap"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out).contains("a take of `skyshow sim` has none"),
+        "{}",
+        text(&out)
+    );
+}

@@ -4,9 +4,11 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use clap::Args;
 
+use skyshow::figure::Figure;
 use skyshow::record::{RecordConfig, Recorder};
 use skyshow::show::Show;
 
@@ -102,32 +104,13 @@ fn utc_stamp() -> String {
 }
 
 /// Starts the recorder for `show`, if anything is to be recorded or
-/// served. A take that cannot be created is said and the run goes on
-/// without it; a live server that cannot start is an error (it was asked
-/// for by name).
+/// served (see [`start_for`]).
 pub fn start(
     path: Option<PathBuf>,
     live: Option<(String, u16)>,
     show: &Show,
     mut metadata: BTreeMap<String, String>,
 ) -> anyhow::Result<Option<Recorder>> {
-    if path.is_none() && live.is_none() {
-        return Ok(None);
-    }
-    if let Some(p) = &path {
-        anyhow::ensure!(
-            !show.sources.iter().any(|s| same_file(s, p)),
-            "--record {}: that is one of the show's own files: choose another name",
-            p.display()
-        );
-    }
-    let mut attachments = Vec::new();
-    for s in &show.sources {
-        let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
-        if let Ok(data) = std::fs::read(s) {
-            attachments.push((name.display().to_string(), data));
-        }
-    }
     let show_path = show
         .sources
         .first()
@@ -135,7 +118,46 @@ pub fn start(
         .unwrap_or_default();
     metadata.insert("show".into(), show_path.display().to_string());
     metadata.insert("show_name".into(), show.name.clone());
-    metadata.insert("rate_hz".into(), show.figure.control_rate_hz.to_string());
+    start_for(
+        path,
+        live,
+        &show.figure,
+        show.camera.camera_to_world,
+        &show.sources,
+        metadata,
+    )
+}
+
+/// Starts the recorder for a run of `figure` built from the files
+/// `sources`, if anything is to be recorded or served. A take that cannot
+/// be created is said and the run goes on without it; a live server that
+/// cannot start is an error (it was asked for by name).
+pub fn start_for(
+    path: Option<PathBuf>,
+    live: Option<(String, u16)>,
+    figure: &Arc<Figure>,
+    camera_to_world: nalgebra::Isometry3<f64>,
+    sources: &[PathBuf],
+    mut metadata: BTreeMap<String, String>,
+) -> anyhow::Result<Option<Recorder>> {
+    if path.is_none() && live.is_none() {
+        return Ok(None);
+    }
+    if let Some(p) = &path {
+        anyhow::ensure!(
+            !sources.iter().any(|s| same_file(s, p)),
+            "--record {}: that is one of the run's own files: choose another name",
+            p.display()
+        );
+    }
+    let mut attachments = Vec::new();
+    for s in sources {
+        let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
+        if let Ok(data) = std::fs::read(s) {
+            attachments.push((name.display().to_string(), data));
+        }
+    }
+    metadata.insert("rate_hz".into(), figure.control_rate_hz.to_string());
     metadata.insert(
         "command".into(),
         std::env::args().collect::<Vec<_>>().join(" "),
@@ -150,8 +172,8 @@ pub fn start(
     let config = RecordConfig {
         path: path.clone(),
         live: live.clone(),
-        figure: show.figure.clone(),
-        camera_to_world: show.camera.camera_to_world,
+        figure: figure.clone(),
+        camera_to_world,
         metadata: metadata.clone(),
         attachments: attachments.clone(),
     };
@@ -175,8 +197,8 @@ pub fn start(
                 let config = RecordConfig {
                     path: None,
                     live,
-                    figure: show.figure.clone(),
-                    camera_to_world: show.camera.camera_to_world,
+                    figure: figure.clone(),
+                    camera_to_world,
                     metadata,
                     attachments,
                 };
@@ -212,4 +234,29 @@ pub fn finished(recorder: Recorder) -> Option<String> {
         line += &format!("; {why}");
     }
     Some(line)
+}
+
+/// The simulator's truth for one frame, for the take's `/sim/truth`.
+pub fn truth_json(t_ns: u64, t: &skyshow::sim::driver::Truth) -> serde_json::Value {
+    let balls: Vec<serde_json::Value> = t
+        .snapshot
+        .balls
+        .iter()
+        .map(|b| {
+            serde_json::json!({
+                "id": b.id,
+                "color": b.color,
+                "pos_m": [b.pos_m.x, b.pos_m.y, b.pos_m.z],
+                "vel_mps": [b.vel_mps.x, b.vel_mps.y, b.vel_mps.z],
+                "in_figure_hand": b.in_figure_hand,
+                "in_guest_hand": b.in_guest_hand,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "capture_ns": t_ns,
+        "balls": balls,
+        "visible": t.ball_visible,
+        "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
+    })
 }

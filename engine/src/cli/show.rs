@@ -185,7 +185,7 @@ impl Controller for Console {
                     self.log.observe(&t.events);
                     if let Some(rec) = &self.recorder {
                         let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
-                        rec.truth(t_ns, truth_json(t_ns, &t));
+                        rec.truth(t_ns, super::record::truth_json(t_ns, &t));
                     }
                 }
             }
@@ -689,29 +689,4 @@ pub fn test(a: TestArgs) -> anyhow::Result<i32> {
         }
     }
     Ok(i32::from(failed))
-}
-
-/// The simulator's truth for one frame, for the take's `/sim/truth`.
-fn truth_json(t_ns: u64, t: &skyshow::sim::driver::Truth) -> serde_json::Value {
-    let balls: Vec<serde_json::Value> = t
-        .snapshot
-        .balls
-        .iter()
-        .map(|b| {
-            serde_json::json!({
-                "id": b.id,
-                "color": b.color,
-                "pos_m": [b.pos_m.x, b.pos_m.y, b.pos_m.z],
-                "vel_mps": [b.vel_mps.x, b.vel_mps.y, b.vel_mps.z],
-                "in_figure_hand": b.in_figure_hand,
-                "in_guest_hand": b.in_guest_hand,
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "capture_ns": t_ns,
-        "balls": balls,
-        "visible": t.ball_visible,
-        "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
-    })
 }

@@ -5,7 +5,7 @@
 //! safety envelope and the chosen outputs. Each throw is printed when its
 //! ball comes to rest (in the hand or on the floor).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context;
@@ -66,6 +66,9 @@ pub struct SimArgs {
     /// The prediction stage's estimator: `paper` or `skyshow`.
     #[arg(long, default_value = "skyshow")]
     pub estimator: EstimatorKind,
+    /// `--record FILE` records the run as a take; `--foxglove` serves it live.
+    #[command(flatten)]
+    pub record: super::record::RecordArgs,
     /// The calibration file (its gravity estimate feeds the prediction
     /// stage; without one, gravity is taken as 9.81 m/s^2 straight down).
     #[arg(long, default_value = "shows/calibration.yaml")]
@@ -89,6 +92,12 @@ struct Standby {
     predicted: Vec<(f64, Option<CatchPrediction>)>,
     /// Catch-point errors of the frozen predictions, metres.
     prediction_errors_m: Vec<f64>,
+    /// The take, with `--record FILE` (or `--foxglove`).
+    recorder: Option<skyshow::record::Recorder>,
+    /// The tracker's ball and prediction, for the take's scene.
+    ball_m: Option<nalgebra::Vector3<f64>>,
+    catch: Option<CatchPrediction>,
+    plane_z_m: f64,
 }
 
 impl Standby {
@@ -121,15 +130,21 @@ impl Controller for Standby {
             let stamp_ns = o.capture_ns + input.clock_start_ns;
             for t in self.truth.up_to(stamp_ns) {
                 self.log.observe(&t.events);
+                if let Some(rec) = &self.recorder {
+                    let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
+                    rec.truth(t_ns, super::record::truth_json(t_ns, &t));
+                }
                 if t.capture_ns == stamp_ns {
                     self.score.observe(&t.snapshot, &t.ball_visible, &o.balls);
                 }
             }
             let capture_s = o.capture_ns as f64 * 1e-9;
             let candidates: Vec<_> = o.balls.iter().map(|b| b.pos_m).collect();
-            let (_, out) =
+            let (det, out) =
                 self.predictor
                     .observe_all(capture_s, o.available_ns as f64 * 1e-9, &candidates);
+            self.ball_m = det;
+            self.catch = out.prediction.filter(|_| out.active);
             if let Some(ThrowEvent::Started { .. }) = out.event {
                 self.predicted.push((capture_s, None));
             }
@@ -139,6 +154,17 @@ impl Controller for Standby {
         }
         let done = self.log.take_done();
         self.print(done);
+        if let Some(rec) = &mut self.recorder {
+            let view = skyshow::show::runtime::ShowView {
+                state: "standby".into(),
+                ball_m: self.ball_m,
+                catch: self.catch,
+                plane_z_m: self.plane_z_m,
+                hand_target_m: None,
+                guest_m: None,
+            };
+            rec.tick(input, &view, &self.pose);
+        }
         self.pose.clone().into()
     }
     fn done(&self) -> bool {
@@ -210,7 +236,26 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         .pose("ready")
         .cloned()
         .unwrap_or_else(|| figure.rest_pose());
+    let mut metadata = std::collections::BTreeMap::new();
+    metadata.insert("seed".to_string(), a.seed.to_string());
+    metadata.insert("fast".to_string(), a.fast.to_string());
+    metadata.insert("output".to_string(), a.output.clone());
+    let recorder = super::record::start_for(
+        a.record.path(Path::new("sim"), false),
+        a.record.live()?,
+        &figure,
+        camera.camera_to_world,
+        &protected,
+        metadata,
+    )?;
+    if let Some(r) = &recorder {
+        outputs.0.push(Box::new(r.output()));
+    }
     let mut standby = Standby {
+        recorder,
+        ball_m: None,
+        catch: None,
+        plane_z_m: config_plane_z,
         term: super::console::Terminal::stdout(),
         pose: ready,
         log,
@@ -240,6 +285,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     };
     let report = rig.drive(clock, &figure, &mut standby, &mut outputs, stop, config)?;
     let (_, stats) = rig.stop();
+    if let Some(line) = standby.recorder.take().and_then(super::record::finished) {
+        errln!("{line}");
+    }
     let open = standby.log.take_open();
     standby.print(open);
     // Every row out before the summaries on stderr.

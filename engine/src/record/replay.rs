@@ -341,7 +341,7 @@ pub fn unpack(take: &Take, dir: &Path) -> Result<PathBuf, String> {
     let show = take
         .run
         .get("show")
-        .ok_or_else(|| "the take does not say which show it ran".to_string())?;
+        .ok_or_else(|| "the take does not say which show it ran (a take of `skyshow sim` has none: replay takes of `skyshow run`)".to_string())?;
     if !take.files.contains_key(show) {
         return Err(format!("the take does not carry its show file {show}"));
     }
