@@ -509,3 +509,51 @@ fn skyshow_sim_records_with_record_file_and_replay_says_it_has_no_show() {
         text(&out)
     );
 }
+
+#[test]
+fn record_frames_adds_the_cameras_images() {
+    let sandbox = Sandbox::new();
+    let out = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--fast",
+            "--no-reload",
+            "--status-s",
+            "0",
+        ])
+        .args([
+            "--throws",
+            "1",
+            "--record",
+            "frames.mcap",
+            "--record-frames",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let s = python_summary(&sandbox.path("frames.mcap"), true);
+    let topics = &s["topics"];
+    let color = &topics["/camera/color"];
+    let depth = &topics["/camera/depth"];
+    assert_eq!(color["schema"], "foxglove.CompressedImage", "{s}");
+    assert_eq!(depth["schema"], "foxglove.RawImage");
+    assert_eq!(color["first"]["format"], "jpeg");
+    assert_eq!(depth["first"]["encoding"], "16UC1");
+    assert_eq!(depth["first"]["width"], 640);
+    assert_eq!(depth["first"]["step"], 1280);
+    // One image pair per frame the show got.
+    let frames = topics["/skyshow/observations"]["count"].as_u64().unwrap();
+    assert!(frames > 20);
+    assert_eq!(color["count"].as_u64().unwrap(), frames);
+    assert_eq!(depth["count"].as_u64().unwrap(), frames);
+    // Without the flag, no images.
+    assert!(record(&sandbox, "plain.mcap", "1").status.success());
+    let s = python_summary(&sandbox.path("plain.mcap"), false);
+    assert!(
+        s["topics"]
+            .get("/camera/color")
+            .is_none_or(|t| t["count"] == 0),
+        "{s}"
+    );
+}

@@ -33,6 +33,7 @@ fn recorder(figure: &Arc<Figure>, path: &Path) -> Recorder {
         camera_to_world: nalgebra::Isometry3::identity(),
         metadata: [("seed".to_string(), "1".to_string())].into(),
         attachments: Vec::new(),
+        frames: false,
     })
     .expect("a take in the temp folder")
 }

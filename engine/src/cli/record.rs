@@ -31,6 +31,10 @@ pub struct RecordArgs {
     /// 127.0.0.1:8765). Open it in Foxglove with "Open connection".
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = FOXGLOVE_DEFAULT)]
     pub foxglove: Option<String>,
+    /// Record the camera's images too: colour as JPEG, depth raw (about
+    /// 1 GB a minute at 640x480; see docs/RECORDING.md).
+    #[arg(long)]
+    pub record_frames: bool,
 }
 
 impl RecordArgs {
@@ -140,6 +144,7 @@ pub fn start_for(
     sources: &[PathBuf],
     mut metadata: BTreeMap<String, String>,
 ) -> anyhow::Result<Option<Recorder>> {
+    let frames = metadata.get("record_frames").is_some_and(|v| v == "true");
     if path.is_none() && live.is_none() {
         return Ok(None);
     }
@@ -176,6 +181,7 @@ pub fn start_for(
         camera_to_world,
         metadata: metadata.clone(),
         attachments: attachments.clone(),
+        frames,
     };
     match Recorder::start(config) {
         Ok(r) => {
@@ -201,6 +207,7 @@ pub fn start_for(
                     camera_to_world,
                     metadata,
                     attachments,
+                    frames,
                 };
                 return Ok(Some(Recorder::start(config)?));
             }

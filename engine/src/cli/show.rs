@@ -352,6 +352,13 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     metadata.insert("output".to_string(), a.output.clone());
     metadata.insert("fast".to_string(), a.fast.to_string());
     metadata.insert("variant".to_string(), a.variant.clone().unwrap_or_default());
+    metadata.insert(
+        "record_frames".to_string(),
+        a.record.record_frames.to_string(),
+    );
+    if a.record.record_frames {
+        sensors.keep_frames(true);
+    }
     let recorder = super::record::start(
         a.record.path(&a.show, true),
         a.record.live()?,

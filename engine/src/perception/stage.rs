@@ -32,6 +32,9 @@ use super::BallDetector;
 pub enum PerceptionCmd {
     /// Look only for these colours from now on.
     SetColors(Vec<String>),
+    /// Pass each frame's images on to the loop with its findings (a take
+    /// that records the camera), or drop them once used (the default).
+    KeepFrames(bool),
 }
 
 /// Where the guest's head comes from.
@@ -186,13 +189,17 @@ pub fn spawn(
         .name("perception".into())
         .spawn(move || {
             let mut colors = colors;
+            let mut keep_frames = false;
             let mut stats = StageStats::default();
             let mut frame_k: u32 = 0;
             for msg in input {
                 let msg = match msg {
                     SensorMsg::Observation(mut o) => {
-                        while let Ok(PerceptionCmd::SetColors(c)) = cmd_rx.try_recv() {
-                            colors = c;
+                        while let Ok(cmd) = cmd_rx.try_recv() {
+                            match cmd {
+                                PerceptionCmd::SetColors(c) => colors = c,
+                                PerceptionCmd::KeepFrames(k) => keep_frames = k,
+                            }
                         }
                         if let (Some(frame), Some(faces)) = (&o.frame, faces.as_mut()) {
                             o.head_m = faces.head(frame, frame_k % every_frames == 0);
@@ -209,6 +216,9 @@ pub fn spawn(
                             }
                             stats.frames += 1;
                             let us = start.elapsed().as_secs_f64() * 1e6;
+                            if keep_frames {
+                                o.frame = Some(frame);
+                            }
                             if detector.last_full_searches == 0 {
                                 stats.tracking_us.record(us);
                             } else {

@@ -39,6 +39,10 @@ pub const RELOADS: &str = "/skyshow/reloads";
 /// The simulator's ground truth, one JSON object per frame (simulated
 /// runs only).
 pub const TRUTH: &str = "/sim/truth";
+/// The camera's colour images, JPEG (`--record-frames`).
+pub const CAMERA_COLOR: &str = "/camera/color";
+/// The camera's depth images, 16-bit millimetres (`--record-frames`).
+pub const CAMERA_DEPTH: &str = "/camera/depth";
 
 /// The MCAP profile skyshow's takes declare.
 pub const PROFILE: &str = "skyshow";

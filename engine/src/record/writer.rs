@@ -31,6 +31,7 @@ use super::topics::*;
 use crate::envelope::SafePose;
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
+use crate::perception::RgbdFrame;
 use crate::runtime::TickInput;
 use crate::show::runtime::{LastTransition, ShowView};
 
@@ -71,6 +72,8 @@ pub struct RecordConfig {
     /// Files the take carries (their path as the take names them, and
     /// their bytes): the show, its scripts, animations, figure, calibration.
     pub attachments: Vec<(String, Vec<u8>)>,
+    /// Record the camera's images too (colour as JPEG, depth raw).
+    pub frames: bool,
 }
 
 /// One record on its way to the writer.
@@ -85,6 +88,8 @@ enum Event {
 
 struct TickEvent {
     rec: TickRecord,
+    /// The frames' images, with their capture times (`frames` only).
+    images: Vec<(u64, Arc<RgbdFrame>)>,
     observations: Vec<ObservationRecord>,
     desired_rad: Vec<f64>,
     plane_z_m: f64,
@@ -112,6 +117,7 @@ pub struct Recorder {
     thread: Option<JoinHandle<RecordSummary>>,
     live: Option<foxglove::WebSocketServerHandle>,
     last_tick: Option<u64>,
+    frames: bool,
 }
 
 impl Recorder {
@@ -231,6 +237,7 @@ impl Recorder {
             thread: Some(thread),
             live,
             last_tick: None,
+            frames: config.frames,
         })
     }
 
@@ -278,8 +285,18 @@ impl Recorder {
             .iter()
             .map(|o| ObservationRecord::new(input.tick, input.t_ns, o))
             .collect();
+        let images = if self.frames {
+            input
+                .new
+                .iter()
+                .filter_map(|o| o.frame.as_ref().map(|f| (o.capture_ns, f.clone())))
+                .collect()
+        } else {
+            Vec::new()
+        };
         self.send(Event::Tick(Box::new(TickEvent {
             rec,
+            images,
             observations,
             desired_rad: desired.rad.clone(),
             plane_z_m: view.plane_z_m,
@@ -460,6 +477,8 @@ struct Channels {
     scene: Channel<fg::SceneUpdate>,
     tf: Channel<fg::FrameTransform>,
     log: Channel<fg::Log>,
+    color: Channel<fg::CompressedImage>,
+    depth: Channel<fg::RawImage>,
     clamped: Arc<RawChannel>,
     ticks: Arc<RawChannel>,
     observations: Arc<RawChannel>,
@@ -490,6 +509,8 @@ impl Channels {
             scene: ctx.channel_builder(SCENE).build(),
             tf: ctx.channel_builder(TF).build(),
             log: ctx.channel_builder(LOG).build(),
+            color: ctx.channel_builder(CAMERA_COLOR).build(),
+            depth: ctx.channel_builder(CAMERA_DEPTH).build(),
             clamped: json_channel(
                 ctx,
                 JOINTS_CLAMPED,
@@ -689,6 +710,9 @@ impl Writer {
         for o in &t.observations {
             self.json(&ch, o.t_ns, o);
         }
+        for (capture_ns, frame) in &t.images {
+            self.write_images(*capture_ns, frame);
+        }
         let msg = self.joints(t_ns, &t.desired_rad);
         self.channels.desired.log_with_time(&msg, self.time(t_ns));
         self.messages += 1;
@@ -722,6 +746,41 @@ impl Writer {
             self.channels.tf.log_with_time(&tf, self.time(t_ns));
             self.messages += 1;
         }
+    }
+
+    /// A frame's images: colour as JPEG (a frame OpenCV cannot encode is
+    /// left out), depth as it came.
+    fn write_images(&mut self, capture_ns: u64, frame: &RgbdFrame) {
+        let stamp = Some(timestamp(self.time(capture_ns)));
+        if let Some(jpeg) = jpeg(frame) {
+            let msg = fg::CompressedImage {
+                timestamp: stamp,
+                frame_id: "camera".into(),
+                data: jpeg.into(),
+                format: "jpeg".into(),
+            };
+            self.channels
+                .color
+                .log_with_time(&msg, self.time(capture_ns));
+            self.messages += 1;
+        }
+        let mut depth = Vec::with_capacity(frame.depth_raw.len() * 2);
+        for d in &frame.depth_raw {
+            depth.extend_from_slice(&d.to_le_bytes());
+        }
+        let msg = fg::RawImage {
+            timestamp: stamp,
+            frame_id: "camera".into(),
+            width: frame.width,
+            height: frame.height,
+            encoding: "16UC1".into(),
+            step: frame.width * 2,
+            data: depth.into(),
+        };
+        self.channels
+            .depth
+            .log_with_time(&msg, self.time(capture_ns));
+        self.messages += 1;
     }
 
     fn write_clamps(&mut self, t_ns: u64, desired: &[f64], safe: &[f64]) {
@@ -823,6 +882,22 @@ impl Writer {
             entities,
         }
     }
+}
+
+/// A frame's colour image as JPEG (quality 85).
+fn jpeg(frame: &RgbdFrame) -> Option<Vec<u8>> {
+    use opencv::core::{Mat, Vector};
+    use opencv::prelude::*;
+    if !frame.is_consistent() {
+        return None;
+    }
+    let (w, h) = (frame.width as i32, frame.height as i32);
+    let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr).ok()?;
+    let color = flat.reshape(3, h).ok()?;
+    let mut out = Vector::<u8>::new();
+    let params = Vector::<i32>::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 85]);
+    opencv::imgcodecs::imencode(".jpg", &color, &mut out, &params).ok()?;
+    Some(out.to_vec())
 }
 
 fn timestamp(unix_ns: u64) -> fg::Timestamp {

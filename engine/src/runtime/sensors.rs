@@ -77,6 +77,9 @@ pub trait SensorSource: Send {
     ) -> Result<(), RuntimeError>;
     /// Looks only for balls of these colours from the next frame on.
     fn set_active_colors(&mut self, colors: &[String]);
+    /// Hands each frame's images to the loop with the observation (for a
+    /// take that records the camera); sources without images ignore it.
+    fn keep_frames(&mut self, _keep: bool) {}
 }
 
 /// The longest a lockstep tick waits for the sensors before the run is
@@ -103,6 +106,12 @@ impl SensorSource for ChannelSensors {
     fn set_active_colors(&mut self, colors: &[String]) {
         if let Some(p) = &self.perception {
             let _ = p.send(PerceptionCmd::SetColors(colors.to_vec()));
+        }
+    }
+
+    fn keep_frames(&mut self, keep: bool) {
+        if let Some(p) = &self.perception {
+            let _ = p.send(PerceptionCmd::KeepFrames(keep));
         }
     }
 
