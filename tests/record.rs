@@ -557,3 +557,41 @@ fn record_frames_adds_the_cameras_images() {
         "{s}"
     );
 }
+
+#[test]
+fn replay_world_throws_the_takes_throws_at_the_edited_show() {
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "take.mcap", "3").status.success());
+    let world = |args: &[&str]| {
+        let out = skyshow(&sandbox.path(""))
+            .args(["replay", "take.mcap", "--world", "--fast"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", text(&out));
+        text(&out)
+    };
+    let said = world(&[]);
+    assert!(
+        said.contains("the throws are the take's (3 releases the same)"),
+        "{said}"
+    );
+    assert!(said.contains("every throw went as it did"), "{said}");
+    // Fingers closing 0.6 s before the catch: the balls bounce off.
+    sandbox.edit(
+        "shows/catch.yaml",
+        "finger_lead_s: 0.12",
+        "finger_lead_s: 0.6",
+    );
+    let said = world(&["--show", "shows/catch.yaml"]);
+    assert!(said.contains("the throws are the take's"), "{said}");
+    assert!(
+        said.contains("throw 0: caught recorded, missed now"),
+        "{said}"
+    );
+    let summary = said
+        .lines()
+        .find(|l| l.starts_with("skyshow replay --world: caught "))
+        .unwrap_or_else(|| panic!("{said}"));
+    assert!(summary.contains("of 3 recorded"), "{summary}");
+}

@@ -33,6 +33,10 @@ pub struct ReplayArgs {
     /// Print only the summary, not every line of the trace.
     #[arg(long)]
     pub quiet: bool,
+    /// Throw the take's throws again at the simulated figure running the
+    /// show (a simulated take only): did the edit catch those balls?
+    #[arg(long)]
+    pub world: bool,
     #[command(flatten)]
     pub record: RecordArgs,
 }
@@ -67,7 +71,11 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
             }
         },
     };
-    let result = replay_with(&a, &take, &show_path);
+    let result = if a.world {
+        world(&a, &take, &show_path)
+    } else {
+        replay_with(&a, &take, &show_path)
+    };
     let _ = std::fs::remove_dir_all(&unpacked);
     result
 }
@@ -200,4 +208,146 @@ fn entered(recorded: &[TransitionRecord], now: &[TransitionRecord]) -> String {
     } else {
         differ.join(", ")
     }
+}
+
+/// `--world`: the take's simulated world built again from its seed and
+/// settings, the same throws thrown at the figure running `show_path`;
+/// the throws' verdicts, recorded and now.
+fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Result<i32> {
+    let get = |k: &str| take.run.get(k).cloned().unwrap_or_default();
+    anyhow::ensure!(
+        get("camera") == "Sim",
+        "{}: --world throws a simulated take's throws again; this take's camera was {}",
+        a.take.display(),
+        get("camera")
+    );
+    let recorded = verdicts(&take.logs);
+    let world_take = a.record.record.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("skyshow-world-{}.mcap", std::process::id()))
+    });
+    let parse = |k: &str| -> anyhow::Result<Option<f64>> {
+        match take.run.get(k) {
+            None => Ok(None),
+            Some(v) => v.parse().map(Some).map_err(|_| {
+                anyhow::anyhow!("{}: the take's {k} `{v}` is not a number", a.take.display())
+            }),
+        }
+    };
+    let args = super::show::RunArgs {
+        show: show_path.to_path_buf(),
+        fast: a.fast,
+        camera: skyshow::camera::CameraSpec::Sim,
+        throws: parse("throws")?
+            .map(|n| n as usize)
+            .or(Some(recorded.len().max(1))),
+        seed: get("seed")
+            .parse()
+            .map_err(|_| anyhow::anyhow!("{}: the take has no seed", a.take.display()))?,
+        profile: get("profile")
+            .parse()
+            .map_err(|e| anyhow::anyhow!("{}: the take's thrower: {e}", a.take.display()))?,
+        interval_s: parse("interval_s")?,
+        output: "sim".into(),
+        patch: None,
+        no_reload: true,
+        status_s: 0.0,
+        variant: a
+            .variant
+            .clone()
+            .or_else(|| Some(get("variant")).filter(|v| !v.is_empty())),
+        guest_m: parse("guest_m")?.unwrap_or(2.5),
+        record: RecordArgs {
+            record: Some(world_take.clone()),
+            no_record: false,
+            foxglove: a.record.foxglove.clone(),
+            record_frames: false,
+        },
+    };
+    outln!(
+        "skyshow replay --world: the take's {} throws again, at the figure running {}",
+        recorded.len(),
+        show_path.display()
+    );
+    let outcome = super::show::run_show(args)?;
+    if outcome.code != 0 && outcome.verdicts.is_empty() {
+        // The show did not run (its error is said above).
+        let _ = std::fs::remove_file(&world_take);
+        return Ok(outcome.code);
+    }
+    let again = Take::open(&world_take);
+    if a.record.record.is_none() {
+        let _ = std::fs::remove_file(&world_take);
+    }
+    // The same throws? The releases in the truth, recorded and now.
+    if let Ok(again) = again {
+        let (was, now) = (releases(&take.truth), releases(&again.truth));
+        let same = was.iter().zip(&now).take_while(|(x, y)| x == y).count();
+        if same == was.len().min(now.len()) {
+            outln!("skyshow replay --world: the throws are the take's ({same} releases the same)");
+        } else {
+            outln!(
+                "skyshow replay --world: the throws differ from the take's from release {} on (the thrower reacts to the figure): the verdicts after it compare other balls",
+                same + 1
+            );
+        }
+    }
+    let now: BTreeMap<usize, bool> = outcome.verdicts.iter().copied().collect();
+    let mut changed = Vec::new();
+    for (throw, was) in &recorded {
+        match now.get(throw) {
+            Some(n) if n == was => {}
+            Some(n) => changed.push(format!(
+                "throw {throw}: {} recorded, {} now",
+                word(*was),
+                word(*n)
+            )),
+            None => changed.push(format!(
+                "throw {throw}: {} recorded, not thrown now",
+                word(*was)
+            )),
+        }
+    }
+    for line in &changed {
+        outln!("skyshow replay --world: {line}");
+    }
+    let caught = |v: &mut dyn Iterator<Item = bool>| v.filter(|c| *c).count();
+    outln!(
+        "skyshow replay --world: caught {} of {} recorded, {} of {} now{}",
+        caught(&mut recorded.values().copied()),
+        recorded.len(),
+        caught(&mut now.values().copied()),
+        now.len(),
+        if changed.is_empty() {
+            "; every throw went as it did"
+        } else {
+            ""
+        }
+    );
+    Ok(outcome.code)
+}
+
+fn word(caught: bool) -> &'static str {
+    if caught { "caught" } else { "missed" }
+}
+
+/// The simulator's verdicts in a take's log (`sim: throw 3 caught (Held)`).
+fn verdicts(logs: &[(u64, String)]) -> BTreeMap<usize, bool> {
+    logs.iter()
+        .filter_map(|(_, line)| {
+            let rest = line.strip_prefix("sim: throw ")?;
+            let mut words = rest.split(' ');
+            let n: usize = words.next()?.parse().ok()?;
+            Some((n, words.next()? == "caught"))
+        })
+        .collect()
+}
+
+/// The releases among the truth's events, as written.
+fn releases(truth: &[serde_json::Value]) -> Vec<String> {
+    truth
+        .iter()
+        .flat_map(|t| t["events"].as_array().cloned().unwrap_or_default())
+        .filter_map(|e| e.as_str().map(str::to_string))
+        .filter(|e| e.starts_with("Released"))
+        .collect()
 }

@@ -111,6 +111,8 @@ struct Console {
     term: super::console::Terminal,
     /// The take being recorded (and served live), if any.
     recorder: Option<skyshow::record::Recorder>,
+    /// Each simulated throw's number and whether it was caught.
+    verdicts: Vec<(usize, bool)>,
 }
 
 /// The least time between two lines about unusable frames.
@@ -206,6 +208,7 @@ impl Controller for Console {
         self.log.throw_backs.clear();
         for r in self.log.take_done() {
             self.done_throws += 1;
+            self.verdicts.push((r.throw, r.hand == HandOutcome::Held));
             let verdict = if r.hand == HandOutcome::Held {
                 self.caught += 1;
                 "caught"
@@ -257,12 +260,27 @@ impl Controller for Console {
     }
 }
 
+/// How a run went, for `replay --world`.
+pub struct RunOutcome {
+    pub code: i32,
+    /// Each simulated throw's number and whether the figure caught it.
+    pub verdicts: Vec<(usize, bool)>,
+}
+
 pub fn run(a: RunArgs) -> anyhow::Result<i32> {
+    Ok(run_show(a)?.code)
+}
+
+/// `run`, saying how each simulated throw went.
+pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     let show = match Show::load_variant(&a.show, a.variant.as_deref()) {
         Ok(s) => s,
         Err(d) => {
             errln!("{d}");
-            return Ok(1);
+            return Ok(RunOutcome {
+                code: 1,
+                verdicts: Vec::new(),
+            });
         }
     };
     let figure = show.figure.clone();
@@ -353,6 +371,17 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     metadata.insert("fast".to_string(), a.fast.to_string());
     metadata.insert("variant".to_string(), a.variant.clone().unwrap_or_default());
     metadata.insert(
+        "profile".to_string(),
+        format!("{:?}", a.profile).to_lowercase(),
+    );
+    metadata.insert("guest_m".to_string(), a.guest_m.to_string());
+    if let Some(s) = a.interval_s {
+        metadata.insert("interval_s".to_string(), s.to_string());
+    }
+    if let Some(n) = a.throws {
+        metadata.insert("throws".to_string(), n.to_string());
+    }
+    metadata.insert(
         "record_frames".to_string(),
         a.record.record_frames.to_string(),
     );
@@ -401,6 +430,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
     // Drained every tick into the take.
     rt.keep_history = recorder.is_some();
     let mut console = Console {
+        verdicts: Vec::new(),
         recorder,
         rt,
         reloader,
@@ -464,7 +494,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<i32> {
         .term
         .last_line(summary, std::time::Duration::from_secs(2));
     console.term.finish(std::time::Duration::from_secs(2));
-    Ok(super::exit_code(&report))
+    Ok(RunOutcome {
+        code: super::exit_code(&report),
+        verdicts: std::mem::take(&mut console.verdicts),
+    })
 }
 
 /// How punctual the loop was, and how old the frames were when used.

@@ -51,6 +51,8 @@ pub struct Take {
     pub safe: Vec<(u64, Vec<f64>)>,
     /// The simulator's truth, one JSON object per frame.
     pub truth: Vec<serde_json::Value>,
+    /// The console's lines, with their engine times.
+    pub logs: Vec<(u64, String)>,
     /// Where the take ends early, if its writer did not close it.
     pub truncated: Option<String>,
 }
@@ -181,6 +183,10 @@ impl Take {
             TRANSITIONS => self.transitions.push(json(data)?),
             RELOADS => self.reloads.push(json(data)?),
             TRUTH => self.truth.push(json(data)?),
+            LOG => {
+                let msg = foxglove::messages::Log::decode(data).map_err(|e| e.to_string())?;
+                self.logs.push((t_ns, msg.message));
+            }
             JOINTS_SAFE => {
                 let msg =
                     foxglove::messages::JointStates::decode(data).map_err(|e| e.to_string())?;
