@@ -2,9 +2,8 @@
 //!
 //! `cargo bench --bench record`: per tick, on the loop's thread, the
 //! records of one tick handed to the recorder (the tick with one frame and
-//! one ball, the desired and the safe pose), against the same tick with no
-//! recorder; and the writer thread's speed, one 30 Hz minute of ticks
-//! written to a take and closed.
+//! one ball, the desired and the safe pose), 3000 ticks 1 ms apart; and the writer thread's speed: a 30 Hz minute of ticks
+//! handed over at 10 ticks a millisecond, written to a take and closed.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -118,8 +117,9 @@ fn costs(_c: &mut Criterion) {
         rec.tick(&i, &view, &desired);
         out.send(i.t_ns, &safe).unwrap();
         handed += 1;
-        // Keep within the queue: the writer is measured, not the drops.
-        if k % 200 == 199 {
+        // 10 ticks a millisecond (333 times the loop's rate): the writer
+        // keeps up with that if nothing is dropped.
+        if k % 10 == 9 {
             std::thread::sleep(Duration::from_millis(1));
         }
     }

@@ -8,5 +8,5 @@ command:
 - --output
 - ''
 expect:
-  message: 'no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn` or `sacn:HOST[:PORT]`, several joined by commas)'
+  message: 'no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas)'
   exit: 2

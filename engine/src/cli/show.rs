@@ -364,6 +364,35 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     } else {
         Some(Reloader::watch(&show)?)
     };
+    let plane_z_m = show.calibration.plane_z_m;
+    outln!(
+        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
+        show.name,
+        show.states.len(),
+        if a.fast {
+            "as fast as the CPU allows"
+        } else {
+            "in real time"
+        },
+        show.ik,
+        show.estimator,
+        match &live {
+            Some(l) => l.describe(),
+            None => {
+                let t = skyshow::sim::driver::CameraTiming::default();
+                format!(
+                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture)",
+                    t.rate_hz,
+                    t.latency_ns as f64 * 1e-6
+                )
+            }
+        },
+        if reloader.is_some() {
+            "; edit the show's files to reload them"
+        } else {
+            ""
+        }
+    );
     let mut metadata = std::collections::BTreeMap::new();
     metadata.insert("seed".to_string(), a.seed.to_string());
     metadata.insert("camera".to_string(), format!("{:?}", a.camera));
@@ -397,35 +426,6 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     if let Some(r) = &recorder {
         outputs.0.push(Box::new(r.output()));
     }
-    let plane_z_m = show.calibration.plane_z_m;
-    outln!(
-        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
-        show.name,
-        show.states.len(),
-        if a.fast {
-            "as fast as the CPU allows"
-        } else {
-            "in real time"
-        },
-        show.ik,
-        show.estimator,
-        match &live {
-            Some(l) => l.describe(),
-            None => {
-                let t = skyshow::sim::driver::CameraTiming::default();
-                format!(
-                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture)",
-                    t.rate_hz,
-                    t.latency_ns as f64 * 1e-6
-                )
-            }
-        },
-        if reloader.is_some() {
-            "; edit the show's files to reload them"
-        } else {
-            ""
-        }
-    );
     let mut rt = ShowRuntime::new(show, a.seed);
     // Drained every tick into the take.
     rt.keep_history = recorder.is_some();

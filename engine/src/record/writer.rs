@@ -79,11 +79,28 @@ pub struct RecordConfig {
 /// One record on its way to the writer.
 enum Event {
     Tick(Box<TickEvent>),
-    Safe { t_ns: u64, rad: Vec<f64> },
-    Log { t_ns: u64, text: String },
-    Transition { t_ns: u64, rec: TransitionRecord },
-    Reload { t_ns: u64, rec: ReloadRecord },
-    Truth { t_ns: u64, json: serde_json::Value },
+    Safe {
+        t_ns: u64,
+        rad: Vec<f64>,
+    },
+    Log {
+        t_ns: u64,
+        text: String,
+    },
+    Transition {
+        t_ns: u64,
+        rec: TransitionRecord,
+    },
+    Reload {
+        t_ns: u64,
+        rec: ReloadRecord,
+    },
+    Truth {
+        t_ns: u64,
+        json: serde_json::Value,
+    },
+    /// The end of the take (outputs may still hold senders).
+    Finish,
 }
 
 struct TickEvent {
@@ -359,7 +376,7 @@ impl Recorder {
     /// Writes what is left, closes the take and says how it went (waits
     /// at most `wait` for the writer).
     pub fn finish(mut self, wait: Duration) -> RecordSummary {
-        self.tx = None;
+        self.close();
         let summary = self.thread.take().and_then(|t| {
             let started = Instant::now();
             while !t.is_finished() && started.elapsed() < wait {
@@ -382,9 +399,19 @@ impl Recorder {
     }
 }
 
+impl Recorder {
+    /// Tells the writer the take has ended: it writes what it has and
+    /// closes the file (waiting, if the queue is full, at most a second).
+    fn close(&mut self) {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send_timeout(Event::Finish, Duration::from_secs(1));
+        }
+    }
+}
+
 impl Drop for Recorder {
     fn drop(&mut self) {
-        self.tx = None;
+        self.close();
         if let Some(t) = self.thread.take() {
             let started = Instant::now();
             while !t.is_finished() && started.elapsed() < Duration::from_secs(5) {
@@ -575,6 +602,7 @@ impl Writer {
         loop {
             let mut engine_second = false;
             match self.rx.recv_timeout(Duration::from_millis(100)) {
+                Ok(Event::Finish) => break,
                 Ok(event) => {
                     if let Event::Tick(t) = &event
                         && t.rec.t_ns >= self.next_flush_ns
@@ -699,6 +727,7 @@ impl Writer {
                 let ch = self.channels.truth.clone();
                 self.json(&ch, t_ns, &json);
             }
+            Event::Finish => {}
         }
     }
 
