@@ -595,3 +595,54 @@ fn replay_world_throws_the_takes_throws_at_the_edited_show() {
         .unwrap_or_else(|| panic!("{said}"));
     assert!(summary.contains("of 3 recorded"), "{summary}");
 }
+
+#[test]
+fn a_take_with_an_edit_during_the_run_replays_the_edit_on_its_tick() {
+    let sandbox = Sandbox::new();
+    let child = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--status-s", "0"])
+        .args([
+            "--throws",
+            "3",
+            "--interval-s",
+            "3",
+            "--record",
+            "edited.mcap",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let take = sandbox.path("edited.mcap");
+    let mut waited = Duration::ZERO;
+    while std::fs::metadata(&take).map_or(0, |m| m.len()) == 0 && waited < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(100));
+        waited += Duration::from_millis(100);
+    }
+    std::thread::sleep(Duration::from_millis(2500));
+    // The designer changes the settle time while the figure plays.
+    sandbox.edit("shows/catch.yaml", "settle_s: 0.25", "settle_s: 0.5");
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("show reloaded"), "{}", text(&out));
+
+    let t = skyshow::record::Take::open(&take).unwrap();
+    let accepted: Vec<_> = t.reloads.iter().filter(|r| r.accepted).collect();
+    assert_eq!(accepted.len(), 1, "{:?}", t.reloads);
+    assert!(
+        t.versions
+            .iter()
+            .any(|(at, name, data)| *at == accepted[0].t_ns
+                && name.ends_with("shows/catch.yaml")
+                && String::from_utf8_lossy(data).contains("settle_s: 0.5")),
+        "the edited version is attached at the reload"
+    );
+    // Against its own files, the reload made again on its tick.
+    let out = replay(&sandbox, &["edited.mcap"]);
+    let said = text(&out);
+    assert!(said.contains("the same as the take:"), "{said}");
+    // Against --show, the edit is there from the start: it diverges.
+    let out = replay(&sandbox, &["edited.mcap", "--show", "shows/catch.yaml"]);
+    let said = text(&out);
+    assert!(said.contains("reloaded its files 1 times"), "{said}");
+}

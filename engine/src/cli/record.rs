@@ -158,8 +158,9 @@ pub fn start_for(
     let mut attachments = Vec::new();
     for s in sources {
         let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
-        if let Ok(data) = std::fs::read(s) {
-            attachments.push((name.display().to_string(), data));
+        if let Ok(text) = skyshow::diag::read_text(s, skyshow::record::writer::ATTACHMENT_MAX_BYTES)
+        {
+            attachments.push((name.display().to_string(), text.into_bytes()));
         }
     }
     metadata.insert("rate_hz".into(), figure.control_rate_hz.to_string());

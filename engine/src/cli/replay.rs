@@ -74,13 +74,22 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
     let result = if a.world {
         world(&a, &take, &show_path)
     } else {
-        replay_with(&a, &take, &show_path)
+        let from_take = a.show.is_none().then_some(unpacked.as_path());
+        replay_with(&a, &take, &show_path, from_take)
     };
     let _ = std::fs::remove_dir_all(&unpacked);
     result
 }
 
-fn replay_with(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Result<i32> {
+/// Replays `take` against the show at `show_path`; `unpacked` is where the
+/// take's own files went, if it replays against them (its reloads are then
+/// made again).
+fn replay_with(
+    a: &ReplayArgs,
+    take: &Take,
+    show_path: &std::path::Path,
+    unpacked: Option<&std::path::Path>,
+) -> anyhow::Result<i32> {
     let variant = a
         .variant
         .clone()
@@ -137,9 +146,27 @@ fn replay_with(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyh
             "at the take's pace"
         }
     );
+    let accepted = take.reloads.iter().filter(|r| r.accepted).count();
+    let reloads = match unpacked {
+        Some(dir) => match replay::reloads(take, dir, show_path, variant.as_deref()) {
+            Ok(r) => r,
+            Err(e) => {
+                errln!("skyshow replay: error: {}: {e}", a.take.display());
+                return Ok(1);
+            }
+        },
+        None => {
+            if accepted > 0 {
+                outln!(
+                    "skyshow replay: the take reloaded its files {accepted} times; against --show those reloads are not made"
+                );
+            }
+            Vec::new()
+        }
+    };
     let started = std::time::Instant::now();
     let rt = ShowRuntime::new(show, seed);
-    let run = replay::replay(take, rt, clock, recorder.as_mut())?;
+    let run = replay::replay(take, rt, reloads, clock, recorder.as_mut())?;
     let wall_s = started.elapsed().as_secs_f64();
     if !a.quiet {
         for line in &run.lines {

@@ -147,8 +147,8 @@ impl Controller for Console {
             for event in r.poll() {
                 if let Some(rec) = &self.recorder {
                     match &event {
-                        Ok(_) => rec.reload(input.t_ns, true, "show reloaded"),
-                        Err(text) => rec.reload(input.t_ns, false, text),
+                        Ok(show) => rec.reload(input.t_ns, true, "show reloaded", &show.sources),
+                        Err(text) => rec.reload(input.t_ns, false, text, &[]),
                     }
                 }
                 match event {

@@ -40,8 +40,10 @@ pub struct Take {
     pub path: PathBuf,
     /// The `skyshow.run` metadata: command line, seed, version, show...
     pub run: BTreeMap<String, String>,
-    /// Attached files by the name the take gives them.
+    /// Attached files by the name the take gives them, as the run started.
     pub files: BTreeMap<String, Vec<u8>>,
+    /// Files attached later, by accepted reloads: engine time, name, bytes.
+    pub versions: Vec<(u64, String, Vec<u8>)>,
     pub ticks: Vec<TickRecord>,
     pub observations: Vec<ObservationRecord>,
     pub transitions: Vec<TransitionRecord>,
@@ -127,7 +129,15 @@ impl Take {
                     take.run = m.metadata;
                 }
                 Record::Attachment { header, data, .. } => {
-                    take.files.insert(header.name, data.into_owned());
+                    if header.log_time > start_unix_ns && !take.files.is_empty() {
+                        take.versions.push((
+                            header.log_time - start_unix_ns,
+                            header.name,
+                            data.into_owned(),
+                        ));
+                    } else {
+                        take.files.insert(header.name, data.into_owned());
+                    }
                 }
                 Record::Channel(c) => {
                     topics.insert(c.id, c.topic);

@@ -8,9 +8,10 @@
 //! take's seed. A take replayed against its own files therefore makes the
 //! same transitions and sends the same setpoints, bit for bit;
 //! [`first_divergence`] says where an edited show first does otherwise.
-//! What replay cannot reproduce: the files reloaded during the take (the
-//! replay keeps the files it started with), ticks the take missed, and a
-//! colour switch that would have changed what perception looked for.
+//! The take's accepted reloads are made again on the same ticks, from the
+//! versions of the files the take attached when they happened
+//! ([`reloads`]). What replay cannot reproduce: ticks the take missed, and
+//! a colour switch that would have changed what perception looked for.
 
 use std::collections::VecDeque;
 use std::path::{Component, Path, PathBuf};
@@ -25,6 +26,7 @@ use crate::runtime::{
     Clock, Controller, LoopConfig, Observation, RunReport, RuntimeError, SensorSource, StopFlag,
     TickInput, TickOutput,
 };
+use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
 
 /// A take's observations, each handed over on the tick that got it.
@@ -66,6 +68,8 @@ impl SensorSource for ReplaySensors {
 /// The show under replay, with what it did.
 struct Replayed<'a> {
     rt: ShowRuntime,
+    /// The take's reloads still to make: engine time and the show.
+    reloads: VecDeque<(u64, Show)>,
     recorder: Option<&'a mut Recorder>,
     transitions: Vec<TransitionRecord>,
     lines: Vec<String>,
@@ -73,6 +77,11 @@ struct Replayed<'a> {
 
 impl Controller for Replayed<'_> {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
+        while self.reloads.front().is_some_and(|(t, _)| *t <= input.t_ns) {
+            if let Some((_, show)) = self.reloads.pop_front() {
+                self.rt.swap(show, input.t_ns as f64 * 1e-9);
+            }
+        }
         let out = self.rt.tick(input);
         for t in std::mem::take(&mut self.rt.history) {
             if let Some(r) = self.recorder.as_deref() {
@@ -127,6 +136,7 @@ pub struct ReplayRun {
 pub fn replay(
     take: &Take,
     mut rt: ShowRuntime,
+    reloads: Vec<(u64, Show)>,
     clock: Arc<dyn Clock>,
     recorder: Option<&mut Recorder>,
 ) -> Result<ReplayRun, RuntimeError> {
@@ -138,6 +148,7 @@ pub fn replay(
     let record_out = recorder.as_ref().map(|r| r.output());
     let mut controller = Replayed {
         rt,
+        reloads: reloads.into(),
         recorder,
         transitions: Vec::new(),
         lines: Vec::new(),
@@ -322,15 +333,7 @@ fn bitwise_eq(a: &[f64], b: &[f64]) -> bool {
 /// absolute path below it, and returns where the take's show file went.
 /// A name that is not an absolute path without `..` is refused.
 pub fn unpack(take: &Take, dir: &Path) -> Result<PathBuf, String> {
-    let inside = |name: &str| -> Result<PathBuf, String> {
-        let p = Path::new(name);
-        if !p.is_absolute() || p.components().any(|c| matches!(c, Component::ParentDir)) {
-            return Err(format!(
-                "the take names a file `{name}` that replay will not write"
-            ));
-        }
-        Ok(dir.join(p.strip_prefix("/").unwrap_or(p)))
-    };
+    let inside = |name: &str| inside(dir, name);
     for (name, data) in &take.files {
         let to = inside(name)?;
         if let Some(parent) = to.parent() {
@@ -346,6 +349,44 @@ pub fn unpack(take: &Take, dir: &Path) -> Result<PathBuf, String> {
         return Err(format!("the take does not carry its show file {show}"));
     }
     inside(show)
+}
+
+/// The shows of the take's accepted reloads, in order, each with the
+/// engine time it took over: the files unpacked under `dir` (see
+/// [`unpack`]) are brought to each reload's versions in turn and loaded.
+pub fn reloads(
+    take: &Take,
+    dir: &Path,
+    show_path: &Path,
+    variant: Option<&str>,
+) -> Result<Vec<(u64, Show)>, String> {
+    let mut out = Vec::new();
+    for r in take.reloads.iter().filter(|r| r.accepted) {
+        for (_, name, data) in take.versions.iter().filter(|v| v.0 == r.t_ns) {
+            let to = inside(dir, name)?;
+            std::fs::write(&to, data).map_err(|e| format!("{}: {e}", to.display()))?;
+        }
+        let show = Show::load_variant(show_path, variant).map_err(|d| {
+            format!(
+                "the reload at {:.2} s was accepted in the take but its files do not load now:\n{d}",
+                r.t_s
+            )
+        })?;
+        out.push((r.t_ns, show));
+    }
+    Ok(out)
+}
+
+/// Where a file the take names goes under `dir`: an absolute path without
+/// `..`, or it is refused.
+fn inside(dir: &Path, name: &str) -> Result<PathBuf, String> {
+    let p = Path::new(name);
+    if !p.is_absolute() || p.components().any(|c| matches!(c, Component::ParentDir)) {
+        return Err(format!(
+            "the take names a file `{name}` that replay will not write"
+        ));
+    }
+    Ok(dir.join(p.strip_prefix("/").unwrap_or(p)))
 }
 
 /// The take's files that differ from the files on disk at their paths

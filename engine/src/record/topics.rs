@@ -187,6 +187,8 @@ impl From<&LastTransition> for TransitionRecord {
 /// A reload of the show's files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ReloadRecord {
+    /// The tick the reloaded show took over on (engine time).
+    pub t_ns: u64,
     pub t_s: f64,
     pub accepted: bool,
     /// What was said: the diagnostics of a refused reload

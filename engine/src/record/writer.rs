@@ -35,6 +35,8 @@ use crate::perception::RgbdFrame;
 use crate::runtime::TickInput;
 use crate::show::runtime::{LastTransition, ShowView};
 
+/// The largest file a take attaches.
+pub const ATTACHMENT_MAX_BYTES: u64 = 16 << 20;
 /// How many records may wait for the writer before new ones are dropped
 /// (about 8 s of ticks).
 const QUEUE: usize = 1024;
@@ -94,6 +96,8 @@ enum Event {
     Reload {
         t_ns: u64,
         rec: ReloadRecord,
+        /// An accepted reload's files: the changed ones are attached.
+        files: Vec<PathBuf>,
     },
     Truth {
         t_ns: u64,
@@ -236,6 +240,7 @@ impl Recorder {
             desired: None,
             next_tf_ns: 0,
             next_flush_ns: FLUSH_EVERY.as_nanos() as u64,
+            attached: config.attachments.iter().cloned().collect(),
             messages: 0,
             dropped: dropped.clone(),
         };
@@ -337,15 +342,19 @@ impl Recorder {
         });
     }
 
-    /// A reload, accepted or refused.
-    pub fn reload(&self, t_ns: u64, accepted: bool, text: &str) {
+    /// A reload, accepted (with the files the new show was built from:
+    /// the writer attaches those that changed, so replay can make the same
+    /// reload) or refused.
+    pub fn reload(&self, t_ns: u64, accepted: bool, text: &str, files: &[PathBuf]) {
         self.send(Event::Reload {
             t_ns,
             rec: ReloadRecord {
+                t_ns,
                 t_s: t_ns as f64 * 1e-9,
                 accepted,
                 text: text.to_string(),
             },
+            files: if accepted { files.to_vec() } else { Vec::new() },
         });
     }
 
@@ -594,6 +603,8 @@ struct Writer {
     next_flush_ns: u64,
     messages: u64,
     dropped: Arc<AtomicU64>,
+    /// The last attached version of each file.
+    attached: BTreeMap<String, Vec<u8>>,
 }
 
 impl Writer {
@@ -641,6 +652,35 @@ impl Writer {
         }
         summary.stopped = self.problem.lock().ok().and_then(|p| p.clone());
         summary
+    }
+
+    /// Attaches the files that differ from their last attached version,
+    /// stamped with the reload's time.
+    fn attach_changed(&mut self, t_ns: u64, files: &[PathBuf]) {
+        let Some((_, handle)) = &self.mcap else {
+            return;
+        };
+        for f in files {
+            let name = std::fs::canonicalize(f)
+                .unwrap_or_else(|_| f.clone())
+                .display()
+                .to_string();
+            let Ok(data) = crate::diag::read_text(f, ATTACHMENT_MAX_BYTES).map(String::into_bytes)
+            else {
+                continue;
+            };
+            if self.attached.get(&name) == Some(&data) {
+                continue;
+            }
+            let _ = handle.attach(&foxglove::McapAttachment {
+                log_time: self.start_unix_ns + t_ns,
+                create_time: self.start_unix_ns + t_ns,
+                name: name.clone(),
+                media_type: media_type(&name).to_string(),
+                data: std::borrow::Cow::Borrowed(&data),
+            });
+            self.attached.insert(name, data);
+        }
     }
 
     /// A failed write stops the recording (once).
@@ -719,7 +759,8 @@ impl Writer {
                 let ch = self.channels.transitions.clone();
                 self.json(&ch, t_ns, &rec);
             }
-            Event::Reload { t_ns, rec } => {
+            Event::Reload { t_ns, rec, files } => {
+                self.attach_changed(t_ns, &files);
                 let ch = self.channels.reloads.clone();
                 self.json(&ch, t_ns, &rec);
             }
