@@ -646,3 +646,23 @@ fn a_take_with_an_edit_during_the_run_replays_the_edit_on_its_tick() {
     let said = text(&out);
     assert!(said.contains("reloaded its files 1 times"), "{said}");
 }
+
+#[test]
+fn the_catch_experiment_records_a_take_that_replays() {
+    let sandbox = Sandbox::new();
+    let out = skyshow(&sandbox.path(""))
+        .args(["experiment", "catch", "--throws", "2", "--seed", "3"])
+        .args(["--record", "experiment.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let take = skyshow::record::Take::open(&sandbox.path("experiment.mcap")).unwrap();
+    assert_eq!(take.run["experiment"], "catch");
+    assert!(take.transitions.len() >= 4, "{:?}", take.transitions);
+    let out = replay(&sandbox, &["experiment.mcap"]);
+    assert!(
+        text(&out).contains("the same as the take:"),
+        "{}",
+        text(&out)
+    );
+}

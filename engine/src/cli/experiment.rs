@@ -66,6 +66,9 @@ pub enum Which {
         /// of it, the anticipated catch and the show's verdict.
         #[arg(long)]
         records: Option<PathBuf>,
+        /// Record the run as a take (MCAP; docs/RECORDING.md).
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
         /// Seconds between throws.
         #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 4.0)]
         interval_s: f64,
@@ -225,6 +228,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             show,
             heatmap,
             records,
+            record,
             interval_s,
             guest_m,
         } => {
@@ -236,6 +240,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
                 estimator: config,
                 interval_s,
                 guest_m,
+                record,
             })?;
             if let Some(p) = records {
                 std::fs::write(&p, outcome.records_jsonl()).map_err(|e| {

@@ -108,81 +108,63 @@ fn utc_stamp() -> String {
 }
 
 /// Starts the recorder for `show`, if anything is to be recorded or
-/// served (see [`start_for`]).
+/// served (see [`start_with`]).
 pub fn start(
     path: Option<PathBuf>,
     live: Option<(String, u16)>,
     show: &Show,
-    mut metadata: BTreeMap<String, String>,
+    metadata: BTreeMap<String, String>,
 ) -> anyhow::Result<Option<Recorder>> {
-    let show_path = show
-        .sources
-        .first()
-        .map(|s| std::fs::canonicalize(s).unwrap_or_else(|_| s.clone()))
-        .unwrap_or_default();
-    metadata.insert("show".into(), show_path.display().to_string());
-    metadata.insert("show_name".into(), show.name.clone());
-    start_for(
-        path,
-        live,
-        &show.figure,
-        show.camera.camera_to_world,
+    if path.is_none() && live.is_none() {
+        return Ok(None);
+    }
+    start_with(
+        RecordConfig::for_show(path, live, show, metadata),
         &show.sources,
-        metadata,
     )
 }
 
 /// Starts the recorder for a run of `figure` built from the files
-/// `sources`, if anything is to be recorded or served. A take that cannot
-/// be created is said and the run goes on without it; a live server that
-/// cannot start is an error (it was asked for by name).
+/// `sources`, if anything is to be recorded or served (see
+/// [`start_with`]).
 pub fn start_for(
     path: Option<PathBuf>,
     live: Option<(String, u16)>,
     figure: &Arc<Figure>,
     camera_to_world: nalgebra::Isometry3<f64>,
     sources: &[PathBuf],
-    mut metadata: BTreeMap<String, String>,
+    metadata: BTreeMap<String, String>,
 ) -> anyhow::Result<Option<Recorder>> {
-    let frames = metadata.get("record_frames").is_some_and(|v| v == "true");
     if path.is_none() && live.is_none() {
         return Ok(None);
     }
-    if let Some(p) = &path {
+    start_with(
+        RecordConfig::new(path, live, figure, camera_to_world, sources, metadata),
+        sources,
+    )
+}
+
+/// Starts a recorder. A take that cannot be created is said and the run
+/// goes on without it; a live server that cannot start is an error (it
+/// was asked for by name); `--record` may not name one of `sources`.
+fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Option<Recorder>> {
+    if let Some(p) = &config.path {
         anyhow::ensure!(
             !sources.iter().any(|s| same_file(s, p)),
             "--record {}: that is one of the run's own files: choose another name",
             p.display()
         );
     }
-    let mut attachments = Vec::new();
-    for s in sources {
-        let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
-        if let Ok(text) = skyshow::diag::read_text(s, skyshow::record::writer::ATTACHMENT_MAX_BYTES)
-        {
-            attachments.push((name.display().to_string(), text.into_bytes()));
-        }
-    }
-    metadata.insert("rate_hz".into(), figure.control_rate_hz.to_string());
-    metadata.insert(
-        "command".into(),
-        std::env::args().collect::<Vec<_>>().join(" "),
-    );
-    metadata.insert(
-        "engine".into(),
-        format!("skyshow {}", env!("CARGO_PKG_VERSION")),
-    );
-    if let Ok(cwd) = std::env::current_dir() {
-        metadata.insert("cwd".into(), cwd.display().to_string());
-    }
-    let config = RecordConfig {
-        path: path.clone(),
+    let path = config.path.clone();
+    let live = config.live.clone();
+    let fallback = RecordConfig {
+        path: None,
         live: live.clone(),
-        figure: figure.clone(),
-        camera_to_world,
-        metadata: metadata.clone(),
-        attachments: attachments.clone(),
-        frames,
+        figure: config.figure.clone(),
+        camera_to_world: config.camera_to_world,
+        metadata: config.metadata.clone(),
+        attachments: Vec::new(),
+        frames: config.frames,
     };
     match Recorder::start(config) {
         Ok(r) => {
@@ -201,16 +183,7 @@ pub fn start_for(
             errln!("skyshow: warning: {e}; the run goes on unrecorded");
             // The live view may still be wanted.
             if live.is_some() {
-                let config = RecordConfig {
-                    path: None,
-                    live,
-                    figure: figure.clone(),
-                    camera_to_world,
-                    metadata,
-                    attachments,
-                    frames,
-                };
-                return Ok(Some(Recorder::start(config)?));
+                return Ok(Some(Recorder::start(fallback)?));
             }
             Ok(None)
         }
@@ -242,29 +215,4 @@ pub fn finished(recorder: Recorder) -> Option<String> {
         line += &format!("; {why}");
     }
     Some(line)
-}
-
-/// The simulator's truth for one frame, for the take's `/sim/truth`.
-pub fn truth_json(t_ns: u64, t: &skyshow::sim::driver::Truth) -> serde_json::Value {
-    let balls: Vec<serde_json::Value> = t
-        .snapshot
-        .balls
-        .iter()
-        .map(|b| {
-            serde_json::json!({
-                "id": b.id,
-                "color": b.color,
-                "pos_m": [b.pos_m.x, b.pos_m.y, b.pos_m.z],
-                "vel_mps": [b.vel_mps.x, b.vel_mps.y, b.vel_mps.z],
-                "in_figure_hand": b.in_figure_hand,
-                "in_guest_hand": b.in_guest_hand,
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "capture_ns": t_ns,
-        "balls": balls,
-        "visible": t.ball_visible,
-        "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
-    })
 }

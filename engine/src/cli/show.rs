@@ -187,7 +187,7 @@ impl Controller for Console {
                     self.log.observe(&t.events);
                     if let Some(rec) = &self.recorder {
                         let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
-                        rec.truth(t_ns, super::record::truth_json(t_ns, &t));
+                        rec.truth(t_ns, t.to_json(t_ns));
                     }
                 }
             }

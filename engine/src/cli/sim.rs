@@ -132,7 +132,7 @@ impl Controller for Standby {
                 self.log.observe(&t.events);
                 if let Some(rec) = &self.recorder {
                     let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
-                    rec.truth(t_ns, super::record::truth_json(t_ns, &t));
+                    rec.truth(t_ns, t.to_json(t_ns));
                 }
                 if t.capture_ns == stamp_ns {
                     self.score.observe(&t.snapshot, &t.ball_visible, &o.balls);

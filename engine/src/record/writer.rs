@@ -78,6 +78,77 @@ pub struct RecordConfig {
     pub frames: bool,
 }
 
+impl RecordConfig {
+    /// A take of a run of `figure` built from the files `sources`: the
+    /// files (size-capped) as attachments, and beside `metadata` the
+    /// control rate, the command line, the engine's version and the
+    /// working folder.
+    pub fn new(
+        path: Option<PathBuf>,
+        live: Option<(String, u16)>,
+        figure: &Arc<Figure>,
+        camera_to_world: Isometry3<f64>,
+        sources: &[PathBuf],
+        mut metadata: BTreeMap<String, String>,
+    ) -> RecordConfig {
+        let mut attachments = Vec::new();
+        for s in sources {
+            let name = std::fs::canonicalize(s).unwrap_or_else(|_| s.clone());
+            if let Ok(text) = crate::diag::read_text(s, ATTACHMENT_MAX_BYTES) {
+                attachments.push((name.display().to_string(), text.into_bytes()));
+            }
+        }
+        metadata.insert("rate_hz".into(), figure.control_rate_hz.to_string());
+        metadata.insert(
+            "command".into(),
+            std::env::args().collect::<Vec<_>>().join(" "),
+        );
+        metadata.insert(
+            "engine".into(),
+            format!("skyshow {}", env!("CARGO_PKG_VERSION")),
+        );
+        if let Ok(cwd) = std::env::current_dir() {
+            metadata.insert("cwd".into(), cwd.display().to_string());
+        }
+        let frames = metadata.get("record_frames").is_some_and(|v| v == "true");
+        RecordConfig {
+            path,
+            live,
+            figure: figure.clone(),
+            camera_to_world,
+            metadata,
+            attachments,
+            frames,
+        }
+    }
+
+    /// A take of a run of `show` (which `skyshow replay` can play again):
+    /// [`RecordConfig::new`] with the show's files, and its path and name
+    /// in the metadata.
+    pub fn for_show(
+        path: Option<PathBuf>,
+        live: Option<(String, u16)>,
+        show: &crate::show::Show,
+        mut metadata: BTreeMap<String, String>,
+    ) -> RecordConfig {
+        let show_path = show
+            .sources
+            .first()
+            .map(|s| std::fs::canonicalize(s).unwrap_or_else(|_| s.clone()))
+            .unwrap_or_default();
+        metadata.insert("show".into(), show_path.display().to_string());
+        metadata.insert("show_name".into(), show.name.clone());
+        RecordConfig::new(
+            path,
+            live,
+            &show.figure,
+            show.camera.camera_to_world,
+            &show.sources,
+            metadata,
+        )
+    }
+}
+
 /// One record on its way to the writer.
 enum Event {
     Tick(Box<TickEvent>),

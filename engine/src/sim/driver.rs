@@ -76,6 +76,35 @@ pub struct Truth {
     pub events: Vec<WorldEvent>,
 }
 
+impl Truth {
+    /// This frame's truth as JSON, for a take's `/sim/truth` (`t_ns`: the
+    /// capture in engine time).
+    pub fn to_json(&self, t_ns: u64) -> serde_json::Value {
+        let t = self;
+        let balls: Vec<serde_json::Value> = t
+            .snapshot
+            .balls
+            .iter()
+            .map(|b| {
+                serde_json::json!({
+                    "id": b.id,
+                    "color": b.color,
+                    "pos_m": [b.pos_m.x, b.pos_m.y, b.pos_m.z],
+                    "vel_mps": [b.vel_mps.x, b.vel_mps.y, b.vel_mps.z],
+                    "in_figure_hand": b.in_figure_hand,
+                    "in_guest_hand": b.in_guest_hand,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "capture_ns": t_ns,
+            "balls": balls,
+            "visible": t.ball_visible,
+            "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// A reader of the truth tap that hands out each frame's truth when the
 /// engine has seen that frame: [`TruthQueue::up_to`] the capture time of
 /// the latest observation a controller got. Reports then line up with what

@@ -54,6 +54,8 @@ pub struct CatchSetup {
     pub interval_s: f64,
     /// How far in front of the figure the guest sits.
     pub guest_m: f64,
+    /// Record the run as a take (docs/RECORDING.md).
+    pub record: Option<PathBuf>,
 }
 
 impl CatchSetup {
@@ -69,6 +71,7 @@ impl CatchSetup {
             estimator: EstimatorKind::Skyshow,
             interval_s: 4.0,
             guest_m: 2.5,
+            record: None,
         }
     }
 }
@@ -261,6 +264,7 @@ pub fn run(setup: &CatchSetup) -> Result<CatchOutcome, ExperimentError> {
         estimator: config,
         interval_s,
         guest_m,
+        ref record,
     } = *setup;
     let started = std::time::Instant::now();
     let variant = match config {
@@ -304,7 +308,18 @@ pub fn run(setup: &CatchSetup) -> Result<CatchOutcome, ExperimentError> {
         centres_m: region.cell_centres_m(),
     });
     let colors = show.colors.clone();
-    let mut run = CatchRun::run(show, wc, colors, seed, false)?;
+    let record = record.as_ref().map(|path| {
+        let metadata = [
+            ("seed".to_string(), seed.to_string()),
+            ("experiment".to_string(), "catch".to_string()),
+            (
+                "variant".to_string(),
+                variant.unwrap_or_default().to_string(),
+            ),
+        ];
+        crate::record::RecordConfig::for_show(Some(path.clone()), None, &show, metadata.into())
+    });
+    let mut run = CatchRun::run(show, wc, colors, seed, false, record)?;
     // The region the torso twist adds, if the show let the torso twist.
     let twist_max_rad = Some(run.rt.twist_allowed_max_rad).filter(|&t| t > 0.0);
     let mut records = std::mem::take(&mut run.records);

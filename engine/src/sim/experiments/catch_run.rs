@@ -13,6 +13,7 @@
 use std::collections::BTreeMap;
 
 use crate::prediction::CatchPrediction;
+use crate::record::{RecordConfig, Recorder};
 use crate::runtime::{Controller, StopFlag, TickInput, TickOutput};
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
@@ -35,19 +36,29 @@ pub(crate) struct CatchRun {
     pub anticipated: BTreeMap<u64, CatchPrediction>,
     throws: usize,
     stop_on_miss: bool,
+    /// The take, if the run is recorded, and how many of the show's
+    /// transitions it has so far.
+    recorder: Option<Recorder>,
+    recorded_transitions: usize,
 }
 
 impl CatchRun {
     /// Runs `show` in the simulated world `wc` (camera and ball pipeline
     /// looking for `colors`) until `wc.max_throws` throws are done, or the
-    /// first one the hand did not hold if `stop_on_miss`.
+    /// first one the hand did not hold if `stop_on_miss`; recorded as a
+    /// take if `record` says where.
     pub fn run(
         show: Show,
         wc: WorldConfig,
         colors: Vec<String>,
         seed: u64,
         stop_on_miss: bool,
+        record: Option<RecordConfig>,
     ) -> Result<CatchRun, ExperimentError> {
+        let recorder = record
+            .map(Recorder::start)
+            .transpose()
+            .map_err(|e| ExperimentError::Record(e.to_string()))?;
         let figure = show.figure.clone();
         let throws = wc.max_throws.unwrap_or(0);
         let mut sensing = Sensing::for_show(&show);
@@ -67,7 +78,13 @@ impl CatchRun {
             anticipated: BTreeMap::new(),
             throws,
             stop_on_miss,
+            recorded_transitions: 0,
+            recorder,
         };
+        let extra = run
+            .recorder
+            .as_ref()
+            .map(|r| Box::new(r.output()) as Box<dyn crate::output::FigureOutput>);
         let ticks = ((throws as f64 * wc.throw_interval_s + 10.0) * figure.control_rate_hz) as u64;
         rig::run_tapped(
             &figure,
@@ -78,9 +95,14 @@ impl CatchRun {
                 truth: Some(tap),
             },
             ticks,
-            None,
+            extra,
             StopFlag::new(),
         )?;
+        if let Some(r) = run.recorder.take()
+            && let Some(why) = r.finish(std::time::Duration::from_secs(30)).stopped
+        {
+            return Err(ExperimentError::Record(why));
+        }
         Ok(run)
     }
 }
@@ -90,11 +112,27 @@ impl Controller for CatchRun {
         for o in input.new {
             for t in self.truth.up_to(o.capture_ns + input.clock_start_ns) {
                 self.log.observe(&t.events);
+                if let Some(r) = &self.recorder {
+                    let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
+                    r.truth(t_ns, t.to_json(t_ns));
+                }
             }
         }
         self.records.extend(self.log.take_done());
+        if let Some(r) = &self.recorder {
+            for m in &self.rt.messages {
+                r.log((m.t_s.max(0.0) * 1e9) as u64, &m.text);
+            }
+        }
         self.rt.messages.clear();
         let out = self.rt.tick(input);
+        if let Some(r) = &mut self.recorder {
+            for t in &self.rt.history[self.recorded_transitions..] {
+                r.transition(input.t_ns, t);
+            }
+            self.recorded_transitions = self.rt.history.len();
+            r.tick(input, &self.rt.view(), &out.pose);
+        }
         if let Some(p) = self.rt.catch_prediction() {
             self.anticipated.insert(self.rt.throws_tracked, p);
         }

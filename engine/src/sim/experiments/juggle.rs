@@ -84,7 +84,7 @@ pub fn run(setup: &JuggleSetup) -> Result<JuggleReport, ExperimentError> {
             .iter()
             .map(|c| c.to_string())
             .collect();
-        let mut run = CatchRun::run(show, wc, colors, s, true)?;
+        let mut run = CatchRun::run(show, wc, colors, s, true, None)?;
         backs.extend(run.log.throw_backs.iter().copied());
         let mut records = std::mem::take(&mut run.records);
         records.sort_by_key(|r| r.throw);

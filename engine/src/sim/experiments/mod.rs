@@ -54,6 +54,9 @@ pub enum ExperimentError {
     Watch(#[from] crate::show::reload::ReloadError),
     #[error("the reload was refused: {0}")]
     ReloadRefused(String),
+    /// `--record` was asked for and the take could not be written.
+    #[error("{0}")]
+    Record(String),
     #[error("no reload within {0} s")]
     ReloadTimeout(u64),
     #[error("{path}: {source}")]
