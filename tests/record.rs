@@ -32,6 +32,21 @@ fn record(sandbox: &Sandbox, take: &str, throws: &str) -> Output {
         .unwrap()
 }
 
+/// The catch show with the recorded camera sequence of `cameras::take`,
+/// as fast as the CPU allows, recorded to `camera.mcap`; the sequence.
+fn record_camera_take(sandbox: &Sandbox) -> &'static Path {
+    let camera = crate::cameras::take();
+    let out = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--no-reload"])
+        .args(["--status-s", "0", "--camera"])
+        .arg(format!("recording:{}", camera.display()))
+        .args(["--output", "log:setpoints.jsonl", "--record", "camera.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    camera
+}
+
 fn replay(sandbox: &Sandbox, args: &[&str]) -> Output {
     skyshow(&sandbox.path(""))
         .args(["replay", "--fast", "--quiet"])
@@ -164,22 +179,7 @@ fn a_take_replays_bit_for_bit_and_an_edit_shows_where_it_first_differs() {
 #[test]
 fn a_take_from_a_recorded_camera_replays_bit_for_bit() {
     let sandbox = Sandbox::new();
-    let camera = crate::cameras::take();
-    let out = skyshow(&sandbox.path(""))
-        .args([
-            "run",
-            "shows/catch.yaml",
-            "--fast",
-            "--no-reload",
-            "--status-s",
-            "0",
-        ])
-        .arg("--camera")
-        .arg(format!("recording:{}", camera.display()))
-        .args(["--output", "log:setpoints.jsonl", "--record", "camera.mcap"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", text(&out));
+    record_camera_take(&sandbox);
     let out = replay(&sandbox, &["camera.mcap"]);
     let said = text(&out);
     assert!(said.contains("the same as the take:"), "{said}");
@@ -389,22 +389,7 @@ fn the_live_stream_speaks_foxglove_and_keeps_the_loop_rate() {
 #[test]
 fn a_recorded_sequence_played_as_the_camera_gives_the_balls_perceive_finds() {
     let sandbox = Sandbox::new();
-    let camera = crate::cameras::take();
-    let out = skyshow(&sandbox.path(""))
-        .args([
-            "run",
-            "shows/catch.yaml",
-            "--fast",
-            "--no-reload",
-            "--status-s",
-            "0",
-        ])
-        .arg("--camera")
-        .arg(format!("recording:{}", camera.display()))
-        .args(["--output", "log:setpoints.jsonl", "--record", "camera.mcap"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", text(&out));
+    let camera = record_camera_take(&sandbox);
     let take = skyshow::record::Take::open(&sandbox.path("camera.mcap")).unwrap();
     let out = skyshow(&sandbox.path(""))
         .args(["perceive", "--colors", "red"])

@@ -43,6 +43,9 @@ pub struct CalibrateArgs {
     /// The camera's intrinsics and pose (the simulator renders from it).
     #[arg(long, default_value = "shows/camera.yaml")]
     pub camera: PathBuf,
+    /// Record the calibration run as a take (MCAP; docs/RECORDING.md).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
 }
 
 /// The summary printed: the session's report and where the file went.
@@ -62,6 +65,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<i32> {
         search_grid_m: a.search_grid_m,
         lambda: a.lambda,
         seed: a.seed,
+        record: a.record,
     })?;
     done.calibration.save(&a.out)?;
     if let Some(path) = &a.map {

@@ -155,18 +155,24 @@ pub struct SacnHeader<'a> {
     pub terminated: bool,
 }
 
+/// Starts `out` afresh with the ACN root layer of an E1.31 packet `len`
+/// bytes long: preamble, the ACN identifier, flags and length, `vector`,
+/// the source's CID.
+fn root_layer(len: usize, vector: u32, cid: &[u8; 16], out: &mut Vec<u8>) {
+    out.clear();
+    out.extend_from_slice(&0x0010u16.to_be_bytes());
+    out.extend_from_slice(&0u16.to_be_bytes());
+    out.extend_from_slice(b"ASC-E1.17\0\0\0");
+    out.extend_from_slice(&(0x7000 | (len - 16) as u16).to_be_bytes());
+    out.extend_from_slice(&vector.to_be_bytes());
+    out.extend_from_slice(cid);
+}
+
 /// Writes an E1.31 data packet (512 slots after the start code) into `out`.
 pub fn sacn_packet(h: &SacnHeader, data: &[u8; SLOTS], out: &mut Vec<u8>) {
     const LEN: usize = 126 + SLOTS;
     let flags_len = |from: usize| (0x7000 | (LEN - from) as u16).to_be_bytes();
-    out.clear();
-    // Root layer.
-    out.extend_from_slice(&0x0010u16.to_be_bytes());
-    out.extend_from_slice(&0u16.to_be_bytes());
-    out.extend_from_slice(b"ASC-E1.17\0\0\0");
-    out.extend_from_slice(&flags_len(16));
-    out.extend_from_slice(&4u32.to_be_bytes()); // VECTOR_ROOT_E131_DATA
-    out.extend_from_slice(h.cid);
+    root_layer(LEN, 4, h.cid, out); // VECTOR_ROOT_E131_DATA
     // Framing layer.
     out.extend_from_slice(&flags_len(38));
     out.extend_from_slice(&2u32.to_be_bytes()); // VECTOR_E131_DATA_PACKET
@@ -205,13 +211,7 @@ pub fn artsync_packet(out: &mut Vec<u8>) {
 pub fn sacn_sync_packet(cid: &[u8; 16], sequence: u8, sync_universe: u16, out: &mut Vec<u8>) {
     const LEN: usize = 49;
     let flags_len = |from: usize| (0x7000 | (LEN - from) as u16).to_be_bytes();
-    out.clear();
-    out.extend_from_slice(&0x0010u16.to_be_bytes());
-    out.extend_from_slice(&0u16.to_be_bytes());
-    out.extend_from_slice(b"ASC-E1.17\0\0\0");
-    out.extend_from_slice(&flags_len(16));
-    out.extend_from_slice(&8u32.to_be_bytes()); // VECTOR_ROOT_E131_EXTENDED
-    out.extend_from_slice(cid);
+    root_layer(LEN, 8, cid, out); // VECTOR_ROOT_E131_EXTENDED
     out.extend_from_slice(&flags_len(38));
     out.extend_from_slice(&1u32.to_be_bytes()); // VECTOR_E131_EXTENDED_SYNCHRONIZATION
     out.push(sequence);

@@ -18,6 +18,7 @@
 
 pub mod read;
 pub mod replay;
+pub mod tap;
 pub mod topics;
 pub mod writer;
 

@@ -64,6 +64,9 @@ pub struct CalibrateSetup {
     /// Ridge factor.
     pub lambda: f64,
     pub seed: u64,
+    /// Record the calibration run (the grid of postures, not the map
+    /// evaluations) as a take.
+    pub record: Option<PathBuf>,
 }
 
 impl CalibrateSetup {
@@ -78,6 +81,7 @@ impl CalibrateSetup {
             search_grid_m: 0.05,
             lambda: DEFAULT_LAMBDA,
             seed: 1,
+            record: None,
         }
     }
 }
@@ -87,6 +91,9 @@ impl CalibrateSetup {
 pub enum CalibrateError {
     #[error("grid spacings must be at least 5 mm")]
     GridTooFine,
+    /// `--record` was asked for and the take could not be written.
+    #[error("{0}")]
+    Record(String),
     #[error(transparent)]
     Figure(#[from] crate::figure::FigureError),
     #[error(transparent)]
@@ -317,15 +324,60 @@ pub fn run(setup: &CalibrateSetup) -> Result<Calibrated, CalibrateError> {
     let postures: usize = plan.axes.iter().map(|x| x.steps).product();
     let ticks = ((postures as f64 * (plan.settle_s + plan.measure_s + 0.1) + 3.0)
         * figure.control_rate_hz) as u64;
+    let mut recorder = match &setup.record {
+        None => None,
+        Some(path) => {
+            let sources = [
+                setup.figure.clone(),
+                setup.perception.clone(),
+                setup.camera.clone(),
+            ];
+            let metadata = [
+                ("seed".to_string(), setup.seed.to_string()),
+                ("experiment".to_string(), "calibrate".to_string()),
+            ];
+            let config = crate::record::RecordConfig::new(
+                Some(path.clone()),
+                None,
+                &figure,
+                camera.camera_to_world,
+                &sources,
+                metadata.into(),
+            );
+            Some(
+                crate::record::Recorder::start(config)
+                    .map_err(|e| CalibrateError::Record(e.to_string()))?,
+            )
+        }
+    };
+    let extra = recorder
+        .as_ref()
+        .map(|r| Box::new(r.output()) as Box<dyn crate::output::FigureOutput>);
+    let mut tap;
+    let controller: &mut dyn crate::runtime::Controller = match recorder.as_mut() {
+        Some(recorder) => {
+            tap = crate::record::tap::Tap {
+                inner: &mut cal_run,
+                recorder,
+                state: "calibrating",
+                plane_z_m: figure.catch_plane_z_m,
+            };
+            &mut tap
+        }
+        None => &mut cal_run,
+    };
     run_in_sim(
         &figure,
         world(&figure, setup.seed),
         sensing(setup, &camera)?,
-        &mut cal_run,
+        controller,
         ticks,
-        None,
+        extra,
         StopFlag::new(),
     )?;
+    if let Some(why) = recorder.and_then(|r| r.finish(std::time::Duration::from_secs(30)).stopped) {
+        return Err(CalibrateError::Record(why));
+    }
     let samples = cal_run.samples();
     let (visited, missed) = cal_run.counts();
     let default_hand = cal_run.default_hand_m().ok_or(CalibrateError::HandUnseen)?;
