@@ -122,6 +122,8 @@ fn a_take_holds_the_run_in_foxglove_schemas_with_its_files() {
         assert_eq!(count("/joints/desired"), count("/skyshow/ticks"));
         assert!(count("/skyshow/observations") > 200);
         assert!(count("/sim/truth") > 200);
+        // The palm's frame each tick, the camera's each second.
+        assert!(count("/tf") >= count("/joints/safe"), "{s}");
         assert!(count("/skyshow/transitions") >= 8, "{s}");
         if stream {
             let safe = &topics["/joints/safe"]["first"]["joints"];

@@ -815,6 +815,7 @@ impl Writer {
                 let msg = self.joints(t_ns, &rad);
                 self.channels.safe.log_with_time(&msg, self.time(t_ns));
                 self.messages += 1;
+                self.write_arm(t_ns, &rad);
                 if let Some((t, desired)) = self.desired.take()
                     && t == t_ns
                 {
@@ -922,6 +923,61 @@ impl Writer {
             .depth
             .log_with_time(&msg, self.time(capture_ns));
         self.messages += 1;
+    }
+
+    /// The left arm as the safe setpoints put it: its links drawn in the
+    /// scene, and the palm's frame (`palm`: x across the palm, y along the
+    /// fingers, z out of it).
+    fn write_arm(&mut self, t_ns: u64, rad: &[f64]) {
+        let pose = Pose { rad: rad.to_vec() };
+        let arm = &self.figure.left_arm;
+        let hand = arm.forward(&pose);
+        let mut points = arm.link_origins(&pose);
+        points.push(hand.position_m);
+        let stamp = Some(timestamp(self.time(t_ns)));
+        let entity = fg::SceneEntity {
+            timestamp: stamp,
+            frame_id: "world".into(),
+            id: "arm".into(),
+            lifetime: Some(fg::Duration::new(0, ENTITY_LIFETIME_NS as u32)),
+            lines: vec![fg::LinePrimitive {
+                r#type: 0, // a line strip
+                thickness: 0.03,
+                points: points
+                    .iter()
+                    .map(|p| fg::Point3 {
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                    })
+                    .collect(),
+                color: Some(rgba(0.85, 0.85, 0.9, 1.0)),
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let scene = fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![entity],
+        };
+        self.channels.scene.log_with_time(&scene, self.time(t_ns));
+        let basis =
+            nalgebra::Matrix3::from_columns(&[hand.width_axis, hand.length_axis(), hand.normal]);
+        let q = nalgebra::UnitQuaternion::from_matrix(&basis);
+        let tf = fg::FrameTransform {
+            timestamp: stamp,
+            parent_frame_id: "world".into(),
+            child_frame_id: "palm".into(),
+            translation: Some(vec3(&hand.position_m)),
+            rotation: Some(fg::Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            }),
+        };
+        self.channels.tf.log_with_time(&tf, self.time(t_ns));
+        self.messages += 2;
     }
 
     fn write_clamps(&mut self, t_ns: u64, desired: &[f64], safe: &[f64]) {
