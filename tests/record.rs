@@ -236,7 +236,10 @@ fn a_killed_run_leaves_a_take_that_reads_to_its_last_second() {
         said.contains("it was not closed") || said.contains("ends early"),
         "{said}"
     );
-    assert!(said.contains("the same as the take:"), "{said}");
+    assert!(
+        said.contains("the same as the take as far as it goes:"),
+        "{said}"
+    );
 }
 
 #[test]
@@ -287,12 +290,12 @@ fn broken_takes_are_refused_with_the_file_and_the_reason() {
 fn a_full_disk_stops_the_recording_not_the_run() {
     let sandbox = Sandbox::new();
     // A file-size limit the take outgrows mid-run (EFBIG, as a full disk
-    // gives ENOSPC); SIGXFSZ ignored, as a disk has no such signal.
+    // gives ENOSPC; skyshow ignores the SIGXFSZ that would kill it).
     let out = Command::new("sh")
         .current_dir(sandbox.path(""))
         .arg("-c")
         .arg(format!(
-            "trap '' XFSZ; ulimit -f 400; exec {} run shows/catch.yaml --fast --no-reload --status-s 0 --throws 3 --record full.mcap",
+            "ulimit -f 400; exec {} run shows/catch.yaml --fast --no-reload --status-s 0 --throws 3 --record full.mcap",
             env!("CARGO_BIN_EXE_skyshow")
         ))
         .output()
@@ -649,6 +652,106 @@ fn the_catch_experiment_records_a_take_that_replays() {
     let out = replay(&sandbox, &["experiment.mcap"]);
     assert!(
         text(&out).contains("the same as the take:"),
+        "{}",
+        text(&out)
+    );
+}
+
+#[test]
+fn a_take_never_goes_over_a_file_that_is_not_one_nor_into_a_fifo() {
+    let sandbox = Sandbox::new();
+    let run = |record: &str| {
+        skyshow(&sandbox.path(""))
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--no-reload",
+                "--status-s",
+                "0",
+            ])
+            .args(["--throws", "1", "--record", record])
+            .output()
+            .unwrap()
+    };
+    // A FIFO would hold the run up at its first write.
+    let fifo = sandbox.path("fifo.mcap");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = run("fifo.mcap");
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("will not record to fifo.mcap: it is not a regular file"),
+        "{said}"
+    );
+    let out = replay(&sandbox, &["fifo.mcap"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out).contains("not a regular file"), "{}", text(&out));
+
+    // Another show's file, or one linked to the run's own camera file.
+    let juggle = std::fs::read(sandbox.path("shows/juggle.yaml")).unwrap();
+    let out = run("shows/juggle.yaml");
+    assert!(
+        text(&out).contains("exists and is not a take"),
+        "{}",
+        text(&out)
+    );
+    assert_eq!(
+        std::fs::read(sandbox.path("shows/juggle.yaml")).unwrap(),
+        juggle
+    );
+    std::fs::hard_link(sandbox.path("shows/camera.yaml"), sandbox.path("link.mcap")).unwrap();
+    let camera = std::fs::read(sandbox.path("shows/camera.yaml")).unwrap();
+    let out = run("link.mcap");
+    assert!(text(&out).contains("is not a take"), "{}", text(&out));
+    assert_eq!(
+        std::fs::read(sandbox.path("shows/camera.yaml")).unwrap(),
+        camera
+    );
+    let out = skyshow(&sandbox.path(""))
+        .args([
+            "experiment",
+            "catch",
+            "--throws",
+            "1",
+            "--record",
+            "shows/catch.yaml",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out).contains("is not a take"), "{}", text(&out));
+
+    // Replaying a take into itself.
+    assert!(run("take.mcap").status.success());
+    let before = std::fs::read(sandbox.path("take.mcap")).unwrap();
+    let out = replay(&sandbox, &["take.mcap", "--record", "take.mcap"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(text(&out).contains("that is the take being replayed"));
+    assert_eq!(std::fs::read(sandbox.path("take.mcap")).unwrap(), before);
+    // An earlier take may be recorded over.
+    assert!(run("take.mcap").status.success());
+}
+
+#[test]
+fn replay_needs_the_takes_control_rate() {
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "take.mcap", "1").status.success());
+    sandbox.edit(
+        "shows/figures/sky.yaml",
+        "control_rate_hz: 30",
+        "control_rate_hz: 60",
+    );
+    let out = replay(&sandbox, &["take.mcap", "--show", "shows/catch.yaml"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out).contains("runs at 60 Hz, the take at 30 Hz"),
         "{}",
         text(&out)
     );

@@ -3,6 +3,14 @@
 mod cli;
 
 fn main() {
+    // A file-size limit (`ulimit -f`) makes a write fail like a full disk
+    // (EFBIG) instead of killing the process, figure and all: the take or
+    // the log that hit it stops, the run goes on.
+    // SAFETY: setting a signal's disposition to "ignore" at start-up, before
+    // any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     std::process::exit(match cli::run() {
         Ok(0) if cli::output_lost() => {
             use std::io::Write as _;

@@ -32,8 +32,8 @@ pub struct RecordArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = FOXGLOVE_DEFAULT)]
     pub foxglove: Option<String>,
     /// Record the camera's images too: colour as JPEG, depth raw (about
-    /// 1 GB a minute at 640x480; see docs/RECORDING.md).
-    #[arg(long)]
+    /// 185 MB a minute of the simulator's 640x480; docs/RECORDING.md).
+    #[arg(long, conflicts_with = "no_record")]
     pub record_frames: bool,
 }
 

@@ -42,6 +42,10 @@ pub struct ReplayArgs {
 }
 
 pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
+    anyhow::ensure!(
+        !a.record.record_frames,
+        "--record-frames: a replay has no camera images to record (a take keeps what perception found)"
+    );
     let take = match Take::open(&a.take) {
         Ok(t) => t,
         Err(e) => {
@@ -59,26 +63,45 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
             changed.join(", ")
         );
     }
-    let unpacked = std::env::temp_dir().join(format!("skyshow-replay-{}", std::process::id()));
+    if let Some(r) = &a.record.record
+        && same_file(r, &a.take)
+    {
+        errln!(
+            "skyshow replay: error: --record {}: that is the take being replayed: choose another name",
+            r.display()
+        );
+        return Ok(1);
+    }
+    // A private folder of our own (removed when dropped), never a name
+    // someone could have planted a link at.
+    let scratch = tempfile::Builder::new()
+        .prefix("skyshow-replay-")
+        .tempdir()
+        .map_err(|e| anyhow::anyhow!("cannot make a temporary folder for the take's files: {e}"))?;
+    let unpacked = scratch.path().to_path_buf();
     let show_path = match &a.show {
         Some(p) => p.clone(),
         None => match replay::unpack(&take, &unpacked) {
             Ok(p) => p,
             Err(e) => {
                 errln!("skyshow replay: error: {}: {e}", a.take.display());
-                let _ = std::fs::remove_dir_all(&unpacked);
                 return Ok(1);
             }
         },
     };
-    let result = if a.world {
-        world(&a, &take, &show_path)
+    if a.world {
+        world(&a, &take, &show_path, &unpacked)
     } else {
         let from_take = a.show.is_none().then_some(unpacked.as_path());
         replay_with(&a, &take, &show_path, from_take)
-    };
-    let _ = std::fs::remove_dir_all(&unpacked);
-    result
+    }
+}
+
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
 }
 
 /// Replays `take` against the show at `show_path`; `unpacked` is where the
@@ -94,10 +117,20 @@ fn replay_with(
         .variant
         .clone()
         .or_else(|| take.run.get("variant").cloned().filter(|v| !v.is_empty()));
+    // Paths inside the take's unpacked copy read as the paths it recorded.
+    let tidy = |text: &str| match unpacked {
+        Some(dir) => text.replace(&dir.display().to_string(), ""),
+        None => text.to_string(),
+    };
     let show = match Show::load_variant(show_path, variant.as_deref()) {
         Ok(s) => s,
         Err(d) => {
-            errln!("{d}");
+            let whose = if unpacked.is_some() {
+                " (in the files the take carries)"
+            } else {
+                ""
+            };
+            errln!("{}{whose}", tidy(&d.to_string()));
             return Ok(1);
         }
     };
@@ -108,6 +141,13 @@ fn replay_with(
         show_path.display(),
         joints.len(),
         take.joints().len()
+    );
+    let rate_hz = take_rate(take);
+    anyhow::ensure!(
+        show.figure.control_rate_hz == rate_hz,
+        "{}: the show's figure runs at {} Hz, the take at {rate_hz} Hz: replay needs the take's rate",
+        show_path.display(),
+        show.figure.control_rate_hz
     );
     let seed: u64 = take
         .run
@@ -131,7 +171,7 @@ fn replay_with(
     };
     let ticks = take.ticks.len();
     outln!(
-        "skyshow replay: {} ({} ticks, {:.1} s, {} frames) against {}, {}",
+        "skyshow replay: {} ({} ticks of the show, {:.1} s, {} frames) against {}, {}",
         a.take.display(),
         ticks,
         ticks as f64 / show.figure.control_rate_hz,
@@ -151,7 +191,7 @@ fn replay_with(
         Some(dir) => match replay::reloads(take, dir, show_path, variant.as_deref()) {
             Ok(r) => r,
             Err(e) => {
-                errln!("skyshow replay: error: {}: {e}", a.take.display());
+                errln!("skyshow replay: error: {}: {}", a.take.display(), tidy(&e));
                 return Ok(1);
             }
         },
@@ -166,15 +206,25 @@ fn replay_with(
     };
     let started = std::time::Instant::now();
     let rt = ShowRuntime::new(show, seed);
-    let run = replay::replay(take, rt, reloads, clock, recorder.as_mut())?;
+    // Ctrl-C or SIGTERM ends the replay as it ends a run (and its
+    // temporary folder is removed).
+    let stop = skyshow::runtime::StopFlag::new();
+    stop.install_signal_handlers()?;
+    let run = replay::replay(take, rt, reloads, clock, recorder.as_mut(), stop)?;
     let wall_s = started.elapsed().as_secs_f64();
     if !a.quiet {
         for line in &run.lines {
-            outln!("{}", skyshow::diag::printable_lines(line));
+            outln!("{}", skyshow::diag::printable_lines(&tidy(line)));
         }
     }
     let (transition, setpoints) = first_divergence(take, &run);
     match (&transition, &setpoints) {
+        (None, None) if take.truncated.is_some() => outln!(
+            "skyshow replay: the same as the take as far as it goes: its {} transitions and {} setpoints, bit for bit (the replay went on to {} setpoints)",
+            take.transitions.len(),
+            take.safe.len().min(run.safe.len()),
+            run.safe.len()
+        ),
         (None, None) => outln!(
             "skyshow replay: the same as the take: {} transitions and {} setpoints, bit for bit",
             run.transitions.len(),
@@ -196,7 +246,7 @@ fn replay_with(
         entered(&take.transitions, &run.transitions)
     );
     outln!(
-        "skyshow replay: {} ticks in {wall_s:.2} s ({:.0}x real time)",
+        "skyshow replay: {} ticks with the ease to rest, in {wall_s:.2} s ({:.0}x real time)",
         run.report.ticks,
         run.report.ticks as f64 / take_rate(take) / wall_s.max(1e-9)
     );
@@ -240,18 +290,29 @@ fn entered(recorded: &[TransitionRecord], now: &[TransitionRecord]) -> String {
 /// `--world`: the take's simulated world built again from its seed and
 /// settings, the same throws thrown at the figure running `show_path`;
 /// the throws' verdicts, recorded and now.
-fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Result<i32> {
+fn world(
+    a: &ReplayArgs,
+    take: &Take,
+    show_path: &std::path::Path,
+    scratch: &std::path::Path,
+) -> anyhow::Result<i32> {
     let get = |k: &str| take.run.get(k).cloned().unwrap_or_default();
     anyhow::ensure!(
         get("camera") == "Sim",
-        "{}: --world throws a simulated take's throws again; this take's camera was {}",
+        "{}: --world throws a simulated take's throws again; this take {}",
         a.take.display(),
-        get("camera")
+        match get("camera").as_str() {
+            "" => "is not one of `skyshow run`".to_string(),
+            c => format!("had the camera {c}"),
+        }
     );
     let recorded = verdicts(&take.logs);
-    let world_take = a.record.record.clone().unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("skyshow-world-{}.mcap", std::process::id()))
-    });
+    // In the replay's own scratch folder unless --record names one.
+    let world_take = a
+        .record
+        .record
+        .clone()
+        .unwrap_or_else(|| scratch.join("world.mcap"));
     let parse = |k: &str| -> anyhow::Result<Option<f64>> {
         match take.run.get(k) {
             None => Ok(None),
@@ -264,9 +325,14 @@ fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Re
         show: show_path.to_path_buf(),
         fast: a.fast,
         camera: skyshow::camera::CameraSpec::Sim,
-        throws: parse("throws")?
-            .map(|n| n as usize)
-            .or(Some(recorded.len().max(1))),
+        // A take cut short (a killed run) is thrown again as far as it went.
+        throws: if take.truncated.is_some() {
+            Some(recorded.len().max(1))
+        } else {
+            parse("throws")?
+                .map(|n| n as usize)
+                .or(Some(recorded.len().max(1)))
+        },
         seed: get("seed")
             .parse()
             .map_err(|_| anyhow::anyhow!("{}: the take has no seed", a.take.display()))?,
@@ -283,6 +349,8 @@ fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Re
             .clone()
             .or_else(|| Some(get("variant")).filter(|v| !v.is_empty())),
         guest_m: parse("guest_m")?.unwrap_or(2.5),
+        // However the edited show plays, no longer than the take and 10 s.
+        max_s: Some(take.ticks.len() as f64 / take_rate(take) + 10.0),
         record: RecordArgs {
             record: Some(world_take.clone()),
             no_record: false,
@@ -305,20 +373,44 @@ fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Re
     if a.record.record.is_none() {
         let _ = std::fs::remove_file(&world_take);
     }
-    // The same throws? The releases in the truth, recorded and now.
-    if let Ok(again) = again {
-        let (was, now) = (releases(&take.truth), releases(&again.truth));
-        let same = was.iter().zip(&now).take_while(|(x, y)| x == y).count();
-        if same == was.len().min(now.len()) {
-            outln!("skyshow replay --world: the throws are the take's ({same} releases the same)");
-        } else {
+    // The same throws? The releases in the truth, recorded and now; the
+    // verdicts compare only throws that were the same.
+    let was = releases(&take.truth);
+    let same_throws = match again {
+        _ if was.is_empty() => {
             outln!(
-                "skyshow replay --world: the throws differ from the take's from release {} on (the thrower reacts to the figure): the verdicts after it compare other balls",
-                same + 1
+                "skyshow replay --world: the take has no releases in its truth to check the throws against; the verdicts may compare other balls"
             );
+            recorded.len()
         }
-    }
-    let now: BTreeMap<usize, bool> = outcome.verdicts.iter().copied().collect();
+        Ok(again) => {
+            let now = releases(&again.truth);
+            let same = was.iter().zip(&now).take_while(|(x, y)| x == y).count();
+            if same >= was.len().min(now.len()) {
+                outln!(
+                    "skyshow replay --world: the throws are the take's ({same} releases the same)"
+                );
+                recorded.len()
+            } else {
+                outln!(
+                    "skyshow replay --world: the throws differ from the take's from release {} on: only the {same} before it are compared",
+                    same + 1
+                );
+                same
+            }
+        }
+        Err(e) => {
+            outln!("skyshow replay --world: cannot check the throws: {e}");
+            recorded.len()
+        }
+    };
+    let recorded: BTreeMap<usize, bool> = recorded.into_iter().take(same_throws).collect();
+    let now: BTreeMap<usize, bool> = outcome
+        .verdicts
+        .iter()
+        .copied()
+        .filter(|(k, _)| recorded.contains_key(k))
+        .collect();
     let mut changed = Vec::new();
     for (throw, was) in &recorded {
         match now.get(throw) {
@@ -344,7 +436,7 @@ fn world(a: &ReplayArgs, take: &Take, show_path: &std::path::Path) -> anyhow::Re
         recorded.len(),
         caught(&mut now.values().copied()),
         now.len(),
-        if changed.is_empty() {
+        if changed.is_empty() && !recorded.is_empty() {
             "; every throw went as it did"
         } else {
             ""

@@ -80,6 +80,10 @@ pub struct RunArgs {
     /// How far in front of the figure the simulated guest sits.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
     pub guest_m: f64,
+    /// Stop after this many seconds of the run (default: when the throws
+    /// or the take are done, or Ctrl-C).
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.1, 1e6, "s"))]
+    pub max_s: Option<f64>,
     #[command(flatten)]
     pub record: super::record::RecordArgs,
 }
@@ -459,7 +463,10 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         &mut console,
         &mut outputs,
         stop,
-        LoopConfig::default(),
+        LoopConfig {
+            max_ticks: a.max_s.map(|s| (s * figure.control_rate_hz).ceil() as u64),
+            ..LoopConfig::default()
+        },
     );
     drop(sensors);
     drop(outputs);

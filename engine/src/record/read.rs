@@ -66,7 +66,13 @@ impl Take {
             path: path.to_path_buf(),
             source,
         };
-        let bytes = std::fs::metadata(path).map_err(read_err)?.len();
+        let meta = std::fs::metadata(path).map_err(read_err)?;
+        if !meta.is_file() {
+            return Err(read_err(std::io::Error::other(
+                "it is not a regular file (a folder, a FIFO or a device)",
+            )));
+        }
+        let bytes = meta.len();
         if bytes > TAKE_MAX_BYTES {
             return Err(TakeError::TooBig {
                 path: path.to_path_buf(),
@@ -89,7 +95,7 @@ impl Take {
         };
         let reader = mcap::read::ChunkFlattener::new_with_options(
             data,
-            mcap::read::Options::IgnoreEndMagic.into(),
+            mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs,
         )
         .map_err(|e| TakeError::Damaged {
             path: p(),
@@ -104,7 +110,7 @@ impl Take {
             let record = match record {
                 Ok(r) => r,
                 Err(e) => {
-                    if records == 0 {
+                    if records == 0 || matches!(e, mcap::McapError::BadChunkCrc { .. }) {
                         return Err(TakeError::Damaged {
                             path: p(),
                             message: e.to_string(),
@@ -173,6 +179,20 @@ impl Take {
                 path: p(),
                 why: format!("it has no `{RUN_METADATA}` metadata"),
             });
+        }
+        let mut next = 0u64;
+        for t in &take.ticks {
+            if t.tick != next + t.skipped_before {
+                return Err(TakeError::Damaged {
+                    path: p(),
+                    message: format!(
+                        "its tick records are not consecutive: tick {} after tick {}",
+                        t.tick,
+                        next.saturating_sub(1)
+                    ),
+                });
+            }
+            next = t.tick + 1;
         }
         if !closed && take.truncated.is_none() {
             take.truncated = Some(format!(

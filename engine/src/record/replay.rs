@@ -139,6 +139,7 @@ pub fn replay(
     reloads: Vec<(u64, Show)>,
     clock: Arc<dyn Clock>,
     recorder: Option<&mut Recorder>,
+    stop: StopFlag,
 ) -> Result<ReplayRun, RuntimeError> {
     rt.keep_history = true;
     let figure = rt.show.figure.clone();
@@ -170,7 +171,7 @@ pub fn replay(
             &figure,
             &mut controller,
             &mut both,
-            StopFlag::new(),
+            stop,
             LoopConfig {
                 max_ticks: Some(ticks),
                 estop_timeout_ns: None,
@@ -292,9 +293,7 @@ pub fn first_divergence(take: &Take, run: &ReplayRun) -> (Option<Divergence>, Op
                     .unwrap_or_else(|| format!("joint {j}"));
                 setpoints = Some(Divergence {
                     t_s: a.0 as f64 * 1e-9,
-                    what: format!(
-                        "the setpoints differ: {name} {x:.6} rad recorded, {y:.6} rad now"
-                    ),
+                    what: format!("the setpoints differ: {name} {x:?} rad recorded, {y:?} rad now"),
                 });
             }
             (a, b) => {

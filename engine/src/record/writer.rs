@@ -57,6 +57,8 @@ pub enum RecordError {
     },
     #[error("cannot start the recording {path}: {message}")]
     Mcap { path: PathBuf, message: String },
+    #[error("will not record to {path}: {why}")]
+    Refused { path: PathBuf, why: String },
     #[error("cannot serve Foxglove on {addr}: {message}")]
     Live { addr: String, message: String },
 }
@@ -241,6 +243,7 @@ impl Recorder {
                     path: path.clone(),
                     message: e.to_string(),
                 };
+                refuse_to_overwrite(path)?;
                 if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                     std::fs::create_dir_all(dir).map_err(|source| RecordError::Create {
                         path: path.clone(),
@@ -499,6 +502,34 @@ impl Drop for Recorder {
             }
         }
     }
+}
+
+/// A take goes to a new file, or over an earlier take: never over a file
+/// that is not one (a show, a camera file, a link to one), nor into a FIFO
+/// or a device, which would hold up or swallow the recording.
+fn refuse_to_overwrite(path: &Path) -> Result<(), RecordError> {
+    let refuse = |why: &str| RecordError::Refused {
+        path: path.to_path_buf(),
+        why: why.to_string(),
+    };
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !meta.is_file() {
+        return Err(refuse(
+            "it is not a regular file (a folder, a FIFO or a device)",
+        ));
+    }
+    let mut magic = [0u8; 8];
+    let is_take = File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
+        .is_ok_and(|_| magic[..] == *mcap::MAGIC);
+    if meta.len() > 0 && !is_take {
+        return Err(refuse(
+            "it exists and is not a take (an MCAP file): choose another name",
+        ));
+    }
+    Ok(())
 }
 
 /// Records the safe setpoints that go to the figure.
