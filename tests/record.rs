@@ -105,6 +105,7 @@ fn a_take_holds_the_run_in_foxglove_schemas_with_its_files() {
         for (topic, schema) in [
             ("/joints/desired", "foxglove.JointStates"),
             ("/joints/safe", "foxglove.JointStates"),
+            ("/joints/held_back", "foxglove.JointStates"),
             ("/scene", "foxglove.SceneUpdate"),
             ("/tf", "foxglove.FrameTransform"),
             ("/log", "foxglove.Log"),
@@ -456,6 +457,7 @@ fn the_shipped_foxglove_layout_names_the_takes_own_topics() {
         "/joints/safe",
         "/joints/desired",
         "/joints/clamped",
+        "/joints/held_back",
         "/skyshow/transitions",
         "/log",
     ] {
@@ -467,7 +469,7 @@ fn the_shipped_foxglove_layout_names_the_takes_own_topics() {
             named += 1;
         }
     }
-    assert_eq!(named, 7, "{text}");
+    assert_eq!(named, 8, "{text}");
     // Every panel the layout places is configured.
     let placed = layout["layout"].to_string();
     for id in layout["configById"].as_object().unwrap().keys() {

@@ -73,7 +73,9 @@ impl RecordArgs {
         };
         let (host, port) = addr.rsplit_once(':').unwrap_or((addr.as_str(), "8765"));
         let port: u16 = port.parse().ok().filter(|p| *p > 0).ok_or_else(|| {
-            anyhow::anyhow!("--foxglove {addr}: expected HOST:PORT, for example {FOXGLOVE_DEFAULT}")
+            anyhow::anyhow!(
+                "--foxglove {addr}: expected HOST:PORT with a port from 1 to 65535, for example {FOXGLOVE_DEFAULT}"
+            )
         })?;
         anyhow::ensure!(
             !host.is_empty(),
@@ -172,6 +174,11 @@ fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Optio
                 outln!("skyshow: recording to {}", p.display());
             }
             if let (Some((host, _)), Some(port)) = (&live, r.live_port()) {
+                let host = if host.contains(':') {
+                    format!("[{host}]")
+                } else {
+                    host.clone()
+                };
                 outln!(
                     "skyshow: serving Foxglove on ws://{host}:{port} (layout: docs/foxglove/rehearsal.json)"
                 );

@@ -22,6 +22,9 @@ pub const JOINTS_DESIRED: &str = "/joints/desired";
 pub const JOINTS_SAFE: &str = "/joints/safe";
 /// The joints the envelope held back this tick ([`ClampRecord`]).
 pub const JOINTS_CLAMPED: &str = "/joints/clamped";
+/// How far the envelope held each joint back this tick, desired minus safe
+/// (rad), every joint every tick: a channel to plot.
+pub const JOINTS_HELD_BACK: &str = "/joints/held_back";
 /// The ball, its track, the predicted catch, the plane, the hand target.
 pub const SCENE: &str = "/scene";
 /// The camera's pose in the world.

@@ -612,6 +612,7 @@ impl Seek for Guarded {
 struct Channels {
     desired: Channel<fg::JointStates>,
     safe: Channel<fg::JointStates>,
+    held_back: Channel<fg::JointStates>,
     scene: Channel<fg::SceneUpdate>,
     tf: Channel<fg::FrameTransform>,
     log: Channel<fg::Log>,
@@ -644,6 +645,7 @@ impl Channels {
         Channels {
             desired: ctx.channel_builder(JOINTS_DESIRED).build(),
             safe: ctx.channel_builder(JOINTS_SAFE).build(),
+            held_back: ctx.channel_builder(JOINTS_HELD_BACK).build(),
             scene: ctx.channel_builder(SCENE).build(),
             tf: ctx.channel_builder(TF).build(),
             log: ctx.channel_builder(LOG).build(),
@@ -1012,6 +1014,10 @@ impl Writer {
     }
 
     fn write_clamps(&mut self, t_ns: u64, desired: &[f64], safe: &[f64]) {
+        let held: Vec<f64> = desired.iter().zip(safe).map(|(d, s)| d - s).collect();
+        let msg = self.joints(t_ns, &held);
+        self.channels.held_back.log_with_time(&msg, self.time(t_ns));
+        self.messages += 1;
         let joints: Vec<ClampedJoint> = self
             .figure
             .joints
