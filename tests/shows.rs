@@ -505,6 +505,45 @@ mod runtime {
             m.text
                 .contains("state `wait` is gone, going to the fallback `idle`")
         }));
+        // The move is the reload's, not the show's start.
+        assert!(
+            rt.messages
+                .iter()
+                .any(|m| m.text == "wait -> idle (reload)"),
+            "{:?}",
+            rt.messages
+        );
+    }
+
+    #[test]
+    fn reasons_name_the_guard_and_the_cue() {
+        use skyshow::show::runtime::{LastTransition, reason_text};
+        let t = |why: &str, guard: Option<&str>, cues: Vec<&'static str>| LastTransition {
+            t_s: 1.0,
+            from: "a".into(),
+            to: "b".into(),
+            why: why.into(),
+            at: None,
+            guard: guard.map(str::to_string),
+            cues,
+        };
+        assert_eq!(
+            reason_text(&t("guard", Some("ball_z() < 1.0"), vec![])),
+            "guard `ball_z() < 1.0`"
+        );
+        assert_eq!(
+            reason_text(&t("ball_incoming", Some("reachable()"), vec![])),
+            "ball_incoming, guard `reachable()`"
+        );
+        assert_eq!(
+            reason_text(&t("after 0.3 s", None, vec!["ball_lost"])),
+            "after 0.3 s; cue ball_lost"
+        );
+        // The cue that was the trigger is not said twice.
+        assert_eq!(
+            reason_text(&t("ball_below_plane", None, vec!["ball_below_plane"])),
+            "ball_below_plane"
+        );
     }
 }
 
@@ -582,6 +621,49 @@ mod reload {
         // The half-written file is not acted on: the first result is the
         // complete edit.
         expect_reload(&mut r, 0.4);
+    }
+
+    #[test]
+    fn a_save_written_in_two_parts_with_a_pause_is_taken_whole() {
+        use std::io::Write;
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        let text = edited(&s, "0.45");
+        let (a, b) = text.split_at(text.len() / 2);
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .truncate(true)
+            .open(s.show())
+            .unwrap();
+        f.write_all(a.as_bytes()).unwrap();
+        f.flush().unwrap();
+        // A slow writer: the half file sits there for 0.2 s.
+        std::thread::sleep(Duration::from_millis(200));
+        f.write_all(b.as_bytes()).unwrap();
+        drop(f);
+        // No refusal of the half file: the first result is the whole edit.
+        expect_reload(&mut r, 0.45);
+    }
+
+    #[test]
+    fn a_save_that_changes_nothing_is_not_a_second_reload() {
+        let s = Sandbox::new();
+        let mut r = reloader(&s);
+        let text = edited(&s, "0.3");
+        std::fs::write(s.show(), &text).unwrap();
+        expect_reload(&mut r, 0.3);
+        // vim saves again by writing a backup and renaming: same bytes.
+        let backup = s.path("shows/catch.yaml~");
+        std::fs::rename(s.show(), &backup).unwrap();
+        std::fs::write(s.show(), &text).unwrap();
+        std::fs::remove_file(&backup).unwrap();
+        assert!(
+            r.wait(Duration::from_millis(1500)).is_none(),
+            "an unchanged save reloaded again"
+        );
+        // A real change after it still reloads.
+        std::fs::write(s.show(), text.replace("settle_s: 0.3", "settle_s: 0.35")).unwrap();
+        expect_reload(&mut r, 0.35);
     }
 
     #[test]
@@ -718,4 +800,50 @@ fn the_shipped_shows_tag_their_miss_and_caught_states() {
     assert_eq!(juggle.states_tagged("miss"), ["lost"]);
     assert_eq!(juggle.states_tagged("caught"), ["throw"]);
     assert!(catch.states_tagged("nothing").is_empty());
+}
+
+#[test]
+fn the_status_line_says_the_files_on_disk_are_broken_until_they_are_fixed() {
+    let s = Sandbox::new();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .current_dir(s.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--status-s",
+            "0.5",
+            "--no-record",
+        ])
+        .args(["--throws", "3", "--interval-s", "3"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let good = std::fs::read_to_string(s.show()).unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    std::fs::write(s.show(), good.replace("initial: wait", "initial: [wait")).unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    std::fs::write(s.show(), &good).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let status: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains("status: state"))
+        .collect();
+    let broken = status
+        .iter()
+        .position(|l| l.contains("the files on disk are broken since"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        status[broken].contains("catch.yaml:")
+            && status[broken].contains("the version loaded at 0.0 s runs"),
+        "{}",
+        status[broken]
+    );
+    // Once fixed, the status line no longer says so.
+    assert!(
+        status[broken..].iter().any(|l| !l.contains("broken")),
+        "{text}"
+    );
 }

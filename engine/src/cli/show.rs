@@ -117,6 +117,12 @@ struct Console {
     recorder: Option<skyshow::record::Recorder>,
     /// Each simulated throw's number and whether it was caught.
     verdicts: Vec<(usize, bool)>,
+    /// When the running version of the show's files was loaded (0: at the
+    /// start).
+    running_since_s: f64,
+    /// Set while the files on disk do not load: since when, and the first
+    /// line of what is wrong (the status line repeats it until fixed).
+    disk_broken: Option<(f64, String)>,
 }
 
 /// The least time between two lines about unusable frames.
@@ -153,6 +159,17 @@ impl Controller for Console {
                     match &event {
                         Ok(show) => rec.reload(input.t_ns, true, "show reloaded", &show.sources),
                         Err(text) => rec.reload(input.t_ns, false, text, &[]),
+                    }
+                }
+                match &event {
+                    Ok(_) => {
+                        self.running_since_s = now_s;
+                        self.disk_broken = None;
+                    }
+                    Err(text) => {
+                        let first = text.lines().next().unwrap_or_default().to_string();
+                        let since = self.disk_broken.as_ref().map_or(now_s, |b| b.0);
+                        self.disk_broken = Some((since, first));
                     }
                 }
                 match event {
@@ -240,10 +257,17 @@ impl Controller for Console {
                 .as_ref()
                 .map(|t| format!("{} -> {} ({}) at {:.1} s", t.from, t.to, t.why, t.t_s))
                 .unwrap_or_default();
+            let files = match &self.disk_broken {
+                Some((since, first)) => format!(
+                    "; the files on disk are broken since {since:.1} s ({first}), the version loaded at {:.1} s runs",
+                    self.running_since_s
+                ),
+                None => String::new(),
+            };
             self.rt.messages.push(skyshow::show::runtime::ShowMessage {
                 t_s: now_s,
                 text: format!(
-                    "status: state {}, last {last}; throws {}, caught {}, missed {}, script errors {}",
+                    "status: state {}, last {last}; throws {}, caught {}, missed {}, script errors {}{files}",
                     self.rt.state(),
                     self.done_throws,
                     self.caught,
@@ -435,6 +459,8 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     rt.keep_history = recorder.is_some();
     let mut console = Console {
         verdicts: Vec::new(),
+        running_since_s: 0.0,
+        disk_broken: None,
         recorder,
         rt,
         reloader,

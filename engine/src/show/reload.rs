@@ -192,8 +192,30 @@ fn stamp(p: &Path) -> Stamp {
     ))
 }
 
+/// How long the files must stay unchanged before a failed rebuild is
+/// reported: a save written in two parts (half the file, a pause, the
+/// rest) fails to load after the first part, and is not an error to show.
+pub const REFUSE_AFTER: Duration = Duration::from_millis(400);
+
+/// What the show's files hold, to tell a real edit from a save that
+/// changed nothing (vim's backup-and-rename, two files saved together).
+fn fingerprint(files: &[PathBuf]) -> Vec<Option<u64>> {
+    use std::hash::{Hash, Hasher};
+    files
+        .iter()
+        .map(|f| {
+            let text = crate::diag::read_text(f, crate::diag::caps::CALIBRATION_BYTES).ok()?;
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            text.hash(&mut h);
+            Some(h.finish())
+        })
+        .collect()
+}
+
 /// Waits for changes (from the watch, or found by looking every [`POLL`]),
-/// lets the files settle, rebuilds the show.
+/// lets the files settle, rebuilds the show. A rebuild whose files hold
+/// what the last result was built from is not sent again; a failed one is
+/// sent only once the files have been quiet for [`REFUSE_AFTER`].
 fn rebuild_loop(
     show: &Path,
     variant: Option<&str>,
@@ -203,6 +225,8 @@ fn rebuild_loop(
     results: &Sender<(Instant, ReloadResult)>,
 ) {
     let mut stamps: Vec<Stamp> = files.iter().map(|f| stamp(f)).collect();
+    // What the last result (or the running show) was built from.
+    let mut last_built = fingerprint(&files);
     loop {
         let (mut first_seen, mut path) = match changes.recv_timeout(POLL) {
             Ok(change) => change,
@@ -219,30 +243,54 @@ fn rebuild_loop(
                 }
             }
         };
-        // Take every change already queued: one rebuild for a burst.
-        while let Ok((t, p)) = changes.try_recv() {
-            first_seen = first_seen.min(t);
-            path = p;
-        }
-        settle(&path);
-        // Later changes are seen by the next look.
-        stamps = files.iter().map(|f| stamp(f)).collect();
-        let load = std::panic::catch_unwind(|| Show::load_for_run(show, variant, Some(running)));
-        let r = match load {
-            Ok(Ok(s)) => {
-                // A reload may bring files (a new animation, a module).
-                if s.sources != files {
-                    files = s.sources.clone();
-                    stamps = files.iter().map(|f| stamp(f)).collect();
-                }
-                Ok(Box::new(s))
+        let r = loop {
+            // Take every change already queued: one rebuild for a burst.
+            while let Ok((t, p)) = changes.try_recv() {
+                first_seen = first_seen.min(t);
+                path = p;
             }
-            Ok(Err(d)) => Err(d.to_string()),
-            Err(_) => Err(format!(
-                "{}: error: internal error while loading the show (a skyshow defect; please report it)",
-                show.display()
-            )),
+            settle(&path);
+            // Later changes are seen by the next look.
+            stamps = files.iter().map(|f| stamp(f)).collect();
+            let load =
+                std::panic::catch_unwind(|| Show::load_for_run(show, variant, Some(running)));
+            match load {
+                Ok(Ok(s)) => {
+                    // A reload may bring files (a new animation, a module).
+                    if s.sources != files {
+                        files = s.sources.clone();
+                        stamps = files.iter().map(|f| stamp(f)).collect();
+                    }
+                    break Ok(Box::new(s));
+                }
+                Ok(Err(d)) => match changes.recv_timeout(REFUSE_AFTER) {
+                    // More is being written: try again with it.
+                    Ok((t, p)) => {
+                        first_seen = first_seen.min(t);
+                        path = p;
+                    }
+                    Err(channel::RecvTimeoutError::Disconnected) => return,
+                    Err(channel::RecvTimeoutError::Timeout) => {
+                        let now: Vec<Stamp> = files.iter().map(|f| stamp(f)).collect();
+                        if now == stamps {
+                            break Err(d.to_string());
+                        }
+                    }
+                },
+                Err(_) => {
+                    break Err(format!(
+                        "{}: error: internal error while loading the show (a skyshow defect; please report it)",
+                        show.display()
+                    ));
+                }
+            }
         };
+        let built = fingerprint(&files);
+        if built == last_built {
+            // The files hold what was last built from: nothing to say.
+            continue;
+        }
+        last_built = built;
         if results.send((first_seen, r)).is_err() {
             return;
         }

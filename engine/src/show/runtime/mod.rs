@@ -42,7 +42,7 @@ use super::Show;
 use bridge::Repeated;
 use pose::ReachMemo;
 
-pub use transitions::FALLBACK_HOLD_S;
+pub use transitions::{FALLBACK_HOLD_S, reason_text};
 
 /// A line for the console and the log.
 #[derive(Debug, Clone, PartialEq)]

@@ -17,6 +17,22 @@ use crate::show::Trigger;
 
 use super::{LastTransition, ShowRuntime};
 
+/// A transition's reason for the console: the trigger, the guard's text
+/// if it had one, and the miss cues set when it fired (other than the one
+/// that was its trigger).
+pub fn reason_text(t: &LastTransition) -> String {
+    let mut reason = match &t.guard {
+        Some(g) if t.why == "guard" => format!("guard `{g}`"),
+        Some(g) => format!("{}, guard `{g}`", t.why),
+        None => t.why.clone(),
+    };
+    let cues: Vec<&str> = t.cues.iter().copied().filter(|c| *c != t.why).collect();
+    if !cues.is_empty() {
+        reason += &format!("; cue {}", cues.join(", "));
+    }
+    reason
+}
+
 /// How long the show stays in its fallback state after a script error.
 pub const FALLBACK_HOLD_S: f64 = 1.0;
 
@@ -110,12 +126,14 @@ impl ShowRuntime {
         self.fallback_hold_until_s = now_s + FALLBACK_HOLD_S;
     }
 
-    pub(super) fn enter(&mut self, name: &str, now_s: f64, _why: &str) {
+    /// Enters `name` without leaving the current state's `exit()` (the
+    /// show's start, or a reload that removed the current state), `why`.
+    pub(super) fn enter(&mut self, name: &str, now_s: f64, why: &str) {
         let current = self.base.clone();
         self.show
             .script
             .start_budget(crate::show::script::TICK_BUDGET);
-        self.switch(name, now_s, "start", &current, false);
+        self.switch(name, now_s, why, &current, false);
     }
 
     /// Leaves the current state (`exit()` if `run_exit`) and enters `to`.
@@ -155,6 +173,7 @@ impl ShowRuntime {
             guard,
             cues: self.cue_names(),
         };
+        let reason = reason_text(&t);
         if self.keep_history {
             self.history.push(t.clone());
         }
@@ -178,7 +197,7 @@ impl ShowRuntime {
                 self.player.play(c, now_s, current);
             }
         }
-        self.say(now_s, format!("{from} -> {to} ({why})"));
+        self.say(now_s, format!("{from} -> {to} ({reason})"));
         self.call(st.enter.clone(), now_s, current);
     }
 }
