@@ -847,3 +847,22 @@ fn the_status_line_says_the_files_on_disk_are_broken_until_they_are_fixed() {
         "{text}"
     );
 }
+
+#[test]
+fn paths_in_messages_are_normalised() {
+    let s = Sandbox::new();
+    s.edit("animations/shrug.yaml", "l_shrug", "l_shrugg");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .current_dir(s.path(""))
+        .args(["check", "shows/catch.yaml"])
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(text.contains("animations/shrug.yaml:"), "{text}");
+    assert!(!text.contains("/../"), "{text}");
+}

@@ -221,6 +221,36 @@ pub mod caps {
     pub const CSV_BYTES: u64 = 256 << 20;
 }
 
+/// `dir` joined with `rel`, with `.` and `name/..` taken out, so messages
+/// name `shows/animations/x.yaml` rather than `shows/../shows/animations/x.yaml`;
+/// the path as joined if the shorter one would name another file (a link
+/// on the way).
+pub fn join_clean(dir: &Path, rel: impl AsRef<Path>) -> std::path::PathBuf {
+    use std::path::Component;
+    let joined = dir.join(rel);
+    let mut out = std::path::PathBuf::new();
+    for c in joined.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    if out.as_os_str().is_empty() {
+        return joined;
+    }
+    let same = match (std::fs::canonicalize(&joined), std::fs::canonicalize(&out)) {
+        (Ok(a), Ok(b)) => a == b,
+        (Err(_), Err(_)) => true,
+        _ => false,
+    };
+    if same { out } else { joined }
+}
+
 /// Reads a text file of at most `cap` bytes. Links are followed, but what
 /// they lead to must be a regular file: `/dev/zero` or a FIFO is refused
 /// before a byte is read (reading one would never end).
