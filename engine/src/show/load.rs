@@ -245,7 +245,7 @@ impl Show {
         let mut sources = vec![path.to_path_buf()];
 
         // The figure and calibration.
-        let figure_path = crate::diag::join_clean(&dir, &file.figure);
+        let figure_path = crate::diag::join_clean(dir, &file.figure);
         sources.push(figure_path.clone());
         let figure_text = match crate::diag::read_text(&figure_path, crate::diag::caps::YAML_BYTES)
         {
@@ -273,7 +273,7 @@ impl Show {
                 return Err(d);
             }
         };
-        let calibration_path = crate::diag::join_clean(&dir, &file.calibration);
+        let calibration_path = crate::diag::join_clean(dir, &file.calibration);
         sources.push(calibration_path.clone());
         let calibration = match Calibration::load(&calibration_path, &figure) {
             Ok(c) => Arc::new(c),
@@ -317,7 +317,7 @@ impl Show {
         // Animations.
         let mut clips = BTreeMap::new();
         for (name, rel) in &file.animations {
-            let p = crate::diag::join_clean(&dir, rel);
+            let p = crate::diag::join_clean(dir, rel);
             sources.push(p.clone());
             // A file that cannot be read is the show's error, at its key.
             let text = match crate::diag::read_text(&p, crate::diag::caps::YAML_BYTES) {
@@ -339,7 +339,7 @@ impl Show {
         }
 
         // Ball colours must be ones the ball pipeline knows.
-        let perception_path = crate::diag::join_clean(&dir, &file.perception);
+        let perception_path = crate::diag::join_clean(dir, &file.perception);
         sources.push(perception_path.clone());
         let mut known_colors = Vec::new();
         let mut perception = None;
@@ -365,7 +365,7 @@ impl Show {
             )),
         }
         // The camera.
-        let camera_path = crate::diag::join_clean(&dir, &file.camera);
+        let camera_path = crate::diag::join_clean(dir, &file.camera);
         sources.push(camera_path.clone());
         let camera = match crate::perception::CameraModel::load(&camera_path) {
             Ok(c) => Some(c),
@@ -378,7 +378,7 @@ impl Show {
             }
         };
         // The script.
-        let script_path = crate::diag::join_clean(&dir, &file.script);
+        let script_path = crate::diag::join_clean(dir, &file.script);
         sources.push(script_path.clone());
         let mut script = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES)
         {
@@ -471,7 +471,7 @@ impl Show {
             ik: file.ik.unwrap_or(figure.ik),
             figure,
             calibration,
-            perception_path: crate::diag::join_clean(&dir, &file.perception),
+            perception_path: crate::diag::join_clean(dir, &file.perception),
             estimator: file.estimator.unwrap_or(EstimatorKind::Skyshow),
             colors: file.colors.clone(),
             initial: file.initial.clone(),
