@@ -99,3 +99,25 @@ fn a_report_serialises_with_its_keys_in_order() {
         at += i + k.len();
     }
 }
+
+#[test]
+fn every_save_style_reloads_even_with_the_cores_busy() {
+    use skyshow::sim::experiments::reload::{ReloadSetup, SaveStyle, run};
+    for style in [
+        SaveStyle::Rename,
+        SaveStyle::InPlace,
+        SaveStyle::Vim,
+        SaveStyle::TwoPart,
+    ] {
+        let r = run(&ReloadSetup {
+            show: crate::util::repo().join("shows/catch.yaml"),
+            edits: 3,
+            style,
+            hog: 2,
+        })
+        .unwrap_or_else(|e| panic!("{style:?}: {e}"));
+        assert_eq!((r.edits, r.hog_threads), (3, 2));
+        // Timings are recorded in docs/BENCHMARKS.md, not asserted here.
+        assert!(r.save_to_ready_ms.max > 0.0);
+    }
+}

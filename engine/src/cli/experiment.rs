@@ -105,6 +105,13 @@ pub enum Which {
         show: PathBuf,
         #[arg(long, allow_negative_numbers = true, value_parser = args::count::<1000>, default_value_t = 20)]
         edits: usize,
+        /// How each edit is saved: rename, in-place, vim, two-part.
+        #[arg(long, default_value = "rename")]
+        style: reload::SaveStyle,
+        /// Threads that keep the cores busy meanwhile (a build beside the
+        /// rehearsal).
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=16))]
+        hog: u8,
     },
     /// Catch-point and timing errors of both estimators at 300, 200, 100
     /// and 66 ms before the crossing, on simulated throws seen through the
@@ -188,9 +195,17 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             seed,
             profile,
         })?)?,
-        Which::Reload { show, edits } => {
-            print(&reload::run(&reload::ReloadSetup { show, edits })?)?
-        }
+        Which::Reload {
+            show,
+            edits,
+            style,
+            hog,
+        } => print(&reload::run(&reload::ReloadSetup {
+            show,
+            edits,
+            style,
+            hog: usize::from(hog),
+        })?)?,
         Which::Soak {
             hours,
             seed,

@@ -3,9 +3,11 @@
 //!
 //! [`run`] copies the show's folder and the animations beside it into a
 //! temporary place, watches the copy as `skyshow run` does
-//! ([`Reloader`]), and saves [`ReloadSetup::edits`] changes to it
-//! (write-then-rename, as editors save), timing each from the save to the
-//! rebuilt show arriving. All times are wall-clock milliseconds.
+//! ([`Reloader`]), and saves [`ReloadSetup::edits`] changes to it in one of
+//! the ways editors save ([`SaveStyle`]), timing each from the end of the
+//! save to the rebuilt show arriving, optionally while [`ReloadSetup::hog`]
+//! threads keep both cores busy (a build beside the rehearsal). All times
+//! are wall-clock milliseconds.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -21,17 +23,54 @@ use super::ExperimentError;
 /// How long one edit may take to arrive.
 const WAIT_S: u64 = 5;
 
-/// The show to edit, and how often.
+/// How a save is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SaveStyle {
+    /// A temporary file renamed over the show (most editors, Python's
+    /// `os.replace`, `sed -i`).
+    Rename,
+    /// The show truncated and written in place (`cat >`, some editors).
+    InPlace,
+    /// vim's default: the show renamed to a backup, a new file written,
+    /// the backup removed.
+    Vim,
+    /// Truncated, half the file written, 0.2 s of nothing, the rest (a slow
+    /// writer or a network share).
+    TwoPart,
+}
+
+impl std::str::FromStr for SaveStyle {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "rename" => Ok(SaveStyle::Rename),
+            "in-place" => Ok(SaveStyle::InPlace),
+            "vim" => Ok(SaveStyle::Vim),
+            "two-part" => Ok(SaveStyle::TwoPart),
+            _ => Err(format!(
+                "unknown save style `{s}` (rename, in-place, vim, two-part)"
+            )),
+        }
+    }
+}
+
+/// The show to edit, how often, how, and under what load.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReloadSetup {
     pub show: PathBuf,
     pub edits: usize,
+    pub style: SaveStyle,
+    /// Threads that spin for the whole experiment (0: none).
+    pub hog: usize,
 }
 
 /// How fast the edits arrived.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ReloadReport {
     pub edits: usize,
+    pub style: SaveStyle,
+    pub hog_threads: usize,
     pub debounce_ms: f64,
     /// One load of the show: parse, validate, compile.
     pub load_validate_compile_ms: f64,
@@ -43,6 +82,7 @@ pub struct ReloadReport {
 pub struct SaveToReady {
     pub median: f64,
     pub p90: f64,
+    pub p99: f64,
     pub max: f64,
 }
 
@@ -70,9 +110,59 @@ pub fn run(setup: &ReloadSetup) -> Result<ReloadReport, ExperimentError> {
     let src = show.parent().unwrap_or(Path::new("."));
     let root = src.parent().unwrap_or(Path::new("."));
     let tmp = std::env::temp_dir().join(format!("skyshow-reload-{}", std::process::id()));
-    let result = edit_and_time(show, root, &tmp, setup.edits);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hogs: Vec<_> = (0..setup.hog)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let result = edit_and_time(show, root, &tmp, setup.edits, setup.style).map(|mut r| {
+        r.hog_threads = setup.hog;
+        r
+    });
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for h in hogs {
+        let _ = h.join();
+    }
     let _ = std::fs::remove_dir_all(&tmp);
     result
+}
+
+/// Saves `text` over `path` in `style`; returns when the save ended.
+fn save(path: &Path, text: &str, style: SaveStyle) -> Result<Instant, ExperimentError> {
+    use std::io::Write;
+    let io = ExperimentError::io(path);
+    match style {
+        SaveStyle::Rename => {
+            let part = path.with_extension("yaml.part");
+            std::fs::write(&part, text).map_err(ExperimentError::io(&part))?;
+            std::fs::rename(&part, path).map_err(io)?;
+        }
+        SaveStyle::InPlace => std::fs::write(path, text).map_err(io)?,
+        SaveStyle::Vim => {
+            let backup = path.with_extension("yaml~");
+            std::fs::rename(path, &backup).map_err(ExperimentError::io(&backup))?;
+            std::fs::write(path, text).map_err(ExperimentError::io(path))?;
+            std::fs::remove_file(&backup).map_err(ExperimentError::io(&backup))?;
+        }
+        SaveStyle::TwoPart => {
+            let (a, b) = text.split_at(text.len() / 2);
+            let mut f = std::fs::File::create(path).map_err(ExperimentError::io(path))?;
+            f.write_all(a.as_bytes())
+                .map_err(ExperimentError::io(path))?;
+            f.flush().map_err(ExperimentError::io(path))?;
+            std::thread::sleep(Duration::from_millis(200));
+            f.write_all(b.as_bytes())
+                .map_err(ExperimentError::io(path))?;
+        }
+    }
+    Ok(Instant::now())
 }
 
 /// The experiment in the copy at `tmp`.
@@ -81,6 +171,7 @@ fn edit_and_time(
     root: &Path,
     tmp: &Path,
     edits: usize,
+    style: SaveStyle,
 ) -> Result<ReloadReport, ExperimentError> {
     copy_show_folders(root, tmp)?;
     let copy = tmp.join("shows").join(show.file_name().unwrap_or_default());
@@ -94,10 +185,7 @@ fn edit_and_time(
     let mut latencies = Vec::new();
     for k in 0..edits {
         let edited = format!("{text}\n# edit {k}\n");
-        let part = copy.with_extension("yaml.part");
-        std::fs::write(&part, edited).map_err(ExperimentError::io(&part))?;
-        let saved = Instant::now();
-        std::fs::rename(&part, &copy).map_err(ExperimentError::io(&copy))?;
+        let saved = save(&copy, &edited, style)?;
         match reloader.wait(Duration::from_secs(WAIT_S)) {
             Some((_, Ok(_))) => latencies.push(saved.elapsed().as_secs_f64() * 1e3),
             Some((_, Err(e))) => return Err(ExperimentError::ReloadRefused(e)),
@@ -108,11 +196,14 @@ fn edit_and_time(
     latencies.sort_by(f64::total_cmp);
     Ok(ReloadReport {
         edits,
+        style,
+        hog_threads: 0,
         debounce_ms: DEBOUNCE.as_secs_f64() * 1e3,
         load_validate_compile_ms: load_ms,
         save_to_ready_ms: SaveToReady {
             median: quantile(&latencies, 0.5),
             p90: quantile(&latencies, 0.9),
+            p99: quantile(&latencies, 0.99),
             max: quantile(&latencies, 1.0),
         },
     })
