@@ -14,7 +14,9 @@
 //!
 //! [`writer::Recorder`] is the loop's side (it never waits: docs/SAFETY.md);
 //! [`read::Take`] reads a take back, up to its last flushed second if the
-//! run was killed.
+//! run was killed; [`replay`] plays one into the loop again and finds where
+//! a show does otherwise; [`tap::Tap`] records a controller that is not a
+//! show.
 
 pub mod read;
 pub mod replay;
