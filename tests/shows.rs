@@ -374,6 +374,29 @@ mod runtime {
     }
 
     #[test]
+    fn a_runaway_is_located_at_its_loop_not_its_function() {
+        let s = Sandbox::new();
+        s.edit(
+            "shows/catch.rhai",
+            "fn on_catch() {",
+            "fn on_catch() {\n    let n = 0;\n    let k = 1;\n    while k > 0 {\n        n += 1;\n    }",
+        );
+        let show = Show::load(&s.show()).unwrap();
+        let rt = run(show, 2, 30 * 12);
+        let line = line_of(&s, "shows/catch.rhai", "while k > 0 {");
+        let msg = rt
+            .messages
+            .iter()
+            .find(|m| m.text.contains("runaway"))
+            .expect("a runaway message");
+        assert!(
+            msg.text.contains(&format!("catch.rhai:{line}:5:")),
+            "line {line}: {}",
+            msg.text
+        );
+    }
+
+    #[test]
     fn a_script_error_is_reported_with_its_position() {
         let s = Sandbox::new();
         s.edit(

@@ -988,16 +988,26 @@ impl ScriptHost {
         self.engine
             .call_fn_with_options::<Dynamic>(options, &mut self.scope, ast, name, ())
             .map_err(|e| {
-                // The innermost error's position; failing that, the
-                // function's definition.
+                // The innermost error's position; for a script stopped by
+                // its budget, the first loop written in the function; failing
+                // those, the function's definition.
                 let mut pos = innermost_position(&e);
+                let stopped = matches!(
+                    *e,
+                    EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..)
+                );
+                let in_loop = if stopped { self.loop_in(name) } else { None };
+                if let Some(p) = in_loop {
+                    pos = p;
+                }
                 if pos.is_none() {
                     pos = self.fn_position(name);
                 }
                 let message = match *e {
                     EvalAltResult::ErrorTerminated(..) => format!(
-                        "in {name}(): the script used its CPU budget ({:.0} ms for the tick) and was stopped here (a runaway or slow loop?)",
-                        self.budget.length_ms()
+                        "in {name}(): the script used its CPU budget ({:.0} ms for the tick) and was stopped {} (a runaway or slow loop?)",
+                        self.budget.length_ms(),
+                        if in_loop.is_some() { "in this loop" } else { "here" }
                     ),
                     _ => format!("in {name}(): {}", self.describe(&e)),
                 };
@@ -1011,6 +1021,37 @@ impl ScriptHost {
     }
 
     /// Where `fn name(` is written in the script.
+    /// The first loop (`loop`, `while`, `do`, `for`) written in the body of
+    /// the function `name` in the show's script, if it has one: where a
+    /// script stopped by its budget most likely ran away.
+    fn loop_in(&self, name: &str) -> Option<Position> {
+        let start = self.fn_position(name).line()?;
+        let src = std::fs::read_to_string(&self.path).ok()?;
+        // The function ends where the next one starts (or the file does).
+        let end = src
+            .lines()
+            .enumerate()
+            .skip(start)
+            .find(|(_, l)| l.trim_start().starts_with("fn "))
+            .map_or(usize::MAX, |(i, _)| i + 1);
+        let mut first: Option<Position> = None;
+        self.ast.walk(&mut |path: &[rhai::ASTNode]| {
+            if let Some(rhai::ASTNode::Stmt(
+                rhai::Stmt::While(_, p) | rhai::Stmt::Do(_, _, p) | rhai::Stmt::For(_, p),
+            )) = path.last()
+                && let Some(line) = p.line()
+                && line >= start
+                && line < end
+                && first
+                    .is_none_or(|f| (line, p.position()) < (f.line().unwrap_or(0), f.position()))
+            {
+                first = Some(*p);
+            }
+            true
+        });
+        first
+    }
+
     fn fn_position(&self, name: &str) -> Position {
         let Ok(src) = std::fs::read_to_string(&self.path) else {
             return Position::NONE;
