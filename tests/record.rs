@@ -55,6 +55,15 @@ fn replay(sandbox: &Sandbox, args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Waits (at most a minute) until a run's take has its first bytes.
+fn wait_for_data(take: &Path) {
+    let mut waited = Duration::ZERO;
+    while std::fs::metadata(take).map_or(0, |m| m.len()) == 0 && waited < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(100));
+        waited += Duration::from_millis(100);
+    }
+}
+
 /// The Python reader's summary of a take.
 fn python_summary(take: &Path, stream: bool) -> serde_json::Value {
     let mut c = Command::new("python3");
@@ -215,11 +224,7 @@ fn a_killed_run_leaves_a_take_that_reads_to_its_last_second() {
         .unwrap();
     // Wait until the take has data, then give it about 3 s of run.
     let take = sandbox.path("killed.mcap");
-    let mut waited = Duration::ZERO;
-    while std::fs::metadata(&take).map_or(0, |m| m.len()) == 0 && waited < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(100));
-        waited += Duration::from_millis(100);
-    }
+    wait_for_data(&take);
     std::thread::sleep(Duration::from_millis(3500));
     child.kill().unwrap(); // SIGKILL: nothing runs after it
     child.wait().unwrap();
@@ -606,11 +611,7 @@ fn a_take_with_an_edit_during_the_run_replays_the_edit_on_its_tick() {
         .spawn()
         .unwrap();
     let take = sandbox.path("edited.mcap");
-    let mut waited = Duration::ZERO;
-    while std::fs::metadata(&take).map_or(0, |m| m.len()) == 0 && waited < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(100));
-        waited += Duration::from_millis(100);
-    }
+    wait_for_data(&take);
     std::thread::sleep(Duration::from_millis(2500));
     // The designer changes the settle time while the figure plays.
     sandbox.edit("shows/catch.yaml", "settle_s: 0.25", "settle_s: 0.5");

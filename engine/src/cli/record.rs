@@ -109,21 +109,21 @@ fn utc_stamp() -> String {
     )
 }
 
-/// Starts the recorder for `show`, if anything is to be recorded or
-/// served (see [`start_with`]).
+/// Starts the recorder for `show` (with the camera's images if `frames`),
+/// if anything is to be recorded or served (see [`start_with`]).
 pub fn start(
     path: Option<PathBuf>,
     live: Option<(String, u16)>,
     show: &Show,
     metadata: BTreeMap<String, String>,
+    frames: bool,
 ) -> anyhow::Result<Option<Recorder>> {
     if path.is_none() && live.is_none() {
         return Ok(None);
     }
-    start_with(
-        RecordConfig::for_show(path, live, show, metadata),
-        &show.sources,
-    )
+    let mut config = RecordConfig::for_show(path, live, show, metadata);
+    config.frames = frames;
+    start_with(config, &show.sources)
 }
 
 /// Starts the recorder for a run of `figure` built from the files

@@ -163,6 +163,7 @@ fn replay_with(
         a.record.live()?,
         &show,
         metadata,
+        false,
     )?;
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())

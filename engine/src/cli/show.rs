@@ -450,6 +450,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         a.record.live()?,
         &show,
         metadata,
+        a.record.record_frames,
     )?;
     if let Some(r) = &recorder {
         outputs.0.push(Box::new(r.output()));

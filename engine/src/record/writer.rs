@@ -84,7 +84,7 @@ impl RecordConfig {
     /// A take of a run of `figure` built from the files `sources`: the
     /// files (size-capped) as attachments, and beside `metadata` the
     /// control rate, the command line, the engine's version and the
-    /// working folder.
+    /// working folder; without camera images (set `frames` for them).
     pub fn new(
         path: Option<PathBuf>,
         live: Option<(String, u16)>,
@@ -112,7 +112,6 @@ impl RecordConfig {
         if let Ok(cwd) = std::env::current_dir() {
             metadata.insert("cwd".into(), cwd.display().to_string());
         }
-        let frames = metadata.get("record_frames").is_some_and(|v| v == "true");
         RecordConfig {
             path,
             live,
@@ -120,7 +119,7 @@ impl RecordConfig {
             camera_to_world,
             metadata,
             attachments,
-            frames,
+            frames: false,
         }
     }
 
@@ -640,6 +639,16 @@ fn json_channel(ctx: &Arc<Context>, topic: &str, name: &str, schema: Vec<u8>) ->
         .unwrap_or_else(|_| ctx.get_channel_by_topic(topic).expect("the topic exists"))
 }
 
+/// The JSON channel of the records `T`, its schema named `skyshow.T`.
+fn records_channel<T: schemars::JsonSchema>(ctx: &Arc<Context>, topic: &str) -> Arc<RawChannel> {
+    json_channel(
+        ctx,
+        topic,
+        &format!("skyshow.{}", T::schema_name()),
+        json_schema::<T>(),
+    )
+}
+
 impl Channels {
     fn new(ctx: &Arc<Context>, _figure: &Figure) -> Channels {
         Channels {
@@ -651,36 +660,11 @@ impl Channels {
             log: ctx.channel_builder(LOG).build(),
             color: ctx.channel_builder(CAMERA_COLOR).build(),
             depth: ctx.channel_builder(CAMERA_DEPTH).build(),
-            clamped: json_channel(
-                ctx,
-                JOINTS_CLAMPED,
-                "skyshow.ClampRecord",
-                json_schema::<ClampRecord>(),
-            ),
-            ticks: json_channel(
-                ctx,
-                TICKS,
-                "skyshow.TickRecord",
-                json_schema::<TickRecord>(),
-            ),
-            observations: json_channel(
-                ctx,
-                OBSERVATIONS,
-                "skyshow.ObservationRecord",
-                json_schema::<ObservationRecord>(),
-            ),
-            transitions: json_channel(
-                ctx,
-                TRANSITIONS,
-                "skyshow.TransitionRecord",
-                json_schema::<TransitionRecord>(),
-            ),
-            reloads: json_channel(
-                ctx,
-                RELOADS,
-                "skyshow.ReloadRecord",
-                json_schema::<ReloadRecord>(),
-            ),
+            clamped: records_channel::<ClampRecord>(ctx, JOINTS_CLAMPED),
+            ticks: records_channel::<TickRecord>(ctx, TICKS),
+            observations: records_channel::<ObservationRecord>(ctx, OBSERVATIONS),
+            transitions: records_channel::<TransitionRecord>(ctx, TRANSITIONS),
+            reloads: records_channel::<ReloadRecord>(ctx, RELOADS),
             truth: json_channel(ctx, TRUTH, "skyshow.Truth", Vec::new()),
         }
     }

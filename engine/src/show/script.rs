@@ -1025,8 +1025,8 @@ impl ScriptHost {
     /// the function `name` in the show's script, if it has one: where a
     /// script stopped by its budget most likely ran away.
     fn loop_in(&self, name: &str) -> Option<Position> {
-        let start = self.fn_position(name).line()?;
         let src = std::fs::read_to_string(&self.path).ok()?;
+        let start = fn_position_in(&src, name).line()?;
         // The function ends where the next one starts (or the file does).
         let end = src
             .lines()
@@ -1053,16 +1053,7 @@ impl ScriptHost {
     }
 
     fn fn_position(&self, name: &str) -> Position {
-        let Ok(src) = std::fs::read_to_string(&self.path) else {
-            return Position::NONE;
-        };
-        let needle = format!("fn {name}(");
-        for (i, line) in src.lines().enumerate() {
-            if let Some(c) = line.find(&needle) {
-                return Position::new((i + 1) as u16, (c + 1) as u16);
-            }
-        }
-        Position::NONE
+        std::fs::read_to_string(&self.path).map_or(Position::NONE, |src| fn_position_in(&src, name))
     }
 
     fn error(&self, e: &EvalAltResult) -> ScriptError {
@@ -1280,4 +1271,15 @@ impl InnerMessage for EvalAltResult {
                 .to_string(),
         }
     }
+}
+
+/// Where `fn name(` is written in `src`.
+fn fn_position_in(src: &str, name: &str) -> Position {
+    let needle = format!("fn {name}(");
+    for (i, line) in src.lines().enumerate() {
+        if let Some(c) = line.find(&needle) {
+            return Position::new((i + 1) as u16, (c + 1) as u16);
+        }
+    }
+    Position::NONE
 }
