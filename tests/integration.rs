@@ -19,3 +19,4 @@ mod prediction;
 mod record;
 mod safety;
 mod shows;
+mod view;

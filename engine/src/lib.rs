@@ -9,7 +9,8 @@
 //! [`envelope`] → [`output`] → the figure,
 //!
 //! with [`sim`] standing in for the camera's world and the figure, and
-//! [`runtime`] holding the one 30 Hz loop that calls the stages in order.
+//! [`runtime`] holding the one 30 Hz loop that calls the stages in order;
+//! [`record`] and [`view`] take what the loop does to a take and to a browser.
 
 pub mod animation;
 pub mod camera;
@@ -26,3 +27,4 @@ pub mod runtime;
 pub mod show;
 pub mod sim;
 pub mod stats;
+pub mod view;

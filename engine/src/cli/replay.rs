@@ -344,6 +344,7 @@ fn world(
         output: "sim".into(),
         patch: None,
         no_reload: true,
+        view: None,
         status_s: 0.0,
         variant: a
             .variant

@@ -86,6 +86,11 @@ pub struct RunArgs {
     pub max_s: Option<f64>,
     #[command(flatten)]
     pub record: super::record::RecordArgs,
+    /// Serve the rehearsal view (a page for a browser: the state graph,
+    /// why transitions wait, the plane, the joints, the reload status) on
+    /// this address (default 127.0.0.1:8080; port 0 picks a free one).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = skyshow::view::DEFAULT_ADDR)]
+    pub view: Option<String>,
 }
 
 /// The show plus the console: messages, status, reloads, the sim's truth.
@@ -123,6 +128,10 @@ struct Console {
     /// Set while the files on disk do not load: since when, and the first
     /// line of what is wrong (the status line repeats it until fixed).
     disk_broken: Option<(f64, String)>,
+    /// The rehearsal view, if served.
+    view: Option<skyshow::view::View>,
+    /// Counts the accepted reloads.
+    version: u64,
 }
 
 /// The least time between two lines about unusable frames.
@@ -140,6 +149,9 @@ impl Console {
         for m in std::mem::take(&mut self.rt.messages) {
             if let Some(r) = &self.recorder {
                 r.log((m.t_s.max(0.0) * 1e9) as u64, &m.text);
+            }
+            if let Some(v) = &self.view {
+                v.log(m.t_s, &m.text);
             }
             self.term.line(format!(
                 "[{:8.2} s] {}",
@@ -165,12 +177,37 @@ impl Controller for Console {
                     Ok(_) => {
                         self.running_since_s = now_s;
                         self.disk_broken = None;
+                        self.version += 1;
                     }
                     Err(text) => {
                         let first = text.lines().next().unwrap_or_default().to_string();
                         let since = self.disk_broken.as_ref().map_or(now_s, |b| b.0);
                         self.disk_broken = Some((since, first));
                     }
+                }
+                if let Some(v) = &self.view {
+                    let disk = match (&event, &self.disk_broken) {
+                        (Err(text), Some((since, _))) => Some(skyshow::view::DiskProblem {
+                            broken_since_s: *since,
+                            text: text.clone(),
+                            diagnostics: Vec::new(),
+                        }),
+                        _ => None,
+                    };
+                    let info = event
+                        .as_ref()
+                        .ok()
+                        .map(|show| skyshow::view::ShowInfo::of(show, self.version, now_s));
+                    v.reload(
+                        skyshow::view::ReloadMsg {
+                            t_s: now_s,
+                            accepted: event.is_ok(),
+                            version: self.version,
+                            running_since_s: self.running_since_s,
+                            disk,
+                        },
+                        info,
+                    );
                 }
                 match event {
                     Ok(show) => self.rt.swap(*show, now_s),
@@ -243,11 +280,23 @@ impl Controller for Console {
             });
         }
         let out = self.rt.tick(input);
+        let history = std::mem::take(&mut self.rt.history);
         if let Some(rec) = &mut self.recorder {
-            for t in std::mem::take(&mut self.rt.history) {
-                rec.transition(input.t_ns, &t);
+            for t in &history {
+                rec.transition(input.t_ns, t);
             }
             rec.tick(input, &self.rt.view(), &out.pose);
+        }
+        if let Some(v) = &mut self.view {
+            for t in &history {
+                v.transition(t);
+            }
+            v.tick(
+                input,
+                &self.rt.view(),
+                &out.pose,
+                self.rt.explained.as_ref(),
+            );
         }
         if self.status_s > 0.0 && now_s >= self.next_status_s {
             self.next_status_s = now_s + self.status_s;
@@ -455,13 +504,37 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     if let Some(r) = &recorder {
         outputs.0.push(Box::new(r.output()));
     }
+    let view = match &a.view {
+        None => None,
+        Some(addr) => {
+            let v = skyshow::view::View::start(
+                addr,
+                skyshow::view::ShowInfo::of(&show, 0, 0.0),
+                figure.clone(),
+            )?;
+            let host = addr.rsplit_once(':').map_or(addr.as_str(), |h| h.0);
+            outln!(
+                "skyshow run: the rehearsal view is at http://{}:{}/",
+                if host == "0.0.0.0" || host.is_empty() {
+                    "127.0.0.1"
+                } else {
+                    host
+                },
+                v.port()
+            );
+            Some(v)
+        }
+    };
     let mut rt = ShowRuntime::new(show, a.seed);
-    // Drained every tick into the take.
-    rt.keep_history = recorder.is_some();
+    // Drained every tick into the take and the view.
+    rt.keep_history = recorder.is_some() || view.is_some();
+    rt.explain = view.is_some();
     let mut console = Console {
         verdicts: Vec::new(),
         running_since_s: 0.0,
         disk_broken: None,
+        view,
+        version: 0,
         recorder,
         rt,
         reloader,
@@ -508,6 +581,9 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     console.term.line(timing_line(&report));
     if let Some(line) = console.recorder.take().and_then(super::record::finished) {
         console.term.line(line);
+    }
+    if let Some(v) = console.view.take() {
+        v.finish(std::time::Duration::from_secs(1));
     }
     let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",
@@ -704,6 +780,9 @@ pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
 pub enum GraphFormat {
     Dot,
     Mermaid,
+    /// The graph as the rehearsal view draws it (columns from the initial
+    /// state), as a standalone SVG file.
+    Svg,
 }
 
 #[derive(Debug, Args)]
@@ -721,6 +800,7 @@ pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
                 match a.format {
                     GraphFormat::Dot => s.to_dot(),
                     GraphFormat::Mermaid => s.to_mermaid(),
+                    GraphFormat::Svg => s.to_svg(),
                 }
             );
             Ok(0)

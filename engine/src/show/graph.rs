@@ -83,7 +83,9 @@ fn mermaid_label(text: &str) -> String {
     out
 }
 
-fn label(t: &Transition) -> String {
+/// A transition's label: its trigger, guard, and whether it picks a
+/// target at random.
+pub(super) fn label(t: &Transition) -> String {
     let mut l = match &t.trigger {
         Trigger::Event(e) => e.clone(),
         Trigger::AfterS(s) => format!("after {s} s"),

@@ -172,6 +172,10 @@ pub struct ScriptHost {
     budget: Arc<Budget>,
     /// Every module file the script imported (for hot reload).
     pub modules: Vec<PathBuf>,
+    /// The expressions that read a guard's values, compiled once each,
+    /// and each guard's terms.
+    read_asts: std::collections::HashMap<String, AST>,
+    read_terms: std::collections::HashMap<String, Vec<String>>,
 }
 
 /// A script failure, placed in its file.
@@ -810,6 +814,8 @@ impl ScriptHost {
             path: path.to_path_buf(),
             budget,
             modules: Vec::new(),
+            read_asts: Default::default(),
+            read_terms: Default::default(),
         };
         // Run the top level once (constants, globals, imports).
         let ast = host.ast.clone();
@@ -914,6 +920,78 @@ impl ScriptHost {
             ),
             message: self.describe(&e),
         })
+    }
+
+    /// What a guard reads (the API's [`READERS`] it calls, the parameters
+    /// and variables it names) and their values now, for
+    /// the rehearsal view's "why has it not fired". At most
+    /// [`GUARD_READS`] of them, in the order written.
+    pub fn guard_reads(&mut self, guard_text: &str) -> Vec<(String, String)> {
+        let terms = match self.read_terms.get(guard_text) {
+            Some(t) => t.clone(),
+            None => {
+                let t = self.terms_of(guard_text);
+                self.read_terms.insert(guard_text.to_string(), t.clone());
+                t
+            }
+        };
+        let mut out = Vec::with_capacity(terms.len());
+        for term in terms {
+            let value = match self.read_asts.get(&term) {
+                Some(ast) => Ok(ast.clone()),
+                None => self.engine.compile_expression(&term),
+            }
+            .map_err(|e| e.to_string())
+            .and_then(|ast| {
+                self.read_asts.insert(term.clone(), ast.clone());
+                self.engine
+                    .eval_ast_with_scope::<Dynamic>(&mut self.scope, &ast)
+                    .map_err(|e| e.to_string())
+            });
+            out.push((
+                term,
+                match value {
+                    Ok(v) => show_value(&v),
+                    Err(_) => "(cannot be read)".to_string(),
+                },
+            ));
+        }
+        self.ctx().clear_requests();
+        out
+    }
+
+    /// The readers and names a guard's text uses, in the order written.
+    /// Compiled without the show's constants in scope, so none is folded
+    /// away (the guard that runs is optimised with them).
+    fn terms_of(&self, guard_text: &str) -> Vec<String> {
+        let Ok(ast) = self
+            .engine
+            .compile_expression_with_scope(&Scope::new(), guard_text)
+        else {
+            return Vec::new();
+        };
+        let mut terms: Vec<String> = Vec::new();
+        ast.walk(&mut |path: &[rhai::ASTNode]| {
+            let term = match path.last() {
+                Some(rhai::ASTNode::Expr(rhai::Expr::FnCall(call, _)))
+                    if call.args.is_empty()
+                        && call.namespace.is_empty()
+                        && READERS.contains(&call.name.as_str()) =>
+                {
+                    Some(format!("{}()", call.name))
+                }
+                Some(rhai::ASTNode::Expr(rhai::Expr::Variable(v, _, _))) => Some(v.1.to_string()),
+                _ => None,
+            };
+            if let Some(term) = term
+                && !terms.contains(&term)
+                && terms.len() < GUARD_READS
+            {
+                terms.push(term);
+            }
+            true
+        });
+        terms
     }
 
     /// The API functions a guard calls that command something (a guard
@@ -1078,6 +1156,53 @@ impl ScriptHost {
 }
 
 /// The API functions that command the figure, the show or the console.
+/// The API's readers: functions without arguments or side effects, which
+/// the view may call again to show what a guard read (not `random()`,
+/// whose second call would change the run). Each is registered with
+/// `reader!` (a test checks the two agree).
+pub const READERS: [&str; 24] = [
+    "now_s",
+    "state_time_s",
+    "state",
+    "ball_seen",
+    "ball_x",
+    "ball_y",
+    "ball_z",
+    "has_catch",
+    "catch_x",
+    "catch_y",
+    "catch_z",
+    "time_to_catch_s",
+    "catch_frozen",
+    "catch_plane_z",
+    "catch_reachable",
+    "catch_was_reachable",
+    "ball_below_plane",
+    "ball_behind",
+    "ball_lost",
+    "guest_x",
+    "guest_y",
+    "guest_z",
+    "guest_distance_m",
+    "throws",
+];
+
+/// The most values the view shows for one guard.
+pub const GUARD_READS: usize = 8;
+
+/// A script value as the view shows it: numbers to 3 decimals.
+fn show_value(v: &Dynamic) -> String {
+    if let Ok(x) = v.as_float() {
+        let t = format!("{x:.3}");
+        let t = t.trim_end_matches('0').trim_end_matches('.');
+        return if t == "-0" { "0".into() } else { t.to_string() };
+    }
+    if v.is_unit() {
+        return "()".into();
+    }
+    v.to_string()
+}
+
 const COMMANDS: [&str; 16] = [
     "hand_to",
     "hand_to_catch",
@@ -1282,4 +1407,23 @@ fn fn_position_in(src: &str, name: &str) -> Position {
         }
     }
     Position::NONE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::READERS;
+
+    #[test]
+    fn the_readers_list_is_what_is_registered_as_readers() {
+        let src = include_str!("script.rs");
+        let registered: Vec<&str> = src
+            .split("reader!(e, ctx, \"")
+            .skip(1)
+            .filter_map(|rest| rest.split('"').next())
+            .collect();
+        assert_eq!(registered.len(), READERS.len(), "{registered:?}");
+        for name in READERS {
+            assert!(registered.contains(&name), "{name} is not a reader");
+        }
+    }
 }

@@ -42,7 +42,7 @@ use super::Show;
 use bridge::Repeated;
 use pose::ReachMemo;
 
-pub use transitions::{FALLBACK_HOLD_S, reason_text};
+pub use transitions::{Explained, FALLBACK_HOLD_S, Waiting, WhyNot, reason_text};
 
 /// A line for the console and the log.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,6 +133,12 @@ pub struct ShowRuntime {
     /// reports; off by default, so a long run does not grow).
     pub history: Vec<LastTransition>,
     pub keep_history: bool,
+    /// Whether to say, each tick, why each of the current state's
+    /// transitions did not fire (the rehearsal view; a guard that held
+    /// false has the values it read evaluated once more).
+    pub explain: bool,
+    /// The last tick's answer, when `explain` is set.
+    pub explained: Option<Explained>,
     /// How many throws the tracker has started (numbers them for
     /// [`ShowRuntime::catch_prediction`]).
     pub throws_tracked: u64,
@@ -201,6 +207,8 @@ impl ShowRuntime {
             last_transition: None,
             history: Vec::new(),
             keep_history: false,
+            explain: false,
+            explained: None,
             script_errors: 0,
             transitions: 0,
             injected: Vec::new(),

@@ -33,76 +33,192 @@ pub fn reason_text(t: &LastTransition) -> String {
     reason
 }
 
+/// Why each of a state's transitions did or did not fire on a tick.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Explained {
+    pub state: String,
+    pub t_s: f64,
+    pub transitions: Vec<Waiting>,
+}
+
+/// One transition of the current state, and why it has not fired.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Waiting {
+    /// Where it is written (`file:line:col`).
+    pub at: String,
+    pub to: Vec<String>,
+    /// Its trigger (`ball_incoming`, `after 2 s`, `catch time +0.3 s`,
+    /// `when` for a guard alone).
+    pub trigger: String,
+    pub guard: Option<String>,
+    pub status: WhyNot,
+}
+
+/// Why a transition did not fire (or that it did).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WhyNot {
+    /// It fired, to this state.
+    Fired { to: String },
+    /// Its event was not raised this tick.
+    EventNotRaised { event: String },
+    /// Its time in the state has not come.
+    TimeLeft { left_s: f64 },
+    /// It waits for a time around the catch, and there is no prediction.
+    NoPrediction,
+    /// Its time around the predicted catch has not come.
+    CatchTimeLeft { left_s: f64 },
+    /// Its trigger fired, its guard held false; the values it read.
+    GuardFalse { reads: Vec<(String, String)> },
+    /// Its guard failed (the error is on the console too).
+    GuardFailed { error: String },
+    /// It was not tried.
+    NotTried { because: String },
+    /// The show rests in its fallback after a script error.
+    Holding { left_s: f64 },
+}
+
+/// A trigger as the view says it.
+fn trigger_text(t: &Trigger) -> String {
+    match t {
+        Trigger::Event(e) => e.clone(),
+        Trigger::AfterS(s) => format!("after {s} s"),
+        Trigger::AfterCatchS(s) => format!("catch time {s:+} s"),
+        Trigger::Always => "when".to_string(),
+    }
+}
+
 /// How long the show stays in its fallback state after a script error.
 pub const FALLBACK_HOLD_S: f64 = 1.0;
 
 impl ShowRuntime {
     /// Tries the current state's transitions in order; the first that fires
     /// wins (none while the show rests in its fallback after a script error).
+    /// With `explain` set, says of each why it did or did not fire.
     pub(super) fn fire_transitions(&mut self, events: &[&'static str], now_s: f64, current: &Pose) {
         let holding = self.state == self.show.fallback && now_s < self.fallback_hold_until_s;
-        if let Some(st) = self
-            .show
-            .states
-            .get(&self.state)
-            .cloned()
-            .filter(|_| !holding)
-        {
-            for t in &st.on {
-                let fired = match &t.trigger {
-                    Trigger::Event(e) => events.contains(&e.as_str()),
-                    Trigger::AfterS(s) => now_s - self.state_since_s >= *s,
-                    Trigger::AfterCatchS(s) => self.catch.is_some_and(|p| now_s >= p.t_catch_s + s),
-                    Trigger::Always => true,
-                };
-                if !fired {
+        let Some(st) = self.show.states.get(&self.state).cloned() else {
+            return;
+        };
+        let mut explained = self.explain.then(|| Explained {
+            state: st.name.clone(),
+            t_s: now_s,
+            transitions: Vec::with_capacity(st.on.len()),
+        });
+        let mut note = |t: &crate::show::Transition, status: WhyNot| {
+            if let Some(e) = &mut explained {
+                e.transitions.push(Waiting {
+                    at: t.at.clone(),
+                    to: t.to.clone(),
+                    trigger: trigger_text(&t.trigger),
+                    guard: t.guard.as_ref().map(|g| g.0.clone()),
+                    status,
+                });
+            }
+        };
+        let mut decided: Option<WhyNot> = holding.then_some(WhyNot::Holding {
+            left_s: self.fallback_hold_until_s - now_s,
+        });
+        for t in &st.on {
+            if let Some(why) = &decided {
+                note(t, why.clone());
+                continue;
+            }
+            let waiting = match &t.trigger {
+                Trigger::Event(e) => (!events.contains(&e.as_str()))
+                    .then(|| WhyNot::EventNotRaised { event: e.clone() }),
+                Trigger::AfterS(s) => {
+                    let left_s = s - (now_s - self.state_since_s);
+                    (left_s > 0.0).then_some(WhyNot::TimeLeft { left_s })
+                }
+                Trigger::AfterCatchS(s) => match self.catch {
+                    None => Some(WhyNot::NoPrediction),
+                    Some(p) => {
+                        let left_s = p.t_catch_s + s - now_s;
+                        (left_s > 0.0).then_some(WhyNot::CatchTimeLeft { left_s })
+                    }
+                },
+                Trigger::Always => None,
+            };
+            if let Some(why) = waiting {
+                note(t, why);
+                continue;
+            }
+            if let Some((text, guard)) = &t.guard {
+                if self.show.script.budget_exhausted() {
+                    let why = WhyNot::NotTried {
+                        because: "the script's time for this tick is spent".into(),
+                    };
+                    note(t, why.clone());
+                    decided = Some(why);
                     continue;
                 }
-                if let Some((text, guard)) = &t.guard {
-                    if self.show.script.budget_exhausted() {
-                        break;
+                self.prime(now_s);
+                match self.show.script.eval_guard(guard) {
+                    Ok(true) => {}
+                    Ok(false) => {
+                        if self.explain {
+                            let reads = self.show.script.guard_reads(text);
+                            note(t, WhyNot::GuardFalse { reads });
+                        }
+                        continue;
                     }
-                    self.prime(now_s);
-                    match self.show.script.eval_guard(guard) {
-                        Ok(true) => {}
-                        Ok(false) => continue,
-                        Err(e) if e.over_budget => {
-                            self.fail_to_fallback(
-                                now_s,
-                                current,
-                                format!("{}: error: guard `{text}`: {e}", t.at),
-                            );
-                            break;
-                        }
-                        Err(e) => {
-                            self.script_errors += 1;
-                            self.say(
-                                now_s,
-                                format!(
-                                    "{}: error: guard `{text}`: {e}; the transition is skipped",
-                                    t.at
-                                ),
-                            );
-                            continue;
-                        }
+                    Err(e) if e.over_budget => {
+                        note(
+                            t,
+                            WhyNot::GuardFailed {
+                                error: e.to_string(),
+                            },
+                        );
+                        self.fail_to_fallback(
+                            now_s,
+                            current,
+                            format!("{}: error: guard `{text}`: {e}", t.at),
+                        );
+                        decided = Some(WhyNot::NotTried {
+                            because: "a guard ran out of time".into(),
+                        });
+                        continue;
+                    }
+                    Err(e) => {
+                        self.script_errors += 1;
+                        self.say(
+                            now_s,
+                            format!(
+                                "{}: error: guard `{text}`: {e}; the transition is skipped",
+                                t.at
+                            ),
+                        );
+                        note(
+                            t,
+                            WhyNot::GuardFailed {
+                                error: e.to_string(),
+                            },
+                        );
+                        continue;
                     }
                 }
-                let to = if t.to.len() == 1 {
-                    t.to[0].clone()
-                } else {
-                    t.to[self.rng.below(t.to.len() as u64) as usize].clone()
-                };
-                let why = match &t.trigger {
-                    Trigger::Event(e) => e.clone(),
-                    Trigger::AfterS(s) => format!("after {s} s"),
-                    Trigger::AfterCatchS(s) => format!("catch time {s:+} s"),
-                    Trigger::Always => "guard".to_string(),
-                };
-                self.firing = Some((t.at.clone(), t.guard.as_ref().map(|g| g.0.clone())));
-                self.switch(&to, now_s, &why, current, true);
-                self.firing = None;
-                break;
             }
+            let to = if t.to.len() == 1 {
+                t.to[0].clone()
+            } else {
+                t.to[self.rng.below(t.to.len() as u64) as usize].clone()
+            };
+            // A guard alone is the reason (the console names its text).
+            let why = match &t.trigger {
+                Trigger::Always => "guard".to_string(),
+                other => trigger_text(other),
+            };
+            note(t, WhyNot::Fired { to: to.clone() });
+            decided = Some(WhyNot::NotTried {
+                because: "an earlier transition fired".into(),
+            });
+            self.firing = Some((t.at.clone(), t.guard.as_ref().map(|g| g.0.clone())));
+            self.switch(&to, now_s, &why, current, true);
+            self.firing = None;
+        }
+        if explained.is_some() {
+            self.explained = explained;
         }
     }
 

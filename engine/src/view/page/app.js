@@ -1,0 +1,322 @@
+// skyshow's rehearsal view: one WebSocket (/ws) of JSON messages, drawn
+// as they come. Everything here is served by the skyshow binary itself.
+"use strict";
+
+const view = {
+  info: null,
+  tick: null,
+  connected: false,
+  // Milliseconds from a transition in the loop to the page showing it.
+  latencies: [],
+  transitionsShown: 0,
+  messages: 0,
+};
+window.skyshow = view;
+
+const JOINT_SAMPLES = 300; // 10 s at 30 Hz
+const TRACK_S = 2.5;
+let joints = [];      // {name, min, max, safe: [], desired: [], canvas, label}
+let track = [];       // [{t, x, y}]
+let dirty = false;
+let fireTimers = {};
+
+function $(id) { return document.getElementById(id); }
+function text(el, s) { if (el) el.textContent = s; }
+function fmt(x, d) { return (x === null || x === undefined || !isFinite(x)) ? "–" : x.toFixed(d === undefined ? 2 : d); }
+function el(tag, cls, content) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (content !== undefined) e.textContent = content;
+  return e;
+}
+
+function connect() {
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+  ws.onopen = () => { view.connected = true; text($("link"), "live"); $("link").classList.remove("down"); };
+  ws.onclose = () => {
+    view.connected = false;
+    text($("link"), "disconnected: the run has ended or the link is down; retrying");
+    $("link").classList.add("down");
+    setTimeout(connect, 1000);
+  };
+  ws.onerror = () => {};
+  ws.onmessage = (ev) => {
+    let m;
+    try { m = JSON.parse(ev.data); } catch (e) { return; }
+    view.messages++;
+    switch (m.type) {
+      case "hello": onHello(m); break;
+      case "tick": onTick(m); break;
+      case "transition": onTransition(m); break;
+      case "log": addLog(m); break;
+      case "reload": onReload(m); break;
+    }
+  };
+}
+
+function onHello(m) {
+  const info = m.info;
+  if (info) {
+    view.info = info;
+    text($("show-name"), info.show + " (" + info.path + ")");
+    $("graph").innerHTML = info.graph_svg;
+    buildJoints(info.joints);
+  }
+  $("history").replaceChildren();
+  for (const t of (m.history || [])) addHistory(t);
+  $("log").replaceChildren();
+  for (const l of (m.log || [])) addLog(l);
+  onReload(m.reload);
+  if (m.tick) onTick(m.tick);
+}
+
+function buildJoints(list) {
+  const box = $("joints");
+  box.replaceChildren();
+  joints = list.map((j) => {
+    const d = el("div", "joint");
+    const label = el("div", "name", j.name);
+    const c = document.createElement("canvas");
+    c.width = 230; c.height = 46;
+    d.append(label, c);
+    box.append(d);
+    return { name: j.name, min: j.min_rad, max: j.max_rad, safe: [], desired: [], canvas: c, label: label };
+  });
+}
+
+function onTick(t) {
+  view.tick = t;
+  text($("state"), t.state);
+  text($("clock"), fmt(t.t_s, 1) + " s");
+  text($("timing"), "overruns " + t.overruns + (t.dropped ? ", view dropped " + t.dropped : "") + ", late " + fmt(t.late_ms, 1) + " ms");
+  const svg = $("graph");
+  const active = svg.querySelector(".state.active");
+  if (!active || active.dataset.state !== t.state) {
+    if (active) active.classList.remove("active");
+    for (const g of svg.querySelectorAll(".state")) {
+      if (g.dataset.state === t.state) g.classList.add("active");
+    }
+  }
+  if (t.ball_m) track.push({ t: t.t_s, x: t.ball_m[0], y: t.ball_m[1] });
+  while (track.length && track[0].t < t.t_s - TRACK_S) track.shift();
+  for (let i = 0; i < joints.length; i++) {
+    const j = joints[i];
+    j.safe.push(t.safe_rad[i]);
+    j.desired.push(t.desired_rad[i]);
+    if (j.safe.length > JOINT_SAMPLES) { j.safe.shift(); j.desired.shift(); }
+  }
+  drawWaiting(t.waiting);
+  if (!dirty) { dirty = true; requestAnimationFrame(draw); }
+}
+
+function whyNot(s) {
+  switch (s.kind) {
+    case "fired": return "fired, to " + s.to;
+    case "event_not_raised": return "waiting for the event " + s.event;
+    case "time_left": return "timer: " + fmt(s.left_s) + " s left";
+    case "no_prediction": return "no catch predicted yet";
+    case "catch_time_left": return "catch time: " + fmt(s.left_s) + " s left";
+    case "guard_false": return "guard false";
+    case "guard_failed": return "guard failed: " + s.error;
+    case "not_tried": return "not tried: " + s.because;
+    case "holding": return "resting in the fallback: " + fmt(s.left_s) + " s left";
+    default: return s.kind;
+  }
+}
+
+function drawWaiting(w) {
+  const body = $("waiting").tBodies[0];
+  if (!w) { body.replaceChildren(); text($("waiting-state"), "…"); return; }
+  text($("waiting-state"), w.state);
+  const rows = [];
+  for (const t of w.transitions) {
+    const tr = el("tr", t.status.kind === "fired" ? "fired" : "");
+    const what = el("td");
+    what.append(el("code", "", t.trigger));
+    if (t.guard) { what.append(" if "); what.append(el("code", "", t.guard)); }
+    what.append(el("div", "at", t.at));
+    const why = el("td", "", whyNot(t.status));
+    if (t.status.kind === "guard_false" && t.status.reads.length) {
+      why.append(el("div", "reads", t.status.reads.map((r) => r[0] + " = " + r[1]).join(", ")));
+    }
+    tr.append(what, el("td", "", t.to.join(" | ")), why);
+    rows.push(tr);
+  }
+  body.replaceChildren(...rows);
+  // The edges that wait now, drawn in blue.
+  const svg = $("graph");
+  for (const e of svg.querySelectorAll(".edge.live")) e.classList.remove("live");
+  for (const e of svg.querySelectorAll(".edge")) {
+    if (e.dataset.from === w.state) e.classList.add("live");
+  }
+}
+
+function onTransition(m) {
+  addHistory(m);
+  const svg = $("graph");
+  for (const e of svg.querySelectorAll(".edge")) {
+    const match = m.at ? (e.dataset.at === m.at && e.dataset.to === m.to) : false;
+    if (match) {
+      e.classList.add("fired");
+      const id = e.id;
+      clearTimeout(fireTimers[id]);
+      fireTimers[id] = setTimeout(() => e.classList.remove("fired"), 1500);
+    }
+  }
+  text($("state"), m.to);
+  for (const g of svg.querySelectorAll(".state")) g.classList.toggle("active", g.dataset.state === m.to);
+  requestAnimationFrame(() => {
+    view.transitionsShown++;
+    if (m.wall_unix_ms) {
+      view.latencies.push(Date.now() - m.wall_unix_ms);
+      if (view.latencies.length > 10000) view.latencies.shift();
+    }
+  });
+}
+
+function addHistory(t) {
+  const li = el("li", "", fmt(t.t_s, 2) + " s  " + t.from + " → " + t.to + "  (" + t.reason + ")");
+  if (t.at) li.append(" ", el("span", "at", t.at));
+  const list = $("history");
+  list.prepend(li);
+  while (list.children.length > 200) list.lastChild.remove();
+}
+
+function addLog(l) {
+  const first = String(l.text);
+  const cls = first.includes(": error:") ? "error" : (first.startsWith("script") ? "script" : "");
+  const li = el("li", cls, fmt(l.t_s, 2) + " s  " + first);
+  const list = $("log");
+  list.append(li);
+  while (list.children.length > 300) list.firstChild.remove();
+  list.scrollTop = list.scrollHeight;
+}
+
+function onReload(r) {
+  const box = $("disk");
+  const diags = $("diagnostics");
+  if (!r) { box.className = "ok"; text($("disk-status"), "the files on disk load"); diags.replaceChildren(); showVersion(null); return; }
+  showVersion(r);
+  if (!r.disk) {
+    box.className = "ok";
+    text($("disk-status"), "the files on disk load; version " + r.version + " runs, loaded at " + fmt(r.running_since_s, 1) + " s");
+    diags.replaceChildren();
+    return;
+  }
+  box.className = "broken";
+  text($("disk-status"), "the files on disk are broken since " + fmt(r.disk.broken_since_s, 1) + " s: version " + r.version + ", loaded at " + fmt(r.running_since_s, 1) + " s, keeps running");
+  const items = [];
+  for (const d of r.disk.diagnostics) {
+    const div = el("div", "diag");
+    div.append(el("span", "where", d.file + ":" + d.line + ":" + d.col), " " + d.severity + ": " + d.message);
+    if (d.excerpt.length) {
+      const pre = el("pre");
+      for (const [n, line] of d.excerpt) {
+        const row = el("span", n === d.line ? "hit" : "", String(n).padStart(4) + " | " + line);
+        pre.append(row, "\n");
+      }
+      div.append(pre);
+    }
+    items.push(div);
+  }
+  if (!items.length) items.push(el("pre", "", r.disk.text));
+  diags.replaceChildren(...items);
+}
+
+function showVersion(r) {
+  const info = view.info;
+  if (!info) return;
+  const v = r ? r.version : info.version;
+  const since = r ? r.running_since_s : info.loaded_at_s;
+  text($("version"), "version " + v + " (loaded at " + fmt(since, 1) + " s)");
+}
+
+function draw() {
+  dirty = false;
+  drawPlane();
+  drawJoints();
+}
+
+function drawPlane() {
+  const c = $("plane");
+  const g = c.getContext("2d");
+  const info = view.info, t = view.tick;
+  g.clearRect(0, 0, c.width, c.height);
+  // Top view: up is +x (toward the guest), left is +y.
+  let x0 = -0.2, x1 = 1.0, y0 = -0.8, y1 = 0.8;
+  const r = info && info.region;
+  if (r && r.rows.length) {
+    x0 = r.x0_m - 0.15; x1 = r.x0_m + r.rows[0].length * r.cell_m + 0.15;
+    y0 = r.y0_m - 0.15; y1 = r.y0_m + r.rows.length * r.cell_m + 0.15;
+  }
+  const scale = Math.min(c.height / (x1 - x0), c.width / (y1 - y0));
+  const px = (x, y) => [c.width / 2 - (y - (y0 + y1) / 2) * scale, c.height / 2 - (x - (x0 + x1) / 2) * scale];
+  if (r) {
+    g.fillStyle = "#cfe8cf";
+    for (let j = 0; j < r.rows.length; j++) {
+      for (let i = 0; i < r.rows[j].length; i++) {
+        if (r.rows[j][i] !== "1") continue;
+        const [sx, sy] = px(r.x0_m + i * r.cell_m, r.y0_m + j * r.cell_m);
+        const s = r.cell_m * scale;
+        g.fillRect(sx - s / 2, sy - s / 2, s + 0.5, s + 0.5);
+      }
+    }
+  }
+  g.strokeStyle = "#99a"; g.lineWidth = 1;
+  const [ox, oy] = px(0, 0);
+  g.beginPath(); g.moveTo(ox - 6, oy); g.lineTo(ox + 6, oy); g.moveTo(ox, oy - 6); g.lineTo(ox, oy + 6); g.stroke();
+  g.fillStyle = "#556"; g.font = "11px sans-serif";
+  g.fillText("+x toward the guest ↑", 6, 14);
+  if (track.length) {
+    g.fillStyle = "#888";
+    for (const p of track) { const [sx, sy] = px(p.x, p.y); g.fillRect(sx - 1.5, sy - 1.5, 3, 3); }
+  }
+  const dot = (p, color, rad) => {
+    if (!p) return;
+    const [sx, sy] = px(p[0], p[1]);
+    g.fillStyle = color; g.beginPath(); g.arc(sx, sy, rad, 0, 2 * Math.PI); g.fill();
+  };
+  if (t) {
+    dot(t.hand_m, "#2a2", 6);
+    dot(t.hand_target_m, "#36c", 4);
+    if (t.catch) {
+      const [sx, sy] = px(t.catch.x_m, t.catch.y_m);
+      g.strokeStyle = "#e50"; g.lineWidth = 2.5;
+      g.beginPath(); g.moveTo(sx - 7, sy - 7); g.lineTo(sx + 7, sy + 7); g.moveTo(sx + 7, sy - 7); g.lineTo(sx - 7, sy + 7); g.stroke();
+    }
+    text($("catch-text"), t.catch
+      ? "predicted catch at (" + fmt(t.catch.x_m) + ", " + fmt(t.catch.y_m) + ") m in " + fmt(t.catch.in_s) + " s" + (t.catch.frozen ? " (frozen)" : "")
+      : "no catch predicted; plane z = " + fmt(info ? info.plane_z_m : null) + " m");
+  }
+}
+
+function drawJoints() {
+  const t = view.tick;
+  for (let i = 0; i < joints.length; i++) {
+    const j = joints[i];
+    const c = j.canvas, g = c.getContext("2d");
+    g.clearRect(0, 0, c.width, c.height);
+    const span = Math.max(j.max - j.min, 1e-6);
+    const lo = j.min - 0.1 * span, hi = j.max + 0.1 * span;
+    const y = (v) => c.height - ((v - lo) / (hi - lo)) * c.height;
+    g.strokeStyle = "#c33"; g.lineWidth = 1;
+    g.beginPath(); g.moveTo(0, y(j.max)); g.lineTo(c.width, y(j.max)); g.moveTo(0, y(j.min)); g.lineTo(c.width, y(j.min)); g.stroke();
+    const line = (data, color, width) => {
+      g.strokeStyle = color; g.lineWidth = width; g.beginPath();
+      for (let k = 0; k < data.length; k++) {
+        const x = (k + JOINT_SAMPLES - data.length) * c.width / JOINT_SAMPLES;
+        const v = Math.min(Math.max(data[k], lo), hi);
+        if (k === 0) g.moveTo(x, y(v)); else g.lineTo(x, y(v));
+      }
+      g.stroke();
+    };
+    line(j.desired, "#36c", 1);
+    line(j.safe, "#2a2", 1.6);
+    const n = j.safe.length;
+    const held = n > 0 && Math.abs(j.desired[n - 1] - j.safe[n - 1]) > 0.02;
+    j.label.classList.toggle("held", held);
+    j.label.textContent = j.name + "  " + (n ? fmt(j.safe[n - 1]) : "–") + " rad  [" + fmt(j.min) + ", " + fmt(j.max) + "]" + (held ? "  held back " + fmt(j.desired[n - 1] - j.safe[n - 1]) : "");
+  }
+}
+
+connect();

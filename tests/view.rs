@@ -1,0 +1,396 @@
+//! The rehearsal view (issue 15): the page and its data over HTTP and
+//! WebSocket, the page itself in headless Chromium, the drawing of the
+//! graph (`graph --format svg`), and the runtime's account of why each
+//! transition waits.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::util::{Sandbox, repo};
+
+/// A `skyshow run --view` in the background.
+struct Run {
+    child: Child,
+    port: u16,
+}
+
+impl Run {
+    fn start(show: &Path, extra: &[&str]) -> Run {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("run")
+            .arg(show)
+            .args(["--view", "127.0.0.1:0", "--no-record", "--status-s", "0"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let mut seen = String::new();
+        let port = loop {
+            let mut line = String::new();
+            assert!(
+                out.read_line(&mut line).unwrap() > 0,
+                "no view address in:\n{seen}"
+            );
+            seen += &line;
+            if let Some(rest) = line.split("rehearsal view is at http://127.0.0.1:").nth(1) {
+                break rest.trim().trim_end_matches('/').parse().unwrap();
+            }
+        };
+        // Keep reading, so the console never blocks the run.
+        std::thread::spawn(move || for _ in out.lines() {});
+        Run { child, port }
+    }
+
+    fn get(&self, path: &str) -> (String, String) {
+        let mut s = TcpStream::connect(("127.0.0.1", self.port)).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        write!(s, "GET {path} HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+        let mut text = String::new();
+        s.read_to_string(&mut text).unwrap();
+        let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+        (
+            head.lines().next().unwrap_or("").to_string(),
+            body.to_string(),
+        )
+    }
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>;
+
+/// The next JSON message, within `limit`.
+fn next(ws: &mut Socket, limit: Duration) -> Option<serde_json::Value> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        match ws.read() {
+            Ok(tungstenite::Message::Text(t)) => return serde_json::from_str(t.as_str()).ok(),
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("the view's WebSocket failed: {e}"),
+        }
+    }
+    None
+}
+
+/// Reads messages until one satisfies `want` (within `limit`).
+fn until(
+    ws: &mut Socket,
+    limit: Duration,
+    mut want: impl FnMut(&serde_json::Value) -> bool,
+) -> Option<serde_json::Value> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        let m = next(ws, limit.saturating_sub(start.elapsed()))?;
+        if want(&m) {
+            return Some(m);
+        }
+    }
+    None
+}
+
+#[test]
+fn the_view_serves_its_page_and_streams_the_run_with_reasons_and_reloads() {
+    let sandbox = Sandbox::new();
+    let run = Run::start(&sandbox.show(), &["--max-s", "120"]);
+    // The page's files, all from the binary.
+    let (status, html) = run.get("/");
+    assert!(status.contains("200"), "{status}");
+    assert!(html.contains("<script src=\"/app.js\">"), "{html}");
+    let (status, js) = run.get("/app.js");
+    assert!(
+        status.contains("200") && js.contains("new WebSocket"),
+        "{status}"
+    );
+    assert!(run.get("/style.css").0.contains("200"));
+    assert!(run.get("/nothing-here").0.contains("404"));
+    let mut raw = TcpStream::connect(("127.0.0.1", run.port)).unwrap();
+    raw.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    raw.write_all(b"HELLO\r\n\r\n").unwrap();
+    let mut answer = String::new();
+    let _ = raw.read_to_string(&mut answer);
+    assert!(answer.starts_with("HTTP/1.1 400"), "{answer}");
+
+    // The snapshot: the show's graph, edges and figure.
+    let (status, body) = run.get("/api/state");
+    assert!(status.contains("200"), "{status}");
+    let state: serde_json::Value = serde_json::from_str(&body).unwrap();
+    let info = &state["info"];
+    assert_eq!(info["show"], "catch");
+    let svg = info["graph_svg"].as_str().unwrap();
+    let edges = info["edges"].as_array().unwrap();
+    assert_eq!(svg.matches("class=\"edge\"").count(), edges.len());
+    for s in info["states"].as_array().unwrap() {
+        let name = s["name"].as_str().unwrap();
+        assert!(svg.contains(&format!("id=\"state-{name}\"")), "{name}");
+    }
+    let joints = info["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), crate::util::sky().joints.len());
+    assert!(
+        info["region"]["rows"]
+            .as_array()
+            .is_some_and(|r| !r.is_empty())
+    );
+
+    // The stream: hello, then ticks that say why transitions wait, and
+    // the transitions as they happen.
+    let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{}/ws", run.port)).unwrap();
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+    }
+    let hello = next(&mut ws, Duration::from_secs(10)).expect("a hello");
+    assert_eq!(hello["type"], "hello");
+    let show = skyshow::show::Show::load(&sandbox.show()).unwrap();
+    let mut last_tick = None;
+    let mut ticks = 0;
+    let mut transition = None;
+    let mut state_after = None;
+    let start = Instant::now();
+    while (ticks < 90 || state_after.is_none()) && start.elapsed() < Duration::from_secs(60) {
+        let Some(m) = next(&mut ws, Duration::from_secs(5)) else {
+            break;
+        };
+        match m["type"].as_str() {
+            Some("tick") => {
+                let k = m["tick"].as_u64().unwrap();
+                assert!(
+                    last_tick.is_none_or(|l| k > l),
+                    "tick {k} after {last_tick:?}"
+                );
+                last_tick = Some(k);
+                ticks += 1;
+                let w = &m["waiting"];
+                let st = &show.states[w["state"].as_str().unwrap()];
+                let listed = w["transitions"].as_array().unwrap();
+                assert_eq!(listed.len(), st.on.len(), "{w}");
+                for (t, written) in listed.iter().zip(&st.on) {
+                    assert_eq!(t["at"], written.at.as_str());
+                    assert!(t["status"]["kind"].is_string(), "{t}");
+                }
+                if transition.is_some() && state_after.is_none() {
+                    state_after = Some(m["state"].clone());
+                }
+            }
+            Some("transition") if transition.is_none() => {
+                let at = m["at"].as_str().expect("a fired transition is located");
+                assert!(
+                    edges.iter().any(|e| e["at"] == at && e["to"] == m["to"]),
+                    "{m} is not an edge of the drawing"
+                );
+                transition = Some(m);
+            }
+            _ => {}
+        }
+    }
+    assert!(ticks >= 90, "{ticks} ticks streamed");
+    let transition = transition.expect("the figure caught a throw");
+    assert_eq!(
+        state_after.as_ref(),
+        Some(&transition["to"]),
+        "the tick after {transition}"
+    );
+
+    // A broken save: the reload status names the file and line and shows
+    // the line; fixing it clears it.
+    let good = std::fs::read_to_string(sandbox.show()).unwrap();
+    let broken = good.replacen(
+        "- {event: ball_incoming, to: catch}",
+        "- {event: ball_incoming, to: no_such_state}",
+        1,
+    );
+    let line = broken
+        .lines()
+        .position(|l| l.contains("no_such_state"))
+        .unwrap()
+        + 1;
+    std::fs::write(sandbox.show(), &broken).unwrap();
+    let refused = until(&mut ws, Duration::from_secs(30), |m| m["type"] == "reload")
+        .expect("a reload status");
+    assert_eq!(refused["accepted"], false, "{refused}");
+    let d = &refused["disk"]["diagnostics"][0];
+    assert!(d["file"].as_str().unwrap().ends_with("catch.yaml"), "{d}");
+    assert_eq!(d["line"], line, "{d}");
+    let excerpt = d["excerpt"].as_array().unwrap();
+    assert!(
+        excerpt
+            .iter()
+            .any(|e| e[0] == line && e[1].as_str().unwrap().contains("no_such_state")),
+        "{d}"
+    );
+    assert_eq!(refused["version"], 0);
+    // Still in the snapshot for a page that opens now.
+    let (_, body) = run.get("/api/state");
+    let now: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(now["reload"]["disk"]["diagnostics"][0]["line"], line);
+    std::fs::write(sandbox.show(), &good).unwrap();
+    let fixed = until(&mut ws, Duration::from_secs(30), |m| m["type"] == "reload")
+        .expect("a reload status");
+    assert_eq!(fixed["accepted"], true, "{fixed}");
+    assert!(fixed["disk"].is_null(), "{fixed}");
+    assert_eq!(fixed["version"], 1);
+    let (_, body) = run.get("/api/state");
+    let now: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(now["info"]["version"], 1);
+    assert!(now["reload"]["disk"].is_null());
+}
+
+#[test]
+fn the_page_in_chromium_shows_the_run_and_a_broken_save() {
+    let sandbox = Sandbox::new();
+    let out = Command::new("python3")
+        .arg(repo().join("tests/python/view_browser.py"))
+        .args(["--skyshow", env!("CARGO_BIN_EXE_skyshow"), "--show"])
+        .arg(sandbox.show())
+        .arg("--check")
+        .output()
+        .expect("python3 with websockets (.ci/test installs it)");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(r["loaded"], true, "{r}");
+    assert_eq!(r["state_matches"], true, "{r}");
+    assert_eq!(r["broken_located"], true, "{r}");
+    assert_eq!(r["cleared"], true, "{r}");
+    assert_eq!(r["errors"], serde_json::json!([]), "{r}");
+    assert_eq!(r["skyshow_panicked"], false, "{r}");
+}
+
+#[test]
+fn graph_svg_draws_every_state_and_every_transition_target() {
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .args(["graph", "--format", "svg"])
+        .arg(repo().join("shows/juggle.yaml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let svg = String::from_utf8(out.stdout).unwrap();
+    let show = skyshow::show::Show::load(&repo().join("shows/juggle.yaml")).unwrap();
+    assert_eq!(svg.matches("<g class=\"state").count(), show.states.len());
+    let targets: usize = show
+        .states
+        .values()
+        .flat_map(|s| &s.on)
+        .map(|t| t.to.len())
+        .sum();
+    assert_eq!(svg.matches("class=\"edge\"").count(), targets);
+    assert!(!svg.contains("NaN") && !svg.contains("inf"), "{svg}");
+    // Well-formed, as a browser or an editor reads it.
+    let check = Command::new("python3")
+        .args([
+            "-c",
+            "import sys, xml.etree.ElementTree as E; E.fromstring(sys.stdin.read())",
+        ])
+        .stdin(Stdio::piped())
+        .spawn()
+        .and_then(|mut c| {
+            c.stdin.take().unwrap().write_all(svg.as_bytes())?;
+            c.wait()
+        })
+        .unwrap();
+    assert!(check.success());
+}
+
+#[test]
+fn the_runtime_says_why_each_transition_waits_with_what_its_guard_read() {
+    use skyshow::show::runtime::{ShowRuntime, WhyNot};
+    let s = Sandbox::new();
+    s.edit(
+        "shows/catch.yaml",
+        "      - {event: ball_incoming, to: catch}\n",
+        "      - {event: ball_incoming, to: catch}\n      - {after_s: 2.5, guard: \"miss_when_lost_frac > 2.0 && !ball_seen()\", to: catch}\n",
+    );
+    let show = skyshow::show::Show::load(&s.show()).unwrap();
+    let figure = show.figure.clone();
+    let mut rt = ShowRuntime::new(show, 1);
+    rt.explain = true;
+    let env = skyshow::envelope::Envelope::new(figure.clone(), &figure.rest_pose());
+    let commanded = env.current();
+    let mut at = |t_s: f64| {
+        let input = skyshow::runtime::TickInput {
+            tick: (t_s * 30.0) as u64,
+            t_ns: (t_s * 1e9) as u64,
+            late_ns: 0,
+            clock_start_ns: 0,
+            new: &[],
+            commanded: &commanded,
+        };
+        skyshow::runtime::Controller::tick(&mut rt, &input);
+        rt.explained.clone().expect("explained")
+    };
+    let e = at(1.0);
+    assert_eq!(e.state, "wait");
+    assert_eq!(
+        e.transitions[0].status,
+        WhyNot::EventNotRaised {
+            event: "ball_incoming".into()
+        }
+    );
+    match &e.transitions[1].status {
+        WhyNot::TimeLeft { left_s } => assert!((left_s - 1.5).abs() < 1e-9, "{left_s}"),
+        other => panic!("{other:?}"),
+    }
+    let e = at(3.0);
+    assert_eq!(
+        e.transitions[1].status,
+        WhyNot::GuardFalse {
+            reads: vec![
+                ("miss_when_lost_frac".into(), "1".into()),
+                ("ball_seen()".into(), "false".into()),
+            ]
+        }
+    );
+    assert_eq!(
+        e.transitions[1].guard.as_deref(),
+        Some("miss_when_lost_frac > 2.0 && !ball_seen()")
+    );
+}
+
+#[test]
+fn the_view_does_not_change_the_run() {
+    // The same seeded run, with and without the view (which evaluates a
+    // false guard's reads again): the same transitions, the same throws.
+    let run = |view: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_skyshow"));
+        c.arg("run").arg(repo().join("shows/catch.yaml")).args([
+            "--fast",
+            "--throws",
+            "4",
+            "--no-record",
+            "--status-s",
+            "0",
+        ]);
+        if view {
+            c.args(["--view", "127.0.0.1:0"]);
+        }
+        let out = c.output().unwrap();
+        assert!(out.status.success());
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with('['))
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    let (plain, viewed) = (run(false), run(true));
+    assert!(plain.iter().any(|l| l.contains("-> catch")), "{plain:?}");
+    assert_eq!(plain, viewed);
+}
