@@ -119,5 +119,8 @@ fn every_save_style_reloads_even_with_the_cores_busy() {
         assert_eq!((r.edits, r.hog_threads), (3, 2));
         // Timings are recorded in docs/BENCHMARKS.md, not asserted here.
         assert!(r.save_to_ready_ms.max > 0.0);
+        // Live is a tick boundary after ready: never before it.
+        assert!(r.save_to_live_ms.median >= r.save_to_ready_ms.median);
+        assert!(r.save_to_live_ms.max >= r.save_to_ready_ms.max);
     }
 }

@@ -19,10 +19,14 @@ struct Run {
 
 impl Run {
     fn start(show: &Path, extra: &[&str]) -> Run {
+        Run::start_at(show, "127.0.0.1:0", extra)
+    }
+
+    fn start_at(show: &Path, view: &str, extra: &[&str]) -> Run {
         let mut child = Command::new(env!("CARGO_BIN_EXE_skyshow"))
             .arg("run")
             .arg(show)
-            .args(["--view", "127.0.0.1:0", "--no-record", "--status-s", "0"])
+            .args(["--view", view, "--no-record", "--status-s", "0"])
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -393,4 +397,71 @@ fn the_view_does_not_change_the_run() {
     let (plain, viewed) = (run(false), run(true));
     assert!(plain.iter().any(|l| l.contains("-> catch")), "{plain:?}");
     assert_eq!(plain, viewed);
+}
+
+#[test]
+fn a_slow_a_greedy_or_a_wrong_client_is_answered_and_let_go() {
+    let sandbox = Sandbox::new();
+    let run = Run::start(&sandbox.show(), &["--max-s", "60"]);
+    // A request sent a byte at a time, slower than the limit allows in
+    // all: answered 408 within the limit (3 s), not after each pause.
+    let mut slow = TcpStream::connect(("127.0.0.1", run.port)).unwrap();
+    slow.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let start = Instant::now();
+    let mut answer = Vec::new();
+    for b in b"GET / HTTP/1.1\r\nX-Slow: ".iter().cycle() {
+        if slow.write_all(&[*b]).is_err() {
+            break;
+        }
+        let mut buf = [0u8; 256];
+        match slow.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => answer.extend_from_slice(&buf[..n]),
+            Err(_) => {}
+        }
+        if !answer.is_empty() || start.elapsed() > Duration::from_secs(20) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(400));
+    }
+    let answer = String::from_utf8_lossy(&answer);
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer:?}");
+    // Too large a request, another method.
+    let (status, _) = run.get(&format!("/{}", "x".repeat(20_000)));
+    assert!(status.contains("431"), "{status}");
+    let mut post = TcpStream::connect(("127.0.0.1", run.port)).unwrap();
+    post.write_all(b"POST / HTTP/1.1\r\n\r\n").unwrap();
+    let mut text = String::new();
+    post.read_to_string(&mut text).unwrap();
+    assert!(text.starts_with("HTTP/1.1 405"), "{text}");
+    // A page that sends a large message is closed, and the view goes on.
+    let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{}/ws", run.port)).unwrap();
+    let _ = ws.send(tungstenite::Message::binary(vec![0u8; 1 << 20]));
+    let closed = (0..50).any(|_| matches!(ws.read(), Err(_) | Ok(tungstenite::Message::Close(_))));
+    assert!(closed, "the view kept a page that sent 1 MiB");
+    assert!(run.get("/api/state").0.contains("200"));
+}
+
+#[test]
+fn the_view_address_is_checked_and_said_whole() {
+    let sandbox = Sandbox::new();
+    // `:0` is loopback, any free port.
+    let run = Run::start_at(&sandbox.show(), ":0", &["--max-s", "5"]);
+    assert!(run.get("/").0.contains("200"));
+    drop(run);
+    for bad in ["garbage", "999.1.1.1:1", "127.0.0.1:99999"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("run")
+            .arg(sandbox.show())
+            .args(["--fast", "--throws", "1", "--no-record", "--view", bad])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains(&format!("--view {bad}: expected HOST:PORT")),
+            "{bad}: {err}"
+        );
+    }
 }

@@ -11,7 +11,7 @@ protocol and checks what a show designer would see. Prints a JSON summary.
         a catch is about to happen)
     python3 view_browser.py --skyshow BIN --show SHOW.yaml --measure-s S
         S seconds with no page open, then S seconds with the page open: the
-        loop's overruns in each, and how late the page showed each
+        loop's missed ticks in each (an overrun makes the loop miss a deadline), and how late the page showed each
         transition (docs/BENCHMARKS.md)
 
 Extra arguments after `--` go to `skyshow run`.
@@ -242,8 +242,8 @@ async def measure(url, seconds):
     finally:
         browser.close()
     return {
-        "closed": {"seconds": t1["t_s"] - t0["t_s"], "ticks": t1["tick"] - t0["tick"], "overruns": t1["overruns"] - t0["overruns"]},
-        "open": {"seconds": t3["t_s"] - t2["t_s"], "ticks": t3["tick"] - t2["tick"], "overruns": t3["overruns"] - t2["overruns"]},
+        "closed": {"seconds": t1["t_s"] - t0["t_s"], "ticks": t1["tick"] - t0["tick"], "missed_ticks": t1["missed_ticks"] - t0["missed_ticks"]},
+        "open": {"seconds": t3["t_s"] - t2["t_s"], "ticks": t3["tick"] - t2["tick"], "missed_ticks": t3["missed_ticks"] - t2["missed_ticks"]},
         "transitions": len(lat),
         "latency_ms": {"p50": quantile(lat, 0.5), "p90": quantile(lat, 0.9), "p99": quantile(lat, 0.99), "max": max(lat) if lat else None},
         "errors": errors,

@@ -512,16 +512,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
                 skyshow::view::ShowInfo::of(&show, 0, 0.0),
                 figure.clone(),
             )?;
-            let host = addr.rsplit_once(':').map_or(addr.as_str(), |h| h.0);
-            outln!(
-                "skyshow run: the rehearsal view is at http://{}:{}/",
-                if host == "0.0.0.0" || host.is_empty() {
-                    "127.0.0.1"
-                } else {
-                    host
-                },
-                v.port()
-            );
+            outln!("skyshow run: the rehearsal view is at {}", v.url());
             Some(v)
         }
     };

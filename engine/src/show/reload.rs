@@ -4,7 +4,7 @@
 //! [`Reloader::watch`] watches the *folders* of every file the show was
 //! built from (editors replace files on save: vim writes a backup and
 //! renames, others write a temporary file and rename it over, some truncate
-//! and write in place), with notify's debouncer (30 ms). A change to one of
+//! and write in place), with notify's debouncer (20 ms). A change to one of
 //! the show's files starts a rebuild on a worker thread: it waits until the
 //! file has stopped changing and is not empty (a half-written file is not
 //! an error to act on), then loads, validates and compiles the whole show.
@@ -44,7 +44,7 @@ pub enum ReloadError {
 }
 
 /// The debounce: changes closer together than this are one change.
-pub const DEBOUNCE: Duration = Duration::from_millis(30);
+pub const DEBOUNCE: Duration = Duration::from_millis(20);
 
 /// A reload's outcome: the new show, or what is wrong with the edit.
 pub type ReloadResult = Result<Box<Show>, String>;

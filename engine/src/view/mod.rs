@@ -44,11 +44,12 @@ const QUEUE: usize = 512;
 /// Why the view could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
-    #[error("the view cannot listen on {addr}: {source}")]
-    Bind {
-        addr: String,
-        source: std::io::Error,
-    },
+    #[error(
+        "--view {addr}: expected HOST:PORT with an address of this machine (for example 127.0.0.1:8080, or 0.0.0.0:8080 to serve the hall's network; port 0 picks a free one)"
+    )]
+    Address { addr: String },
+    #[error("the view cannot listen on {addr}: {error}")]
+    Bind { addr: String, error: std::io::Error },
     #[error("the view cannot start its thread: {0}")]
     Thread(std::io::Error),
 }
@@ -177,8 +178,9 @@ pub struct TickMsg {
     pub tick: u64,
     pub t_s: f64,
     pub late_ms: f64,
-    /// Ticks the loop has skipped so far (overruns), as this end saw them.
-    pub overruns: u64,
+    /// Ticks the loop has missed so far (deadlines skipped after a tick
+    /// ran late), as this end saw them.
+    pub missed_ticks: u64,
     pub state: String,
     pub ball_m: Option<[f64; 3]>,
     pub catch: Option<CatchMsg>,
@@ -273,10 +275,10 @@ enum Update {
 pub struct View {
     tx: Sender<Update>,
     dropped: Arc<AtomicU64>,
-    port: u16,
+    local: std::net::SocketAddr,
     thread: Option<JoinHandle<()>>,
     last_tick: Option<u64>,
-    overruns: u64,
+    missed_ticks: u64,
     figure: Arc<Figure>,
 }
 
@@ -284,33 +286,61 @@ impl View {
     /// Listens on `addr` (`HOST:PORT`; port 0 picks a free one) and starts
     /// the view's thread with the show's picture.
     pub fn start(addr: &str, info: ShowInfo, figure: Arc<Figure>) -> Result<View, ViewError> {
-        let listener = std::net::TcpListener::bind(addr).map_err(|source| ViewError::Bind {
+        use std::net::ToSocketAddrs;
+        // `:8080` is loopback's port 8080.
+        let full = if addr.starts_with(':') {
+            format!("127.0.0.1{addr}")
+        } else {
+            addr.to_string()
+        };
+        let bad = || ViewError::Address {
             addr: addr.to_string(),
-            source,
-        })?;
-        let port = listener
-            .local_addr()
-            .map_err(|source| ViewError::Bind {
+        };
+        let candidates: Vec<_> = full.to_socket_addrs().map_err(|_| bad())?.collect();
+        if candidates.is_empty() {
+            return Err(bad());
+        }
+        let listener =
+            std::net::TcpListener::bind(&candidates[..]).map_err(|error| ViewError::Bind {
                 addr: addr.to_string(),
-                source,
-            })?
-            .port();
+                error,
+            })?;
+        let local = listener.local_addr().map_err(|error| ViewError::Bind {
+            addr: addr.to_string(),
+            error,
+        })?;
         let (tx, rx) = bounded(QUEUE);
         let thread = server::start(listener, rx, info).map_err(ViewError::Thread)?;
         Ok(View {
             tx,
             dropped: Arc::new(AtomicU64::new(0)),
-            port,
+            local,
             thread: Some(thread),
             last_tick: None,
-            overruns: 0,
+            missed_ticks: 0,
             figure,
         })
     }
 
     /// The port the view listens on.
     pub fn port(&self) -> u16 {
-        self.port
+        self.local.port()
+    }
+
+    /// The page's address for a browser on this machine (an address that
+    /// listens on every interface is reached through loopback).
+    pub fn url(&self) -> String {
+        let ip = self.local.ip();
+        match ip {
+            std::net::IpAddr::V4(v4) if v4.is_unspecified() => {
+                format!("http://127.0.0.1:{}/", self.port())
+            }
+            std::net::IpAddr::V6(v6) if v6.is_unspecified() => {
+                format!("http://[::1]:{}/", self.port())
+            }
+            std::net::IpAddr::V6(_) => format!("http://[{ip}]:{}/", self.port()),
+            std::net::IpAddr::V4(_) => format!("http://{ip}:{}/", self.port()),
+        }
     }
 
     fn send(&self, u: Update) {
@@ -329,7 +359,7 @@ impl View {
         explained: Option<&Explained>,
     ) {
         if let Some(k) = self.last_tick {
-            self.overruns += input.tick.saturating_sub(k + 1);
+            self.missed_ticks += input.tick.saturating_sub(k + 1);
         }
         self.last_tick = Some(input.tick);
         let now_s = input.t_ns as f64 * 1e-9;
@@ -343,7 +373,7 @@ impl View {
             tick: input.tick,
             t_s: now_s,
             late_ms: input.late_ns as f64 * 1e-6,
-            overruns: self.overruns,
+            missed_ticks: self.missed_ticks,
             state: view.state.clone(),
             ball_m: view.ball_m.map(Into::into),
             catch: view.catch.map(|c| CatchMsg {

@@ -4,12 +4,12 @@
 //! One thread (the hub) takes the loop's updates, keeps the snapshot and
 //! hands each message to every connected page's queue; it also accepts
 //! connections. Each connection has a thread of its own: it reads one
-//! request (a size cap and a time limit on it), answers, and for `/ws`
+//! request (16 KiB and 3 s for the whole of it), answers, and for `/ws`
 //! streams its queue until the page goes away, stops reading (its queue
 //! fills) or the run ends. At most [`MAX_CONNECTIONS`] at once.
 
 use std::collections::VecDeque;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -33,6 +33,8 @@ const LOG_LINES: usize = 300;
 const REQUEST_BYTES: usize = 16 << 10;
 /// How long a request may take to arrive, and a write to go out.
 const IO_LIMIT: Duration = Duration::from_secs(3);
+/// The largest message a page may send (it sends none but control frames).
+const PAGE_MESSAGE_BYTES: usize = 4096;
 /// Lines of a file shown either side of a diagnostic.
 const EXCERPT_LINES: usize = 2;
 
@@ -150,14 +152,15 @@ fn apply(hub: &Mutex<Hub>, u: Update) {
             if let Some(d) = &mut r.disk {
                 d.diagnostics = super::diagnostics(&d.text, EXCERPT_LINES);
             }
+            let m = message("reload", &r);
+            h.snapshot.reload = Some(r);
             if let Some(info) = info {
                 h.snapshot.info = Some(*info);
-                // A page redraws the graph from a fresh hello.
+                // A page redraws the graph from a fresh hello (which has
+                // the new reload status too).
                 let hello = Arc::<str>::from(h.snapshot.hello());
                 h.pages.retain(|p| p.try_send(hello.clone()).is_ok());
             }
-            let m = message("reload", &r);
-            h.snapshot.reload = Some(r);
             m
         }
         Update::Stop => None,
@@ -186,23 +189,43 @@ fn accept_all(
 ) {
     while let Ok((stream, _)) = listener.accept() {
         if open.load(Ordering::SeqCst) >= MAX_CONNECTIONS {
-            let mut s = stream;
-            let _ = s.set_write_timeout(Some(IO_LIMIT));
-            let _ = respond(&mut s, "503 Service Unavailable", "text/plain", b"busy\n");
+            busy(stream);
             continue;
         }
         open.fetch_add(1, Ordering::SeqCst);
-        let (hub, stop, open) = (hub.clone(), stop.clone(), open.clone());
+        let (hub, stop, count) = (hub.clone(), stop.clone(), open.clone());
         let spawned = std::thread::Builder::new()
             .name("skyshow-view-page".into())
             .spawn(move || {
                 serve(stream, &hub, &stop);
-                open.fetch_sub(1, Ordering::SeqCst);
+                count.fetch_sub(1, Ordering::SeqCst);
             });
         if spawned.is_err() {
-            // No thread: the connection is dropped (closed) with it.
+            // No thread: the connection is closed with the closure, and
+            // its slot is free again.
+            open.fetch_sub(1, Ordering::SeqCst);
         }
     }
+}
+
+/// Every slot is taken: a short answer, never waiting (the hub's thread
+/// sends it). What the client sent so far is read first, so it gets the
+/// answer rather than a reset.
+fn busy(mut stream: TcpStream) {
+    let _ = stream.set_nonblocking(true);
+    let mut sink = [0u8; 4096];
+    for _ in 0..4 {
+        if !matches!(stream.read(&mut sink), Ok(n) if n > 0) {
+            break;
+        }
+    }
+    let _ = respond(
+        &mut stream,
+        "503 Service Unavailable",
+        "text/plain",
+        b"the view is serving as many pages as it can; try again\n",
+    );
+    let _ = stream.shutdown(std::net::Shutdown::Write);
 }
 
 /// A request's path and whether it asks for a WebSocket, with its key.
@@ -211,26 +234,54 @@ struct Request {
     websocket_key: Option<String>,
 }
 
-fn read_request(stream: &TcpStream) -> Option<Request> {
-    let mut reader = BufReader::new(stream.take(REQUEST_BYTES as u64));
-    let mut first = String::new();
-    reader.read_line(&mut first).ok()?;
-    let mut parts = first.split_whitespace();
-    if parts.next()? != "GET" {
-        return None;
+/// Why a request is not answered: its status and a line for the client.
+struct Refusal(&'static str, &'static str);
+
+/// Reads a request's line and headers: at most [`REQUEST_BYTES`], all
+/// within [`IO_LIMIT`] (a client that sends a byte now and then is cut
+/// off at the limit, not at each pause).
+fn read_request(stream: &mut TcpStream) -> Result<Request, Refusal> {
+    const TOO_SLOW: Refusal = Refusal("408 Request Timeout", "the request took too long\n");
+    let deadline = std::time::Instant::now() + IO_LIMIT;
+    let mut buf = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 1024];
+    let end = loop {
+        if let Some(i) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            break i;
+        }
+        if buf.len() > REQUEST_BYTES {
+            return Err(Refusal(
+                "431 Request Header Fields Too Large",
+                "the request is larger than 16 KiB\n",
+            ));
+        }
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() || stream.set_read_timeout(Some(left)).is_err() {
+            return Err(TOO_SLOW);
+        }
+        match stream.read(&mut chunk) {
+            Ok(0) => return Err(Refusal("400 Bad Request", "the request ended early\n")),
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(_) => return Err(TOO_SLOW),
+        }
+    };
+    let head = String::from_utf8_lossy(&buf[..end]);
+    let mut lines = head.split("\r\n");
+    let mut parts = lines.next().unwrap_or_default().split_whitespace();
+    let method = parts.next().unwrap_or_default();
+    let Some(path) = parts.next() else {
+        return Err(Refusal("400 Bad Request", "not an HTTP request\n"));
+    };
+    if method != "GET" {
+        return Err(Refusal(
+            "405 Method Not Allowed",
+            "skyshow's view answers GET requests only\n",
+        ));
     }
-    let path = parts.next()?.to_string();
     let mut upgrade = false;
     let mut key = None;
-    loop {
-        let mut line = String::new();
-        if reader.read_line(&mut line).ok()? == 0 {
-            return None;
-        }
-        let line = line.trim_end();
-        if line.is_empty() {
-            break;
-        }
+    for line in lines {
         let Some((name, value)) = line.split_once(':') else {
             continue;
         };
@@ -241,8 +292,8 @@ fn read_request(stream: &TcpStream) -> Option<Request> {
             _ => {}
         }
     }
-    Some(Request {
-        path,
+    Ok(Request {
+        path: path.to_string(),
         websocket_key: key.filter(|_| upgrade),
     })
 }
@@ -258,20 +309,26 @@ fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8]) -> std
 }
 
 fn serve(mut stream: TcpStream, hub: &Mutex<Hub>, stop: &AtomicBool) {
-    if stream.set_nonblocking(false).is_err()
-        || stream.set_read_timeout(Some(IO_LIMIT)).is_err()
-        || stream.set_write_timeout(Some(IO_LIMIT)).is_err()
-    {
+    if stream.set_nonblocking(false).is_err() || stream.set_write_timeout(Some(IO_LIMIT)).is_err() {
         return;
     }
-    let Some(req) = read_request(&stream) else {
-        let _ = respond(
-            &mut stream,
-            "400 Bad Request",
-            "text/plain",
-            b"skyshow's view answers GET requests\n",
-        );
-        return;
+    let req = match read_request(&mut stream) {
+        Ok(req) => req,
+        Err(Refusal(status, text)) => {
+            let _ = respond(&mut stream, status, "text/plain", text.as_bytes());
+            // Read (a little of) what the client is still sending, so the
+            // close does not reset the connection before it reads the
+            // answer.
+            let _ = stream.shutdown(std::net::Shutdown::Write);
+            let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+            let mut sink = [0u8; 4096];
+            for _ in 0..16 {
+                if !matches!(stream.read(&mut sink), Ok(n) if n > 0) {
+                    break;
+                }
+            }
+            return;
+        }
     };
     let path = req.path.split('?').next().unwrap_or_default();
     let _ = match (path, &req.websocket_key) {
@@ -339,8 +396,17 @@ fn stream_page(mut stream: TcpStream, key: &str, hub: &Mutex<Hub>, stop: &Atomic
     {
         return;
     }
-    let mut ws =
-        tungstenite::WebSocket::from_raw_socket(stream, tungstenite::protocol::Role::Server, None);
+    // A page sends nothing but pings and its close: small limits, so a
+    // client cannot make the view hold megabytes.
+    let config = tungstenite::protocol::WebSocketConfig::default()
+        .read_buffer_size(4096)
+        .max_message_size(Some(PAGE_MESSAGE_BYTES))
+        .max_frame_size(Some(PAGE_MESSAGE_BYTES));
+    let mut ws = tungstenite::WebSocket::from_raw_socket(
+        stream,
+        tungstenite::protocol::Role::Server,
+        Some(config),
+    );
     while !stop.load(Ordering::SeqCst) {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(m) => {

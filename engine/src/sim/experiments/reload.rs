@@ -5,17 +5,21 @@
 //! temporary place, watches the copy as `skyshow run` does
 //! ([`Reloader`]), and saves [`ReloadSetup::edits`] changes to it in one of
 //! the ways editors save ([`SaveStyle`]), timing each from the end of the
-//! save to the rebuilt show arriving, optionally while [`ReloadSetup::hog`]
-//! threads keep both cores busy (a build beside the rehearsal). All times
-//! are wall-clock milliseconds.
+//! save to the rebuilt show arriving (ready) and to the first tick of a
+//! 30 Hz loop that runs it (live: the loop takes a new show at a tick
+//! boundary, swaps it in and ticks it, as `skyshow run` does), optionally
+//! while [`ReloadSetup::hog`] threads keep both cores busy (a build beside
+//! the rehearsal). All times are wall-clock milliseconds.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use crate::runtime::{Controller, TickInput};
 use crate::show::Show;
 use crate::show::reload::{DEBOUNCE, Reloader};
+use crate::show::runtime::ShowRuntime;
 
 use super::super::report::quantile;
 use super::ExperimentError;
@@ -75,6 +79,8 @@ pub struct ReloadReport {
     /// One load of the show: parse, validate, compile.
     pub load_validate_compile_ms: f64,
     pub save_to_ready_ms: SaveToReady,
+    /// To the end of the first tick that ran the new show.
+    pub save_to_live_ms: SaveToReady,
 }
 
 /// Times from a save to the rebuilt show, ms.
@@ -180,31 +186,65 @@ fn edit_and_time(
     Show::load(&copy).map_err(ExperimentError::Show)?;
     let load_ms = load_start.elapsed().as_secs_f64() * 1e3;
     let mut reloader = Reloader::watch(&loaded)?;
+    let figure = loaded.figure.clone();
+    let mut rt = ShowRuntime::new(loaded, 1);
+    let envelope = crate::envelope::Envelope::new(figure.clone(), &figure.rest_pose());
+    let commanded = envelope.current();
+    let period_ns = (1e9 / figure.control_rate_hz) as u64;
+    let epoch = Instant::now();
     std::thread::sleep(Duration::from_millis(200));
     let text = std::fs::read_to_string(&copy).map_err(ExperimentError::io(&copy))?;
     let mut latencies = Vec::new();
+    let mut live = Vec::new();
     for k in 0..edits {
         let edited = format!("{text}\n# edit {k}\n");
+        // Saves land anywhere between two ticks: the k-th at the fraction
+        // k times the golden ratio of a period after a tick boundary.
+        let since_ns = epoch.elapsed().as_nanos() as u64;
+        let phase_ns = ((k as f64 * 0.618_034).fract() * period_ns as f64) as u64;
+        let at_ns = (since_ns / period_ns + 1) * period_ns + phase_ns;
+        std::thread::sleep(Duration::from_nanos(at_ns - since_ns));
         let saved = save(&copy, &edited, style)?;
-        match reloader.wait(Duration::from_secs(WAIT_S)) {
-            Some((_, Ok(_))) => latencies.push(saved.elapsed().as_secs_f64() * 1e3),
+        let show = match reloader.wait(Duration::from_secs(WAIT_S)) {
+            Some((_, Ok(show))) => show,
             Some((_, Err(e))) => return Err(ExperimentError::ReloadRefused(e)),
             None => return Err(ExperimentError::ReloadTimeout(WAIT_S)),
-        }
+        };
+        latencies.push(saved.elapsed().as_secs_f64() * 1e3);
+        // The loop's next tick boundary takes it.
+        let since_ns = epoch.elapsed().as_nanos() as u64;
+        let tick = since_ns / period_ns + 1;
+        std::thread::sleep(Duration::from_nanos(tick * period_ns - since_ns));
+        let now_s = (tick * period_ns) as f64 * 1e-9;
+        rt.swap(*show, now_s);
+        let input = TickInput {
+            tick,
+            t_ns: tick * period_ns,
+            late_ns: 0,
+            clock_start_ns: 0,
+            new: &[],
+            commanded: &commanded,
+        };
+        Controller::tick(&mut rt, &input);
+        rt.messages.clear();
+        live.push(saved.elapsed().as_secs_f64() * 1e3);
         std::thread::sleep(Duration::from_millis(150));
     }
     latencies.sort_by(f64::total_cmp);
+    live.sort_by(f64::total_cmp);
+    let summary = |v: &[f64]| SaveToReady {
+        median: quantile(v, 0.5),
+        p90: quantile(v, 0.9),
+        p99: quantile(v, 0.99),
+        max: quantile(v, 1.0),
+    };
     Ok(ReloadReport {
         edits,
         style,
         hog_threads: 0,
         debounce_ms: DEBOUNCE.as_secs_f64() * 1e3,
         load_validate_compile_ms: load_ms,
-        save_to_ready_ms: SaveToReady {
-            median: quantile(&latencies, 0.5),
-            p90: quantile(&latencies, 0.9),
-            p99: quantile(&latencies, 0.99),
-            max: quantile(&latencies, 1.0),
-        },
+        save_to_ready_ms: summary(&latencies),
+        save_to_live_ms: summary(&live),
     })
 }

@@ -88,7 +88,7 @@ function onTick(t) {
   view.tick = t;
   text($("state"), t.state);
   text($("clock"), fmt(t.t_s, 1) + " s");
-  text($("timing"), "overruns " + t.overruns + (t.dropped ? ", view dropped " + t.dropped : "") + ", late " + fmt(t.late_ms, 1) + " ms");
+  text($("timing"), "missed ticks " + t.missed_ticks + (t.dropped ? ", view dropped " + t.dropped : "") + ", late " + fmt(t.late_ms, 1) + " ms");
   const svg = $("graph");
   const active = svg.querySelector(".state.active");
   if (!active || active.dataset.state !== t.state) {
