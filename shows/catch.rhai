@@ -14,16 +14,11 @@ fn on_catch() {
     log("ball incoming");
 }
 
-// While the predicted catch point is reachable, move the hand there; the
-// prediction itself stops changing 66 ms before the catch. Close the
-// fingers at the predicted catch time.
+// Follow the predicted catch point and close the fingers `finger_lead_s`
+// before the catch (shared with the juggle show: shows/lib/catching.rhai).
 fn catch_tick() {
-    if has_catch() && catch_reachable() {
-        hand_to_catch();
-    }
-    if has_catch() && time_to_catch_s() < finger_lead_s {
-        fingers(1.0);
-    }
+    import "lib/catching" as catching;
+    catching::follow_and_grip(finger_lead_s);
 }
 
 // The fingers are closed by the predicted catch time at the latest.

@@ -26,11 +26,9 @@ params:
   finger_lead_s: 0.12
   # The figure stops briefly after the catch before looking for a miss (II-G-2).
   settle_s: 0.25
-  # How long after the predicted catch a ball is still awaited.
-  catch_timeout_s: 0.6
-  # 1: a ball that flies out of the camera's sight after the catch time is a
-  # miss (beyond the paper); 0: only the paper's two cues (II-G-2).
-  miss_when_lost_frac: 1.0
+  # A ball that flies out of the camera's sight after the catch time is a
+  # miss (beyond the paper); false: only the paper's two cues (II-G-2).
+  miss_when_lost: true
   # The throw aims at the guest (beyond the paper, II-F): played at full
   # speed it reaches a guest this far away; a nearer guest gets it slower
   # (the throw's reach grows with the square of its speed).
@@ -52,13 +50,44 @@ animations:
   apologise: ../animations/apologise.yaml
   encourage: ../animations/encourage.yaml
 
+# Transitions several states share are written once, on a group: a group's
+# transitions are tried before its members' own (an incoming ball
+# interrupts whatever the figure is doing while it waits or owns a miss).
+groups:
+  # Ready for the next ball: waiting, or owning a miss.
+  ready:
+    states: [wait, missing, owning_it]
+    on:
+      - {event: ball_incoming, to: catch}
+  # A miss, seen: the animation plays, then the figure owns it: an apology
+  # if the ball was within reach, an encouragement if it was not.
+  missing:
+    states: [missed, missed_behind]
+    tags: [miss]
+    on:
+      - {event: animation_done, guard: "catch_was_reachable()", to: apologise}
+      - {event: animation_done, to: encourage}
+  owning_it:
+    states: [apologise, encourage]
+    on:
+      - {event: animation_done, to: wait}
+  # From the catch to the throw, a ball seen behind the figure is a miss.
+  holding:
+    states: [catch, after_the_catch]
+    on:
+      - {event: ball_behind, to: missed_behind}
+  # After the catch time, so is a ball that flew out of sight.
+  after_the_catch:
+    states: [settle, to_throw]
+    on:
+      - {event: ball_lost, guard: "miss_when_lost", to: missed}
+
 states:
   wait:
     enter: on_wait
     gaze: user
     body_follows: true
     on:
-      - {event: ball_incoming, to: catch}
       # A ball that came in while the figure was busy (throwing).
       - {guard: "has_catch() && time_to_catch_s() > 0.1", to: catch}
       # A ball seen lying in the palm (one that fell back into it): tip it
@@ -71,15 +100,13 @@ states:
     exit: on_catch_end
     gaze: ball
     on:
-      - {event: ball_behind, to: missed_behind}
       - {after_catch_s: 0.0, to: settle}
       - {event: throw_ended, to: settle}
 
+  # The figure stops briefly after the catch before it looks for a miss.
   settle:
     on:
-      - {event: ball_behind, to: missed_behind}
-      - {event: ball_lost, guard: "miss_when_lost_frac > 0.5", to: missed}
-      - {after_s: settle_s, guard: "miss_when_lost_frac > 0.5 && ball_lost()", to: missed}
+      - {after_s: settle_s, guard: "miss_when_lost && ball_lost()", to: missed}
       - {after_s: settle_s, guard: "ball_below_plane()", to: missed}
       - {after_s: settle_s, guard: "ball_behind()", to: missed_behind}
       - {after_s: settle_s, to: to_throw}
@@ -91,8 +118,6 @@ states:
     on:
       # A drop seen late still stops the throw: no throw with an empty hand.
       - {event: ball_below_plane, to: missed}
-      - {event: ball_behind, to: missed_behind}
-      - {event: ball_lost, guard: "miss_when_lost_frac > 0.5", to: missed}
       - {event: animation_done, to: throw}
 
   # The figure believes it holds the ball: it throws it back.
@@ -108,23 +133,14 @@ states:
     on:
       - {event: animation_done, to: wait}
 
+  # The two misses differ only in what they play (their group says the rest).
   missed:
     enter: on_missed
     play_one_of: [shrug, head_shake, look_down]
-    tags: [miss]
-    on:
-      - {event: ball_incoming, to: catch}
-      - {event: animation_done, guard: "catch_was_reachable()", to: apologise}
-      - {event: animation_done, to: encourage}
 
   missed_behind:
     enter: on_missed
     play: [look_behind]
-    tags: [miss]
-    on:
-      - {event: ball_incoming, to: catch}
-      - {event: animation_done, guard: "catch_was_reachable()", to: apologise}
-      - {event: animation_done, to: encourage}
 
   # Turn the palm over for a moment: no ball stays in it.
   empty_hand:
@@ -137,18 +153,12 @@ states:
     enter: palm_up
     play: [apologise]
     gaze: user
-    on:
-      - {event: ball_incoming, to: catch}
-      - {event: animation_done, to: wait}
 
   # The throw was out of reach: invite another, to the palm.
   encourage:
     enter: palm_up
     play: [encourage]
     gaze: user
-    on:
-      - {event: ball_incoming, to: catch}
-      - {event: animation_done, to: wait}
 
 # `skyshow run shows/catch.yaml --variant paper` and `skyshow experiment
 # catch --config paper`: the paper's method, with its timings (fingers close
@@ -159,5 +169,5 @@ variants:
     ik: linear
     params:
       finger_lead_s: 0.0
-      miss_when_lost_frac: 0.0
+      miss_when_lost: false
       twist_max_rad: 0.0

@@ -28,12 +28,8 @@ fn on_lost() {
 }
 
 fn catch_tick() {
-    if has_catch() && catch_reachable() {
-        hand_to_catch();
-    }
-    if has_catch() && time_to_catch_s() < finger_lead_s {
-        fingers(1.0);
-    }
+    import "lib/catching" as catching;
+    catching::follow_and_grip(finger_lead_s);
 }
 
 fn on_throw() {

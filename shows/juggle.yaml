@@ -19,8 +19,6 @@ params:
   # The throw starts this long after the predicted catch: the fingers have
   # gripped the ball, and no longer (paper II-H: just enough time).
   throw_after_catch_s: 0.05
-  # Give up on a ball this long after its predicted catch.
-  catch_timeout_s: 0.3
 
 animations:
   juggle_throw: ../animations/juggle_throw.yaml

@@ -26,6 +26,7 @@ fn renamed_but_tagged_miss_states_give_the_same_verdicts() {
         ("to: missed_behind}", "to: looked_back}"),
         ("  missed:\n", "  dropped_it:\n"),
         ("to: missed}", "to: dropped_it}"),
+        ("[missed, missed_behind]", "[dropped_it, looked_back]"),
         ("  throw:\n", "  toss_back:\n"),
         ("to: throw}", "to: toss_back}"),
     ] {

@@ -18,5 +18,6 @@ mod perception;
 mod prediction;
 mod record;
 mod safety;
+mod show_format;
 mod shows;
 mod view;

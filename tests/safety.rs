@@ -687,11 +687,15 @@ mod command {
         let yaml = std::fs::read_to_string(s.show()).unwrap();
         let mut out = String::new();
         let mut in_catch = false;
+        let mut in_states = false;
         for line in yaml.lines() {
+            if !line.starts_with(' ') && !line.starts_with('#') && !line.is_empty() {
+                in_states = line == "states:";
+            }
             if line.starts_with("  ") && !line.starts_with("   ") {
                 in_catch = line == "  catch:";
             }
-            if line == "    on:" && !in_catch {
+            if line == "    on:" && !in_catch && in_states {
                 out.push_str("    tick: flood\n");
             }
             out.push_str(line);

@@ -36,7 +36,7 @@ fn the_shipped_show_loads() {
     assert!(show.states.len() >= 8);
     assert!(
         show.to_dot()
-            .contains("\"wait\" -> \"catch\" [label=\"ball_incoming\"]")
+            .contains("\"wait\" -> \"catch\" [label=\"ball_incoming\", ltail=\"cluster_ready\"]")
     );
     assert!(
         show.to_mermaid()
@@ -520,6 +520,7 @@ mod runtime {
         let text = std::fs::read_to_string(s.show())
             .unwrap()
             .replace("to: wait}", "to: idle}")
+            .replace("[wait, ", "[idle, ")
             .replace("  wait:\n", "  idle:\n");
         std::fs::write(s.show(), text).unwrap();
         rt.swap(Show::load(&s.show()).unwrap(), 2.0);
@@ -767,8 +768,8 @@ fn an_unknown_ball_colour() {
 fn tags_are_identifiers_listed_once_at_most_sixteen() {
     let (e, s) = errors_after(
         "shows/catch.yaml",
-        "    play: [look_behind]\n    tags: [miss]",
-        "    play: [look_behind]\n    tags: [miss, 9lives, miss]",
+        "    play: [look_behind]\n",
+        "    play: [look_behind]\n    tags: [miss, 9lives, miss]\n",
     );
     let line = line_of(&s, "shows/catch.yaml", "tags: [miss, 9lives, miss]");
     let text = std::fs::read_to_string(s.show()).unwrap();

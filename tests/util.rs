@@ -117,7 +117,13 @@ pub struct Sandbox {
 impl Sandbox {
     pub fn new() -> Sandbox {
         let dir = tempfile::tempdir().unwrap();
-        for sub in ["shows", "shows/figures", "shows/scenarios", "animations"] {
+        for sub in [
+            "shows",
+            "shows/figures",
+            "shows/lib",
+            "shows/scenarios",
+            "animations",
+        ] {
             std::fs::create_dir_all(dir.path().join(sub)).unwrap();
             for e in std::fs::read_dir(repo().join(sub)).unwrap() {
                 let p = e.unwrap().path();

@@ -317,10 +317,12 @@ fn graph_svg_draws_every_state_and_every_transition_target() {
 fn the_runtime_says_why_each_transition_waits_with_what_its_guard_read() {
     use skyshow::show::runtime::{ShowRuntime, WhyNot};
     let s = Sandbox::new();
+    // A timer and a guard first among `wait`'s own transitions (after
+    // its group's `ball_incoming`).
     s.edit(
         "shows/catch.yaml",
-        "      - {event: ball_incoming, to: catch}\n",
-        "      - {event: ball_incoming, to: catch}\n      - {after_s: 2.5, guard: \"miss_when_lost_frac > 2.0 && !ball_seen()\", to: catch}\n",
+        "    body_follows: true\n    on:\n",
+        "    body_follows: true\n    on:\n      - {after_s: 2.5, guard: \"settle_s > 2.0 && !ball_seen()\", to: catch}\n",
     );
     let show = skyshow::show::Show::load(&s.show()).unwrap();
     let figure = show.figure.clone();
@@ -357,14 +359,14 @@ fn the_runtime_says_why_each_transition_waits_with_what_its_guard_read() {
         e.transitions[1].status,
         WhyNot::GuardFalse {
             reads: vec![
-                ("miss_when_lost_frac".into(), "1".into()),
+                ("settle_s".into(), "0.25".into()),
                 ("ball_seen()".into(), "false".into()),
             ]
         }
     );
     assert_eq!(
         e.transitions[1].guard.as_deref(),
-        Some("miss_when_lost_frac > 2.0 && !ball_seen()")
+        Some("settle_s > 2.0 && !ball_seen()")
     );
 }
 

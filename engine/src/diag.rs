@@ -677,6 +677,11 @@ impl<'a> YamlLocator<'a> {
         Diagnostic::error(self.locate(path.as_ref()), message)
     }
 
+    /// A warning diagnostic at `path`.
+    pub fn warning(&self, path: impl AsRef<[PathSeg]>, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::warning(self.locate(path.as_ref()), message)
+    }
+
     fn find(&self, path: &[PathSeg]) -> (usize, usize) {
         // The root: every line, indentation "below zero".
         let first = (0..self.lines.len())

@@ -114,7 +114,10 @@ pub struct ClipFile {
     /// Seconds to blend in from the pose underneath (0: cut).
     #[serde(default)]
     pub blend_s: f64,
-    /// Per joint, keyframes in time order.
+    /// Keyframes in time order, per joint (`l_elbow_flex`), per joint
+    /// group of the figure file (`left_fingers`: each joint in it), or for
+    /// joints separated by commas (`l_index, l_middle`). A joint has one
+    /// track at most.
     pub tracks: BTreeMap<String, Vec<KeyFile>>,
 }
 
@@ -127,6 +130,51 @@ pub struct Clip {
     pub blend_s: f64,
     pub layers: Vec<Layer>,
     pub tracks: Vec<(JointId, Vec<KeyFile>)>,
+}
+
+/// The joints a track's key names: a joint (`l_index`), a joint group of
+/// the figure file (`left_fingers`: every joint in it) or joints separated
+/// by commas (`l_index, l_middle`).
+fn track_joints(key: &str, figure: &Figure) -> Result<Vec<JointId>, String> {
+    if let Some(j) = figure.joint_id(key) {
+        return Ok(vec![j]);
+    }
+    if let Ok(group) = serde_json::from_value::<crate::figure::JointGroup>(
+        serde_json::Value::String(key.to_string()),
+    ) {
+        let js: Vec<JointId> = figure
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.group == group)
+            .filter_map(|(_, j)| figure.joint_id(&j.name))
+            .collect();
+        return if js.is_empty() {
+            Err(format!(
+                "moves the group `{key}`, which has no joint in this figure"
+            ))
+        } else {
+            Ok(js)
+        };
+    }
+    if key.contains(',') {
+        let mut out = Vec::new();
+        for name in key.split(',').map(str::trim) {
+            match figure.joint_id(name) {
+                Some(j) if !out.contains(&j) => out.push(j),
+                Some(_) => return Err(format!("names `{name}` twice in `{key}`")),
+                None => {
+                    return Err(format!(
+                        "names `{name}` in `{key}`, which is not a joint of the figure"
+                    ));
+                }
+            }
+        }
+        return Ok(out);
+    }
+    Err(format!(
+        "moves an unknown joint `{key}` (a joint, a joint group such as `left_fingers`, or joints separated by commas)"
+    ))
 }
 
 impl Clip {
@@ -187,60 +235,35 @@ impl Clip {
         }
         let mut tracks = Vec::new();
         let mut layers = Vec::new();
-        for (joint_name, keys) in &file.tracks {
-            let Some(j) = figure.joint_id(joint_name) else {
-                diags.push(loc.error(
-                    yaml_path!["tracks", joint_name],
-                    format!("animation `{name}` moves an unknown joint `{joint_name}`"),
-                ));
-                continue;
-            };
-            let joint = figure.joint(j);
-            let mut last_t = -1.0;
-            for (k, key) in keys.iter().enumerate() {
-                if !(key.t_s >= 0.0 && key.t_s <= file.duration_s + 1e-9) || key.t_s <= last_t {
+        let mut taken: BTreeMap<JointId, &str> = BTreeMap::new();
+        for (track, keys) in &file.tracks {
+            let joints = match track_joints(track, figure) {
+                Ok(js) => js,
+                Err(msg) => {
                     diags.push(loc.error(
-                        yaml_path!["tracks", joint_name, k, "t_s"],
+                        yaml_path!["tracks", track],
+                        format!("animation `{name}` {msg}"),
+                    ));
+                    continue;
+                }
+            };
+            for (n, j) in joints.into_iter().enumerate() {
+                if let Some(other) = taken.insert(j, track) {
+                    diags.push(loc.error(
+                        yaml_path!["tracks", track],
                         format!(
-                            "keyframe times must increase within [0, duration_s = {}], got {}",
-                            file.duration_s, key.t_s
+                            "animation `{name}`: {} has two tracks, `{other}` and `{track}`",
+                            figure.joint(j).name
                         ),
                     ));
                 }
-                last_t = key.t_s;
-                let absolute = file.mode == Mode::Absolute;
-                let span = joint.max_rad - joint.min_rad;
-                if !key.value_rad.is_finite()
-                    || (absolute && !(joint.min_rad..=joint.max_rad).contains(&key.value_rad))
-                    || (!absolute && key.value_rad.abs() > span)
-                {
-                    diags.push(loc.error(
-                        yaml_path!["tracks", joint_name, k, "value_rad"],
-                        if absolute {
-                            format!(
-                                "{joint_name} = {} rad is outside its limits [{}, {}]",
-                                key.value_rad, joint.min_rad, joint.max_rad
-                            )
-                        } else {
-                            format!(
-                                "{joint_name}: an offset of {} rad is more than the joint's whole range ({span:.3} rad)",
-                                key.value_rad
-                            )
-                        },
-                    ));
+                Self::check_track(&mut diags, &loc, track, keys, &file, figure, j, n == 0);
+                let layer = Layer::of(figure.joint(j).group);
+                if !layers.contains(&layer) {
+                    layers.push(layer);
                 }
+                tracks.push((j, keys.clone()));
             }
-            if keys.is_empty() {
-                diags.push(loc.error(
-                    yaml_path!["tracks", joint_name],
-                    "a track needs at least one keyframe",
-                ));
-            }
-            let layer = Layer::of(joint.group);
-            if !layers.contains(&layer) {
-                layers.push(layer);
-            }
-            tracks.push((j, keys.clone()));
         }
         if !diags.is_empty() {
             return Err(diags);
@@ -254,6 +277,66 @@ impl Clip {
             layers,
             tracks,
         })
+    }
+
+    /// One track's keyframes (written under `track`) checked for joint
+    /// `j`: times rising within the clip (said once per track, for its
+    /// first joint), values within the joint's limits or range.
+    #[allow(clippy::too_many_arguments)]
+    fn check_track(
+        diags: &mut Diagnostics,
+        loc: &YamlLocator,
+        track: &str,
+        keys: &[KeyFile],
+        file: &ClipFile,
+        figure: &Figure,
+        j: JointId,
+        first_joint: bool,
+    ) {
+        let joint = figure.joint(j);
+        let joint_name = joint.name.as_str();
+        if keys.is_empty() && first_joint {
+            diags.push(loc.error(
+                yaml_path!["tracks", track],
+                "a track needs at least one keyframe",
+            ));
+        }
+        let mut last_t = -1.0;
+        for (k, key) in keys.iter().enumerate() {
+            if first_joint
+                && (!(key.t_s >= 0.0 && key.t_s <= file.duration_s + 1e-9) || key.t_s <= last_t)
+            {
+                diags.push(loc.error(
+                    yaml_path!["tracks", track, k, "t_s"],
+                    format!(
+                        "keyframe times must increase within [0, duration_s = {}], got {}",
+                        file.duration_s, key.t_s
+                    ),
+                ));
+            }
+            last_t = key.t_s;
+            let absolute = file.mode == Mode::Absolute;
+            let span = joint.max_rad - joint.min_rad;
+            if !key.value_rad.is_finite()
+                || (absolute && !(joint.min_rad..=joint.max_rad).contains(&key.value_rad))
+                || (!absolute && key.value_rad.abs() > span)
+            {
+                diags.push(loc.error(
+                    yaml_path!["tracks", track, k, "value_rad"],
+                    if absolute {
+                        format!(
+                            "{joint_name} = {} rad is outside its limits [{}, {}]",
+                            key.value_rad, joint.min_rad, joint.max_rad
+                        )
+                    } else {
+                        format!(
+                            "{joint_name}: an offset of {} rad is more than the joint's whole range ({span:.3} rad)",
+                            key.value_rad
+                        )
+                    },
+                ));
+            }
+        }
     }
 
     /// A track's value at `t_s` (held before the first and after the last

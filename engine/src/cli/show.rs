@@ -360,6 +360,9 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             });
         }
     };
+    if !show.warnings.is_empty() {
+        errln!("{}", show.warnings);
+    }
     let figure = show.figure.clone();
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())
@@ -751,13 +754,22 @@ pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
     let mut failed = false;
     for path in &a.shows {
         match Show::load(path) {
-            Ok(s) => outln!(
-                "{}: ok: show `{}`, {} states, {} animations",
-                path.display(),
-                s.name,
-                s.states.len(),
-                s.clips.len()
-            ),
+            Ok(s) => {
+                if !s.warnings.is_empty() {
+                    outln!("{}", s.warnings);
+                }
+                outln!(
+                    "{}: ok: show `{}`, {} states, {} animations{}",
+                    path.display(),
+                    s.name,
+                    s.states.len(),
+                    s.clips.len(),
+                    match s.warnings.0.len() {
+                        0 => String::new(),
+                        n => format!(", {n} warning{}", if n == 1 { "" } else { "s" }),
+                    }
+                )
+            }
             Err(d) => {
                 outln!("{d}");
                 failed = true;

@@ -72,6 +72,9 @@ pub mod caps {
     pub const TARGETS: usize = 32;
     /// Tags on one state.
     pub const TAGS_PER_STATE: usize = 16;
+    pub const GROUPS: usize = 100;
+    /// Words a choice parameter may take.
+    pub const CHOICES: usize = 32;
 }
 
 /// A show file as written.
@@ -104,18 +107,38 @@ pub struct ShowFile {
     pub initial: String,
     /// Where the show goes when a script fails.
     pub fallback: String,
-    /// Numbers for the script (constants there) and the transitions; each
-    /// name ends with its unit (`_s`, `_m`, `_rad`, `_mps`, ...).
+    /// Constants for the script and the transitions: a number, whose name
+    /// ends with its unit (`_s`, `_m`, `_rad`, `_mps`, ...); `true` or
+    /// `false` (no unit); or a word from a list, `{choice: W, of: [...]}`.
     #[serde(default)]
-    pub params: BTreeMap<String, f64>,
+    pub params: BTreeMap<String, ParamValue>,
     /// Animation name to file, relative to the show file.
     #[serde(default)]
     pub animations: BTreeMap<String, String>,
     pub states: BTreeMap<String, StateFile>,
+    /// Groups of states that share transitions: each member tries its own
+    /// transitions first, then its group's. A state is in one group at
+    /// most.
+    #[serde(default)]
+    pub groups: BTreeMap<String, GroupFile>,
     /// Named variations of the show (`skyshow run --variant NAME`): another
     /// IK, estimator or parameter values, for comparing methods.
     #[serde(default)]
     pub variants: BTreeMap<String, VariantFile>,
+}
+
+/// A group of states as written.
+#[derive(Debug, Clone, Default, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GroupFile {
+    /// The states in the group.
+    pub states: Vec<String>,
+    /// Transitions every member has, tried after the member's own.
+    #[serde(default)]
+    pub on: Vec<TransitionFile>,
+    /// Tags every member has (besides its own).
+    #[serde(default)]
+    pub tags: Vec<String>,
 }
 
 /// A variant as written: what it changes.
@@ -128,7 +151,100 @@ pub struct VariantFile {
     pub estimator: Option<EstimatorKind>,
     /// New values for parameters the show defines.
     #[serde(default)]
-    pub params: BTreeMap<String, f64>,
+    pub params: BTreeMap<String, ParamValue>,
+}
+
+/// A parameter's value as written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    /// A number; the parameter's name ends with its unit.
+    Number(f64),
+    /// Yes or no (`true`, `false`); the name has no unit.
+    Flag(bool),
+    /// One word of a list: `{choice: overhand, of: [underhand, overhand]}`.
+    Choice { choice: String, of: Vec<String> },
+}
+
+impl ParamValue {
+    /// What kind of value it is, for messages.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ParamValue::Number(_) => "a number",
+            ParamValue::Flag(_) => "true or false",
+            ParamValue::Choice { .. } => "a choice",
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ParamValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        const EXPECTED: &str =
+            "a number (its unit in the name), true or false, or {choice: WORD, of: [WORDS]}";
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = ParamValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(EXPECTED)
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<ParamValue, E> {
+                Ok(ParamValue::Number(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<ParamValue, E> {
+                Ok(ParamValue::Number(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<ParamValue, E> {
+                Ok(ParamValue::Number(v as f64))
+            }
+            fn visit_bool<E>(self, v: bool) -> Result<ParamValue, E> {
+                Ok(ParamValue::Flag(v))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<ParamValue, E> {
+                Err(E::custom(format!(
+                    "`{v}` is a word: a parameter is {EXPECTED} (quotes make `\"true\"` a word too)"
+                )))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<ParamValue, A::Error> {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct Choice {
+                    choice: String,
+                    of: Vec<String>,
+                }
+                let c = Choice::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(ParamValue::Choice {
+                    choice: c.choice,
+                    of: c.of,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+// The schema of `ParamValue` (its `Deserialize` is written by hand, for
+// its messages).
+/// A parameter: a number (its unit at the end of its name), `true` or
+/// `false`, or one word of a list, `{choice: WORD, of: [WORDS]}`.
+#[derive(JsonSchema)]
+#[serde(untagged)]
+#[allow(dead_code)]
+enum ParamValueSchema {
+    Number(f64),
+    Flag(bool),
+    Choice { choice: String, of: Vec<String> },
+}
+
+impl JsonSchema for ParamValue {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "ParamValue".into()
+    }
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        ParamValueSchema::json_schema(generator)
+    }
 }
 
 fn default_perception() -> String {
@@ -187,10 +303,31 @@ pub enum Targets {
     AnyOf(Vec<String>),
 }
 
+/// The schema of an event name: one of [`EVENTS`], each described.
+fn event_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    let names: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
+    let about: Vec<&str> = EVENTS.iter().map(|e| e.1).collect();
+    let description = format!(
+        "An engine event: {}",
+        EVENTS
+            .iter()
+            .map(|e| format!("`{}` ({})", e.0, e.1))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    schemars::json_schema!({
+        "description": description,
+        "type": "string",
+        "enum": names,
+        "enumDescriptions": about,
+    })
+}
+
 /// A transition as written.
 #[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TransitionFile {
+    #[schemars(schema_with = "event_schema")]
     pub event: Option<String>,
     pub after_s: Option<Number>,
     pub after_catch_s: Option<Number>,

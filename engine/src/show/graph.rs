@@ -10,15 +10,24 @@ impl Show {
     /// identifiers (checked at load); every quoted string is escaped.
     pub fn to_dot(&self) -> String {
         let mut s = format!(
-            "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, style=rounded];\n",
+            "digraph \"{}\" {{\n  rankdir=LR;\n  compound=true;\n  node [shape=box, style=rounded];\n",
             dot_escape(&self.name)
         );
         s += &format!("  \"{}\" [penwidth=2];\n", dot_escape(&self.initial));
+        for g in self.top_groups() {
+            s += &self.dot_cluster(g, 1);
+        }
         for st in self.states.values() {
             for t in &st.on {
+                // A group's transition is drawn once, from the group.
+                let from_group = match &t.group {
+                    Some(g) if self.groups[g].states.first() != Some(&st.name) => continue,
+                    Some(g) => format!(", ltail=\"cluster_{}\"", dot_escape(g)),
+                    None => String::new(),
+                };
                 for to in &t.to {
                     s += &format!(
-                        "  \"{}\" -> \"{}\" [label=\"{}\"];\n",
+                        "  \"{}\" -> \"{}\" [label=\"{}\"{from_group}];\n",
                         dot_escape(&st.name),
                         dot_escape(to),
                         dot_escape(&label(t))
@@ -32,14 +41,76 @@ impl Show {
     /// The state graph as a Mermaid diagram.
     pub fn to_mermaid(&self) -> String {
         let mut s = format!("stateDiagram-v2\n  [*] --> {}\n", self.initial);
+        for g in self.top_groups() {
+            s += &self.mermaid_composite(g, 1);
+        }
         for st in self.states.values() {
             for t in &st.on {
+                // A group's transition is drawn once, from the group.
+                let from = match &t.group {
+                    Some(g) if self.groups[g].states.first() != Some(&st.name) => continue,
+                    Some(g) => g.as_str(),
+                    None => st.name.as_str(),
+                };
                 for to in &t.to {
-                    s += &format!("  {} --> {}: {}\n", st.name, to, mermaid_label(&label(t)));
+                    s += &format!("  {from} --> {}: {}\n", to, mermaid_label(&label(t)));
                 }
             }
         }
         s
+    }
+}
+
+impl Show {
+    /// The groups no other group contains.
+    fn top_groups(&self) -> Vec<&str> {
+        self.groups
+            .keys()
+            .filter(|g| !self.groups.values().any(|o| o.members.contains(g)))
+            .map(String::as_str)
+            .collect()
+    }
+
+    /// Group `g` as a dot cluster, its groups nested inside.
+    fn dot_cluster(&self, g: &str, depth: usize) -> String {
+        let pad = "  ".repeat(depth);
+        let mut s = format!(
+            "{pad}subgraph \"cluster_{}\" {{\n{pad}  label=\"{}\";\n{pad}  style=dashed;\n",
+            dot_escape(g),
+            dot_escape(g)
+        );
+        for m in self
+            .groups
+            .get(g)
+            .map(|g| g.members.as_slice())
+            .unwrap_or_default()
+        {
+            if self.groups.contains_key(m) && depth < 16 {
+                s += &self.dot_cluster(m, depth + 1);
+            } else {
+                s += &format!("{pad}  \"{}\";\n", dot_escape(m));
+            }
+        }
+        s + pad.as_str() + "}\n"
+    }
+
+    /// Group `g` as a Mermaid composite state, its groups nested inside.
+    fn mermaid_composite(&self, g: &str, depth: usize) -> String {
+        let pad = "  ".repeat(depth);
+        let mut s = format!("{pad}state {g} {{\n");
+        for m in self
+            .groups
+            .get(g)
+            .map(|g| g.members.as_slice())
+            .unwrap_or_default()
+        {
+            if self.groups.contains_key(m) && depth < 16 {
+                s += &self.mermaid_composite(m, depth + 1);
+            } else {
+                s += &format!("{pad}  {m}\n");
+            }
+        }
+        s + pad.as_str() + "}\n"
     }
 }
 

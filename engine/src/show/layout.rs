@@ -20,6 +20,8 @@ use super::{Show, Transition, Trigger};
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeBox {
     pub name: String,
+    /// The group it is in, written under the box.
+    pub group: Option<String>,
     /// The box's centre, px.
     pub x_px: f64,
     pub y_px: f64,
@@ -144,6 +146,7 @@ impl Show {
             for (k, &i) in r.iter().enumerate() {
                 nodes[i] = Some(NodeBox {
                     name: names[i].to_string(),
+                    group: self.states.get(names[i]).and_then(|s| s.group.clone()),
                     x_px: MARGIN_PX + COLUMN_PX / 2.0 + c as f64 * COLUMN_PX,
                     y_px: top + ROW_PX / 2.0 + k as f64 * ROW_PX,
                     w_px: (names[i].chars().count() as f64 * CHAR_PX + 24.0).min(COLUMN_PX - 30.0),
@@ -157,6 +160,12 @@ impl Show {
         let mut parallel: BTreeMap<(usize, usize), usize> = BTreeMap::new();
         for (i, st) in self.states.values().enumerate() {
             for t in &st.on {
+                // A group's transition is drawn once, from its first member.
+                if let Some(g) = &t.group
+                    && self.groups.get(g).and_then(|m| m.states.first()) != Some(&st.name)
+                {
+                    continue;
+                }
                 for to in &t.to {
                     let Some(&j) = index.get(to.as_str()) else {
                         continue;
@@ -169,7 +178,10 @@ impl Show {
                         from: st.name.clone(),
                         to: to.clone(),
                         at: t.at.clone(),
-                        label: short_label(t),
+                        label: match &t.group {
+                            Some(g) => format!("{} (all of {g})", short_label(t)),
+                            None => short_label(t),
+                        },
                         title: super::graph::label(t),
                         curve_px,
                     });
@@ -310,7 +322,7 @@ impl Layout {
             let _ = writeln!(
                 s,
                 "<g class=\"state{extra}\" id=\"state-{name}\" data-state=\"{name}\"><rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" rx=\"9\" fill=\"#f4f6fb\" stroke=\"#334\" stroke-width=\"{sw}\"/>\
-                 <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" dominant-baseline=\"central\">{name}</text></g>",
+                 <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" dominant-baseline=\"central\">{name}</text>{group}</g>",
                 n.x_px - n.w_px / 2.0,
                 n.y_px - n.h_px / 2.0,
                 n.w_px,
@@ -320,6 +332,15 @@ impl Layout {
                 extra = if initial { " initial" } else { "" },
                 sw = if initial { 2.5 } else { 1.2 },
                 name = xml_escape(&n.name),
+                group = match &n.group {
+                    Some(g) => format!(
+                        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"9\" fill=\"#669\">{}</text>",
+                        n.x_px,
+                        n.y_px + n.h_px / 2.0 + 10.0,
+                        xml_escape(g)
+                    ),
+                    None => String::new(),
+                },
             );
         }
         s + "</svg>\n"

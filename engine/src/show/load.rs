@@ -21,7 +21,7 @@ use crate::ik::Calibration;
 use crate::prediction::EstimatorKind;
 use crate::yaml_path;
 
-use super::file::{EVENTS, Number, PARAM_UNITS, ShowFile, Targets, caps};
+use super::file::{EVENTS, Number, PARAM_UNITS, ParamValue, ShowFile, Targets, caps};
 use super::script::{self, ScriptHost};
 use super::{Show, State, Transition, Trigger};
 
@@ -47,6 +47,12 @@ fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagn
         file.animations.len(),
         caps::ANIMATIONS,
         "animations",
+    );
+    c.count(
+        yaml_path!["groups"],
+        file.groups.len(),
+        caps::GROUPS,
+        "groups",
     );
     c.count(
         yaml_path!["variants"],
@@ -155,7 +161,57 @@ fn check_sizes_and_names(file: &ShowFile, loc: &YamlLocator) -> Result<(), Diagn
     c.into_result()
 }
 
-/// What is wrong with parameter `name = value`, if anything.
+/// What is wrong with parameter `name` written as `value`, if anything;
+/// `show` is the show's own value when `value` is a variant's.
+fn value_problem(name: &str, value: &ParamValue, show: Option<&ParamValue>) -> Option<String> {
+    use crate::figure::valid_name;
+    if let Some(s) = show
+        && std::mem::discriminant(s) != std::mem::discriminant(value)
+    {
+        return Some(format!(
+            "parameter `{name}` is {} in the show, and {} here",
+            s.kind(),
+            value.kind()
+        ));
+    }
+    let unit = PARAM_UNITS.iter().find(|(u, _, _)| name.ends_with(u));
+    match value {
+        ParamValue::Number(x) => param_problem(name, *x),
+        ParamValue::Flag(_) | ParamValue::Choice { .. } if unit.is_some() => Some(format!(
+            "parameter `{name}` is {} but its name ends with the unit `{}`: only numbers have units (rename it `{}`)",
+            value.kind(),
+            unit.map_or("", |u| u.0),
+            name.trim_end_matches(unit.map_or("", |u| u.0))
+        )),
+        ParamValue::Flag(_) => None,
+        ParamValue::Choice { choice, of } => {
+            let own_words = match show {
+                Some(ParamValue::Choice { of: words, .. }) => words,
+                _ => of,
+            };
+            if own_words.is_empty() || own_words.len() > caps::CHOICES {
+                return Some(format!(
+                    "parameter `{name}`: `of` lists the words to choose from, 1 to {}",
+                    caps::CHOICES
+                ));
+            }
+            if let Some(w) = own_words.iter().find(|w| !valid_name(w)) {
+                return Some(format!(
+                    "parameter `{name}`: the word `{w}`: use letters, digits and `_` (at most 64, starting with a letter)"
+                ));
+            }
+            if !own_words.contains(choice) {
+                return Some(format!(
+                    "parameter `{name}`: `{choice}` is not one of {}",
+                    own_words.join(", ")
+                ));
+            }
+            None
+        }
+    }
+}
+
+/// What is wrong with the number `name = value`, if anything.
 fn param_problem(name: &str, value: f64) -> Option<String> {
     let Some(&(unit, lo, hi)) = PARAM_UNITS.iter().find(|(u, _, _)| name.ends_with(u)) else {
         let units: Vec<&str> = PARAM_UNITS.iter().map(|u| u.0).collect();
@@ -220,6 +276,9 @@ impl Show {
                 }
             }
         }
+        // The parameters as the show writes them (a variant's must keep
+        // their kinds).
+        let file_before_variant = file.params.clone();
         if let Some(name) = variant {
             let Some(v) = file.variants.get(name).cloned() else {
                 let known: Vec<&str> = file.variants.keys().map(String::as_str).collect();
@@ -294,18 +353,26 @@ impl Show {
             }
         };
 
-        // Parameters: units in their names, values in the unit's range
-        // (the show's own, and every variant's).
+        // Parameters: numbers with units in their names and values in the
+        // unit's range, flags without units, choices among their words (the
+        // show's own, and every variant's, which must keep each kind).
         let mut params = Vec::new();
-        for (name, &v) in &file.params {
-            if let Some(msg) = param_problem(name, v) {
+        let mut flags = Vec::new();
+        let mut choices = Vec::new();
+        for (name, v) in &file.params {
+            if let Some(msg) = value_problem(name, v, None) {
                 d.push(loc.error(yaml_path!["params", name], msg));
             }
-            params.push((name.clone(), v));
+            match v {
+                ParamValue::Number(x) => params.push((name.clone(), *x)),
+                ParamValue::Flag(b) => flags.push((name.clone(), *b)),
+                ParamValue::Choice { choice, .. } => choices.push((name.clone(), choice.clone())),
+            }
         }
         for (vname, v) in &file.variants {
-            for (name, &value) in &v.params {
-                if let Some(msg) = param_problem(name, value) {
+            for (name, value) in &v.params {
+                let shown = file_before_variant.get(name);
+                if let Some(msg) = value_problem(name, value, shown) {
                     d.push(loc.error(
                         yaml_path!["variants", vname, "params", name],
                         format!("variant `{vname}`: {msg}"),
@@ -394,6 +461,8 @@ impl Show {
                 &src,
                 &params,
                 script::Known {
+                    flags: flags.clone(),
+                    choices: choices.clone(),
                     colors: known_colors,
                     clips: file.animations.keys().cloned().collect(),
                     joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
@@ -460,6 +529,13 @@ impl Show {
         let (Some(perception), Some(camera)) = (perception, camera) else {
             return Err(d);
         };
+        let mut scripts: Vec<(&Path, String)> = Vec::new();
+        for p in std::iter::once(&script_path).chain(script.modules.iter()) {
+            if let Ok(t) = crate::diag::read_text(p, crate::diag::caps::SCRIPT_BYTES) {
+                scripts.push((p.as_path(), t));
+            }
+        }
+        let warnings = super::unused::warnings(&file, &loc, &scripts, &script.function_names());
         if !d.is_empty() {
             return Err(d);
         }
@@ -477,12 +553,26 @@ impl Show {
             initial: file.initial.clone(),
             fallback: file.fallback.clone(),
             params,
+            flags,
+            choices,
             variant: variant.map(str::to_string),
             variant_names: file.variants.keys().cloned().collect(),
             clips,
             states,
+            groups: file
+                .groups
+                .iter()
+                .map(|(g, gf)| {
+                    let info = super::Group {
+                        members: gf.states.clone(),
+                        states: group_states(&file, g),
+                    };
+                    (g.clone(), info)
+                })
+                .collect(),
             script,
             sources,
+            warnings,
         })
     }
 }
@@ -498,7 +588,80 @@ fn build_states(
     d: &mut Diagnostics,
 ) -> BTreeMap<String, Arc<State>> {
     let mut out = BTreeMap::new();
-    let events: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
+    // Groups: their members (each in one group at most), their tags, and
+    // their transitions, built once for every member.
+    let mut group_of: BTreeMap<&str, &str> = BTreeMap::new();
+    let mut group_on: BTreeMap<&str, Vec<Transition>> = BTreeMap::new();
+    for (g, gf) in &file.groups {
+        if !crate::figure::valid_name(g) {
+            d.push(loc.error(
+                yaml_path!["groups", g],
+                format!("group name `{g}`: use letters, digits and `_` (at most 64, starting with a letter)"),
+            ));
+        }
+        if gf.states.is_empty() {
+            d.push(loc.error(
+                yaml_path!["groups", g, "states"],
+                format!("group `{g}` has no states"),
+            ));
+        }
+        for (i, m) in gf.states.iter().enumerate() {
+            let kind = if file.groups.contains_key(m) {
+                "group"
+            } else {
+                "state"
+            };
+            if !file.states.contains_key(m) && !file.groups.contains_key(m) {
+                d.push(loc.error(
+                    yaml_path!["groups", g, "states", i],
+                    format!("group `{g}` names an unknown state `{m}` (nor is it a group)"),
+                ));
+            } else if m == g {
+                d.push(loc.error(
+                    yaml_path!["groups", g, "states", i],
+                    format!("group `{g}` contains itself"),
+                ));
+            } else if let Some(other) = group_of.insert(m.as_str(), g.as_str()) {
+                d.push(loc.error(
+                    yaml_path!["groups", g, "states", i],
+                    format!(
+                        "{kind} `{m}` is in two groups, `{other}` and `{g}`: a {kind} is in one group (groups may be inside groups), so the order its transitions are tried in is clear"
+                    ),
+                ));
+            }
+        }
+        for (i, tag) in gf.tags.iter().enumerate() {
+            if !crate::figure::valid_name(tag) {
+                d.push(loc.error(
+                    yaml_path!["groups", g, "tags", i],
+                    format!("tag `{tag}`: use letters, digits and `_` (at most 64, starting with a letter)"),
+                ));
+            }
+        }
+        if gf.on.len() > caps::TRANSITIONS_PER_STATE {
+            d.push(loc.error(
+                yaml_path!["groups", g, "on"],
+                format!(
+                    "group `{g}` has {} transitions, more than {}",
+                    gf.on.len(),
+                    caps::TRANSITIONS_PER_STATE
+                ),
+            ));
+            continue;
+        }
+        let on = build_transitions(
+            &gf.on,
+            yaml_path!["groups", g],
+            Some(g),
+            file,
+            loc,
+            text,
+            script,
+            params,
+            d,
+        );
+        group_on.insert(g.as_str(), on);
+    }
     for (name, raw) in &file.states {
         // `use:` fills unset fields from another state (one level).
         let mut st = raw.clone();
@@ -554,133 +717,53 @@ fn build_states(
                 }
             }
         }
-        let mut on = Vec::new();
-        for (i, t) in st.on.iter().enumerate() {
-            let at: Vec<PathSeg> = yaml_path!["states", name, "on", i];
-            let number = |n: &Number, key: &str, d: &mut Diagnostics| -> f64 {
-                match n {
-                    Number::Value(v) => *v,
-                    Number::Param(p) => match params.iter().find(|(n, _)| n == p) {
-                        Some((_, v)) => *v,
-                        None => {
-                            let mut path = at.clone();
-                            path.push(PathSeg::Key(key.into()));
-                            d.push(loc.error(path, format!("unknown parameter `{p}`")));
-                            0.0
-                        }
-                    },
-                }
-            };
-            let mut triggers = Vec::new();
-            if let Some(e) = &t.event {
-                if !events.contains(&e.as_str()) {
-                    let mut path = at.clone();
-                    path.push(PathSeg::Key("event".into()));
-                    d.push(loc.error(
-                        path,
-                        format!("unknown event `{e}` (known: {})", events.join(", ")),
-                    ));
-                }
-                triggers.push(Trigger::Event(e.clone()));
-            }
-            if let Some(n) = &t.after_s {
-                let v = number(n, "after_s", d);
-                if !(0.0..=3600.0).contains(&v) {
-                    let mut path = at.clone();
-                    path.push(PathSeg::Key("after_s".into()));
-                    d.push(loc.error(path, format!("after_s must be from 0 to 3600 s, got {v}")));
-                }
-                triggers.push(Trigger::AfterS(v));
-            }
-            if let Some(n) = &t.after_catch_s {
-                let v = number(n, "after_catch_s", d);
-                if !(-10.0..=10.0).contains(&v) {
-                    let mut path = at.clone();
-                    path.push(PathSeg::Key("after_catch_s".into()));
-                    d.push(loc.error(
-                        path,
-                        format!(
-                            "after_catch_s must be from -10 to 10 s of the predicted catch, got {v}"
-                        ),
-                    ));
-                }
-                triggers.push(Trigger::AfterCatchS(v));
-            }
-            if triggers.len() > 1 {
+        let mut on = build_transitions(
+            &st.on,
+            yaml_path!["states", name],
+            None,
+            file,
+            loc,
+            text,
+            script,
+            params,
+            d,
+        );
+        // The groups it is in, innermost first; their transitions go
+        // before its own, the outermost group's first.
+        let mut chain: Vec<&str> = Vec::new();
+        let mut at = name.as_str();
+        while let Some(&g) = group_of.get(at) {
+            if chain.contains(&g) {
                 d.push(loc.error(
-                    at.clone(),
-                    "a transition has one trigger: `event`, `after_s` or `after_catch_s`",
+                    yaml_path!["groups", g],
+                    format!(
+                        "group `{g}` is inside itself (through {})",
+                        chain.join(", ")
+                    ),
                 ));
+                break;
             }
-            let trigger = triggers.into_iter().next().unwrap_or(Trigger::Always);
-            if trigger == Trigger::Always && t.guard.is_none() {
-                d.push(loc.error(at.clone(), "a transition needs a trigger (`event`, `after_s`, `after_catch_s`) or a `guard`"));
-            }
-            let guard = match &t.guard {
-                None => None,
-                Some(g) => match script.compile_guard(g) {
-                    Ok(ast) => {
-                        let commands = ScriptHost::guard_commands(&ast);
-                        if !commands.is_empty() {
-                            let mut path = at.clone();
-                            path.push(PathSeg::Key("guard".into()));
-                            d.push(loc.error(
-                                path,
-                                format!(
-                                    "guard `{g}` calls {}, which command the figure or the show: a guard only reads (call them in a state's enter, tick or exit)",
-                                    commands.iter().map(|c| format!("`{c}()`")).collect::<Vec<_>>().join(", ")
-                                ),
-                            ));
-                        } else if let Err(msg) = script.dry_run_guard(&ast) {
-                            let mut path = at.clone();
-                            path.push(PathSeg::Key("guard".into()));
-                            d.push(loc.error(path, format!("guard `{g}`: {msg}")));
-                        }
-                        Some((g.clone(), ast))
-                    }
-                    Err((col, msg)) => {
-                        let mut path = at.clone();
-                        path.push(PathSeg::Key("guard".into()));
-                        let mut l = loc.locate(&path);
-                        // Point into the expression where the error is.
-                        let line = text.lines().nth(l.line - 1).unwrap_or("");
-                        if let Some(off) = line.find(g.as_str()) {
-                            l.col = off + col;
-                        }
-                        d.push(Diagnostic::error(l, format!("guard `{g}`: {msg}")));
-                        None
-                    }
-                },
-            };
-            let to = match &t.to {
-                Targets::One(s) => vec![s.clone()],
-                Targets::AnyOf(v) => v.clone(),
-            };
-            if to.is_empty() {
-                let mut path = at.clone();
-                path.push(PathSeg::Key("to".into()));
-                d.push(loc.error(
-                    path,
-                    "`to: []` names no state: give a state, or a list of states to pick from at random",
-                ));
-            }
-            for (k, s) in to.iter().enumerate() {
-                if !file.states.contains_key(s) {
-                    let mut path = at.clone();
-                    path.push(PathSeg::Key("to".into()));
-                    if to.len() > 1 {
-                        path.push(PathSeg::Index(k));
-                    }
-                    d.push(loc.error(path, format!("transition to an unknown state `{s}`")));
-                }
-            }
-            on.push(Transition {
-                trigger,
-                guard,
-                to,
-                at: loc.locate(&at).to_string(),
-            });
+            chain.push(g);
+            at = g;
         }
+        let group = chain.first().map(|g| g.to_string());
+        let mut tags = st.tags.clone();
+        let mut inherited = Vec::new();
+        for g in chain.iter().rev() {
+            inherited.extend(group_on.get(g).into_iter().flatten().cloned());
+            for t in file
+                .groups
+                .get(*g)
+                .map(|g| g.tags.as_slice())
+                .unwrap_or_default()
+            {
+                if !tags.contains(t) {
+                    tags.push(t.clone());
+                }
+            }
+        }
+        inherited.append(&mut on);
+        let on = inherited;
         out.insert(
             name.clone(),
             Arc::new(State {
@@ -693,9 +776,181 @@ fn build_states(
                 gaze: st.gaze.unwrap_or(GazeTarget::User),
                 body_follows: st.body_follows.unwrap_or(false),
                 on,
-                tags: st.tags,
+                tags,
+                group,
             }),
         );
     }
+    out
+}
+
+/// The transitions written at `base` (a state's or a group's `on:`),
+/// validated and compiled; `group` names the group they belong to.
+#[allow(clippy::too_many_arguments)]
+fn build_transitions(
+    on_file: &[super::file::TransitionFile],
+    base: Vec<PathSeg>,
+    group: Option<&str>,
+    file: &ShowFile,
+    loc: &YamlLocator,
+    text: &str,
+    script: &mut ScriptHost,
+    params: &[(String, f64)],
+    d: &mut Diagnostics,
+) -> Vec<Transition> {
+    let events: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
+    let mut on = Vec::new();
+    for (i, t) in on_file.iter().enumerate() {
+        let mut at: Vec<PathSeg> = base.clone();
+        at.push(PathSeg::Key("on".into()));
+        at.push(PathSeg::Index(i));
+        let number = |n: &Number, key: &str, d: &mut Diagnostics| -> f64 {
+            match n {
+                Number::Value(v) => *v,
+                Number::Param(p) => match params.iter().find(|(n, _)| n == p) {
+                    Some((_, v)) => *v,
+                    None => {
+                        let mut path = at.clone();
+                        path.push(PathSeg::Key(key.into()));
+                        d.push(loc.error(path, format!("unknown parameter `{p}`")));
+                        0.0
+                    }
+                },
+            }
+        };
+        let mut triggers = Vec::new();
+        if let Some(e) = &t.event {
+            if !events.contains(&e.as_str()) {
+                let mut path = at.clone();
+                path.push(PathSeg::Key("event".into()));
+                d.push(loc.error(
+                    path,
+                    format!("unknown event `{e}` (known: {})", events.join(", ")),
+                ));
+            }
+            triggers.push(Trigger::Event(e.clone()));
+        }
+        if let Some(n) = &t.after_s {
+            let v = number(n, "after_s", d);
+            if !(0.0..=3600.0).contains(&v) {
+                let mut path = at.clone();
+                path.push(PathSeg::Key("after_s".into()));
+                d.push(loc.error(path, format!("after_s must be from 0 to 3600 s, got {v}")));
+            }
+            triggers.push(Trigger::AfterS(v));
+        }
+        if let Some(n) = &t.after_catch_s {
+            let v = number(n, "after_catch_s", d);
+            if !(-10.0..=10.0).contains(&v) {
+                let mut path = at.clone();
+                path.push(PathSeg::Key("after_catch_s".into()));
+                d.push(loc.error(
+                    path,
+                    format!(
+                        "after_catch_s must be from -10 to 10 s of the predicted catch, got {v}"
+                    ),
+                ));
+            }
+            triggers.push(Trigger::AfterCatchS(v));
+        }
+        if triggers.len() > 1 {
+            d.push(loc.error(
+                at.clone(),
+                "a transition has one trigger: `event`, `after_s` or `after_catch_s`",
+            ));
+        }
+        let trigger = triggers.into_iter().next().unwrap_or(Trigger::Always);
+        if trigger == Trigger::Always && t.guard.is_none() {
+            d.push(loc.error(
+                at.clone(),
+                "a transition needs a trigger (`event`, `after_s`, `after_catch_s`) or a `guard`",
+            ));
+        }
+        let guard = match &t.guard {
+            None => None,
+            Some(g) => match script.compile_guard(g) {
+                Ok(ast) => {
+                    let commands = ScriptHost::guard_commands(&ast);
+                    if !commands.is_empty() {
+                        let mut path = at.clone();
+                        path.push(PathSeg::Key("guard".into()));
+                        d.push(loc.error(
+                            path,
+                            format!(
+                                "guard `{g}` calls {}, which command the figure or the show: a guard only reads (call them in a state's enter, tick or exit)",
+                                commands.iter().map(|c| format!("`{c}()`")).collect::<Vec<_>>().join(", ")
+                            ),
+                        ));
+                    } else if let Err(msg) = script.dry_run_guard(&ast) {
+                        let mut path = at.clone();
+                        path.push(PathSeg::Key("guard".into()));
+                        d.push(loc.error(path, format!("guard `{g}`: {msg}")));
+                    }
+                    Some((g.clone(), ast))
+                }
+                Err((col, msg)) => {
+                    let mut path = at.clone();
+                    path.push(PathSeg::Key("guard".into()));
+                    let mut l = loc.locate(&path);
+                    // Point into the expression where the error is.
+                    let line = text.lines().nth(l.line - 1).unwrap_or("");
+                    if let Some(off) = line.find(g.as_str()) {
+                        l.col = off + col;
+                    }
+                    d.push(Diagnostic::error(l, format!("guard `{g}`: {msg}")));
+                    None
+                }
+            },
+        };
+        let to = match &t.to {
+            Targets::One(s) => vec![s.clone()],
+            Targets::AnyOf(v) => v.clone(),
+        };
+        if to.is_empty() {
+            let mut path = at.clone();
+            path.push(PathSeg::Key("to".into()));
+            d.push(loc.error(
+                path,
+                "`to: []` names no state: give a state, or a list of states to pick from at random",
+            ));
+        }
+        for (k, s) in to.iter().enumerate() {
+            if !file.states.contains_key(s) {
+                let mut path = at.clone();
+                path.push(PathSeg::Key("to".into()));
+                if to.len() > 1 {
+                    path.push(PathSeg::Index(k));
+                }
+                d.push(loc.error(path, format!("transition to an unknown state `{s}`")));
+            }
+        }
+        on.push(Transition {
+            trigger,
+            guard,
+            to,
+            at: loc.locate(&at).to_string(),
+            group: group.map(str::to_string),
+        });
+    }
+    on
+}
+
+/// The states in group `g`, its groups' states included, in the order
+/// written (cycles are reported elsewhere and cut here).
+fn group_states(file: &ShowFile, g: &str) -> Vec<String> {
+    fn walk(file: &ShowFile, g: &str, depth: usize, out: &mut Vec<String>) {
+        let Some(gf) = file.groups.get(g).filter(|_| depth <= caps::GROUPS) else {
+            return;
+        };
+        for m in &gf.states {
+            if file.groups.contains_key(m) {
+                walk(file, m, depth + 1, out);
+            } else if !out.contains(m) {
+                out.push(m.clone());
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(file, g, 0, &mut out);
     out
 }

@@ -30,6 +30,7 @@ pub mod reload;
 pub mod runtime;
 pub mod scenario;
 pub mod script;
+mod unused;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -65,6 +66,20 @@ pub struct Transition {
     pub to: Vec<String>,
     /// Where it is written, for messages.
     pub at: String,
+    /// The group whose transition it is, if it is a group's (written once,
+    /// in `groups:`, for every member).
+    pub group: Option<String>,
+}
+
+/// A group of states that share transitions (`groups:`). A member's
+/// transitions are tried in this order: its outermost group's, ..., its
+/// own group's, then its own: a group's transitions interrupt its members.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    /// The states and groups it lists, in the order written.
+    pub members: Vec<String>,
+    /// Every state in it (its groups' too), in the order written.
+    pub states: Vec<String>,
 }
 
 /// A validated state.
@@ -79,8 +94,10 @@ pub struct State {
     pub gaze: GazeTarget,
     pub body_follows: bool,
     pub on: Vec<Transition>,
-    /// The state's tags (`tags:`), in the order written.
+    /// The state's tags (`tags:`, then its group's), in the order written.
     pub tags: Vec<String>,
+    /// The group it is in directly, if any.
+    pub group: Option<String>,
 }
 
 /// A loaded, validated show.
@@ -100,7 +117,11 @@ pub struct Show {
     pub colors: Vec<String>,
     pub initial: String,
     pub fallback: String,
+    /// The numbers among the parameters.
     pub params: Vec<(String, f64)>,
+    /// The yes/no parameters and the choices (script constants too).
+    pub flags: Vec<(String, bool)>,
+    pub choices: Vec<(String, String)>,
     /// The variant it was loaded as, if any.
     pub variant: Option<String>,
     /// The variants the show file defines.
@@ -108,9 +129,13 @@ pub struct Show {
     pub clips: BTreeMap<String, Clip>,
     /// Shared, so the tick can hold a state while it changes the runtime.
     pub states: BTreeMap<String, Arc<State>>,
+    /// The groups of states.
+    pub groups: BTreeMap<String, Group>,
     pub script: ScriptHost,
     /// Every file the show was built from (for hot reload).
     pub sources: Vec<PathBuf>,
+    /// What the show declares and never uses (`skyshow check` says).
+    pub warnings: crate::diag::Diagnostics,
 }
 impl Show {
     /// The names of the states tagged `tag` (`tags:` in the show file), in

@@ -82,6 +82,9 @@ pub struct Known {
     pub colors: Vec<String>,
     pub clips: Vec<String>,
     pub joints: Vec<String>,
+    /// The show's yes/no parameters and choices: constants too.
+    pub flags: Vec<(String, bool)>,
+    pub choices: Vec<(String, String)>,
 }
 
 impl ScriptCtx {
@@ -786,6 +789,16 @@ impl ScriptHost {
         params: &[(String, f64)],
         known: Known,
     ) -> Result<ScriptHost, ScriptError> {
+        let mut scope = Scope::new();
+        for (name, v) in params {
+            scope.push_constant(name.clone(), *v);
+        }
+        for (name, v) in &known.flags {
+            scope.push_constant(name.clone(), *v);
+        }
+        for (name, v) in &known.choices {
+            scope.push_constant(name.clone(), ImmutableString::from(v.as_str()));
+        }
         let ctx = Arc::new(Mutex::new(ScriptCtx {
             known,
             ..ScriptCtx::default()
@@ -802,10 +815,6 @@ impl ScriptHost {
                 message: e.err_type().to_string(),
             }
         })?;
-        let mut scope = Scope::new();
-        for (name, v) in params {
-            scope.push_constant(name.clone(), *v);
-        }
         let mut host = ScriptHost {
             engine,
             ast,
@@ -827,6 +836,24 @@ impl ScriptHost {
             .store(0, std::sync::atomic::Ordering::Relaxed);
         r.map_err(|e| host.error(&e))?;
         host.ctx().clear_requests();
+        // Imports inside functions (a shared module, `import "lib/x" as x;`
+        // where it is used) are resolved now: a missing or broken module is
+        // an error at load time, and its file is watched for reloads.
+        let mut imports = Vec::new();
+        host.ast.walk(&mut |path: &[rhai::ASTNode]| {
+            if let Some(rhai::ASTNode::Stmt(rhai::Stmt::Import(x, pos))) = path.last()
+                && let rhai::Expr::StringConstant(name, _) = &x.0
+            {
+                imports.push((name.to_string(), *pos));
+            }
+            true
+        });
+        for (name, pos) in imports {
+            host.engine
+                .module_resolver()
+                .resolve(&host.engine, None, &name, pos)
+                .map_err(|e| host.error(&e))?;
+        }
         host.modules = module_files
             .lock()
             .unwrap_or_else(|p| p.into_inner())
@@ -889,6 +916,18 @@ impl ScriptHost {
     }
 
     /// True if the script defines `name` taking no arguments.
+    /// The names of the functions the script itself defines (not its
+    /// modules').
+    pub fn function_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .ast
+            .iter_functions()
+            .map(|f| f.name.to_string())
+            .collect();
+        names.dedup();
+        names
+    }
+
     pub fn has_fn(&self, name: &str) -> bool {
         self.ast
             .iter_functions()

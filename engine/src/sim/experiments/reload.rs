@@ -95,7 +95,7 @@ pub struct SaveToReady {
 /// Copies the files of the folders a show names (`shows`, `shows/figures`,
 /// `animations` under `root`) to `tmp`.
 fn copy_show_folders(root: &Path, tmp: &Path) -> Result<(), ExperimentError> {
-    for sub in ["shows", "shows/figures", "animations"] {
+    for sub in ["shows", "shows/figures", "shows/lib", "animations"] {
         let from = root.join(sub);
         let to = tmp.join(sub);
         std::fs::create_dir_all(&to).map_err(ExperimentError::io(&to))?;
