@@ -39,8 +39,8 @@ fn on_throw() {
     let rate = if d.is_nan() { 1.0 } else { sqrt(d / throw_full_m) };
     rate = min(max(rate, throw_rate_min_frac), 1.0);
     play_at_rate("throw", rate);
-    let to = if d.is_nan() { "a guest not yet seen" } else { `${d} m` };
-    log(`throwing back to ${to} at rate ${rate}`);
+    let to = if d.is_nan() { "a guest not yet seen" } else { `${fmt(d)} m` };
+    log(`throwing back to ${to} at rate ${fmt(rate)}`);
 }
 
 // A miss: open the hand and turn the palm over, showing it empty (and

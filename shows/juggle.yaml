@@ -11,6 +11,11 @@ calibration: calibration.yaml
 perception: perception.yaml
 script: juggle.rhai
 colors: [green]
+# The simulated partner this show is written for: a juggler throwing three
+# balls (green, red, yellow) in a fixed pattern. `skyshow run` uses it with
+# the simulator's camera unless --profile says otherwise.
+partner:
+  profile: juggler
 initial: wait
 fallback: wait
 

@@ -8,6 +8,7 @@ mod cli;
 mod corpus;
 mod determinism;
 mod dmx;
+mod docs;
 mod envelope;
 mod estop;
 mod experiments;

@@ -486,7 +486,7 @@ fn the_shipped_foxglove_layout_names_the_takes_own_topics() {
 fn skyshow_sim_records_with_record_file_and_replay_says_it_has_no_show() {
     let sandbox = Sandbox::new();
     let out = skyshow(&sandbox.path(""))
-        .args(["sim", "--throws", "1", "--fast", "--record", "sim.mcap"])
+        .args(["sim", "--throws", "2", "--fast", "--record", "sim.mcap"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));

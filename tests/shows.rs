@@ -550,6 +550,7 @@ mod runtime {
             at: None,
             guard: guard.map(str::to_string),
             cues,
+            to_tags: Vec::new(),
         };
         assert_eq!(
             reason_text(&t("guard", Some("ball_z() < 1.0"), vec![])),

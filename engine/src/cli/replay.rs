@@ -337,9 +337,11 @@ fn world(
         seed: get("seed")
             .parse()
             .map_err(|_| anyhow::anyhow!("{}: the take has no seed", a.take.display()))?,
-        profile: get("profile")
-            .parse()
-            .map_err(|e| anyhow::anyhow!("{}: the take's thrower: {e}", a.take.display()))?,
+        profile: Some(
+            get("profile")
+                .parse()
+                .map_err(|e| anyhow::anyhow!("{}: the take's thrower: {e}", a.take.display()))?,
+        ),
         interval_s: parse("interval_s")?,
         output: "sim".into(),
         patch: None,

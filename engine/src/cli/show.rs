@@ -55,8 +55,10 @@ pub struct RunArgs {
     pub throws: Option<usize>,
     #[arg(long, allow_negative_numbers = true, value_parser = args::seed, default_value_t = 1)]
     pub seed: u64,
-    #[arg(long, default_value = "novice")]
-    pub profile: Profile,
+    /// How the simulated guest throws (default: the show's `partner:`, else
+    /// novice).
+    #[arg(long)]
+    pub profile: Option<Profile>,
     /// Seconds between the guest's throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
@@ -370,6 +372,14 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         Arc::new(RealClock::new())
     };
     let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure)?;
+    // The simulated partner: --profile, else the show's, else a novice.
+    let partner = show.partner.as_ref();
+    let profile = match (a.profile, partner) {
+        (Some(p), _) => p,
+        (None, Some(p)) => p.profile.to_string().parse().map_err(anyhow::Error::msg)?,
+        (None, None) => Profile::Novice,
+    };
+    let interval_s = a.interval_s.or(partner.and_then(|p| p.interval_s));
     // The camera: the simulator's (which also simulates the world it
     // films and the figure behind `--output sim`), or a real source.
     let mut rig = None;
@@ -377,7 +387,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     let mut truth = None;
     let mut sensors: Box<dyn SensorSource> = match &a.camera {
         CameraSpec::Sim => {
-            let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+            let mut config = WorldConfig::new(&figure, a.seed, profile);
             config.max_throws = a.throws;
             config.plane_z_m = show.calibration.plane_z_m;
             anyhow::ensure!(
@@ -385,7 +395,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
                 "--guest-m must be from 1 to 5 m"
             );
             config.guest_distance_m = a.guest_m;
-            if let Some(s) = a.interval_s {
+            if let Some(s) = interval_s {
                 anyhow::ensure!(
                     s.is_finite() && s > 0.5,
                     "--interval-s must be more than 0.5 s"
@@ -461,9 +471,15 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             None => {
                 let t = skyshow::sim::driver::CameraTiming::default();
                 format!(
-                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture)",
+                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture), the simulated guest throwing as `{profile}` ({})",
                     t.rate_hz,
-                    t.latency_ns as f64 * 1e-6
+                    t.latency_ns as f64 * 1e-6,
+                    match (a.profile, partner) {
+                        (Some(_), _) => "--profile",
+                        (None, Some(_)) => "the show's `partner:`",
+                        (None, None) =>
+                            "the default; a show's `partner:` or --profile chooses another",
+                    }
                 )
             }
         },
@@ -479,12 +495,9 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     metadata.insert("output".to_string(), a.output.clone());
     metadata.insert("fast".to_string(), a.fast.to_string());
     metadata.insert("variant".to_string(), a.variant.clone().unwrap_or_default());
-    metadata.insert(
-        "profile".to_string(),
-        format!("{:?}", a.profile).to_lowercase(),
-    );
+    metadata.insert("profile".to_string(), format!("{profile:?}").to_lowercase());
     metadata.insert("guest_m".to_string(), a.guest_m.to_string());
-    if let Some(s) = a.interval_s {
+    if let Some(s) = interval_s {
         metadata.insert("interval_s".to_string(), s.to_string());
     }
     if let Some(n) = a.throws {

@@ -75,9 +75,21 @@ pub struct SimArgs {
     pub calibration: PathBuf,
 }
 
+/// How long after a ball comes to lie in the palm the standby figure
+/// turns its palm over, and for how long.
+const TIP_AFTER_S: f64 = 0.5;
+const TIP_FOR_S: f64 = 1.2;
+/// The forearm roll that turns the palm over (as the catch show's miss).
+const TIP_ROLL_RAD: f64 = 1.3;
+
 /// Holds the ready pose, turns the world's events into throw records, and
-/// scores perception against the ground truth.
+/// scores perception against the ground truth. A ball that comes to lie
+/// in its palm is tipped out (the palm turned over for a moment), so every
+/// throw ends on the floor and `--throws N` ends after N.
 struct Standby {
+    /// When to turn the palm over, and until when.
+    tip_s: Option<(f64, f64)>,
+    roll_joint: Option<skyshow::figure::JointId>,
     /// Where the rows go, without ever holding up a tick.
     term: super::console::Terminal,
     pose: Pose,
@@ -125,11 +137,26 @@ impl Standby {
 
 impl Controller for Standby {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
+        let now_s = input.t_ns as f64 * 1e-9;
         for o in input.new {
             // The truth is stamped on the clock, the observation in engine time.
             let stamp_ns = o.capture_ns + input.clock_start_ns;
             for t in self.truth.up_to(stamp_ns) {
                 self.log.observe(&t.events);
+                let in_palm = t.events.iter().any(|e| {
+                    matches!(
+                        e,
+                        skyshow::sim::world::WorldEvent::Hand {
+                            event: skyshow::sim::hand::ContactEvent::Landed
+                                | skyshow::sim::hand::ContactEvent::Gripped
+                                | skyshow::sim::hand::ContactEvent::Released,
+                            ..
+                        }
+                    )
+                });
+                if in_palm && self.tip_s.is_none() {
+                    self.tip_s = Some((now_s + TIP_AFTER_S, now_s + TIP_AFTER_S + TIP_FOR_S));
+                }
                 if let Some(rec) = &self.recorder {
                     let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
                     rec.truth(t_ns, t.to_json(t_ns));
@@ -165,7 +192,17 @@ impl Controller for Standby {
             };
             rec.tick(input, &view, &self.pose);
         }
-        self.pose.clone().into()
+        let mut pose = self.pose.clone();
+        match self.tip_s {
+            Some((from, until)) if now_s >= from && now_s < until => {
+                if let Some(j) = self.roll_joint {
+                    pose.set(j, TIP_ROLL_RAD);
+                }
+            }
+            Some((_, until)) if now_s >= until => self.tip_s = None,
+            _ => {}
+        }
+        pose.into()
     }
     fn done(&self) -> bool {
         self.printed >= self.throws
@@ -252,6 +289,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         outputs.0.push(Box::new(r.output()));
     }
     let mut standby = Standby {
+        tip_s: None,
+        roll_joint: figure.joint_id("l_forearm_roll"),
         recorder,
         ball_m: None,
         catch: None,

@@ -170,6 +170,9 @@ pub struct TransitionRecord {
     pub guard_value: Option<bool>,
     /// The miss cues set when it fired.
     pub cues: Vec<String>,
+    /// The tags of the state it went to (takes before issue 16 have none).
+    #[serde(default)]
+    pub to_tags: Vec<String>,
 }
 
 impl From<&LastTransition> for TransitionRecord {
@@ -183,6 +186,7 @@ impl From<&LastTransition> for TransitionRecord {
             guard_value: t.guard.as_ref().map(|_| true),
             guard: t.guard.clone(),
             cues: t.cues.iter().map(|c| c.to_string()).collect(),
+            to_tags: t.to_tags.clone(),
         }
     }
 }

@@ -116,6 +116,11 @@ pub struct ShowFile {
     #[serde(default)]
     pub animations: BTreeMap<String, String>,
     pub states: BTreeMap<String, StateFile>,
+    /// The simulated partner the show is written for: `skyshow run` with
+    /// the simulator's camera throws like this unless `--profile` says
+    /// otherwise.
+    #[serde(default)]
+    pub partner: Option<PartnerFile>,
     /// Groups of states that share transitions: each member tries its own
     /// transitions first, then its group's. A state is in one group at
     /// most.
@@ -125,6 +130,42 @@ pub struct ShowFile {
     /// IK, estimator or parameter values, for comparing methods.
     #[serde(default)]
     pub variants: BTreeMap<String, VariantFile>,
+}
+
+/// The simulated partner as written.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PartnerFile {
+    /// How the partner throws: `novice` (one red ball, near the hand),
+    /// `expert` (over the catching region), `juggler` (three coloured
+    /// balls in a fixed pattern), `mixed` (the paper's third novice, two
+    /// thirds expert).
+    pub profile: PartnerProfile,
+    /// Seconds between throws (default: the profile's own).
+    #[serde(default)]
+    pub interval_s: Option<f64>,
+}
+
+/// The simulator's thrower profiles, by name (the simulator maps them; the
+/// show only names one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PartnerProfile {
+    Novice,
+    Expert,
+    Juggler,
+    Mixed,
+}
+
+impl std::fmt::Display for PartnerProfile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PartnerProfile::Novice => "novice",
+            PartnerProfile::Expert => "expert",
+            PartnerProfile::Juggler => "juggler",
+            PartnerProfile::Mixed => "mixed",
+        })
+    }
 }
 
 /// A group of states as written.

@@ -303,6 +303,15 @@ impl Show {
         }
         let mut sources = vec![path.to_path_buf()];
 
+        if let Some(s) = file.partner.as_ref().and_then(|p| p.interval_s)
+            && !(s.is_finite() && (0.6..=600.0).contains(&s))
+        {
+            d.push(loc.error(
+                yaml_path!["partner", "interval_s"],
+                format!("partner: interval_s must be from 0.6 to 600 s, got {s}"),
+            ));
+        }
+
         // The figure and calibration.
         let figure_path = crate::diag::join_clean(dir, &file.figure);
         sources.push(figure_path.clone());
@@ -570,6 +579,7 @@ impl Show {
                     (g.clone(), info)
                 })
                 .collect(),
+            partner: file.partner.clone(),
             script,
             sources,
             warnings,

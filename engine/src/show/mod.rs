@@ -45,7 +45,8 @@ use crate::prediction::EstimatorKind;
 use script::ScriptHost;
 
 pub use file::{
-    EVENTS, Number, PARAM_UNITS, ShowFile, StateFile, Targets, TransitionFile, VariantFile, caps,
+    EVENTS, Number, PARAM_UNITS, PartnerFile, PartnerProfile, ShowFile, StateFile, Targets,
+    TransitionFile, VariantFile, caps,
 };
 
 /// What fires a transition.
@@ -131,6 +132,8 @@ pub struct Show {
     pub states: BTreeMap<String, Arc<State>>,
     /// The groups of states.
     pub groups: BTreeMap<String, Group>,
+    /// The simulated partner the show is written for (`partner:`).
+    pub partner: Option<PartnerFile>,
     pub script: ScriptHost,
     /// Every file the show was built from (for hot reload).
     pub sources: Vec<PathBuf>,

@@ -756,6 +756,13 @@ fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     }
     e.register_fn("sin", f64::sin);
     e.register_fn("cos", f64::cos);
+    // Numbers for a person to read: `fmt(2.4880523)` is "2.49",
+    // `fmt(x, 3)` gives three decimals.
+    e.register_fn("fmt", |x: f64| show_number(x, None));
+    e.register_fn("fmt", |x: i64| x.to_string());
+    e.register_fn("fmt", |x: f64, decimals: i64| {
+        show_number(x, Some(decimals))
+    });
     {
         let ctx = ctx.clone();
         e.register_fn("random", move || {
@@ -1229,6 +1236,34 @@ pub const READERS: [&str; 24] = [
 /// The most values the view shows for one guard.
 pub const GUARD_READS: usize = 8;
 
+/// `x` for a person to read: `decimals` places (0 to 9), or by default as
+/// many as matter at its size (2 below 10, 1 below 100, none above).
+pub fn show_number(x: f64, decimals: Option<i64>) -> String {
+    if !x.is_finite() {
+        return if x.is_nan() {
+            "NaN".into()
+        } else if x > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    let places = match decimals {
+        Some(d) => d.clamp(0, 9) as usize,
+        None if x.abs() < 10.0 => 2,
+        None if x.abs() < 100.0 => 1,
+        None => 0,
+    };
+    let t = format!("{x:.places$}");
+    if t.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        return t.trim_start_matches('-').to_string();
+    }
+    t
+}
+
 /// A script value as the view shows it: numbers to 3 decimals.
 fn show_value(v: &Dynamic) -> String {
     if let Ok(x) = v.as_float() {
@@ -1451,6 +1486,18 @@ fn fn_position_in(src: &str, name: &str) -> Position {
 #[cfg(test)]
 mod tests {
     use super::READERS;
+
+    #[test]
+    fn numbers_are_shown_to_what_matters() {
+        use super::show_number;
+        assert_eq!(show_number(2.4880523342701877, None), "2.49");
+        assert_eq!(show_number(0.9782347394611038, None), "0.98");
+        assert_eq!(show_number(-0.001, None), "0.00");
+        assert_eq!(show_number(42.26, None), "42.3");
+        assert_eq!(show_number(1234.5, None), "1234");
+        assert_eq!(show_number(1.23456, Some(3)), "1.235");
+        assert_eq!(show_number(f64::NAN, None), "NaN");
+    }
 
     #[test]
     fn the_readers_list_is_what_is_registered_as_readers() {

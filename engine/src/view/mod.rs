@@ -215,6 +215,8 @@ pub struct TransitionMsg {
     /// The trigger, its guard and the cues, as the console says it.
     pub reason: String,
     pub at: Option<String>,
+    /// The tags of the state it went to.
+    pub to_tags: Vec<String>,
     /// Wall time when the loop made it (milliseconds since 1970), so a
     /// page can measure how late it shows it.
     pub wall_unix_ms: f64,
@@ -405,6 +407,7 @@ impl View {
             to: t.to.clone(),
             reason: reason_text(t),
             at: t.at.clone(),
+            to_tags: t.to_tags.clone(),
             wall_unix_ms,
         }));
     }

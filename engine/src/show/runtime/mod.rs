@@ -68,6 +68,8 @@ pub struct LastTransition {
     /// The miss cues set when it fired (`ball_below_plane`, `ball_behind`,
     /// `ball_lost`).
     pub cues: Vec<&'static str>,
+    /// The tags of the state it went to (`miss`, `caught`, ...).
+    pub to_tags: Vec<String>,
 }
 
 /// What the show is looking at and aiming for this tick, for recordings

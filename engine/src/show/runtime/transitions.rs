@@ -288,6 +288,12 @@ impl ShowRuntime {
             at,
             guard,
             cues: self.cue_names(),
+            to_tags: self
+                .show
+                .states
+                .get(to)
+                .map(|s| s.tags.clone())
+                .unwrap_or_default(),
         };
         let reason = reason_text(&t);
         if self.keep_history {

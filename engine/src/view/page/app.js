@@ -175,7 +175,8 @@ function onTransition(m) {
 }
 
 function addHistory(t) {
-  const li = el("li", "", fmt(t.t_s, 2) + " s  " + t.from + " → " + t.to + "  (" + t.reason + ")");
+  const tags = (t.to_tags && t.to_tags.length) ? " [" + t.to_tags.join(", ") + "]" : "";
+  const li = el("li", "", fmt(t.t_s, 2) + " s  " + t.from + " → " + t.to + tags + "  (" + t.reason + ")");
   if (t.at) li.append(" ", el("span", "at", t.at));
   const list = $("history");
   list.prepend(li);
