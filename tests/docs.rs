@@ -169,3 +169,39 @@ fn sim_ends_after_its_throws_even_when_a_ball_stays_in_the_palm() {
     assert!(rows.iter().any(|r| r["hand"] == "dropped"), "{rows:?}");
     assert!(rows.iter().all(|r| !r["landing"].is_null()), "{rows:?}");
 }
+
+#[test]
+fn a_show_looking_for_colours_not_in_view_says_so() {
+    // The juggle show looks for green; a novice throws red.
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("run")
+        .arg(repo().join("shows/juggle.yaml"))
+        .args([
+            "--fast",
+            "--profile",
+            "novice",
+            "--max-s",
+            "12",
+            "--no-record",
+        ])
+        .args(["--status-s", "0"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let said: Vec<&str> = text.lines().filter(|l| l.contains("perception:")).collect();
+    assert_eq!(said.len(), 1, "{text}");
+    assert!(
+        said[0].contains("no green ball seen for 5 s, but red balls are in view"),
+        "{}",
+        said[0]
+    );
+    // The catch show with its own partner never says it.
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("run")
+        .arg(repo().join("shows/catch.yaml"))
+        .args(["--fast", "--throws", "4", "--no-record", "--status-s", "0"])
+        .output()
+        .unwrap();
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("perception:"));
+}

@@ -132,6 +132,9 @@ struct Console {
     disk_broken: Option<(f64, String)>,
     /// The rehearsal view, if served.
     view: Option<skyshow::view::View>,
+    /// Which ball colours were seen when, for "no ball of the colours
+    /// looked for".
+    colors_seen: ColorsSeen,
     /// Counts the accepted reloads.
     version: u64,
 }
@@ -161,6 +164,60 @@ impl Console {
                 skyshow::diag::printable_lines(&m.text)
             ));
         }
+    }
+}
+
+/// How long no ball of the colours looked for may go by, with balls of
+/// other colours in view, before the console says so (and then at most
+/// every [`WRONG_COLORS_EVERY_S`]).
+const WRONG_COLORS_AFTER_S: f64 = 5.0;
+const WRONG_COLORS_EVERY_S: f64 = 30.0;
+
+/// When a ball of the colours looked for was last seen, when balls of
+/// other colours were (and which), and when the console said so.
+#[derive(Default)]
+struct ColorsSeen {
+    active_s: f64,
+    other: Option<(f64, Vec<String>)>,
+    said_s: Option<f64>,
+}
+
+impl Console {
+    /// Says so when balls are in view but none of the colours the show
+    /// looks for (a show written for another partner, a wrong `colors:`).
+    fn watch_colors(&mut self, input: &TickInput, now_s: f64) {
+        let ColorsSeen {
+            active_s,
+            other,
+            said_s,
+        } = &mut self.colors_seen;
+        for o in input.new {
+            if !o.balls.is_empty() {
+                *active_s = now_s;
+            }
+            if !o.other_colors.is_empty() {
+                *other = Some((now_s, o.other_colors.clone()));
+            }
+        }
+        let Some((other_s, others)) = other.as_ref() else {
+            return;
+        };
+        if now_s - *active_s < WRONG_COLORS_AFTER_S
+            || now_s - other_s > 2.0
+            || said_s.is_some_and(|t| now_s - t < WRONG_COLORS_EVERY_S)
+        {
+            return;
+        }
+        *said_s = Some(now_s);
+        let looking = self.rt.colors().join(", ");
+        let text = format!(
+            "perception: no {looking} ball seen for {:.0} s, but {} balls are in view: the show looks for {looking} (its `colors:`, or `color()` in its script); is it written for this partner?",
+            now_s - *active_s,
+            others.join(" and ")
+        );
+        self.rt
+            .messages
+            .push(skyshow::show::runtime::ShowMessage { t_s: now_s, text });
     }
 }
 
@@ -223,6 +280,7 @@ impl Controller for Console {
             }
         }
         self.now_s = now_s;
+        self.watch_colors(input, now_s);
         for o in input.new {
             let Some(e) = &o.frame_error else { continue };
             self.frame_errors += 1;
@@ -541,6 +599,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         running_since_s: 0.0,
         disk_broken: None,
         view,
+        colors_seen: ColorsSeen::default(),
         version: 0,
         recorder,
         rt,

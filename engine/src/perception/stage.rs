@@ -161,6 +161,24 @@ impl PerceptionStage {
     }
 }
 
+/// Frames between two looks for the colours not looked for (1 s at 30 Hz).
+const OTHER_COLORS_EVERY: u32 = 30;
+
+/// The colours the pipeline knows, not among `active`, with a ball of them
+/// in `frame` (a full-frame search each: about 0.9 ms a colour).
+fn other_colors(detector: &mut BallDetector, frame: &RgbdFrame, active: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for name in detector.config.color_names() {
+        if active.contains(&name) {
+            continue;
+        }
+        if let Ok(Some(_)) = detector.detect_full_frame(frame, &name) {
+            out.push(name);
+        }
+    }
+    out
+}
+
 /// Starts the stage on `input`, looking for `colors`.
 pub fn spawn(
     mut detector: BallDetector,
@@ -192,6 +210,7 @@ pub fn spawn(
             let mut keep_frames = false;
             let mut stats = StageStats::default();
             let mut frame_k: u32 = 0;
+            let mut frame_n: u32 = 0;
             for msg in input {
                 let msg = match msg {
                     SensorMsg::Observation(mut o) => {
@@ -214,6 +233,12 @@ pub fn spawn(
                                     o.frame_error = Some(e.to_string());
                                 }
                             }
+                            // Once a second, the colours not looked for: a
+                            // show looking for the wrong ones can be told.
+                            if o.frame_error.is_none() && frame_n % OTHER_COLORS_EVERY == 0 {
+                                o.other_colors = other_colors(&mut detector, &frame, &colors);
+                            }
+                            frame_n = frame_n.wrapping_add(1);
                             stats.frames += 1;
                             let us = start.elapsed().as_secs_f64() * 1e6;
                             if keep_frames {

@@ -76,6 +76,9 @@ pub struct ObservationRecord {
     pub balls: Vec<BallRecord>,
     pub head_m: Option<[f64; 3]>,
     pub frame_error: Option<String>,
+    /// Colours of balls in view that perception was not looking for.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_colors: Vec<String>,
 }
 
 impl ObservationRecord {
@@ -99,6 +102,7 @@ impl ObservationRecord {
                 .collect(),
             head_m: o.head_m.map(Into::into),
             frame_error: o.frame_error.clone(),
+            other_colors: o.other_colors.clone(),
         }
     }
 
@@ -122,6 +126,7 @@ impl ObservationRecord {
                 .collect(),
             head_m: self.head_m.map(Into::into),
             frame_error: self.frame_error.clone(),
+            other_colors: self.other_colors.clone(),
         }
     }
 }
@@ -270,6 +275,7 @@ mod tests {
             }],
             head_m: Some(nalgebra::Vector3::new(2.5, 0.0, 1.22)),
             frame_error: None,
+            other_colors: vec!["green".into()],
         };
         let r = ObservationRecord::new(3, 100_000_000, &o);
         let text = serde_json::to_string(&r).unwrap();

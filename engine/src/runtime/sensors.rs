@@ -39,6 +39,9 @@ pub struct Observation {
     pub head_m: Option<Vector3<f64>>,
     /// Why the frame could not be used, if it could not.
     pub frame_error: Option<String>,
+    /// Colours of balls in view that perception was not looking for
+    /// (looked for once a second; empty between).
+    pub other_colors: Vec<String>,
 }
 
 impl Observation {
@@ -51,6 +54,7 @@ impl Observation {
             balls: Vec::new(),
             head_m: None,
             frame_error: None,
+            other_colors: Vec::new(),
         }
     }
 }

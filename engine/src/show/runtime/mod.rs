@@ -230,6 +230,11 @@ impl ShowRuntime {
         self.catch.filter(|_| self.throw_active)
     }
 
+    /// The ball colours the show has perception look for now.
+    pub fn colors(&self) -> &[String] {
+        &self.colors
+    }
+
     /// The current state's name.
     pub fn state(&self) -> &str {
         &self.state
