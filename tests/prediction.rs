@@ -534,3 +534,65 @@ mod tracker {
         assert!(!lost_after(&still, 0.4).0.ball_lost);
     }
 }
+
+#[test]
+fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
+    use std::process::Command;
+    // A throw toward +x, from x = -3 m: not toward the figure as assumed.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("plus_x.csv");
+    let mut text = String::from("t_s,x_m,y_m,z_m\n");
+    for k in 0..40 {
+        let t = f64::from(k) / 30.0;
+        text += &format!(
+            "{t},{},{},{}\n",
+            -3.0 + 4.0 * t,
+            0.1,
+            1.2 + 3.0 * t - 4.905 * t * t
+        );
+    }
+    std::fs::write(&csv, text).unwrap();
+    let predict = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("predict")
+            .arg(&csv)
+            .args(["--plane-z-m", "1.0"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = predict(&[]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no throw found: 40 rows with a ball"), "{err}");
+    assert!(
+        err.contains("direction -1.00,0.00; --toward-figure"),
+        "{err}"
+    );
+    assert!(err.contains("try --toward-figure 1.00,0.00"), "{err}");
+    let out = predict(&["--toward-figure", "1,0", "--gravity-mps2", "0,0,-9.81"]);
+    let rows = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let predicted: Vec<serde_json::Value> = rows
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["t_catch_s"].is_number())
+        .collect();
+    assert!(predicted.len() > 10, "{rows}");
+    assert!(String::from_utf8_lossy(&out.stderr).is_empty());
+    // The crossing of z = 1.0 while falling: 3 t - 4.905 t^2 = -0.2.
+    let t_cross = (3.0 + (9.0f64 + 4.0 * 4.905 * 0.2).sqrt()) / (2.0 * 4.905);
+    let last = predicted.last().unwrap();
+    assert!(
+        (last["t_catch_s"].as_f64().unwrap() - t_cross).abs() < 0.02,
+        "{last}"
+    );
+    assert!(
+        (last["x_m"].as_f64().unwrap() - (-3.0 + 4.0 * t_cross)).abs() < 0.05,
+        "{last}"
+    );
+}

@@ -35,7 +35,9 @@ pub enum Which {
         seed: u64,
         #[arg(long, default_value = "shows/juggle.yaml")]
         show: PathBuf,
-        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = 40)]
+        /// A session ends after this many throws if the figure has not
+        /// missed.
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = skyshow::sim::experiments::juggle::MAX_THROWS)]
         max_throws: usize,
         /// Seconds between the juggler's throws.
         #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 1.6)]

@@ -31,12 +31,104 @@ pub struct PredictArgs {
     pub estimator: EstimatorKind,
     /// The gravity vector in the measurements' frame, `x,y,z` (from
     /// calibration; default `0,0,-9.81`).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
     pub gravity_mps2: Option<Vec<f64>>,
     /// The camera (`camera.yaml`), to shape the measurement noise along its
     /// rays; without it the noise is taken as the same in every direction.
     #[arg(long)]
     pub camera: Option<PathBuf>,
+    /// The horizontal direction from the thrower toward the figure, `x,y`
+    /// (the figure at the origin; default `-1,0`: throws fly toward -x).
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+    pub toward_figure: Option<Vec<f64>>,
+    /// A throw starts at least this far from the figure, on the thrower's
+    /// side.
+    #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 20.0, "m"), default_value_t = 1.0)]
+    pub thrower_from_m: f64,
+}
+
+/// What the measurements looked like, for the "no throw found" message.
+#[derive(Default)]
+struct Seen {
+    detections: usize,
+    first_t_s: Option<f64>,
+    last_t_s: f64,
+    z_m: (f64, f64),
+    from_figure_m: (f64, f64),
+    /// Sum of the steps between consecutive detections (horizontal).
+    travel: Vector3<f64>,
+    last: Option<(f64, Vector3<f64>)>,
+}
+
+impl Seen {
+    fn add(&mut self, t_s: f64, p: Vector3<f64>, toward: &Vector3<f64>) {
+        let d = -toward.dot(&p);
+        if self.detections == 0 {
+            self.z_m = (p.z, p.z);
+            self.from_figure_m = (d, d);
+            self.first_t_s = Some(t_s);
+        }
+        self.detections += 1;
+        self.last_t_s = t_s;
+        self.z_m = (self.z_m.0.min(p.z), self.z_m.1.max(p.z));
+        self.from_figure_m = (self.from_figure_m.0.min(d), self.from_figure_m.1.max(d));
+        if let Some((t0, p0)) = self.last
+            && t_s - t0 < 0.1
+        {
+            self.travel += Vector3::new(p.x - p0.x, p.y - p0.y, 0.0);
+        }
+        self.last = Some((t_s, p));
+    }
+
+    /// Why no throw was found, and what was assumed.
+    fn explain(&self, a: &PredictArgs, toward: &Vector3<f64>) -> String {
+        let assumed = format!(
+            "a throw is a ball moving toward the figure (direction {:.2},{:.2}; --toward-figure) at 0.8 m/s or more, from at least {:.1} m away on the thrower's side (--thrower-from-m), falling freely, and reaching the plane z = {:.2} m (--plane-z-m)",
+            toward.x + 0.0,
+            toward.y + 0.0,
+            a.thrower_from_m,
+            a.plane_z_m
+        );
+        if self.detections < 3 {
+            return format!(
+                "no throw found: only {} rows have a ball, and a throw needs 3 in a row; {assumed}",
+                self.detections
+            );
+        }
+        let mut why = format!(
+            "no throw found: {} rows with a ball over {:.1} s, z from {:.2} to {:.2} m, {:.2} to {:.2} m from the figure along the thrower's side; {assumed}",
+            self.detections,
+            self.last_t_s - self.first_t_s.unwrap_or(self.last_t_s),
+            self.z_m.0,
+            self.z_m.1,
+            self.from_figure_m.0,
+            self.from_figure_m.1
+        );
+        let moved = self.travel.norm();
+        if moved > 0.3 {
+            let dir = self.travel / moved;
+            if dir.dot(toward) < 0.7 {
+                why += &format!(
+                    "; the balls moved mostly toward {:.2},{:.2}: if that is toward the figure, try --toward-figure {:.2},{:.2}",
+                    dir.x, dir.y, dir.x, dir.y
+                );
+            }
+        }
+        if self.from_figure_m.1 < a.thrower_from_m {
+            why += &format!(
+                "; no ball was {:.1} m or more from the figure: try --thrower-from-m {:.1}",
+                a.thrower_from_m,
+                (self.from_figure_m.1 * 0.8).max(0.0)
+            );
+        }
+        if self.z_m.0 > a.plane_z_m {
+            why += &format!(
+                "; every ball was above the plane: is --plane-z-m {} right?",
+                a.plane_z_m
+            );
+        }
+        why
+    }
 }
 
 /// One parsed row: time and an optional position.
@@ -77,6 +169,10 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
     );
     let mut ballistic = BallisticConfig::default();
     if let Some(g) = &a.gravity_mps2 {
+        anyhow::ensure!(
+            g.len() == 3,
+            "--gravity-mps2 takes three numbers, x,y,z (for example 0,0,-9.81)"
+        );
         let g = Vector3::new(g[0], g[1], g[2]);
         anyhow::ensure!(
             g.iter().all(|v: &f64| v.is_finite()) && (5.0..=15.0).contains(&g.norm()),
@@ -99,10 +195,24 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             header.trim()
         );
     }
-    let mut tracker = ThrowTracker::new(
-        TrackerConfig::new(a.plane_z_m),
-        a.estimator.build(ballistic),
-    );
+    let mut config = TrackerConfig::new(a.plane_z_m);
+    if let Some(v) = &a.toward_figure {
+        anyhow::ensure!(
+            v.len() == 2,
+            "--toward-figure takes two numbers, x,y (for example -1,0)"
+        );
+        let d = Vector3::new(v[0], v[1], 0.0);
+        anyhow::ensure!(
+            d.iter().all(|x| x.is_finite()) && d.norm() > 1e-6,
+            "--toward-figure must be a horizontal direction x,y, not zero"
+        );
+        config.toward_figure = d.normalize();
+    }
+    config.start_min_x_m = a.thrower_from_m;
+    let toward = config.toward_figure;
+    let mut tracker = ThrowTracker::new(config, a.estimator.build(ballistic));
+    let mut seen = Seen::default();
+    let mut predicted = false;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let mut last_t = f64::NEG_INFINITY;
@@ -121,6 +231,9 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             );
         }
         last_t = t_s;
+        if let Some(p) = z {
+            seen.add(t_s, p, &toward);
+        }
         let o = tracker.step(t_s, z);
         let mut row = json!({"t_s": t_s});
         if let Some(n) = o.throw {
@@ -133,6 +246,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             row["x_m"] = json!(p.x_m);
             row["y_m"] = json!(p.y_m);
             row["frozen"] = json!(p.frozen);
+            predicted = true;
         }
         if let Err(e) = writeln!(out, "{row}") {
             // A closed pipe (`| head`) ends the output quietly.
@@ -141,6 +255,13 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             }
             return Err(e.into());
         }
+    }
+    if !predicted {
+        errln!(
+            "skyshow predict: {}: {}",
+            a.meas.display(),
+            seen.explain(&a, &toward)
+        );
     }
     Ok(0)
 }

@@ -24,7 +24,8 @@ pub struct TrackerConfig {
     pub plane_z_m: f64,
     /// Predictions stop changing when less than this remains (paper: 66 ms).
     pub freeze_s: f64,
-    /// A ball is behind the figure when its x is below this.
+    /// A ball is behind the figure when its distance from the figure, along
+    /// the thrower's side (`-toward_figure`), is below this.
     pub behind_x_m: f64,
     /// A ball this far below the plane after the catch time is a miss.
     pub below_margin_m: f64,
@@ -32,9 +33,11 @@ pub struct TrackerConfig {
     pub lost_after_s: f64,
     /// A throw starts when a ball moves toward the figure at least this fast...
     pub start_speed_mps: f64,
-    /// ...on the thrower's side: at least this far from the figure (x).
+    /// ...on the thrower's side: at least this far from the figure (along
+    /// `-toward_figure`; x for Sky).
     pub start_min_x_m: f64,
-    /// The direction toward the figure (world frame): -x.
+    /// The horizontal unit vector toward the figure (world frame, the
+    /// figure at the origin): -x for Sky.
     pub toward_figure: Vector3<f64>,
 }
 
@@ -198,7 +201,7 @@ impl ThrowTracker {
         v1.dot(toward) >= self.config.start_speed_mps
             && v2.dot(toward) >= self.config.start_speed_mps
             && accel.z < MAX_START_ACCEL_Z_MPS2
-            && p2.x > self.config.start_min_x_m
+            && -toward.dot(&p2) > self.config.start_min_x_m
     }
 
     fn refresh_prediction(&mut self, t_s: f64) {
@@ -222,7 +225,7 @@ impl ThrowTracker {
 
     fn ended(&mut self, t_s: f64, z_m: Option<Vector3<f64>>) -> Option<ThrowEnd> {
         if let Some(z) = z_m {
-            if z.x < self.config.behind_x_m {
+            if -self.config.toward_figure.dot(&z) < self.config.behind_x_m {
                 self.cues.ball_behind = true;
                 return Some(ThrowEnd::Behind);
             }

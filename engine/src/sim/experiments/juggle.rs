@@ -5,8 +5,9 @@
 //! each with a fresh juggler (its own seed) throwing in the balls' colour
 //! pattern every [`JuggleSetup::interval_s`], until the figure first fails
 //! to hold a ball or after [`JuggleSetup::max_throws`]. The
-//! [`JuggleReport`] gives each session's streak, their median and maximum,
-//! and how the figure's throws back ended.
+//! [`JuggleReport`] gives each session's streak, their distribution (how
+//! many reached the cap, the per-throw catch rate they imply) and how the
+//! figure's throws back ended.
 
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,10 @@ use super::throw_back::ThrowBackSummary;
 /// stands where the world puts a guest by default.
 const JUGGLER_M: f64 = 2.5;
 
+/// A session's default cap: high enough that the streaks, not the cap,
+/// decide the median (at 40 most sessions reached it).
+pub const MAX_THROWS: usize = 200;
+
 /// Sessions of partner juggling.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JuggleSetup {
@@ -38,14 +43,14 @@ pub struct JuggleSetup {
 }
 
 impl JuggleSetup {
-    /// `sessions` sessions of at most 40 throws, one every 1.6 s
-    /// (`skyshow experiment juggle`'s defaults).
+    /// `sessions` sessions of at most [`MAX_THROWS`] throws, one every
+    /// 1.6 s (`skyshow experiment juggle`'s defaults).
     pub fn new(show: &Path, sessions: usize, seed: u64) -> JuggleSetup {
         JuggleSetup {
             show: show.to_path_buf(),
             sessions,
             seed,
-            max_throws: 40,
+            max_throws: MAX_THROWS,
             interval_s: 1.6,
         }
     }
@@ -62,8 +67,64 @@ pub struct JuggleReport {
     pub streaks: Vec<usize>,
     pub median_streak: usize,
     pub max_streak: usize,
+    pub distribution: StreakDistribution,
     pub throw_back: ThrowBackSummary,
     pub wall_s: f64,
+}
+
+/// How the streaks spread.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StreakDistribution {
+    pub min: usize,
+    pub p10: usize,
+    pub p25: usize,
+    pub median: usize,
+    pub p75: usize,
+    pub p90: usize,
+    pub max: usize,
+    pub mean: f64,
+    /// Sessions that reached `max_throws` without a miss (their streaks
+    /// are lower bounds).
+    pub capped: usize,
+    /// Catches over throws tried, each session's ending miss counted:
+    /// the per-throw catch rate the streaks imply.
+    pub catch_rate_per_throw: f64,
+}
+
+impl StreakDistribution {
+    /// Of `streaks` from sessions capped at `cap`.
+    pub fn of(streaks: &[usize], cap: usize) -> StreakDistribution {
+        let mut s = streaks.to_vec();
+        s.sort_unstable();
+        let at = |q: f64| {
+            s.get(((q * s.len() as f64) as usize).min(s.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(0)
+        };
+        let capped = s.iter().filter(|&&k| k >= cap).count();
+        let caught: usize = s.iter().sum();
+        let tried = caught + (s.len() - capped);
+        StreakDistribution {
+            min: s.first().copied().unwrap_or(0),
+            p10: at(0.1),
+            p25: at(0.25),
+            median: at(0.5),
+            p75: at(0.75),
+            p90: at(0.9),
+            max: s.last().copied().unwrap_or(0),
+            mean: if s.is_empty() {
+                0.0
+            } else {
+                caught as f64 / s.len() as f64
+            },
+            capped,
+            catch_rate_per_throw: if tried == 0 {
+                0.0
+            } else {
+                caught as f64 / tried as f64
+            },
+        }
+    }
 }
 
 /// Runs the sessions: each a fresh juggler (seed), throwing in the colour
@@ -103,8 +164,23 @@ pub fn run(setup: &JuggleSetup) -> Result<JuggleReport, ExperimentError> {
         max_throws: setup.max_throws,
         median_streak: sorted.get(sorted.len() / 2).copied().unwrap_or(0),
         max_streak: sorted.last().copied().unwrap_or(0),
+        distribution: StreakDistribution::of(&streaks, setup.max_throws),
         streaks,
         throw_back: ThrowBackSummary::of(&backs, JUGGLER_M),
         wall_s: started.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_distribution_counts_capped_sessions_and_the_rate_they_imply() {
+        let d = StreakDistribution::of(&[3, 200, 10, 200, 1], 200);
+        assert_eq!((d.min, d.median, d.max, d.capped), (1, 10, 200, 2));
+        // 414 caught; 3 sessions ended by a miss.
+        assert!((d.catch_rate_per_throw - 414.0 / 417.0).abs() < 1e-12);
+        assert!((d.mean - 82.8).abs() < 1e-12);
+    }
 }
