@@ -219,3 +219,23 @@ fn camera_mistakes_are_explained() {
         "{err}"
     );
 }
+
+#[test]
+fn perceive_reports_each_stage_s_time_per_frame() {
+    let out = skyshow(&crate::util::repo())
+        .arg("perceive")
+        .arg(take())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let frames = String::from_utf8_lossy(&out.stdout).lines().count();
+    let line = err
+        .lines()
+        .find(|l| l.contains("frames on one thread"))
+        .unwrap_or_else(|| panic!("no timing line in {err}"));
+    assert!(line.contains(&format!("{frames} frames")), "{line}");
+    for stage in ["decode", "balls", "head", "total"] {
+        assert!(line.contains(&format!("{stage} ")), "{line}");
+    }
+}

@@ -23,6 +23,8 @@ use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
+use skyshow::stats::LogHistogram;
+use std::time::Instant;
 
 #[derive(Debug, Args)]
 pub struct RecordArgs {
@@ -126,15 +128,34 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
     };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
+    // Per-stage times on this one thread: decoding the images, the ball
+    // pipeline, the face detector (docs/BENCHMARKS.md).
+    let mut stage_ms: [(&str, LogHistogram); 4] = [
+        ("decode", LogHistogram::new()),
+        ("balls", LogHistogram::new()),
+        ("head", LogHistogram::new()),
+        ("total", LogHistogram::new()),
+    ];
     for (i, entry) in seq.frames.iter().enumerate() {
+        let t0 = Instant::now();
         let frame = seq.load(i)?;
+        let t1 = Instant::now();
         let balls = detector
             .detect(&frame, &colors)
             .with_context(|| format!("frame {} ({})", i, entry.color.display()))?;
+        let t2 = Instant::now();
         let head = match heads.as_mut() {
             Some(h) => h.detect(&frame, &seq.camera)?,
             None => None,
         };
+        let t3 = Instant::now();
+        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        for (k, v) in [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t0, t3)]
+            .into_iter()
+            .enumerate()
+        {
+            stage_ms[k].1.record(v);
+        }
         let line = json!({
             "t_s": entry.t_s,
             "balls": balls.iter().map(|b| json!({
@@ -148,5 +169,29 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         });
         writeln!(out, "{line}")?;
     }
+    if seq.frames.is_empty() {
+        return Ok(0);
+    }
+    let per_stage: Vec<String> = stage_ms
+        .iter()
+        .map(|(name, h)| {
+            format!(
+                "{name} {:.1} / {:.1} / {:.1} ms",
+                h.quantile(0.5),
+                h.quantile(0.9),
+                h.max()
+            )
+        })
+        .collect();
+    errln!(
+        "skyshow perceive: {} frames on one thread, median / p90 / max a frame: {}{}",
+        seq.frames.len(),
+        per_stage.join(", "),
+        if heads.is_none() {
+            " (no head tracking)"
+        } else {
+            ""
+        }
+    );
     Ok(0)
 }
