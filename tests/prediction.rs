@@ -561,7 +561,8 @@ fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
             .output()
             .unwrap()
     };
-    let out = predict(&[]);
+    // Told Sky's direction, it finds none and says why.
+    let out = predict(&["--toward-figure", "-1,0"]);
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no throw found: 40 rows with a ball"), "{err}");
@@ -570,7 +571,17 @@ fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
         "{err}"
     );
     assert!(err.contains("try --toward-figure 1.00,0.00"), "{err}");
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("t_catch_s"));
+    // Not told, it finds none toward -x, takes the way the balls fly, says so.
+    let out = predict(&[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no throw toward -1.00,0.00, but the balls move toward 1.00,0.00"),
+        "{err}"
+    );
+    let inferred = String::from_utf8_lossy(&out.stdout).to_string();
     let out = predict(&["--toward-figure", "1,0", "--gravity-mps2", "0,0,-9.81"]);
+    assert_eq!(inferred, String::from_utf8_lossy(&out.stdout));
     let rows = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

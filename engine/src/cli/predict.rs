@@ -80,6 +80,13 @@ impl Seen {
         self.last = Some((t_s, p));
     }
 
+    /// The horizontal direction the balls moved in, if they moved enough
+    /// (30 cm in all) to tell.
+    fn direction(&self) -> Option<Vector3<f64>> {
+        let moved = self.travel.norm();
+        (moved > 0.3).then(|| self.travel / moved)
+    }
+
     /// Why no throw was found, and what was assumed.
     fn explain(&self, a: &PredictArgs, toward: &Vector3<f64>) -> String {
         let assumed = format!(
@@ -104,9 +111,7 @@ impl Seen {
             self.from_figure_m.0,
             self.from_figure_m.1
         );
-        let moved = self.travel.norm();
-        if moved > 0.3 {
-            let dir = self.travel / moved;
+        if let Some(dir) = self.direction() {
             if dir.dot(toward) < 0.7 {
                 why += &format!(
                     "; the balls moved mostly toward {:.2},{:.2}: if that is toward the figure, try --toward-figure {:.2},{:.2}",
@@ -195,26 +200,8 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             header.trim()
         );
     }
-    let mut config = TrackerConfig::new(a.plane_z_m);
-    if let Some(v) = &a.toward_figure {
-        anyhow::ensure!(
-            v.len() == 2,
-            "--toward-figure takes two numbers, x,y (for example -1,0)"
-        );
-        let d = Vector3::new(v[0], v[1], 0.0);
-        anyhow::ensure!(
-            d.iter().all(|x| x.is_finite()) && d.norm() > 1e-6,
-            "--toward-figure must be a horizontal direction x,y, not zero"
-        );
-        config.toward_figure = d.normalize();
-    }
-    config.start_min_x_m = a.thrower_from_m;
-    let toward = config.toward_figure;
-    let mut tracker = ThrowTracker::new(config, a.estimator.build(ballistic));
-    let mut seen = Seen::default();
-    let mut predicted = false;
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
+    // Every row first: the direction toward the figure may come from them.
+    let mut rows: Vec<(f64, Option<Vector3<f64>>)> = Vec::new();
     let mut last_t = f64::NEG_INFINITY;
     for (i, line) in lines.enumerate() {
         let line_no = i + 2;
@@ -231,23 +218,82 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             );
         }
         last_t = t_s;
-        if let Some(p) = z {
-            seen.add(t_s, p, &toward);
+        rows.push((t_s, z));
+    }
+    let mut config = TrackerConfig::new(a.plane_z_m);
+    if let Some(v) = &a.toward_figure {
+        anyhow::ensure!(
+            v.len() == 2,
+            "--toward-figure takes two numbers, x,y (for example -1,0)"
+        );
+        let d = Vector3::new(v[0], v[1], 0.0);
+        anyhow::ensure!(
+            d.iter().all(|x| x.is_finite()) && d.norm() > 1e-6,
+            "--toward-figure must be a horizontal direction x,y, not zero"
+        );
+        config.toward_figure = d.normalize();
+    }
+    config.start_min_x_m = a.thrower_from_m;
+    let seen_along = |toward: &Vector3<f64>| {
+        let mut seen = Seen::default();
+        for (t_s, z) in &rows {
+            if let Some(p) = z {
+                seen.add(*t_s, *p, toward);
+            }
         }
-        let o = tracker.step(t_s, z);
-        let mut row = json!({"t_s": t_s});
-        if let Some(n) = o.throw {
-            row["throw"] = json!(n);
-        }
-        if o.active
-            && let Some(p) = o.prediction
-        {
-            row["t_catch_s"] = json!(p.t_catch_s);
-            row["x_m"] = json!(p.x_m);
-            row["y_m"] = json!(p.y_m);
-            row["frozen"] = json!(p.frozen);
-            predicted = true;
-        }
+        seen
+    };
+    let estimator = a.estimator;
+    let pass = |config: &TrackerConfig| {
+        let mut tracker = ThrowTracker::new(*config, estimator.build(ballistic));
+        let mut predicted = false;
+        let out: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|&(t_s, z)| {
+                let o = tracker.step(t_s, z);
+                let mut row = json!({"t_s": t_s});
+                if let Some(n) = o.throw {
+                    row["throw"] = json!(n);
+                }
+                if o.active
+                    && let Some(p) = o.prediction
+                {
+                    row["t_catch_s"] = json!(p.t_catch_s);
+                    row["x_m"] = json!(p.x_m);
+                    row["y_m"] = json!(p.y_m);
+                    row["frozen"] = json!(p.frozen);
+                    predicted = true;
+                }
+                row
+            })
+            .collect();
+        (out, predicted)
+    };
+    let (mut out_rows, mut predicted) = pass(&config);
+    let mut seen = seen_along(&config.toward_figure);
+    // Not told the direction, no throw found, and the balls fly another way
+    // than Sky's guests throw: try the way they fly, and say so.
+    if !predicted
+        && a.toward_figure.is_none()
+        && let Some(dir) = seen.direction()
+        && dir.dot(&config.toward_figure) < 0.7
+    {
+        errln!(
+            "skyshow predict: {}: no throw toward {:.2},{:.2}, but the balls move toward {:.2},{:.2}: taking that as the direction toward the figure (--toward-figure sets it)",
+            a.meas.display(),
+            config.toward_figure.x + 0.0,
+            config.toward_figure.y + 0.0,
+            dir.x + 0.0,
+            dir.y + 0.0
+        );
+        config.toward_figure = dir;
+        (out_rows, predicted) = pass(&config);
+        seen = seen_along(&dir);
+    }
+    let toward = config.toward_figure;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for row in &out_rows {
         if let Err(e) = writeln!(out, "{row}") {
             // A closed pipe (`| head`) ends the output quietly.
             if e.kind() == std::io::ErrorKind::BrokenPipe {
