@@ -351,12 +351,7 @@ impl Controller for Console {
             for t in &history {
                 v.transition(t);
             }
-            v.tick(
-                input,
-                &self.rt.view(),
-                &out.pose,
-                self.rt.explained.as_ref(),
-            );
+            v.tick(input, &self.rt.view(), &out.pose, self.rt.explained.take());
         }
         if self.status_s > 0.0 && now_s >= self.next_status_s {
             self.next_status_s = now_s + self.status_s;

@@ -3,7 +3,7 @@
 //! labelled with its trigger and guard. Text from the show file is escaped
 //! for each language.
 
-use super::{Show, Transition, Trigger};
+use super::{Show, Transition};
 
 impl Show {
     /// The state graph in Graphviz's dot language. State names are plain
@@ -15,7 +15,7 @@ impl Show {
         );
         s += &format!("  \"{}\" [penwidth=2];\n", dot_escape(&self.initial));
         for g in self.top_groups() {
-            s += &self.dot_cluster(g, 1);
+            s += &self.nested(g, 1, &DOT_CLUSTER);
         }
         for st in self.states.values() {
             for t in &st.on {
@@ -42,7 +42,7 @@ impl Show {
     pub fn to_mermaid(&self) -> String {
         let mut s = format!("stateDiagram-v2\n  [*] --> {}\n", self.initial);
         for g in self.top_groups() {
-            s += &self.mermaid_composite(g, 1);
+            s += &self.nested(g, 1, &MERMAID_COMPOSITE);
         }
         for st in self.states.values() {
             for t in &st.on {
@@ -71,14 +71,10 @@ impl Show {
             .collect()
     }
 
-    /// Group `g` as a dot cluster, its groups nested inside.
-    fn dot_cluster(&self, g: &str, depth: usize) -> String {
+    /// Group `g` in a language's nesting (`n`), its groups inside.
+    fn nested(&self, g: &str, depth: usize, n: &Nesting) -> String {
         let pad = "  ".repeat(depth);
-        let mut s = format!(
-            "{pad}subgraph \"cluster_{}\" {{\n{pad}  label=\"{}\";\n{pad}  style=dashed;\n",
-            dot_escape(g),
-            dot_escape(g)
-        );
+        let mut s = (n.open)(&pad, g);
         for m in self
             .groups
             .get(g)
@@ -86,33 +82,34 @@ impl Show {
             .unwrap_or_default()
         {
             if self.groups.contains_key(m) && depth < 16 {
-                s += &self.dot_cluster(m, depth + 1);
+                s += &self.nested(m, depth + 1, n);
             } else {
-                s += &format!("{pad}  \"{}\";\n", dot_escape(m));
-            }
-        }
-        s + pad.as_str() + "}\n"
-    }
-
-    /// Group `g` as a Mermaid composite state, its groups nested inside.
-    fn mermaid_composite(&self, g: &str, depth: usize) -> String {
-        let pad = "  ".repeat(depth);
-        let mut s = format!("{pad}state {g} {{\n");
-        for m in self
-            .groups
-            .get(g)
-            .map(|g| g.members.as_slice())
-            .unwrap_or_default()
-        {
-            if self.groups.contains_key(m) && depth < 16 {
-                s += &self.mermaid_composite(m, depth + 1);
-            } else {
-                s += &format!("{pad}  {m}\n");
+                s += &(n.state)(&pad, m);
             }
         }
         s + pad.as_str() + "}\n"
     }
 }
+
+/// How a language writes a group: its opening and a member state, each
+/// given the indentation and the name (the closing is `}`).
+struct Nesting {
+    open: fn(&str, &str) -> String,
+    state: fn(&str, &str) -> String,
+}
+
+const DOT_CLUSTER: Nesting = Nesting {
+    open: |pad, g| {
+        let g = dot_escape(g);
+        format!("{pad}subgraph \"cluster_{g}\" {{\n{pad}  label=\"{g}\";\n{pad}  style=dashed;\n")
+    },
+    state: |pad, m| format!("{pad}  \"{}\";\n", dot_escape(m)),
+};
+
+const MERMAID_COMPOSITE: Nesting = Nesting {
+    open: |pad, g| format!("{pad}state {g} {{\n"),
+    state: |pad, m| format!("{pad}  {m}\n"),
+};
 
 /// Text for inside a dot string: quotes and backslashes escaped, line
 /// breaks and control characters dropped.
@@ -157,12 +154,7 @@ fn mermaid_label(text: &str) -> String {
 /// A transition's label: its trigger, guard, and whether it picks a
 /// target at random.
 pub(super) fn label(t: &Transition) -> String {
-    let mut l = match &t.trigger {
-        Trigger::Event(e) => e.clone(),
-        Trigger::AfterS(s) => format!("after {s} s"),
-        Trigger::AfterCatchS(s) => format!("catch {s:+} s"),
-        Trigger::Always => "when".to_string(),
-    };
+    let mut l = t.trigger.text("catch");
     if let Some((g, _)) = &t.guard {
         l += &format!(" [{g}]");
     }

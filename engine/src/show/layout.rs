@@ -14,7 +14,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::fmt::Write as _;
 
-use super::{Show, Transition, Trigger};
+use super::{Show, Transition};
 
 /// A state's box.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,12 +244,7 @@ fn curve(a: &NodeBox, b: &NodeBox, k: usize, height_px: f64) -> [(f64, f64); 4] 
 
 /// The trigger without its guard, for along the edge.
 fn short_label(t: &Transition) -> String {
-    let mut l = match &t.trigger {
-        Trigger::Event(e) => e.clone(),
-        Trigger::AfterS(s) => format!("after {s} s"),
-        Trigger::AfterCatchS(s) => format!("catch {s:+} s"),
-        Trigger::Always => "when".to_string(),
-    };
+    let mut l = t.trigger.text("catch");
     if t.guard.is_some() {
         l.push_str(" [..]");
     }

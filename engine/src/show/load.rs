@@ -456,7 +456,7 @@ impl Show {
         // The script.
         let script_path = crate::diag::join_clean(dir, &file.script);
         sources.push(script_path.clone());
-        let mut script = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES)
+        let script_src = match crate::diag::read_text(&script_path, crate::diag::caps::SCRIPT_BYTES)
         {
             Err(e) => {
                 d.push(loc.error(
@@ -465,44 +465,45 @@ impl Show {
                 ));
                 return Err(d);
             }
-            Ok(src) => match ScriptHost::compile(
-                &script_path,
-                &src,
-                &params,
-                script::Known {
-                    flags: flags.clone(),
-                    choices: choices.clone(),
-                    colors: known_colors,
-                    clips: file.animations.keys().cloned().collect(),
-                    joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
-                },
-            ) {
-                Ok(h) => {
-                    sources.extend(h.modules.iter().cloned());
-                    for e in h.check_constant_calls() {
-                        d.push(Diagnostic::error(
-                            crate::diag::SourceLoc {
-                                file: e.file.clone(),
-                                line: e.line,
-                                col: e.col,
-                            },
-                            e.message,
-                        ));
-                    }
-                    h
-                }
-                Err(e) => {
+            Ok(src) => src,
+        };
+        let mut script = match ScriptHost::compile(
+            &script_path,
+            &script_src,
+            &params,
+            script::Known {
+                flags: flags.clone(),
+                choices: choices.clone(),
+                colors: known_colors,
+                clips: file.animations.keys().cloned().collect(),
+                joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
+            },
+        ) {
+            Ok(h) => {
+                sources.extend(h.modules.iter().cloned());
+                for e in h.check_constant_calls() {
                     d.push(Diagnostic::error(
                         crate::diag::SourceLoc {
                             file: e.file.clone(),
                             line: e.line,
                             col: e.col,
                         },
-                        e.message.clone(),
+                        e.message,
                     ));
-                    return Err(d);
                 }
-            },
+                h
+            }
+            Err(e) => {
+                d.push(Diagnostic::error(
+                    crate::diag::SourceLoc {
+                        file: e.file.clone(),
+                        line: e.line,
+                        col: e.col,
+                    },
+                    e.message.clone(),
+                ));
+                return Err(d);
+            }
         };
 
         let states = build_states(&file, &loc, &text, &mut script, &clips, &params, &mut d);
@@ -538,8 +539,9 @@ impl Show {
         let (Some(perception), Some(camera)) = (perception, camera) else {
             return Err(d);
         };
-        let mut scripts: Vec<(&Path, String)> = Vec::new();
-        for p in std::iter::once(&script_path).chain(script.modules.iter()) {
+        // The script as read above, and its modules.
+        let mut scripts: Vec<(&Path, String)> = vec![(script_path.as_path(), script_src)];
+        for p in &script.modules {
             if let Ok(t) = crate::diag::read_text(p, crate::diag::caps::SCRIPT_BYTES) {
                 scripts.push((p.as_path(), t));
             }

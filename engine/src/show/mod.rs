@@ -59,6 +59,21 @@ pub enum Trigger {
     Always,
 }
 
+impl Trigger {
+    /// The trigger in words: an event's name, `after 2 s`, `CATCH +0.3 s`
+    /// (`catch` names the catch-relative trigger: `catch time` on the
+    /// console and in the view, `catch` in drawings), `when` for a guard
+    /// alone.
+    pub fn text(&self, catch: &str) -> String {
+        match self {
+            Trigger::Event(e) => e.clone(),
+            Trigger::AfterS(s) => format!("after {s} s"),
+            Trigger::AfterCatchS(s) => format!("{catch} {s:+} s"),
+            Trigger::Always => "when".to_string(),
+        }
+    }
+}
+
 /// A validated transition.
 #[derive(Debug, Clone)]
 pub struct Transition {

@@ -973,35 +973,35 @@ impl ScriptHost {
     /// the rehearsal view's "why has it not fired". At most
     /// [`GUARD_READS`] of them, in the order written.
     pub fn guard_reads(&mut self, guard_text: &str) -> Vec<(String, String)> {
-        let terms = match self.read_terms.get(guard_text) {
-            Some(t) => t.clone(),
-            None => {
-                let t = self.terms_of(guard_text);
-                self.read_terms.insert(guard_text.to_string(), t.clone());
-                t
+        if !self.read_terms.contains_key(guard_text) {
+            let terms = self.terms_of(guard_text);
+            for term in &terms {
+                if !self.read_asts.contains_key(term)
+                    && let Ok(ast) = self.engine.compile_expression(term)
+                {
+                    self.read_asts.insert(term.clone(), ast);
+                }
             }
-        };
-        let mut out = Vec::with_capacity(terms.len());
-        for term in terms {
-            let value = match self.read_asts.get(&term) {
-                Some(ast) => Ok(ast.clone()),
-                None => self.engine.compile_expression(&term),
-            }
-            .map_err(|e| e.to_string())
-            .and_then(|ast| {
-                self.read_asts.insert(term.clone(), ast.clone());
-                self.engine
-                    .eval_ast_with_scope::<Dynamic>(&mut self.scope, &ast)
-                    .map_err(|e| e.to_string())
-            });
-            out.push((
-                term,
-                match value {
-                    Ok(v) => show_value(&v),
-                    Err(_) => "(cannot be read)".to_string(),
-                },
-            ));
+            self.read_terms.insert(guard_text.to_string(), terms);
         }
+        let terms = self
+            .read_terms
+            .get(guard_text)
+            .map_or(&[][..], Vec::as_slice);
+        let out = terms
+            .iter()
+            .map(|term| {
+                let value = self.read_asts.get(term).and_then(|ast| {
+                    self.engine
+                        .eval_ast_with_scope::<Dynamic>(&mut self.scope, ast)
+                        .ok()
+                });
+                (
+                    term.clone(),
+                    value.map_or_else(|| "(cannot be read)".to_string(), |v| show_value(&v)),
+                )
+            })
+            .collect();
         self.ctx().clear_requests();
         out
     }
@@ -1264,12 +1264,15 @@ pub fn show_number(x: f64, decimals: Option<i64>) -> String {
     t
 }
 
-/// A script value as the view shows it: numbers to 3 decimals.
+/// A script value as the view shows it: numbers to 3 decimals, without
+/// trailing zeros.
 fn show_value(v: &Dynamic) -> String {
     if let Ok(x) = v.as_float() {
-        let t = format!("{x:.3}");
-        let t = t.trim_end_matches('0').trim_end_matches('.');
-        return if t == "-0" { "0".into() } else { t.to_string() };
+        let t = show_number(x, Some(3));
+        if !x.is_finite() || !t.contains('.') {
+            return t;
+        }
+        return t.trim_end_matches('0').trim_end_matches('.').to_string();
     }
     if v.is_unit() {
         return "()".into();

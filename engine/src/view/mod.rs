@@ -185,7 +185,8 @@ pub struct TickMsg {
     pub ball_m: Option<[f64; 3]>,
     pub catch: Option<CatchMsg>,
     pub hand_target_m: Option<[f64; 3]>,
-    /// The palm where the safe setpoints put it.
+    /// The palm where the safe setpoints put it (worked out on the view's
+    /// thread, not the loop's).
     pub hand_m: Option<[f64; 3]>,
     pub guest_m: Option<[f64; 3]>,
     pub desired_rad: Vec<f64>,
@@ -281,7 +282,6 @@ pub struct View {
     thread: Option<JoinHandle<()>>,
     last_tick: Option<u64>,
     missed_ticks: u64,
-    figure: Arc<Figure>,
 }
 
 impl View {
@@ -312,7 +312,7 @@ impl View {
             error,
         })?;
         let (tx, rx) = bounded(QUEUE);
-        let thread = server::start(listener, rx, info).map_err(ViewError::Thread)?;
+        let thread = server::start(listener, rx, info, figure).map_err(ViewError::Thread)?;
         Ok(View {
             tx,
             dropped: Arc::new(AtomicU64::new(0)),
@@ -320,7 +320,6 @@ impl View {
             thread: Some(thread),
             last_tick: None,
             missed_ticks: 0,
-            figure,
         })
     }
 
@@ -358,7 +357,7 @@ impl View {
         input: &TickInput,
         view: &ShowView,
         desired: &Pose,
-        explained: Option<&Explained>,
+        explained: Option<Explained>,
     ) {
         if let Some(k) = self.last_tick {
             self.missed_ticks += input.tick.saturating_sub(k + 1);
@@ -366,11 +365,6 @@ impl View {
         self.last_tick = Some(input.tick);
         let now_s = input.t_ns as f64 * 1e-9;
         let safe = input.commanded.pose();
-        let arm = &self.figure.left_arm;
-        let hand_m = (safe.rad.len() == self.figure.joints.len())
-            .then(|| arm.forward(safe).position_m)
-            .filter(|p| p.iter().all(|v| v.is_finite()))
-            .map(Into::into);
         let msg = TickMsg {
             tick: input.tick,
             t_s: now_s,
@@ -386,11 +380,11 @@ impl View {
                 frozen: c.frozen,
             }),
             hand_target_m: view.hand_target_m.map(Into::into),
-            hand_m,
+            hand_m: None,
             guest_m: view.guest_m.map(Into::into),
             desired_rad: desired.rad.clone(),
             safe_rad: safe.rad.clone(),
-            waiting: explained.cloned(),
+            waiting: explained,
             dropped: self.dropped.load(Ordering::Relaxed),
         };
         self.send(Update::Tick(Box::new(msg)));

@@ -69,6 +69,8 @@ impl Snapshot {
 struct Hub {
     snapshot: Snapshot,
     pages: Vec<Sender<Arc<str>>>,
+    /// For the palm's place (forward kinematics of the safe setpoints).
+    figure: Arc<crate::figure::Figure>,
 }
 
 fn lock(hub: &Mutex<Hub>) -> MutexGuard<'_, Hub> {
@@ -79,7 +81,11 @@ fn lock(hub: &Mutex<Hub>) -> MutexGuard<'_, Hub> {
 
 /// A message for the pages: its type and its fields.
 fn message<T: Serialize>(kind: &str, body: &T) -> Option<Arc<str>> {
-    let mut v = serde_json::to_value(body).ok()?;
+    typed(kind, serde_json::to_value(body).ok()?)
+}
+
+/// `v` (an object) with its `type`, as text.
+fn typed(kind: &str, mut v: serde_json::Value) -> Option<Arc<str>> {
     v.as_object_mut()?
         .insert("type".into(), serde_json::Value::from(kind));
     Some(Arc::from(v.to_string()))
@@ -90,6 +96,7 @@ pub(super) fn start(
     listener: TcpListener,
     rx: Receiver<Update>,
     info: ShowInfo,
+    figure: Arc<crate::figure::Figure>,
 ) -> std::io::Result<JoinHandle<()>> {
     listener.set_nonblocking(true)?;
     let hub = Arc::new(Mutex::new(Hub {
@@ -98,6 +105,7 @@ pub(super) fn start(
             ..Default::default()
         },
         pages: Vec::new(),
+        figure,
     }));
     std::thread::Builder::new()
         .name("skyshow-view".into())
@@ -133,10 +141,20 @@ fn run_hub(listener: &TcpListener, rx: &Receiver<Update>, hub: &Arc<Mutex<Hub>>)
 fn apply(hub: &Mutex<Hub>, u: Update) {
     let mut h = lock(hub);
     let msg = match u {
-        Update::Tick(t) => {
+        Update::Tick(mut t) => {
+            let figure = &h.figure;
+            t.hand_m = (t.safe_rad.len() == figure.joints.len())
+                .then(|| {
+                    let pose = crate::figure::Pose {
+                        rad: t.safe_rad.clone(),
+                    };
+                    figure.left_arm.forward(&pose).position_m
+                })
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .map(Into::into);
             let v = serde_json::to_value(&*t).ok();
             h.snapshot.tick = v.clone();
-            v.and_then(|v| message("tick", &v))
+            v.and_then(|v| typed("tick", v))
         }
         Update::Transition(t) => {
             let m = message("transition", &t);

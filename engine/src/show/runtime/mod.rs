@@ -139,7 +139,7 @@ pub struct ShowRuntime {
     /// transitions did not fire (the rehearsal view; a guard that held
     /// false has the values it read evaluated once more).
     pub explain: bool,
-    /// The last tick's answer, when `explain` is set.
+    /// The last tick's answer, when `explain` is set (until taken).
     pub explained: Option<Explained>,
     /// How many throws the tracker has started (numbers them for
     /// [`ShowRuntime::catch_prediction`]).

@@ -78,16 +78,6 @@ pub enum WhyNot {
     Holding { left_s: f64 },
 }
 
-/// A trigger as the view says it.
-fn trigger_text(t: &Trigger) -> String {
-    match t {
-        Trigger::Event(e) => e.clone(),
-        Trigger::AfterS(s) => format!("after {s} s"),
-        Trigger::AfterCatchS(s) => format!("catch time {s:+} s"),
-        Trigger::Always => "when".to_string(),
-    }
-}
-
 /// How long the show stays in its fallback state after a script error.
 pub const FALLBACK_HOLD_S: f64 = 1.0;
 
@@ -110,7 +100,7 @@ impl ShowRuntime {
                 e.transitions.push(Waiting {
                     at: t.at.clone(),
                     to: t.to.clone(),
-                    trigger: trigger_text(&t.trigger),
+                    trigger: t.trigger.text("catch time"),
                     guard: t.guard.as_ref().map(|g| g.0.clone()),
                     status,
                 });
@@ -207,7 +197,7 @@ impl ShowRuntime {
             // A guard alone is the reason (the console names its text).
             let why = match &t.trigger {
                 Trigger::Always => "guard".to_string(),
-                other => trigger_text(other),
+                other => other.text("catch time"),
             };
             note(t, WhyNot::Fired { to: to.clone() });
             decided = Some(WhyNot::NotTried {

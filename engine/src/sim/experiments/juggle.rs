@@ -155,16 +155,15 @@ pub fn run(setup: &JuggleSetup) -> Result<JuggleReport, ExperimentError> {
             .count();
         streaks.push(streak);
     }
-    let mut sorted = streaks.clone();
-    sorted.sort_unstable();
+    let distribution = StreakDistribution::of(&streaks, setup.max_throws);
     Ok(JuggleReport {
         sessions: setup.sessions,
         seed: setup.seed,
         interval_s: setup.interval_s,
         max_throws: setup.max_throws,
-        median_streak: sorted.get(sorted.len() / 2).copied().unwrap_or(0),
-        max_streak: sorted.last().copied().unwrap_or(0),
-        distribution: StreakDistribution::of(&streaks, setup.max_throws),
+        median_streak: distribution.median,
+        max_streak: distribution.max,
+        distribution,
         streaks,
         throw_back: ThrowBackSummary::of(&backs, JUGGLER_M),
         wall_s: started.elapsed().as_secs_f64(),
