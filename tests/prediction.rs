@@ -206,11 +206,12 @@ fn a_tilted_camera_is_handled_by_calibrated_gravity() {
             vel_mps: tilt.inverse() * v,
         };
         let truth = fly_to_height(&params, &start, plane_z, 0.0005, 3.0).unwrap();
-        let run = |g: Vector3<f64>| {
+        let run = |g: Vector3<f64>, plain: bool| {
             let cfg = BallisticConfig {
                 gravity_mps2: g,
                 ..BallisticConfig::default()
             };
+            let cfg = if plain { cfg.plain() } else { cfg };
             let mut t = ThrowTracker::new(
                 TrackerConfig {
                     toward_figure: tilt.inverse() * -Vector3::x(),
@@ -225,8 +226,10 @@ fn a_tilted_camera_is_handled_by_calibrated_gravity() {
             let p = prediction_before(&outs, 1.0 + truth.t_s, 0.2);
             point_error_m(&p, &truth.pos_m)
         };
-        calibrated.push(run(fit.gravity_mps2));
-        naive.push(run(Vector3::new(0.0, 0.0, -9.81)));
+        calibrated.push(run(fit.gravity_mps2, false));
+        // The plain filter (nothing learnt, no residual acceleration) told
+        // the untilted default.
+        naive.push(run(Vector3::new(0.0, 0.0, -9.81), true));
     }
     calibrated.sort_by(f64::total_cmp);
     naive.sort_by(f64::total_cmp);
@@ -594,7 +597,15 @@ fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
         .filter(|r| r["t_catch_s"].is_number())
         .collect();
     assert!(predicted.len() > 10, "{rows}");
-    assert!(String::from_utf8_lossy(&out.stderr).is_empty());
+    // No word of the direction (the default found the throw); only what it
+    // learnt from the file.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("toward")
+            && !err.contains("no throw")
+            && err.contains("learnt from 1 throws"),
+        "{err}"
+    );
     // The crossing of z = 1.0 while falling: 3 t - 4.905 t^2 = -0.2.
     let t_cross = (3.0 + (9.0f64 + 4.0 * 4.905 * 0.2).sqrt()) / (2.0 * 4.905);
     let last = predicted.last().unwrap();
@@ -605,5 +616,140 @@ fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
     assert!(
         (last["x_m"].as_f64().unwrap() - (-3.0 + 4.0 * t_cross)).abs() < 0.05,
         "{last}"
+    );
+}
+
+/// The hard conditions (spin, a tilted measuring frame, 2 cm of noise along
+/// the camera's rays and 2% outliers): the estimator learns gravity and the
+/// noise without being told, and predicts better than the plain filter, even
+/// the plain filter told gravity.
+#[test]
+fn the_estimator_learns_a_tilted_frame_and_the_noise_without_being_told() {
+    use skyshow::sim::conditions::ConditionsName;
+    use skyshow::sim::experiments::prediction::{PredictionSetup, SensorKind, run};
+    let repo = crate::util::repo();
+    let setup = PredictionSetup {
+        figure: repo.join("shows/figures/sky.yaml"),
+        perception: repo.join("shows/perception.yaml"),
+        camera: repo.join("shows/camera.yaml"),
+        throws: 80,
+        seed: 3,
+        profile: skyshow::sim::thrower::Profile::Novice,
+        conditions: ConditionsName::Hard,
+        sensor: SensorKind::Rays,
+    };
+    let r = run(&setup).expect("the experiment runs").report;
+    let tilt = Vector3::from(r.gravity_mps2)
+        .angle(&-Vector3::z())
+        .to_degrees();
+    assert!((tilt - 2.5).abs() < 1e-6, "the frame leans {tilt} degrees");
+    assert!(r.learned.throws >= 60, "{:?}", r.learned);
+    assert!(r.learned.gravity_error_deg < 0.5, "{:?}", r.learned);
+    let along = r.learned.sigma_along_m.unwrap();
+    let across = r.learned.sigma_across_m.unwrap();
+    assert!((along - 0.02).abs() < 0.004, "{along}");
+    assert!((across - 0.006).abs() < 0.0015, "{across}");
+    let e = &r.estimators;
+    for (h, sky, plain, told) in [
+        (
+            "200 ms",
+            &e.skyshow.at_200_ms,
+            &e.plain.at_200_ms,
+            &e.plain_told_gravity.at_200_ms,
+        ),
+        (
+            "100 ms",
+            &e.skyshow.at_100_ms,
+            &e.plain.at_100_ms,
+            &e.plain_told_gravity.at_100_ms,
+        ),
+    ] {
+        assert_eq!(sky.no_prediction, 0, "{h}");
+        let best_plain = told.point_error_cm.median.min(plain.point_error_cm.median);
+        assert!(
+            sky.point_error_cm.median < 0.8 * best_plain,
+            "{h}: learning {:?}, told {:?}, plain {:?}",
+            sky.point_error_cm,
+            told.point_error_cm,
+            plain.point_error_cm
+        );
+    }
+}
+
+/// A stand-in estimator whose crossing is whatever the test says.
+struct Scripted {
+    t_catch_s: std::sync::Arc<std::sync::Mutex<f64>>,
+}
+
+impl skyshow::prediction::Estimator for Scripted {
+    fn reset(&mut self) {}
+    fn update(&mut self, _: f64, _: Vector3<f64>) -> skyshow::prediction::Update {
+        skyshow::prediction::Update::Accepted
+    }
+    fn ready(&self) -> bool {
+        true
+    }
+    fn state_at(&self, _: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        None
+    }
+    fn crossing(&self, _: f64) -> Option<(f64, Vector3<f64>)> {
+        Some((
+            *self.t_catch_s.lock().unwrap(),
+            Vector3::new(0.45, 0.28, PLANE_Z_M),
+        ))
+    }
+    fn name(&self) -> &'static str {
+        "scripted"
+    }
+}
+
+#[test]
+fn a_crossing_time_that_still_moves_is_not_frozen() {
+    let t_catch = std::sync::Arc::new(std::sync::Mutex::new(0.0));
+    let mut tracker = ThrowTracker::new(
+        TrackerConfig::new(PLANE_Z_M),
+        Box::new(Scripted {
+            t_catch_s: t_catch.clone(),
+        }),
+    );
+    // A ball flying in from 2.3 m: near the catch point for the last frames.
+    let at = |k: usize| {
+        let t = k as f64 / 30.0;
+        (
+            t,
+            Vector3::new(2.3 - 3.0 * t, 0.28, 1.4 + 2.0 * t - 4.9 * t * t),
+        )
+    };
+    let mut frozen_at = None;
+    for k in 0..20 {
+        let (t, p) = at(k);
+        // The estimate's crossing stays 40 ms ahead of the clock: inside the
+        // 66 ms, but a frame later each frame.
+        *t_catch.lock().unwrap() = t + 0.04;
+        if tracker
+            .step(t, Some(p))
+            .prediction
+            .is_some_and(|p| p.frozen)
+        {
+            frozen_at = Some(k);
+            break;
+        }
+    }
+    assert_eq!(
+        frozen_at, None,
+        "a crossing 33 ms later each frame was frozen"
+    );
+    // Once it holds still, it freezes.
+    let (t, p) = at(20);
+    let settled = t + 0.06;
+    *t_catch.lock().unwrap() = settled;
+    assert!(!tracker.step(t, Some(p)).prediction.unwrap().frozen);
+    let (t, p) = at(21);
+    let o = tracker.step(t, Some(p));
+    assert!(
+        o.prediction
+            .is_some_and(|p| p.frozen && p.t_catch_s == settled),
+        "{:?}",
+        o.prediction
     );
 }

@@ -14,6 +14,7 @@ use clap::{Args, Subcommand};
 use super::args;
 
 use skyshow::prediction::EstimatorKind;
+use skyshow::sim::conditions::ConditionsName;
 use skyshow::sim::experiments::{arm_speed, catch, juggle, perception, prediction, reload};
 use skyshow::sim::thrower::Profile;
 
@@ -128,6 +129,15 @@ pub enum Which {
         /// Also write the measurements as a CSV for `skyshow predict`.
         #[arg(long)]
         write_csv: Option<PathBuf>,
+        /// kind (the simulator as it was) or hard (spinning balls, a
+        /// measuring frame tilted 2.5 degrees, motion blur, a red shirt).
+        #[arg(long, default_value = "kind")]
+        conditions: ConditionsName,
+        /// camera (rendered frames through the ball pipeline) or rays (the
+        /// true centre, 2 cm noise along the camera's rays, 0.6 cm across,
+        /// 2% outliers).
+        #[arg(long, default_value = "camera")]
+        sensor: prediction::SensorKind,
         #[arg(long, default_value = "shows/figures/sky.yaml")]
         figure: PathBuf,
         #[arg(long, default_value = "shows/perception.yaml")]
@@ -145,6 +155,11 @@ pub enum Which {
         seed: u64,
         #[arg(long, default_value = "novice")]
         profile: Profile,
+        /// kind (the simulator as it was) or hard (spinning balls, a
+        /// tilted measuring frame, an 8 ms exposure's motion blur, a thrower
+        /// in a red shirt).
+        #[arg(long, default_value = "kind")]
+        conditions: ConditionsName,
         #[arg(long, default_value = "shows/figures/sky.yaml")]
         figure: PathBuf,
         #[arg(long, default_value = "shows/perception.yaml")]
@@ -186,6 +201,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             throws,
             seed,
             profile,
+            conditions,
             figure,
             perception,
             camera,
@@ -196,6 +212,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             throws,
             seed,
             profile,
+            conditions,
         })?)?,
         Which::Reload {
             show,
@@ -274,6 +291,8 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             seed,
             profile,
             write_csv,
+            conditions,
+            sensor,
             figure,
             perception,
             camera,
@@ -285,6 +304,8 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
                 throws,
                 seed,
                 profile,
+                conditions,
+                sensor,
             })?;
             if let Some(p) = write_csv {
                 prediction::write_csv(&p, &outcome.measurements)?;

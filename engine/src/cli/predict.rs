@@ -17,7 +17,10 @@ use nalgebra::Vector3;
 use serde_json::json;
 
 use skyshow::perception::camera::CameraModel;
-use skyshow::prediction::{BallisticConfig, EstimatorKind, ThrowTracker, TrackerConfig};
+use skyshow::prediction::learn::{FrameLearner, Learned};
+use skyshow::prediction::{
+    BallisticConfig, BallisticEkf, EstimatorKind, ThrowTracker, TrackerConfig,
+};
 
 #[derive(Debug, Args)]
 pub struct PredictArgs {
@@ -45,6 +48,18 @@ pub struct PredictArgs {
     /// side.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.0, 20.0, "m"), default_value_t = 1.0)]
     pub thrower_from_m: f64,
+    /// What skyshow's estimator learns gravity and the noise from: `file`
+    /// (every throw of the file first, then each is predicted with it) or
+    /// `online` (each throw from those before it, as the running engine).
+    #[arg(long, default_value = "file")]
+    pub learn: LearnFrom,
+}
+
+/// Where the estimator learns the frame from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LearnFrom {
+    File,
+    Online,
 }
 
 /// What the measurements looked like, for the "no throw found" message.
@@ -244,8 +259,12 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
         seen
     };
     let estimator = a.estimator;
-    let pass = |config: &TrackerConfig| {
-        let mut tracker = ThrowTracker::new(*config, estimator.build(ballistic));
+    let pass = |config: &TrackerConfig, learned: Option<Learned>| {
+        let built = match learned {
+            Some(l) => Box::new(BallisticEkf::new(ballistic).with_learner(FrameLearner::fixed(l))),
+            None => estimator.build(ballistic),
+        };
+        let mut tracker = ThrowTracker::new(*config, built);
         let mut predicted = false;
         let out: Vec<serde_json::Value> = rows
             .iter()
@@ -267,9 +286,9 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
                 row
             })
             .collect();
-        (out, predicted)
+        (out, predicted, tracker.estimator().learned())
     };
-    let (mut out_rows, mut predicted) = pass(&config);
+    let (mut out_rows, mut predicted, mut learned) = pass(&config, None);
     let mut seen = seen_along(&config.toward_figure);
     // Not told the direction, no throw found, and the balls fly another way
     // than Sky's guests throw: try the way they fly, and say so.
@@ -287,8 +306,42 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             dir.y + 0.0
         );
         config.toward_figure = dir;
-        (out_rows, predicted) = pass(&config);
+        (out_rows, predicted, learned) = pass(&config, None);
         seen = seen_along(&dir);
+    }
+    // Learnt from the whole file: predict every throw again with it.
+    if let Some(l) = learned.filter(|l| l.throws > 0)
+        && a.learn == LearnFrom::File
+        && estimator == EstimatorKind::Skyshow
+    {
+        (out_rows, predicted, _) = pass(&config, Some(l));
+    }
+    if let Some(l) = learned.filter(|l| l.throws > 0) {
+        let g = l.gravity_mps2;
+        let noise = match (l.sigma_along_m, l.sigma_across_m, ballistic.camera_m) {
+            (Some(along), Some(across), Some(_)) => format!(
+                "; noise {:.1} cm along the camera's rays, {:.1} cm across",
+                along * 100.0,
+                across * 100.0
+            ),
+            (Some(along), Some(across), None) => format!(
+                "; noise {:.1} cm (no --camera: not shaped along its rays)",
+                ((along * along + 2.0 * across * across) / 3.0).sqrt() * 100.0
+            ),
+            _ => String::new(),
+        };
+        errln!(
+            "skyshow predict: learnt from {} throws ({}): gravity {:.2},{:.2},{:.2} m/s^2, {:.2} degrees from -z{noise}",
+            l.throws,
+            match a.learn {
+                LearnFrom::File => "the whole file, before predicting",
+                LearnFrom::Online => "each from those before it",
+            },
+            g.x,
+            g.y,
+            g.z,
+            g.angle(&-Vector3::z()).to_degrees()
+        );
     }
     let toward = config.toward_figure;
     let stdout = std::io::stdout();

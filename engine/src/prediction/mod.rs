@@ -21,6 +21,7 @@
 
 pub mod ballistic;
 pub mod calibrate;
+pub mod learn;
 pub mod paper;
 pub mod tracker;
 
@@ -48,6 +49,13 @@ pub enum Update {
 pub trait Estimator: Send {
     /// Forgets the throw (the next measurements start a new one).
     fn reset(&mut self);
+    /// The throw ended: an estimator that learns across a session takes
+    /// what it tells.
+    fn end_throw(&mut self) {}
+    /// What it has learnt of the session (gravity, noise), if it learns.
+    fn learned(&self) -> Option<learn::Learned> {
+        None
+    }
     /// Feeds a measurement taken at `t_s`.
     fn update(&mut self, t_s: f64, z_m: Vector3<f64>) -> Update;
     /// True once it has a state.

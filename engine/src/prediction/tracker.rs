@@ -6,8 +6,9 @@
 //! move toward the figure and fall freely; the [`Estimator`] is reset and
 //! fed the throw's measurements, and asked where it crosses the catching
 //! plane. The prediction freezes when less than `freeze_s` (66 ms, two
-//! control cycles, paper II-E) remains and the ball is near the predicted
-//! point. A throw ends when the ball is seen behind the figure, below the
+//! control cycles, paper II-E) remains, the ball is near the predicted
+//! point and the crossing time has settled (moved less than 10 ms since
+//! the frame before). A throw ends when the ball is seen behind the figure, below the
 //! plane after the catch, at rest after the catch, or not seen for
 //! `lost_after_s`. Input: one optional detection per camera frame (time in
 //! seconds, world position in metres); output: a [`TrackerOutput`] per
@@ -65,6 +66,11 @@ const MAX_START_ACCEL_Z_MPS2: f64 = -3.0;
 /// a ball that is nearly there.
 const FREEZE_NEAR_M: f64 = 0.6;
 
+/// A prediction only freezes when its crossing time moved less than this
+/// since the frame before (a 30 Hz frame's prediction of a settled
+/// estimate moves by a millisecond or two).
+const FREEZE_STEADY_S: f64 = 0.010;
+
 /// Segments detections into throws and predicts each throw's catch.
 pub struct ThrowTracker {
     pub config: TrackerConfig,
@@ -90,6 +96,11 @@ impl ThrowTracker {
             prediction: None,
             cues: Cues::default(),
         }
+    }
+
+    /// The estimator, for what it has learnt.
+    pub fn estimator(&self) -> &dyn Estimator {
+        self.estimator.as_ref()
     }
 
     pub fn estimator_name(&self) -> &'static str {
@@ -168,6 +179,7 @@ impl ThrowTracker {
             self.refresh_prediction(t_s);
             if let Some(reason) = self.ended(t_s, z_m) {
                 self.active = false;
+                self.estimator.end_throw();
                 event = Some(ThrowEvent::Ended {
                     throw: self.throws,
                     reason,
@@ -214,7 +226,13 @@ impl ThrowTracker {
         let near = self.recent.last().is_some_and(|(_, p)| {
             ((p.x - at.x).powi(2) + (p.y - at.y).powi(2)).sqrt() < FREEZE_NEAR_M
         });
-        let frozen = t_catch - t_s < self.config.freeze_s && near;
+        // Frozen only once the crossing time has settled: an estimate whose
+        // time still moves (a restart after outliers, an early guess) is not
+        // locked in.
+        let steady = self
+            .prediction
+            .is_some_and(|p| (p.t_catch_s - t_catch).abs() < FREEZE_STEADY_S);
+        let frozen = t_catch - t_s < self.config.freeze_s && near && steady;
         self.prediction = Some(CatchPrediction {
             t_catch_s: t_catch,
             x_m: at.x,

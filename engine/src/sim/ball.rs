@@ -6,6 +6,16 @@
 //! classical Runge-Kutta at the world's 1 kHz step, which is exact for the
 //! drag-free parabola and accurate to far below a millimetre with drag.
 //! The floor (z = 0) bounces the ball with restitution and friction.
+//!
+//! A spinning ball also feels the Magnus force,
+//! `a = (rho A r C / (2 m)) (omega x v)` with the lift coefficient taken
+//! proportional to the spin parameter `S = r |omega| / |v|` (`C_L = S`, the
+//! low-spin trend of the sphere measurements in docs/SIMULATION.md); the
+//! spin is constant over a flight (its decay over a second is a few
+//! percent). A backspin of 5 rev/s lifts a 5 m/s ball by about 0.13 m/s^2.
+//! `gravity_mps2` is gravity in the world frame, which is the frame the
+//! camera and the figure measure in: a camera mounted with a tilt makes it
+//! point off -z.
 
 use nalgebra::Vector3;
 
@@ -23,6 +33,8 @@ pub struct BallParams {
     pub floor_restitution: f64,
     /// Horizontal speed kept after a floor bounce.
     pub floor_friction: f64,
+    /// The ball's spin (angular velocity, world frame), rad/s.
+    pub spin_radps: Vector3<f64>,
 }
 
 impl Default for BallParams {
@@ -38,6 +50,7 @@ impl Default for BallParams {
             gravity_mps2: Vector3::new(0.0, 0.0, -9.81),
             floor_restitution: 0.45,
             floor_friction: 0.7,
+            spin_radps: Vector3::zeros(),
         }
     }
 }
@@ -61,9 +74,19 @@ impl BallParams {
         0.5 * self.air_density_kg_m3 * self.drag_coefficient * area_m2 / self.mass_kg
     }
 
+    /// `k` in `a_magnus = k (omega x v)`, in m: `rho A r / (2 m)`.
+    pub fn magnus_k_m(&self) -> f64 {
+        let area_m2 = std::f64::consts::PI * self.radius_m().powi(2);
+        0.5 * self.air_density_kg_m3 * area_m2 * self.radius_m() / self.mass_kg
+    }
+
     /// Acceleration of a free ball moving at `vel_mps`.
     pub fn accel(&self, vel_mps: &Vector3<f64>) -> Vector3<f64> {
-        self.gravity_mps2 - vel_mps * (self.drag_k_per_m() * vel_mps.norm())
+        let a = self.gravity_mps2 - vel_mps * (self.drag_k_per_m() * vel_mps.norm());
+        if self.spin_radps == Vector3::zeros() {
+            return a;
+        }
+        a + self.spin_radps.cross(vel_mps) * self.magnus_k_m()
     }
 }
 
@@ -161,6 +184,21 @@ mod tests {
         let p = BallParams::default();
         let drag = p.drag_k_per_m() * 25.0;
         assert!((drag - 0.27).abs() < 0.01, "{drag}");
+    }
+
+    #[test]
+    fn backspin_lifts_a_ball_flying_toward_the_figure() {
+        // Toward -x with backspin (about +y): lifted, by about 0.13 m/s^2 at
+        // 5 rev/s and 5 m/s.
+        let p = BallParams {
+            spin_radps: Vector3::new(0.0, 5.0 * std::f64::consts::TAU, 0.0),
+            ..BallParams::default()
+        };
+        let still = BallParams::default();
+        let v = Vector3::new(-5.0, 0.0, 0.0);
+        let lift = p.accel(&v) - still.accel(&v);
+        assert!(lift.x.abs() < 1e-12 && lift.y.abs() < 1e-12, "{lift}");
+        assert!((0.1..0.16).contains(&lift.z), "{lift}");
     }
 
     #[test]

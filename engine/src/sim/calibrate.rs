@@ -36,7 +36,7 @@ use crate::prediction::calibrate::estimate_gravity;
 use crate::runtime::StopFlag;
 
 use super::WorldConfig;
-use super::observe::{observe_throws, segment_flights};
+use super::observe::{Session, observe_throws, segment_flights};
 use super::rig::{RigError, Sensing, run_in_sim};
 use super::thrower::Profile;
 
@@ -461,10 +461,7 @@ pub fn run(setup: &CalibrateSetup) -> Result<Calibrated, CalibrateError> {
         &figure,
         perception,
         camera,
-        Profile::Novice,
-        GRAVITY_THROWS,
-        2.0,
-        setup.seed,
+        &Session::new(Profile::Novice, GRAVITY_THROWS, 2.0, setup.seed),
     )?;
     let flights = segment_flights(&measurements, cal.plane_z_m);
     let gravity = estimate_gravity(&flights, drag).ok_or(CalibrateError::NoGravity)?;

@@ -15,6 +15,11 @@
 //!   about 1.8 cm at 2.5 m;
 //! - readings missing on grazing surfaces and silhouettes, and beyond range.
 //!
+//! Under [`Conditions`] a frame can integrate an exposure (a moving ball is
+//! drawn at several instants of it and each pixel takes the share of them
+//! the ball covered: a smear of paler colour, with depth where it covered
+//! most), and the thrower can wear a shirt of a ball colour.
+//!
 //! The static background is ray-cast once; each frame copies it and draws
 //! the moving objects with a z-buffer. Noise comes from a seeded table read
 //! at a random offset per frame, so rendering stays cheap and deterministic.
@@ -24,6 +29,7 @@ use nalgebra::Vector3;
 use crate::figure::Figure;
 use crate::perception::{CameraModel, RgbdFrame};
 
+use super::conditions::Conditions;
 use super::guest::Guest;
 use super::world::WorldSnapshot;
 use crate::rng::RandomStream;
@@ -166,7 +172,16 @@ pub struct SimCamera {
     rng: RandomStream,
     /// Reused per object: (pixel, z, normal, grazing).
     hits: Vec<(usize, f32, [f32; 3], bool)>,
+    /// The thrower's shirt.
+    shirt_bgr: [f32; 3],
+    /// How long a frame integrates, seconds (0: sharp).
+    exposure_s: f64,
 }
+
+/// The instants of an exposure a moving ball is drawn at.
+const BLUR_SAMPLES: usize = 5;
+/// The thrower's usual dark blue shirt.
+const SHIRT: [f32; 3] = [90.0, 50.0, 30.0];
 
 const NOISE_LEN: usize = 1 << 18;
 
@@ -185,6 +200,17 @@ impl SimCamera {
     /// `figure` and `guest` (whose still parts are drawn once, into the
     /// background).
     pub fn new(model: CameraModel, figure: &Figure, guest: &Guest, seed: u64) -> SimCamera {
+        SimCamera::new_in(model, figure, guest, seed, &Conditions::kind())
+    }
+
+    /// The same camera under `conditions` (its exposure, the thrower's shirt).
+    pub fn new_in(
+        model: CameraModel,
+        figure: &Figure,
+        guest: &Guest,
+        seed: u64,
+        conditions: &Conditions,
+    ) -> SimCamera {
         let mut rng = RandomStream::new(seed, "camera");
         let (w, h) = (model.width as usize, model.height as usize);
         let mut rays = Vec::with_capacity(w * h);
@@ -210,6 +236,8 @@ impl SimCamera {
             light_cam: [l.x as f32, l.y as f32, l.z as f32],
             rng,
             hits: Vec::new(),
+            shirt_bgr: conditions.shirt_color.as_deref().map_or(SHIRT, ball_albedo),
+            exposure_s: conditions.exposure_ms * 1e-3,
             model,
         };
         let still = cam.still_objects(figure, guest);
@@ -254,7 +282,7 @@ impl SimCamera {
         let head = guest.rest_head_m();
         let chest = head - Vector3::new(0.0, 0.0, 0.30);
         let hip = head - Vector3::new(0.0, 0.0, 0.75);
-        out.push(capsule(&chest, &hip, 0.17, [90.0, 50.0, 30.0]));
+        out.push(capsule(&chest, &hip, 0.17, self.shirt_bgr));
         let seat = Vector3::new(hip.x, hip.y, guest.stool_height_m);
         out.push(capsule(&hip, &seat, 0.13, [60.0, 60.0, 60.0]));
         out.push(capsule(
@@ -415,12 +443,18 @@ impl SimCamera {
         self.zbuf.copy_from_slice(&self.bg_z);
         let objects = self.scene(snap, figure);
         let noise_offset = self.rng.below(NOISE_LEN as u64) as usize;
-        for obj in &objects {
-            let shared = self.rng.normal() as f32;
-            self.draw(obj, &mut frame, noise_offset, shared);
-        }
-        // The balls come last in the scene: how much of each is in view.
+        // The balls come last in the scene.
         let first_ball = objects.len() - snap.balls.len();
+        for (k, obj) in objects.iter().enumerate() {
+            let shared = self.rng.normal() as f32;
+            match k.checked_sub(first_ball).map(|b| &snap.balls[b]) {
+                Some(ball) if self.exposure_s > 0.0 && ball.vel_mps.norm() > 0.05 => {
+                    self.draw_blurred(ball, obj.albedo, &mut frame, noise_offset, shared)
+                }
+                _ => self.draw(obj, &mut frame, noise_offset, shared),
+            }
+        }
+        // How much of each ball is in view.
         let ball_visible = objects[first_ball..]
             .iter()
             .map(|obj| {
@@ -509,6 +543,68 @@ impl SimCamera {
             out.push(sphere(&b.pos_m, 0.035, ball_albedo(&b.color)));
         }
         out
+    }
+
+    /// Draws a ball moving during the exposure: at [`BLUR_SAMPLES`] instants
+    /// centred on the frame's time; a pixel takes the ball's colour in the
+    /// share of them it covered, and the ball's depth where that is most.
+    fn draw_blurred(
+        &mut self,
+        ball: &super::world::BallTruth,
+        albedo: [f32; 3],
+        frame: &mut RgbdFrame,
+        noise_offset: usize,
+        shared: f32,
+    ) {
+        let mut hits = std::mem::take(&mut self.hits);
+        hits.clear();
+        for j in 0..BLUR_SAMPLES {
+            let f = (j as f64 + 0.5) / BLUR_SAMPLES as f64 - 0.5;
+            let at = ball.pos_m + ball.vel_mps * (f * self.exposure_s);
+            let obj = self.sphere(&at, 0.035, albedo);
+            raster(&self.model, &self.rays, &obj, |i, z, n, rd| {
+                hits.push((i, z, n, -dot(&n, rd) < 0.3));
+            });
+        }
+        hits.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        let mut k = 0;
+        while k < hits.len() {
+            let (i, z, n, grazing) = hits[k];
+            let mut count = 0;
+            while k < hits.len() && hits[k].0 == i {
+                count += 1;
+                k += 1;
+            }
+            if z >= self.zbuf[i] {
+                continue;
+            }
+            let cover = count as f32 / BLUR_SAMPLES as f32;
+            let shade = 0.35 + 0.65 * dot(&self.light_cam, &n).max(0.0);
+            for (c, a) in albedo.iter().enumerate() {
+                let under = f32::from(frame.color_bgr[i * 3 + c]);
+                let ball = a * shade;
+                let v = under * (1.0 - cover)
+                    + ball * cover
+                    + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
+                frame.color_bgr[i * 3 + c] = v.clamp(0.0, 255.0) as u8;
+            }
+            if 2 * count > BLUR_SAMPLES {
+                self.zbuf[i] = z;
+                let dropped = grazing
+                    && self.depth.edge_dropout > 0.0
+                    && self.noise[(noise_offset + 104_729 + i) % NOISE_LEN] < 0.0;
+                frame.depth_raw[i] = if dropped {
+                    0
+                } else {
+                    self.noisy_depth(
+                        z as f64,
+                        self.noise[(noise_offset + 7919 + i) % NOISE_LEN],
+                        shared,
+                    )
+                };
+            }
+        }
+        self.hits = hits;
     }
 
     /// Ray-casts one moving object into the frame (z-buffered).

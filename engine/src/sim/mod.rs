@@ -18,6 +18,7 @@
 pub mod ball;
 pub mod calibrate;
 pub mod camera;
+pub mod conditions;
 pub mod driver;
 pub mod experiments;
 pub mod faults;

@@ -13,9 +13,11 @@ use nalgebra::Vector3;
 
 use crate::figure::Figure;
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
+use crate::rng::RandomStream;
 use crate::runtime::deadline_ns;
 
 use super::camera::SimCamera;
+use super::conditions::{Conditions, RaySensor};
 use super::driver::CameraTiming;
 use super::report::{ThrowLog, ThrowRecord};
 use super::thrower::Profile;
@@ -29,24 +31,60 @@ pub struct Measurement {
     pub z_m: Option<Vector3<f64>>,
 }
 
-/// `throws` throws of `profile`, one every `interval_s`, seen by `camera`.
+/// The throws to watch and how they are seen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Session {
+    pub profile: Profile,
+    pub throws: usize,
+    /// Seconds between releases.
+    pub interval_s: f64,
+    pub seed: u64,
+    pub conditions: Conditions,
+    /// Measure with this instead of the camera and the ball pipeline.
+    pub sensor: Option<RaySensor>,
+}
+
+impl Session {
+    /// `throws` throws of `profile`, one every `interval_s`, in a kind world,
+    /// seen by the camera.
+    pub fn new(profile: Profile, throws: usize, interval_s: f64, seed: u64) -> Session {
+        Session {
+            profile,
+            throws,
+            interval_s,
+            seed,
+            conditions: Conditions::kind(),
+            sensor: None,
+        }
+    }
+}
+
+/// The session's throws seen by `camera` (through the ball pipeline) or by
+/// its ray sensor: one measurement per camera frame, and each throw's
+/// ground truth.
 pub fn observe_throws(
     figure: &Arc<Figure>,
     perception: PerceptionConfig,
     camera: CameraModel,
-    profile: Profile,
-    throws: usize,
-    interval_s: f64,
-    seed: u64,
+    session: &Session,
 ) -> Result<(Vec<Measurement>, Vec<ThrowRecord>), PerceptionError> {
-    let mut wc = WorldConfig::new(figure, seed, profile);
-    wc.max_throws = Some(throws);
-    wc.throw_interval_s = interval_s;
+    let profile = session.profile;
+    let mut wc =
+        WorldConfig::new(figure, session.seed, profile).with_conditions(session.conditions.clone());
+    wc.max_throws = Some(session.throws);
+    wc.throw_interval_s = session.interval_s;
     let mut log = ThrowLog::new(wc.plane_z_m);
     let mut world = World::new(figure.clone(), wc);
     world.command(&figure.rest_pose());
     let timing = CameraTiming::default();
-    let mut sim_camera = SimCamera::new(camera.clone(), figure, world.guest(), seed);
+    let mut sim_camera = SimCamera::new_in(
+        camera.clone(),
+        figure,
+        world.guest(),
+        session.seed,
+        &session.conditions,
+    );
+    let mut sensor_rng = RandomStream::new(session.seed, "ray sensor");
     let mut detector = BallDetector::new(perception, camera)?;
     let colors = vec![match profile {
         Profile::Juggler => super::thrower::Thrower::JUGGLING_COLORS[0].to_string(),
@@ -62,16 +100,22 @@ pub fn observe_throws(
         records.extend(log.take_done());
         let snap = world.snapshot();
         // Frames with nothing in the air are not worth rendering.
-        let in_air = snap
-            .balls
-            .iter()
-            .any(|b| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3);
-        let z_m = if in_air {
-            let r = sim_camera.render(&snap, figure);
-            detector.detect(&r.frame, &colors)?.first().map(|d| d.pos_m)
-        } else {
-            detector.reset();
-            None
+        let in_air = |b: &&super::world::BallTruth| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3;
+        let z_m = match &session.sensor {
+            Some(sensor) => snap
+                .balls
+                .iter()
+                .filter(in_air)
+                .find(|b| colors.contains(&b.color))
+                .map(|b| sensor.measure(&mut sensor_rng, &b.pos_m)),
+            None if snap.balls.iter().any(|b| in_air(&b)) => {
+                let r = sim_camera.render(&snap, figure);
+                detector.detect(&r.frame, &colors)?.first().map(|d| d.pos_m)
+            }
+            None => {
+                detector.reset();
+                None
+            }
         };
         out.push(Measurement {
             capture_s: t_ns as f64 * 1e-9,

@@ -226,7 +226,15 @@ pub struct PerceptionScore {
     pub false_frames: u64,
     /// False detections by what lay there ([`false_detection_source`]).
     pub false_by_source: BTreeMap<String, u64>,
+    /// Sightings in the first [`FIRST_FRAMES`] frames after a ball left
+    /// the thrower's hand, and how many of them were detected.
+    pub first_frames: (u64, u64),
+    /// Frames each ball has been out of the thrower's hand (by ball id).
+    since_release: BTreeMap<usize, u32>,
 }
+
+/// The frames after release that [`PerceptionScore::first_frames`] counts.
+pub const FIRST_FRAMES: u32 = 3;
 
 /// What a false detection at `pos_m` of `color` most likely saw: a piece of
 /// clutter whose surface is within 10 cm, a ball of another colour within
@@ -302,6 +310,8 @@ impl PerceptionScore {
             false_detections: 0,
             false_frames: 0,
             false_by_source: BTreeMap::new(),
+            first_frames: (0, 0),
+            since_release: BTreeMap::new(),
         }
     }
 
@@ -316,6 +326,16 @@ impl PerceptionScore {
         self.frames += 1;
         let (near, far) = self.depth_window_m;
         for (k, b) in truth.balls.iter().enumerate() {
+            // Counted only for balls seen leaving the thrower's hand.
+            let frames_out = if b.in_guest_hand {
+                self.since_release.insert(b.id, 0);
+                None
+            } else {
+                self.since_release.get_mut(&b.id).map(|n| {
+                    *n += 1;
+                    *n
+                })
+            };
             let Some((_, _, z)) = self.camera.project(&b.pos_m) else {
                 continue;
             };
@@ -329,6 +349,10 @@ impl PerceptionScore {
                 .find(|d| d.color == b.color)
                 .map(|d| (d.pos_m - b.pos_m).norm())
                 .filter(|&e| e < MATCH_M);
+            if frames_out.is_some_and(|n| n <= FIRST_FRAMES) {
+                self.first_frames.0 += 1;
+                self.first_frames.1 += u64::from(err.is_some());
+            }
             self.sightings.push((dist, err));
         }
         let false_found: Vec<_> = found

@@ -27,6 +27,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::ball::{BallParams, BallState, rk4_step};
+use super::conditions::Conditions;
 use crate::rng::RandomStream;
 
 /// The range each ball's drag coefficient is drawn from.
@@ -120,7 +121,11 @@ pub struct Thrower {
     pub aim_m: Vector3<f64>,
     /// The region the experts cover (None: +-40 cm around `aim_m`).
     pub expert_area: Option<AimArea>,
+    /// The world's conditions (the spin each throw carries).
+    pub conditions: Conditions,
     rng: RandomStream,
+    /// Draws the spin: its own stream, so a kind world's throws stay the same.
+    spin_rng: RandomStream,
     count: usize,
 }
 
@@ -130,7 +135,9 @@ impl Thrower {
             profile,
             aim_m,
             expert_area: None,
+            conditions: Conditions::kind(),
             rng: RandomStream::new(seed, "thrower"),
+            spin_rng: RandomStream::new(seed, "spin"),
             count: 0,
         }
     }
@@ -201,7 +208,13 @@ impl Thrower {
             drag_coefficient: r.range(DRAG_COEFFICIENT_RANGE.0, DRAG_COEFFICIENT_RANGE.1),
             ..*params
         };
-        let vel = solve_release(&ball, &release_m, &intended_m, flight_s);
+        let mut vel = solve_release(&ball, &release_m, &intended_m, flight_s);
+        // A spinning ball: the thrower has practised, and aims for it.
+        let spin_radps = self.conditions.draw_spin_radps(&mut self.spin_rng, &vel);
+        let ball = BallParams { spin_radps, ..ball };
+        if spin_radps != Vector3::zeros() {
+            vel = solve_release(&ball, &release_m, &intended_m, flight_s);
+        }
         let plan = ThrowPlan {
             index: self.count,
             color,

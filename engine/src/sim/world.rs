@@ -17,6 +17,7 @@ use nalgebra::Vector3;
 use crate::figure::{Figure, HandPose, Pose};
 
 use super::ball::{self, BallParams, BallState};
+use super::conditions::Conditions;
 use super::guest::Guest;
 use super::hand::{self, ContactEvent, Grip, HandKinematics};
 use super::hydraulics::ServoBank;
@@ -47,9 +48,19 @@ pub struct WorldConfig {
     /// Where expert throwers aim: the figure's catching region, which they
     /// have learnt by playing (None: around the hand's ready position).
     pub expert_area: Option<AimArea>,
+    /// Spin, the measuring frame's tilt, blur, the thrower's shirt.
+    pub conditions: Conditions,
 }
 
 impl WorldConfig {
+    /// The same world under `conditions`: gravity in the measuring frame
+    /// leans by their tilt, and the thrower's balls spin.
+    pub fn with_conditions(mut self, conditions: Conditions) -> WorldConfig {
+        self.ball.gravity_mps2 = conditions.gravity_mps2(self.seed);
+        self.conditions = conditions;
+        self
+    }
+
     /// The paper's setup for a figure: thrower 2.5 m away, one throw every
     /// 5 s (a juggler every 2 s), the figure's catching plane.
     pub fn new(figure: &Figure, seed: u64, profile: Profile) -> WorldConfig {
@@ -68,6 +79,7 @@ impl WorldConfig {
             ball_on_palm: None,
             guest_distance_m: 2.5,
             expert_area: None,
+            conditions: Conditions::kind(),
         }
     }
 }
@@ -192,6 +204,7 @@ impl World {
         let aim = aim_point(&figure, config.plane_z_m);
         let mut thrower = Thrower::new(config.profile, aim, config.seed);
         thrower.expert_area = config.expert_area.clone();
+        thrower.conditions = config.conditions.clone();
         let kin = HandKinematics {
             pose: figure.left_arm.forward(&start),
             vel_mps: Vector3::zeros(),

@@ -21,6 +21,7 @@ use crate::runtime::deadline_ns;
 use crate::stats::LogHistogram;
 
 use super::super::camera::SimCamera;
+use super::super::conditions::{Conditions, ConditionsName};
 use super::super::report::{PerceptionScore, quantile};
 use super::super::thrower::{Profile, Thrower};
 use super::super::{World, WorldConfig};
@@ -35,6 +36,7 @@ pub struct PerceptionSetup {
     pub throws: usize,
     pub seed: u64,
     pub profile: Profile,
+    pub conditions: ConditionsName,
 }
 
 /// How the ball pipeline did.
@@ -43,12 +45,15 @@ pub struct PerceptionReport {
     pub throws: usize,
     pub profile: String,
     pub seed: u64,
+    pub conditions: ConditionsName,
     pub frames: u64,
     /// Sightings of a ball in flight, at least half visible, inside the
     /// depth window.
     pub sightings: usize,
     pub detected: usize,
     pub detection_rate: f64,
+    /// The first three frames after each release.
+    pub first_frames: FirstFrames,
     pub error_cm: Spread,
     pub at_2_to_3_m: AtTwoToThreeM,
     pub false_detections: u64,
@@ -57,6 +62,14 @@ pub struct PerceptionReport {
     pub false_detection_frame_rate: f64,
     /// The pipeline's time per frame (wall clock).
     pub frame_us: FrameTimes,
+}
+
+/// Sightings in the first frames after a release, and detections of them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FirstFrames {
+    pub sightings: u64,
+    pub detected: u64,
+    pub detection_rate: f64,
 }
 
 /// The balls 2-3 m from the camera (the paper's measure).
@@ -82,7 +95,8 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
     let (throws, seed, profile) = (setup.throws, setup.seed, setup.profile);
     let figure = Arc::new(Figure::load(&setup.figure)?);
     let config = PerceptionConfig::load(&setup.perception)?;
-    let mut wc = WorldConfig::new(&figure, seed, profile);
+    let conditions = Conditions::named(setup.conditions);
+    let mut wc = WorldConfig::new(&figure, seed, profile).with_conditions(conditions.clone());
     wc.max_throws = Some(throws);
     wc.throw_interval_s = if profile == Profile::Juggler {
         1.0
@@ -94,7 +108,7 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
     let mut world = World::new(figure.clone(), wc);
     world.command(&figure.rest_pose());
     let model = CameraModel::load(&setup.camera).map_err(ExperimentError::Camera)?;
-    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), seed);
+    let mut camera = SimCamera::new_in(model.clone(), &figure, world.guest(), seed, &conditions);
     let mut detector = BallDetector::new(config.clone(), model.clone())?;
     let mut score = PerceptionScore::new(model.clone(), &config);
     let colors: Vec<String> = match profile {
@@ -129,10 +143,16 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
         throws,
         profile: profile.to_string(),
         seed,
+        conditions: setup.conditions,
         frames: score.frames,
         sightings: n_all,
         detected: all.len(),
         detection_rate: all.len() as f64 / n_all.max(1) as f64,
+        first_frames: FirstFrames {
+            sightings: score.first_frames.0,
+            detected: score.first_frames.1,
+            detection_rate: score.first_frames.1 as f64 / score.first_frames.0.max(1) as f64,
+        },
         error_cm: Spread {
             median: quantile(&all, 0.5) * 100.0,
             p90: quantile(&all, 0.9) * 100.0,

@@ -18,12 +18,14 @@ use serde::Serialize;
 
 use crate::figure::Figure;
 use crate::perception::{CameraModel, PerceptionConfig};
+use crate::prediction::learn::{FrameLearner, Learned};
 use crate::prediction::{
     BallisticConfig, EstimatorKind, Stamp, ThrowEvent, ThrowTracker, TrackerConfig,
 };
 
+use super::super::conditions::{Conditions, ConditionsName, RaySensor};
 use super::super::driver::CameraTiming;
-use super::super::observe::{Measurement, observe_throws};
+use super::super::observe::{Measurement, Session, observe_throws};
 use super::super::report::{ThrowRecord, quantile};
 use super::super::thrower::Profile;
 use super::{ExperimentError, Spread};
@@ -37,6 +39,30 @@ pub struct PredictionSetup {
     pub throws: usize,
     pub seed: u64,
     pub profile: Profile,
+    pub conditions: ConditionsName,
+    pub sensor: SensorKind,
+}
+
+/// What measures the balls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    /// The simulated camera and the ball pipeline.
+    Camera,
+    /// The true centre with noise along the camera's rays and outliers
+    /// ([`RaySensor::hard`]).
+    Rays,
+}
+
+impl std::str::FromStr for SensorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "camera" => Ok(SensorKind::Camera),
+            "rays" => Ok(SensorKind::Rays),
+            _ => Err(format!("unknown sensor `{s}` (expected camera or rays)")),
+        }
+    }
 }
 
 /// How far before the true crossing each prediction is taken, ms.
@@ -52,7 +78,26 @@ pub struct PredictionReport {
     pub frames: usize,
     pub frames_with_detection: usize,
     pub camera_latency_ms: f64,
+    pub conditions: ConditionsName,
+    pub sensor: SensorKind,
+    /// Gravity in the measuring frame (the truth the estimators are not told).
+    pub gravity_mps2: [f64; 3],
+    /// What skyshow's estimator learnt over the session.
+    pub learned: LearnedReport,
     pub estimators: Estimators,
+}
+
+/// What skyshow's estimator learnt by the session's end.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LearnedReport {
+    pub throws: usize,
+    pub gravity_mps2: [f64; 3],
+    /// The angle between the learnt gravity and the true one.
+    pub gravity_error_deg: f64,
+    pub sigma_along_m: Option<f64>,
+    pub sigma_across_m: Option<f64>,
+    /// Each axis's standard deviation of a ball's own acceleration.
+    pub spread_mps2: [f64; 3],
 }
 
 /// Each estimator's errors.
@@ -62,8 +107,13 @@ pub struct Estimators {
     pub paper: EstimatorScore,
     /// The paper's filter, stamped on capture (latency compensated).
     pub paper_capture_stamped: EstimatorScore,
-    /// The ballistic EKF, stamped on capture.
+    /// The ballistic EKF, stamped on capture, learning the session.
     pub skyshow: EstimatorScore,
+    /// A plain gravity filter: gravity along -z (the calibration's prior),
+    /// drag, gating, nothing learnt and no residual acceleration.
+    pub plain: EstimatorScore,
+    /// The plain filter told the measuring frame's true gravity.
+    pub plain_told_gravity: EstimatorScore,
 }
 
 /// One estimator's errors at each of [`HORIZONS_MS`].
@@ -126,7 +176,7 @@ fn score(
     plane_z_m: f64,
     samples: &[Measurement],
     records: &[ThrowRecord],
-) -> EstimatorScore {
+) -> (EstimatorScore, Option<Learned>) {
     let mut tracker = ThrowTracker::new(TrackerConfig::new(plane_z_m), kind.build(ballistic));
     // (arrival time, throw number, prediction) after every frame.
     let mut outs = Vec::with_capacity(samples.len());
@@ -192,13 +242,14 @@ fn score(
     let [h300, h200, h100, h66] = HORIZONS_MS;
     let (at_300_ms, at_200_ms, at_100_ms, at_66_ms) = (at(h300), at(h200), at(h100), at(h66));
     update_us.sort_by(f64::total_cmp);
-    EstimatorScore {
+    let score = EstimatorScore {
         at_300_ms,
         at_200_ms,
         at_100_ms,
         at_66_ms,
         update_us_median: quantile(&update_us, 0.5),
-    }
+    };
+    (score, tracker.estimator().learned())
 }
 
 /// Runs the prediction experiment.
@@ -208,25 +259,45 @@ pub fn run(setup: &PredictionSetup) -> Result<PredictionOutcome, ExperimentError
     let plane_z = figure.catch_plane_z_m;
     let model = CameraModel::load(&setup.camera).map_err(ExperimentError::Camera)?;
     let timing = CameraTiming::default();
-    let (samples, records) = observe_throws(
-        &figure,
-        config.clone(),
-        model.clone(),
-        setup.profile,
-        setup.throws,
-        2.0,
-        setup.seed,
-    )?;
+    let camera_m = model.camera_to_world.translation.vector;
+    let conditions = Conditions::named(setup.conditions);
+    let session = Session {
+        conditions: conditions.clone(),
+        sensor: match setup.sensor {
+            SensorKind::Camera => None,
+            SensorKind::Rays => Some(RaySensor::hard(camera_m)),
+        },
+        ..Session::new(setup.profile, setup.throws, 2.0, setup.seed)
+    };
+    let (samples, records) = observe_throws(&figure, config.clone(), model.clone(), &session)?;
     let ballistic = BallisticConfig {
-        camera_m: Some(model.camera_to_world.translation.vector),
+        camera_m: Some(camera_m),
         drag_k_per_m: config.ball.drag_k_per_m(),
         ..BallisticConfig::default()
     };
-    let score = |kind, stamp| score(kind, stamp, ballistic, plane_z, &samples, &records);
+    let gravity = conditions.gravity_mps2(setup.seed);
+    let told = BallisticConfig {
+        gravity_mps2: gravity,
+        ..ballistic
+    };
+    let score = |kind, stamp, ballistic| score(kind, stamp, ballistic, plane_z, &samples, &records);
+    let (skyshow, learned) = score(EstimatorKind::Skyshow, Stamp::Capture, ballistic);
     let estimators = Estimators {
-        paper: score(EstimatorKind::Paper, Stamp::Arrival),
-        paper_capture_stamped: score(EstimatorKind::Paper, Stamp::Capture),
-        skyshow: score(EstimatorKind::Skyshow, Stamp::Capture),
+        paper: score(EstimatorKind::Paper, Stamp::Arrival, ballistic).0,
+        paper_capture_stamped: score(EstimatorKind::Paper, Stamp::Capture, ballistic).0,
+        skyshow,
+        plain: score(EstimatorKind::Skyshow, Stamp::Capture, ballistic.plain()).0,
+        plain_told_gravity: score(EstimatorKind::Skyshow, Stamp::Capture, told.plain()).0,
+    };
+    let learned =
+        learned.unwrap_or_else(|| FrameLearner::new(ballistic.gravity_mps2, 0.0).learned());
+    let learned = LearnedReport {
+        throws: learned.throws,
+        gravity_mps2: learned.gravity_mps2.into(),
+        gravity_error_deg: learned.gravity_mps2.angle(&gravity).to_degrees(),
+        sigma_along_m: learned.sigma_along_m,
+        sigma_across_m: learned.sigma_across_m,
+        spread_mps2: learned.spread_var.map(f64::sqrt).into(),
     };
     let report = PredictionReport {
         throws: records.len(),
@@ -236,6 +307,10 @@ pub fn run(setup: &PredictionSetup) -> Result<PredictionOutcome, ExperimentError
         frames: samples.len(),
         frames_with_detection: samples.iter().filter(|s| s.z_m.is_some()).count(),
         camera_latency_ms: timing.latency_ns as f64 * 1e-6,
+        conditions: setup.conditions,
+        sensor: setup.sensor,
+        gravity_mps2: gravity.into(),
+        learned,
         estimators,
     };
     Ok(PredictionOutcome {
