@@ -232,10 +232,25 @@ fn perceive_reports_each_stage_s_time_per_frame() {
     let frames = String::from_utf8_lossy(&out.stdout).lines().count();
     let line = err
         .lines()
-        .find(|l| l.contains("frames on one thread"))
+        .find(|l| l.contains("median / p90 / max a frame"))
         .unwrap_or_else(|| panic!("no timing line in {err}"));
     assert!(line.contains(&format!("{frames} frames")), "{line}");
     for stage in ["decode", "balls", "head", "total"] {
         assert!(line.contains(&format!("{stage} ")), "{line}");
+    }
+    // The face detector looks at every 6th frame, on its own thread unless
+    // told otherwise.
+    if !line.contains("no head tracking") {
+        assert!(line.contains("(every 6, on its own thread)"), "{line}");
+        let looks: usize = line
+            .split("looked at ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("{line}"));
+        assert!(
+            looks >= 1 && looks <= frames.div_ceil(6),
+            "{looks} looks: {line}"
+        );
     }
 }

@@ -461,3 +461,40 @@ fn the_show_switches_the_active_colour_mask_in_the_running_loop() {
     assert!(before.iter().all(|&s| s == "green"), "{before:?}");
     assert!(after.iter().all(|&s| s == "yellow"), "{after:?}");
 }
+
+/// The hard conditions' thrower wears red: a red ball leaving the hand is
+/// seen against a shirt of its colour (and blurred by the exposure). It is
+/// found from the first frame, and the shirt, the cushion and the rest of
+/// the room give no detection.
+#[test]
+fn a_ball_leaving_a_hand_in_front_of_a_shirt_of_its_colour_is_found_and_the_shirt_is_not() {
+    use skyshow::sim::conditions::Conditions;
+    let f = sky();
+    let guest = Guest::new(1, 2.5);
+    let mut cam = SimCamera::new_in(crate::util::camera(), &f, &guest, 1, &Conditions::hard());
+    let release = guest.release_point_m(1.0);
+    let vel = Vector3::new(-3.6, 0.15, 3.2);
+    let mut det = detector();
+    let mut errors = Vec::new();
+    for k in 1..=6 {
+        let t = k as f64 / 30.0;
+        let p = release + vel * t - Vector3::z() * (4.9 * t * t);
+        let mut snap = scene(&f, &[("red", p)]);
+        snap.balls[0].vel_mps = vel - Vector3::z() * (9.81 * t);
+        let frame = cam.render(&snap, &f).frame;
+        let found = det.detect(&frame, &colors(&["red"])).unwrap();
+        assert_eq!(found.len(), 1, "frame {k} after release: {found:?}");
+        errors.push((found[0].pos_m - p).norm());
+    }
+    assert!(
+        errors.iter().all(|e| *e < 0.03),
+        "errors after release (m): {errors:?}"
+    );
+    // Nothing thrown: 30 frames of the shirt, the cushion and the posters.
+    let mut det = detector();
+    for k in 0..30 {
+        let frame = cam.render(&scene(&f, &[]), &f).frame;
+        let found = det.detect(&frame, &colors(&["red"])).unwrap();
+        assert!(found.is_empty(), "frame {k}: {found:?}");
+    }
+}

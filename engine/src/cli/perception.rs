@@ -18,9 +18,11 @@ use serde_json::json;
 use skyshow::figure::Figure;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
 use skyshow::perception::sequence::{Sequence, SequenceWriter};
+use skyshow::perception::stage::Faces;
 use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
 use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
+use skyshow::sim::conditions::{Conditions, ConditionsName};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 use skyshow::stats::LogHistogram;
@@ -39,6 +41,10 @@ pub struct RecordArgs {
     /// Seconds between throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 2.5)]
     pub interval_s: f64,
+    /// kind (the simulator as it was) or hard (spinning balls, a tilted
+    /// measuring frame, motion blur, a thrower in a red shirt).
+    #[arg(long, default_value = "kind")]
+    pub conditions: ConditionsName,
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,
     /// The camera's intrinsics and pose (the simulator renders from it).
@@ -52,13 +58,15 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
         "--interval-s must be more than 0.3 s"
     );
     let figure = Arc::new(Figure::load(&a.figure)?);
-    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+    let conditions = Conditions::named(a.conditions);
+    let mut config =
+        WorldConfig::new(&figure, a.seed, a.profile).with_conditions(conditions.clone());
     config.max_throws = Some(a.throws);
     config.throw_interval_s = a.interval_s;
     let mut world = World::new(figure.clone(), config);
     world.command(figure.pose("ready").unwrap_or(&figure.rest_pose()));
     let model = CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut camera = SimCamera::new(model.clone(), &figure, world.guest(), a.seed);
+    let mut camera = SimCamera::new_in(model.clone(), &figure, world.guest(), a.seed, &conditions);
     let mut writer = SequenceWriter::create(&a.out, &model)?;
     let fps = model.fps.round() as u64;
     let limit_ns = ((a.throws as f64 * a.interval_s + 4.0) * 1e9) as u64;
@@ -101,6 +109,14 @@ pub struct PerceiveArgs {
     /// The face detector's cascade file.
     #[arg(long, default_value = DEFAULT_CASCADE)]
     pub cascade: PathBuf,
+    /// Look for the face on every N-th frame (the head is held between
+    /// looks), as the running engine does (6).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000), default_value_t = 6)]
+    pub head_every: u32,
+    /// Run the face detector on this thread instead of its own (slower, but
+    /// each frame's head is the same every run).
+    #[arg(long)]
+    pub head_inline: bool,
 }
 
 pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
@@ -120,7 +136,11 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
     let seq = Sequence::open(&a.dir)?;
     let mut detector = BallDetector::new(config, seq.camera.clone())?;
     let mut heads = match HeadDetector::new(&a.cascade) {
-        Ok(h) => Some(h),
+        Ok(h) => Some(Faces::start(
+            Box::new(h),
+            Box::new(seq.camera.clone()),
+            !a.head_inline,
+        )),
         Err(e) => {
             errln!("skyshow perceive: warning: no head tracking: {e}");
             None
@@ -128,8 +148,9 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
     };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    // Per-stage times on this one thread: decoding the images, the ball
-    // pipeline, the face detector (docs/BENCHMARKS.md).
+    // Per-stage times on the frames' thread: decoding the images, the ball
+    // pipeline, handing the frame to the face detector (or, inline, running
+    // it on its turn), in all (docs/BENCHMARKS.md).
     let mut stage_ms: [(&str, LogHistogram); 4] = [
         ("decode", LogHistogram::new()),
         ("balls", LogHistogram::new()),
@@ -144,8 +165,9 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             .detect(&frame, &colors)
             .with_context(|| format!("frame {} ({})", i, entry.color.display()))?;
         let t2 = Instant::now();
+        let frame = Arc::new(frame);
         let head = match heads.as_mut() {
-            Some(h) => h.detect(&frame, &seq.camera)?,
+            Some(h) => h.head(&frame, i % a.head_every as usize == 0),
             None => None,
         };
         let t3 = Instant::now();
@@ -183,15 +205,29 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             )
         })
         .collect();
+    let faces = match &heads {
+        None => " (no head tracking)".to_string(),
+        Some(f) => {
+            let d = f.detect_ms();
+            format!(
+                "; the face detector looked at {} frames (every {}{}): {:.1} / {:.1} / {:.1} ms a look",
+                d.len(),
+                a.head_every,
+                if a.head_inline {
+                    ", inline"
+                } else {
+                    ", on its own thread"
+                },
+                d.quantile(0.5),
+                d.quantile(0.9),
+                d.max()
+            )
+        }
+    };
     errln!(
-        "skyshow perceive: {} frames on one thread, median / p90 / max a frame: {}{}",
+        "skyshow perceive: {} frames, median / p90 / max a frame: {}{faces}",
         seq.frames.len(),
         per_stage.join(", "),
-        if heads.is_none() {
-            " (no head tracking)"
-        } else {
-            ""
-        }
     );
     Ok(0)
 }

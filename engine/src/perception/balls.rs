@@ -68,6 +68,22 @@ const STILL_SEARCH_EVERY: u32 = 5;
 const TRACK_PATIENCE: u32 = 2;
 /// Fewest pixels with depth that make a detection.
 const MIN_DEPTH_PIXELS: u32 = 10;
+/// A jump in depth between neighbouring pixels of a colour's mask larger
+/// than this separates two things: a ball's own surface spans its 3.5 cm
+/// radius, and the sensor's noise and steps (about 1.8 cm at 2.5 m) fit too.
+const DEPTH_EDGE_M: f64 = 0.08;
+/// A blob with more than this share of the ring around it (1.3 to 2 radii)
+/// in its colour at its depth is a piece of a larger surface of that
+/// colour (a shirt), not a ball.
+const MAX_SAME_SURFACE_RING: f64 = 0.35;
+/// A blob that touches a surface of its colour at its depth (more than
+/// [`MIN_SAME_SURFACE_RING`] of the ring) and has more than this share of
+/// the ring either of that surface or nearer to the camera is a patch of
+/// that surface seen past other things (a shirt between an arm and a
+/// cushion). A ball in a closing hand has fingers in front, but no surface
+/// of its colour beside it.
+const MAX_IN_FRONT_RING: f64 = 0.35;
+const MIN_SAME_SURFACE_RING: f64 = 0.02;
 
 /// The pipeline's state: settings, camera, tracks and reusable buffers.
 pub struct BallDetector {
@@ -82,6 +98,13 @@ pub struct BallDetector {
     both: Mat,
     opened: Mat,
     blurred: Mat,
+    mask16: Mat,
+    depth_in: Mat,
+    depth_hi: Mat,
+    depth_max: Mat,
+    depth_min: Mat,
+    tmp16: Mat,
+    edges: Mat,
     small_color: Mat,
     small_depth: Mat,
     small_hsv: Mat,
@@ -90,6 +113,8 @@ pub struct BallDetector {
     stats: Mat,
     centroids: Mat,
     circles: Vector<Vec3f>,
+    /// Reused per circle: (x, y, raw depth) of its pixels in the mask.
+    pixels: Vec<(u16, u16, u16)>,
     /// Windows searched in the last call (for the benchmark's accounting).
     pub last_full_searches: u32,
     /// Frames seen so far (paces the searches past a ball at rest).
@@ -124,6 +149,13 @@ impl BallDetector {
             both: Mat::default(),
             opened: Mat::default(),
             blurred: Mat::default(),
+            mask16: Mat::default(),
+            depth_in: Mat::default(),
+            depth_hi: Mat::default(),
+            depth_max: Mat::default(),
+            depth_min: Mat::default(),
+            tmp16: Mat::default(),
+            edges: Mat::default(),
             small_color: Mat::default(),
             small_depth: Mat::default(),
             small_hsv: Mat::default(),
@@ -132,6 +164,7 @@ impl BallDetector {
             stats: Mat::default(),
             centroids: Mat::default(),
             circles: Vector::new(),
+            pixels: Vec::new(),
             last_full_searches: 0,
             frames: 0,
             rest_spots: RestSpots::default(),
@@ -342,9 +375,11 @@ impl BallDetector {
     fn search(&mut self, ball_color: &BallColor) -> Result<Vec<(f64, f64, f64)>, PerceptionError> {
         let hsv = std::mem::take(&mut self.small_hsv);
         let depth_mask = std::mem::take(&mut self.small_mask_depth);
-        let r = self.select(&hsv, &depth_mask, ball_color);
+        let depth = std::mem::take(&mut self.small_depth);
+        let r = self.select(&hsv, &depth, &depth_mask, ball_color);
         self.small_hsv = hsv;
         self.small_mask_depth = depth_mask;
+        self.small_depth = depth;
         r?;
         let n = imgproc::connected_components_with_stats(
             &self.opened,
@@ -398,17 +433,19 @@ impl BallDetector {
         imgproc::cvt_color(color, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0)?;
         let hsv = std::mem::take(&mut self.hsv);
         let depth_mask = std::mem::take(&mut self.mask_depth);
-        let r = self.select(&hsv, &depth_mask, ball_color);
+        let r = self.select(&hsv, depth, &depth_mask, ball_color);
         self.hsv = hsv;
         self.mask_depth = depth_mask;
         r
     }
 
-    /// The colour's HSV boxes or-ed, and-ed with the depth mask, opened:
-    /// the result is in `opened`.
+    /// The colour's HSV boxes or-ed, and-ed with the depth mask, cut along
+    /// depth edges inside it ([`Self::cut_depth_edges`]), opened: the result
+    /// is in `opened`.
     fn select(
         &mut self,
         hsv: &Mat,
+        depth: &impl ToInputArray,
         depth_mask: &Mat,
         ball_color: &BallColor,
     ) -> Result<(), PerceptionError> {
@@ -434,6 +471,7 @@ impl BallDetector {
             &mut self.both,
             &core::no_array(),
         )?;
+        self.cut_depth_edges(depth)?;
         imgproc::morphology_ex(
             &self.both,
             &mut self.opened,
@@ -444,6 +482,70 @@ impl BallDetector {
             core::BORDER_CONSTANT,
             imgproc::morphology_default_border_value()?,
         )?;
+        Ok(())
+    }
+
+    /// Removes from the mask in `both` the pixels where its depth jumps:
+    /// those whose 3x3 neighbours in the mask span more than
+    /// [`DEPTH_EDGE_M`]. A ball in front of a shirt (or a poster, a cushion)
+    /// of its colour is one blob in colour, but 15 cm or more nearer: the
+    /// cut makes it a blob of its own. Neighbours outside the mask do not
+    /// count, so a ball against anything else keeps its rim.
+    fn cut_depth_edges(&mut self, depth: &impl ToInputArray) -> Result<(), PerceptionError> {
+        let edge_raw = DEPTH_EDGE_M / self.camera.depth_unit_m;
+        // The mask as 16 bits (0 or 65535): depth inside it, 0 outside; and
+        // depth inside it, 65535 outside.
+        self.both
+            .convert_to(&mut self.mask16, core::CV_16U, 257.0, 0.0)?;
+        core::bitwise_and(depth, &self.mask16, &mut self.depth_in, &core::no_array())?;
+        core::bitwise_not(&self.mask16, &mut self.tmp16, &core::no_array())?;
+        core::bitwise_or(
+            &self.depth_in,
+            &self.tmp16,
+            &mut self.depth_hi,
+            &core::no_array(),
+        )?;
+        let rect = Mat::default();
+        let border = imgproc::morphology_default_border_value()?;
+        imgproc::dilate(
+            &self.depth_in,
+            &mut self.depth_max,
+            &rect,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            Scalar::all(0.0),
+        )?;
+        imgproc::erode(
+            &self.depth_hi,
+            &mut self.depth_min,
+            &rect,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            border,
+        )?;
+        core::subtract(
+            &self.depth_max,
+            &self.depth_min,
+            &mut self.tmp16,
+            &core::no_array(),
+            core::CV_16U,
+        )?;
+        core::compare(
+            &self.tmp16,
+            &Scalar::all(edge_raw),
+            &mut self.edges,
+            core::CMP_GT,
+        )?;
+        core::bitwise_not(&self.edges, &mut self.tmp, &core::no_array())?;
+        core::bitwise_and(
+            &self.both,
+            &self.tmp,
+            &mut self.mask_color,
+            &core::no_array(),
+        )?;
+        std::mem::swap(&mut self.both, &mut self.mask_color);
         Ok(())
     }
 
@@ -496,26 +598,49 @@ impl BallDetector {
                 (cy - reach).floor().max(0.0) as usize,
                 ((cy + reach).ceil() as usize).min(win.height as usize),
             );
-            let (mut n, mut su, mut sv, mut sz) = (0u32, 0.0, 0.0, 0.0);
-            let mut active = 0u32;
+            // (x, y, raw depth) of the pixels in the mask, 0 for no depth.
+            let mut pixels = std::mem::take(&mut self.pixels);
+            pixels.clear();
             for y in y0..y1 {
                 for x in x0..x1 {
                     let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
                     if dx * dx + dy * dy > reach * reach || mask[y * ww + x] == 0 {
                         continue;
                     }
-                    active += 1;
                     let raw = frame.depth_raw[(win.y as usize + y) * fw + win.x as usize + x];
-                    if raw == 0 {
-                        continue;
-                    }
-                    n += 1;
-                    su += x as f64 + 0.5;
-                    sv += y as f64 + 0.5;
-                    sz += f64::from(raw);
+                    pixels.push((x as u16, y as u16, raw));
                 }
             }
-            if n < MIN_DEPTH_PIXELS {
+            // One surface: the pixels within DEPTH_EDGE_M of their median
+            // depth. A circle over two things of the colour at different
+            // depths (a cushion in front of a shirt) has no ball's depth.
+            let mut depths: Vec<u16> = pixels.iter().map(|p| p.2).filter(|&d| d != 0).collect();
+            let with_depth = depths.len();
+            let median = if with_depth > 0 {
+                let mid = with_depth / 2;
+                *depths.select_nth_unstable(mid).1
+            } else {
+                0
+            };
+            let tolerance = DEPTH_EDGE_M / self.camera.depth_unit_m;
+            let near_median = |d: u16| (f64::from(d) - f64::from(median)).abs() <= tolerance;
+            let (mut n, mut su, mut sv, mut sz) = (0u32, 0.0, 0.0, 0.0);
+            let mut active = 0u32;
+            for &(x, y, raw) in &pixels {
+                if raw != 0 && !near_median(raw) {
+                    continue;
+                }
+                active += 1;
+                if raw == 0 {
+                    continue;
+                }
+                n += 1;
+                su += f64::from(x) + 0.5;
+                sv += f64::from(y) + 0.5;
+                sz += f64::from(raw);
+            }
+            self.pixels = pixels;
+            if n < MIN_DEPTH_PIXELS || (n as usize) * 10 < with_depth * 7 {
                 continue;
             }
             let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
@@ -527,6 +652,20 @@ impl BallDetector {
             let disc = std::f64::consts::PI * expected_px * expected_px;
             let ratio = f64::from(active) / disc;
             if !(0.25..=1.6).contains(&ratio) {
+                continue;
+            }
+            let cont = self.continues_around(mask, frame, ball_color, win, (cx, cy, r), z_surface);
+            // A ball: the circle its size at its depth; not a piece of a
+            // larger surface of its colour (the ring around it of that
+            // colour at that depth), nor, touching such a surface, a piece
+            // of it seen past something in front or less than half a disc.
+            let Ring { same, nearer } = cont;
+            let radius_fits = (0.5..=1.5).contains(&(r / expected_px));
+            if !radius_fits
+                || same > MAX_SAME_SURFACE_RING
+                || (same > MIN_SAME_SURFACE_RING
+                    && (same + nearer > MAX_IN_FRONT_RING || ratio < 0.5))
+            {
                 continue;
             }
             let u = f64::from(win.x) + su / f64::from(n) - 0.5;
@@ -543,6 +682,115 @@ impl BallDetector {
         }
         Ok(None)
     }
+}
+
+/// What lies in the ring 1.3 to 2 radii around a candidate circle, as
+/// shares of the ring's pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ring {
+    /// In the colour's mask at the blob's depth (within [`DEPTH_EDGE_M`]):
+    /// near 0 for a ball, high for a ball-sized piece of a shirt of its
+    /// colour.
+    same: f64,
+    /// Nearer the camera than the blob: what hides part of it.
+    nearer: f64,
+}
+
+impl BallDetector {
+    /// What lies in the ring around the circle `(cx, cy, r)` (window
+    /// pixels) whose blob's surface is at `z_surface_m`.
+    fn continues_around(
+        &self,
+        mask: &[u8],
+        frame: &RgbdFrame,
+        ball_color: &BallColor,
+        win: Rect,
+        (cx, cy, r): (f64, f64, f64),
+        z_surface_m: f64,
+    ) -> Ring {
+        let (inner, outer) = (1.3 * r + 1.0, 2.0 * r + 2.0);
+        let (ww, fw, fh) = (win.width as usize, frame.width as i64, frame.height as i64);
+        // In frame pixels: the ring may reach past the window (the mask is
+        // known only inside it; depth everywhere).
+        let (fcx, fcy) = (f64::from(win.x) + cx, f64::from(win.y) + cy);
+        let (x0, x1) = (
+            ((fcx - outer).floor() as i64).max(0),
+            ((fcx + outer).ceil() as i64).min(fw),
+        );
+        let (y0, y1) = (
+            ((fcy - outer).floor() as i64).max(0),
+            ((fcy + outer).ceil() as i64).min(fh),
+        );
+        let in_window = |x: i64, y: i64| {
+            let (wx, wy) = (x - i64::from(win.x), y - i64::from(win.y));
+            (0..i64::from(win.width)).contains(&wx) && (0..i64::from(win.height)).contains(&wy)
+        };
+        let (mut ring, mut same, mut nearer) = (0u32, 0u32, 0u32);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let (dx, dy) = (x as f64 + 0.5 - fcx, y as f64 + 0.5 - fcy);
+                let d2 = dx * dx + dy * dy;
+                if d2 <= inner * inner || d2 > outer * outer {
+                    continue;
+                }
+                ring += 1;
+                let raw = frame.depth_raw[(y * fw + x) as usize];
+                let z = f64::from(raw) * self.camera.depth_unit_m;
+                if raw == 0 {
+                    continue;
+                }
+                if z < z_surface_m - DEPTH_EDGE_M {
+                    nearer += 1;
+                } else if (z - z_surface_m).abs() < DEPTH_EDGE_M {
+                    // Inside the window the mask says; beyond it, the colour.
+                    let of_color = if in_window(x, y) {
+                        mask[(y - i64::from(win.y)) as usize * ww + (x - i64::from(win.x)) as usize]
+                            != 0
+                    } else {
+                        let i = (y * fw + x) as usize * 3;
+                        let bgr = [
+                            frame.color_bgr[i],
+                            frame.color_bgr[i + 1],
+                            frame.color_bgr[i + 2],
+                        ];
+                        ball_color.contains(hsv_of(bgr))
+                    };
+                    if of_color {
+                        same += 1;
+                    }
+                }
+            }
+        }
+        let ring = f64::from(ring.max(1));
+        Ring {
+            same: f64::from(same) / ring,
+            nearer: f64::from(nearer) / ring,
+        }
+    }
+}
+
+/// OpenCV's 8-bit BGR to HSV (H in 0-180, S and V in 0-255), for a pixel.
+fn hsv_of([b, g, r]: [u8; 3]) -> [u8; 3] {
+    let (bf, gf, rf) = (f64::from(b), f64::from(g), f64::from(r));
+    let v = bf.max(gf).max(rf);
+    let min = bf.min(gf).min(rf);
+    let delta = v - min;
+    let s = if v > 0.0 { 255.0 * delta / v } else { 0.0 };
+    let h = if delta == 0.0 {
+        0.0
+    } else if v == rf {
+        60.0 * (gf - bf) / delta
+    } else if v == gf {
+        120.0 + 60.0 * (bf - rf) / delta
+    } else {
+        240.0 + 60.0 * (rf - gf) / delta
+    };
+    let h = if h < 0.0 { h + 360.0 } else { h };
+    [
+        (h / 2.0).round().min(180.0) as u8,
+        s.round() as u8,
+        v.round() as u8,
+    ]
 }
 
 /// The track after a frame: moved to the detection (with the motion since

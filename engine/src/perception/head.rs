@@ -4,9 +4,12 @@
 //! real frames skyshow runs the Haar cascade Debian ships
 //! (`/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml`,
 //! package `opencv-data`) on the grey image, takes the largest face, and
-//! places the head at the median depth of the face's central pixels. In the
-//! simulator the head comes from the world's ground truth instead (the
-//! rendered head is a sphere without a face).
+//! places the head at the median depth of the face's central pixels. Once a
+//! face is found, the next look searches only around it (three times its
+//! size), which costs a small part of the whole frame's search; the whole
+//! frame is searched again when it is not found there. In the simulator the
+//! head comes from the world's ground truth instead (the rendered head is a
+//! sphere without a face).
 
 use std::path::Path;
 
@@ -29,6 +32,10 @@ pub struct HeadDetector {
     small: Mat,
     equalized: Mat,
     faces: Vector<Rect>,
+    /// The last face found (full-resolution pixels): the next search's region.
+    last_face: Option<Rect>,
+    /// Looks that searched only the region around the last face.
+    pub region_searches: u64,
 }
 
 impl HeadDetector {
@@ -46,25 +53,22 @@ impl HeadDetector {
             small: Mat::default(),
             equalized: Mat::default(),
             faces: Vector::new(),
+            last_face: None,
+            region_searches: 0,
         })
     }
 
-    /// The head's centre in the world, if a face with depth is in view.
-    pub fn detect(
-        &mut self,
-        frame: &RgbdFrame,
-        camera: &CameraModel,
-    ) -> Result<Option<Vector3<f64>>, PerceptionError> {
-        let (w, h) = (frame.width as i32, frame.height as i32);
-        let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
-        let color = flat.reshape(3, h)?;
-        imgproc::cvt_color(&color, &mut self.gray, imgproc::COLOR_BGR2GRAY, 0)?;
+    /// The largest face in the region `roi` of the colour image
+    /// (full-resolution pixels), searched at half resolution.
+    fn search(&mut self, color: &Mat, roi: Rect) -> Result<Option<Rect>, PerceptionError> {
+        let region = Mat::roi(color, roi)?;
+        imgproc::cvt_color(&region, &mut self.gray, imgproc::COLOR_BGR2GRAY, 0)?;
         // Half resolution: a face 2-3 m away is still 30-40 px across there,
         // and the cascade runs about four times faster.
         imgproc::resize(
             &self.gray,
             &mut self.small,
-            Size::new(w / 2, h / 2),
+            Size::new(roi.width / 2, roi.height / 2),
             0.0,
             0.0,
             imgproc::INTER_AREA,
@@ -80,15 +84,40 @@ impl HeadDetector {
             Size::new(16, 16),
             Size::new(0, 0),
         )?;
-        let Some(small_face) = self.faces.iter().max_by_key(|r| r.area()) else {
+        Ok(self
+            .faces
+            .iter()
+            .max_by_key(|r| r.area())
+            .map(|f| Rect::new(roi.x + f.x * 2, roi.y + f.y * 2, f.width * 2, f.height * 2)))
+    }
+
+    /// The head's centre in the world, if a face with depth is in view.
+    pub fn detect(
+        &mut self,
+        frame: &RgbdFrame,
+        camera: &CameraModel,
+    ) -> Result<Option<Vector3<f64>>, PerceptionError> {
+        let (w, h) = (frame.width as i32, frame.height as i32);
+        let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
+        let color = flat.reshape(3, h)?.try_clone()?;
+        let whole = Rect::new(0, 0, w, h);
+        let around_last = self.last_face.and_then(|f| {
+            let (x0, y0) = ((f.x - f.width).max(0), (f.y - f.height).max(0));
+            let (x1, y1) = ((f.x + 2 * f.width).min(w), (f.y + 2 * f.height).min(h));
+            (x1 - x0 >= 32 && y1 - y0 >= 32).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+        });
+        let mut face = None;
+        if let Some(roi) = around_last {
+            self.region_searches += 1;
+            face = self.search(&color, roi)?;
+        }
+        if face.is_none() {
+            face = self.search(&color, whole)?;
+        }
+        self.last_face = face;
+        let Some(face) = face else {
             return Ok(None);
         };
-        let face = Rect::new(
-            small_face.x * 2,
-            small_face.y * 2,
-            small_face.width * 2,
-            small_face.height * 2,
-        );
         // The median depth of the face's central half.
         let mut zs: Vec<u16> = Vec::new();
         for y in (face.y + face.height / 4)..(face.y + 3 * face.height / 4) {

@@ -65,6 +65,15 @@ pub struct BallColor {
     pub ranges: Vec<HsvRange>,
 }
 
+impl BallColor {
+    /// True if the HSV pixel (OpenCV's 8-bit scale) is in one of the ranges.
+    pub fn contains(&self, hsv: [u8; 3]) -> bool {
+        self.ranges
+            .iter()
+            .any(|r| (0..3).all(|k| r.lo[k] <= hsv[k] && hsv[k] <= r.hi[k]))
+    }
+}
+
 /// The balls' physical properties, for the prediction stage's drag.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BallModel {

@@ -69,23 +69,37 @@ pub struct StageStats {
     pub search_us: LogHistogram,
 }
 
-/// The face detector as the stage runs it.
-enum Faces {
+/// The face detector as the stage (and `skyshow perceive`) runs it:
+/// inline, or on a thread of its own that takes at most one frame at a
+/// time; each detection's time is kept.
+pub enum Faces {
     Inline {
         detector: Box<super::head::HeadDetector>,
         camera: Box<super::CameraModel>,
         last: Option<Vector3<f64>>,
+        detect_ms: LogHistogram,
     },
     Threaded {
         /// Frames to the detector's thread (one at a time: a frame that
         /// arrives while it is busy is skipped).
         frames: Sender<Arc<RgbdFrame>>,
         head: Arc<Mutex<Option<Vector3<f64>>>>,
+        detect_ms: Arc<Mutex<LogHistogram>>,
     },
 }
 
 impl Faces {
-    fn start(
+    /// Each detection's time so far, milliseconds.
+    pub fn detect_ms(&self) -> LogHistogram {
+        match self {
+            Faces::Inline { detect_ms, .. } => detect_ms.clone(),
+            Faces::Threaded { detect_ms, .. } => {
+                detect_ms.lock().unwrap_or_else(|p| p.into_inner()).clone()
+            }
+        }
+    }
+
+    pub fn start(
         detector: Box<super::head::HeadDetector>,
         camera: Box<super::CameraModel>,
         threaded: bool,
@@ -95,44 +109,62 @@ impl Faces {
                 detector,
                 camera,
                 last: None,
+                detect_ms: LogHistogram::new(),
             };
         }
         let (frames, rx) = channel::bounded::<Arc<RgbdFrame>>(1);
         let head = Arc::new(Mutex::new(None));
-        let slot = head.clone();
+        let detect_ms = Arc::new(Mutex::new(LogHistogram::new()));
+        let (slot, times) = (head.clone(), detect_ms.clone());
         let mut detector = detector;
         let spawned = std::thread::Builder::new()
             .name("faces".into())
             .spawn(move || {
                 for frame in rx {
+                    let start = Instant::now();
                     // A frame the detector cannot read has no head; the
                     // ball search reports why.
                     let found = detector.detect(&frame, &camera).ok().flatten();
                     *slot.lock().unwrap_or_else(|p| p.into_inner()) = found;
+                    times
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .record(start.elapsed().as_secs_f64() * 1e3);
                 }
             });
         if spawned.is_err() {
             // No thread to be had: no head (the show assumes a distance).
             let (dead, _) = channel::bounded(1);
-            return Faces::Threaded { frames: dead, head };
+            return Faces::Threaded {
+                frames: dead,
+                head,
+                detect_ms,
+            };
         }
-        Faces::Threaded { frames, head }
+        Faces::Threaded {
+            frames,
+            head,
+            detect_ms,
+        }
     }
 
     /// Looks at `frame` if it is its turn; the head as last found.
-    fn head(&mut self, frame: &Arc<RgbdFrame>, look: bool) -> Option<Vector3<f64>> {
+    pub fn head(&mut self, frame: &Arc<RgbdFrame>, look: bool) -> Option<Vector3<f64>> {
         match self {
             Faces::Inline {
                 detector,
                 camera,
                 last,
+                detect_ms,
             } => {
                 if look {
+                    let start = Instant::now();
                     *last = detector.detect(frame, camera).ok().flatten();
+                    detect_ms.record(start.elapsed().as_secs_f64() * 1e3);
                 }
                 *last
             }
-            Faces::Threaded { frames, head } => {
+            Faces::Threaded { frames, head, .. } => {
                 if look {
                     let _ = frames.try_send(frame.clone());
                 }

@@ -445,7 +445,13 @@ impl SimCamera {
         let noise_offset = self.rng.below(NOISE_LEN as u64) as usize;
         // The balls come last in the scene.
         let first_ball = objects.len() - snap.balls.len();
+        // A blurred ball's smear is not a surface in front of the ball: its
+        // visibility is judged against what was drawn before the balls.
+        let mut before_balls = None;
         for (k, obj) in objects.iter().enumerate() {
+            if k == first_ball && self.exposure_s > 0.0 {
+                before_balls = Some(self.zbuf.clone());
+            }
             let shared = self.rng.normal() as f32;
             match k.checked_sub(first_ball).map(|b| &snap.balls[b]) {
                 Some(ball) if self.exposure_s > 0.0 && ball.vel_mps.norm() > 0.05 => {
@@ -455,13 +461,14 @@ impl SimCamera {
             }
         }
         // How much of each ball is in view.
+        let zbuf = before_balls.as_ref().unwrap_or(&self.zbuf);
         let ball_visible = objects[first_ball..]
             .iter()
             .map(|obj| {
                 let (mut hit, mut seen) = (0u32, 0u32);
                 raster(&self.model, &self.rays, obj, |i, z, _, _| {
                     hit += 1;
-                    if z <= self.zbuf[i] {
+                    if z <= zbuf[i] {
                         seen += 1;
                     }
                 });
