@@ -78,6 +78,10 @@ pub enum Which {
         /// How far in front of the figure the guest sits.
         #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
         guest_m: f64,
+        /// kind (the simulator as it was) or hard (spinning balls, a
+        /// measuring frame tilted 2.5 degrees, motion blur, a red shirt).
+        #[arg(long, default_value = "kind")]
+        conditions: ConditionsName,
     },
     /// Hours of the catch show in the simulator, with throws, a reload
     /// every few minutes and injected sensor faults (dropped frames,
@@ -265,6 +269,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             record,
             interval_s,
             guest_m,
+            conditions,
         } => {
             let outcome = catch::run(&catch::CatchSetup {
                 show,
@@ -275,6 +280,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
                 interval_s,
                 guest_m,
                 record,
+                conditions,
             })?;
             if let Some(p) = records {
                 std::fs::write(&p, outcome.records_jsonl()).map_err(|e| {

@@ -8,7 +8,7 @@
 //! - **spin**: every throw carries backspin of 2-8 rev/s about an axis
 //!   within 40 degrees of the throw's horizontal normal (sidespin beside
 //!   it), so the Magnus force (docs/SIMULATION.md) bends each flight by its
-//!   own 0.05-0.25 m/s^2;
+//!   own 0.05-0.2 m/s^2;
 //! - **a tilted measuring frame**: the camera was mounted 2.5 degrees off
 //!   (about a seeded horizontal axis), so in the frame it and the figure
 //!   measure in, gravity is not -z;

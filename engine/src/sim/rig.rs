@@ -135,7 +135,13 @@ impl SimRig {
                 config,
                 colors,
             } => {
-                let camera = SimCamera::new((*model).clone(), world.figure(), world.guest(), seed);
+                let camera = SimCamera::new_in(
+                    (*model).clone(),
+                    world.figure(),
+                    world.guest(),
+                    seed,
+                    &world.config().conditions,
+                );
                 let detector = BallDetector::new(config, *model)?;
                 let sim = driver::spawn(world, clock, CameraTiming::default(), Some(camera), tap);
                 let perception =

@@ -28,6 +28,7 @@ use crate::prediction::{CatchPrediction, EstimatorKind};
 use crate::show::Show;
 
 use super::super::WorldConfig;
+use super::super::conditions::{Conditions, ConditionsName};
 use super::super::report::{HandOutcome, ThrowRecord};
 use super::super::thrower::{AimArea, Profile};
 use super::ExperimentError;
@@ -56,6 +57,8 @@ pub struct CatchSetup {
     pub guest_m: f64,
     /// Record the run as a take (docs/RECORDING.md).
     pub record: Option<PathBuf>,
+    /// Kind or hard (spin, a tilted frame, blur, a red shirt).
+    pub conditions: ConditionsName,
 }
 
 impl CatchSetup {
@@ -72,6 +75,7 @@ impl CatchSetup {
             interval_s: 4.0,
             guest_m: 2.5,
             record: None,
+            conditions: ConditionsName::Kind,
         }
     }
 }
@@ -108,6 +112,7 @@ pub struct CatchReport {
     pub variant: Option<String>,
     pub profile: String,
     pub seed: u64,
+    pub conditions: ConditionsName,
     pub throws: usize,
     /// By where the balls crossed the plane.
     pub in_region: InRegion,
@@ -265,6 +270,7 @@ pub fn run(setup: &CatchSetup) -> Result<CatchOutcome, ExperimentError> {
         interval_s,
         guest_m,
         ref record,
+        conditions,
     } = *setup;
     let started = std::time::Instant::now();
     let variant = match config {
@@ -296,7 +302,8 @@ pub fn run(setup: &CatchSetup) -> Result<CatchOutcome, ExperimentError> {
     let default_hand = evaluation["default_hand_m"]
         .as_array()
         .and_then(|v| Some((v.first()?.as_f64()?, v.get(1)?.as_f64()?)));
-    let mut wc = WorldConfig::new(&figure, seed, profile);
+    let mut wc =
+        WorldConfig::new(&figure, seed, profile).with_conditions(Conditions::named(conditions));
     wc.max_throws = Some(throws);
     wc.throw_interval_s = interval_s;
     wc.plane_z_m = show.calibration.plane_z_m;
@@ -412,6 +419,7 @@ pub fn run(setup: &CatchSetup) -> Result<CatchOutcome, ExperimentError> {
         variant: run.rt.show.variant.clone(),
         profile: profile.to_string(),
         seed,
+        conditions,
         throws: verdicts.len(),
         in_region: InRegion {
             throws: in_n,
