@@ -753,3 +753,38 @@ fn a_crossing_time_that_still_moves_is_not_frozen() {
         o.prediction
     );
 }
+
+/// A ball caught and held: the hand's motion restarts the filter (three
+/// rejections), and the flight before it is still what the estimator
+/// learns from when the throw ends.
+#[test]
+fn a_caught_ball_still_teaches_the_estimator_its_flight() {
+    use skyshow::prediction::{BallisticEkf, Estimator};
+    let mut rng = RandomStream::new(9, "learn-caught");
+    let th = throw(1.0, Vector3::new(0.45, 0.25, PLANE_Z_M), 0.7, &mut rng);
+    let flight: Vec<_> = th
+        .samples
+        .iter()
+        .filter(|(t, _)| *t <= th.t_cross_s)
+        .copied()
+        .collect();
+    assert!(flight.len() >= 15, "{} samples", flight.len());
+    let mut ekf = BallisticEkf::new(BallisticConfig::default());
+    for &(t, z) in &flight {
+        ekf.update(t, z);
+    }
+    // Then held still in the palm for eight frames.
+    let (t_last, z_last) = *flight.last().unwrap();
+    for k in 1..=8 {
+        ekf.update(t_last + k as f64 / 30.0, z_last);
+    }
+    assert!(
+        ekf.rejections >= 3,
+        "the hand's stop should restart the filter"
+    );
+    ekf.end_throw();
+    let learned = ekf.learned().unwrap();
+    assert_eq!(learned.throws, 1, "{learned:?}");
+    // One throw tells gravity to within a few tenths of a m/s^2.
+    assert!((learned.gravity_mps2 - Vector3::new(0.0, 0.0, -9.81)).norm() < 0.3);
+}

@@ -640,6 +640,9 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     let report = report?;
     console.print();
     console.term.line(timing_line(&report));
+    if let Some(line) = console.rt.learned().and_then(|l| learned_line(&l)) {
+        console.term.line(line);
+    }
     if let Some(line) = console.recorder.take().and_then(super::record::finished) {
         console.term.line(line);
     }
@@ -669,6 +672,26 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         code: super::exit_code(&report),
         verdicts: std::mem::take(&mut console.verdicts),
     })
+}
+
+/// What the prediction learnt of the camera's frame over the run, once
+/// enough throws told it; a frame leaning more than a degree is worth
+/// calibrating (docs/PREDICTION.md).
+fn learned_line(l: &skyshow::prediction::learn::Learned) -> Option<String> {
+    const ENOUGH_THROWS: usize = 5;
+    if l.throws < ENOUGH_THROWS {
+        return None;
+    }
+    let lean_deg = l.gravity_mps2.angle(&-nalgebra::Vector3::z()).to_degrees();
+    let advice = if lean_deg > 1.0 {
+        "; the camera's frame is not level with gravity: `skyshow calibrate` measures it, or set the camera's pose again"
+    } else {
+        ""
+    };
+    Some(format!(
+        "skyshow run: the prediction learnt from {} throws: gravity leans {lean_deg:.1} degrees from the camera frame's -z{advice}",
+        l.throws
+    ))
 }
 
 /// How punctual the loop was, and how old the frames were when used.

@@ -117,8 +117,13 @@ pub struct BallisticEkf {
     learner: FrameLearner,
     /// Used for this throw (taken from the learner when it starts).
     now: Learned,
-    /// This throw's accepted measurements, for the learner.
+    /// This throw's accepted measurements since the filter last started,
+    /// for the learner...
     flight: Vec<(f64, Vector3<f64>)>,
+    /// ...and the longest such run before a restart (a ball caught and
+    /// moved by the hand restarts the filter: the flight before it is the
+    /// part worth learning from).
+    longest: Vec<(f64, Vector3<f64>)>,
 }
 
 impl BallisticEkf {
@@ -135,6 +140,7 @@ impl BallisticEkf {
             rejected: Vec::new(),
             rejections: 0,
             flight: Vec::new(),
+            longest: Vec::new(),
         }
     }
 
@@ -245,6 +251,9 @@ impl BallisticEkf {
         self.p = p;
         self.t_s = t2;
         self.rejected.clear();
+        if self.flight.len() > self.longest.len() {
+            std::mem::swap(&mut self.flight, &mut self.longest);
+        }
         self.flight.clear();
         self.flight.extend([(t1, z1), (t2, z2)]);
     }
@@ -281,18 +290,24 @@ impl Estimator for BallisticEkf {
         self.pending.clear();
         self.rejected.clear();
         self.flight.clear();
+        self.longest.clear();
         self.rejections = 0;
         self.now = self.learner.learned();
     }
 
     fn end_throw(&mut self) {
+        let flight = if self.longest.len() > self.flight.len() {
+            &self.longest
+        } else {
+            &self.flight
+        };
         if self.config.learn
-            && let Some(fit) =
-                fit_throw(&self.flight, self.config.drag_k_per_m, self.config.camera_m)
+            && let Some(fit) = fit_throw(flight, self.config.drag_k_per_m, self.config.camera_m)
         {
             self.learner.add(fit);
         }
         self.flight.clear();
+        self.longest.clear();
     }
 
     fn learned(&self) -> Option<Learned> {

@@ -267,6 +267,12 @@ impl ShowRuntime {
 
     /// Replaces the show (a hot reload) between ticks: the state is kept by
     /// name (or the fallback, if it is gone), timers and animations go on.
+    /// What the prediction has learnt of the session (gravity in the
+    /// camera's frame, the noise), if its estimator learns.
+    pub fn learned(&self) -> Option<crate::prediction::learn::Learned> {
+        self.predictor.tracker.estimator().learned()
+    }
+
     pub fn swap(&mut self, show: Show, now_s: f64) {
         let keep = show.states.contains_key(&self.state);
         let note = if keep {
