@@ -304,6 +304,30 @@ mod cli {
         }
     }
 
+    /// Throws whose fall is half of gravity's (positions in units twice too
+    /// large, say): what predict learns is said, with what looks wrong.
+    #[test]
+    fn predict_says_when_the_gravity_it_learnt_is_not_9_81_long() {
+        let mut csv = String::from("t_s,x_m,y_m,z_m\n");
+        for throw in 0..6 {
+            let t0 = throw as f64 * 2.0;
+            for k in 0..30 {
+                let t = k as f64 / 30.0;
+                let (x, z) = (2.3 - 3.0 * t, 1.4 + 3.0 * t - 0.5 * 4.9 * t * t);
+                csv += &format!("{:.4},{x:.4},0.2,{z:.4}\n", t0 + t);
+            }
+            csv += &format!("{:.4},,,\n", t0 + 1.5);
+        }
+        let out = predict(&csv, &[]);
+        assert!(out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("learnt from 6 throws"), "{err}");
+        assert!(
+            err.contains("gravity should be about 9.81 m/s^2 long, not 5."),
+            "{err}"
+        );
+    }
+
     #[test]
     fn malformed_rows_give_their_line_number() {
         let out = predict("t_s,x_m,y_m,z_m\n0.0,1,2,3\n0.033,1,oops,3\n", &[]);

@@ -330,8 +330,18 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
             ),
             _ => String::new(),
         };
+        // Gravity is 9.81 m/s^2 long everywhere: much else is wrong units
+        // (or not throws).
+        let length = if (g.norm() - 9.81).abs() > 0.5 {
+            format!(
+                "; gravity should be about 9.81 m/s^2 long, not {:.2}: are the times in seconds and the positions in metres?",
+                g.norm()
+            )
+        } else {
+            String::new()
+        };
         errln!(
-            "skyshow predict: learnt from {} throws ({}): gravity {:.2},{:.2},{:.2} m/s^2, {:.2} degrees from -z{noise}",
+            "skyshow predict: learnt from {} throws ({}): gravity {:.2},{:.2},{:.2} m/s^2, {:.2} degrees from -z{noise}{length}",
             l.throws,
             match a.learn {
                 LearnFrom::File => "the whole file, before predicting",
