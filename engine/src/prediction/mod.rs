@@ -3,9 +3,10 @@
 //! The paper (II-C) predicts the crossing of a horizontal catching plane
 //! with a linear Kalman filter re-initialised for every throw. Two
 //! [`Estimator`]s implement that: [`paper::PaperKalman`], the faithful
-//! baseline, and [`ballistic::BallisticEkf`], skyshow's default (known
-//! gravity, drag, the camera's noise shape, outlier gating, capture-time
-//! stamps). [`ThrowTracker`] wraps either: it segments the stream of
+//! baseline, and [`ballistic::BallisticEkf`], skyshow's default (gravity
+//! and the noise learnt across the session, a ball's own residual
+//! acceleration, drag, the camera's noise shape, outlier gating,
+//! capture-time stamps). [`ThrowTracker`] wraps either: it segments the stream of
 //! detections into throws, asks the estimator for the crossing, freezes the
 //! prediction when less than 66 ms remain (two control cycles, paper II-E),
 //! and raises the miss cues the shows need (ball below the plane, ball
@@ -16,7 +17,8 @@
 //!
 //! Files: [`paper`] and [`ballistic`] (the two estimators), [`tracker`]
 //! (the throw tracker: segmentation, freeze, cues), [`calibrate`] (gravity
-//! from recorded throws). This file holds the types they share and the
+//! from recorded throws), [`learn`] (gravity, the spread between balls and
+//! the noise, from each finished throw). This file holds the types they share and the
 //! stage as the engine runs it ([`Predictor`]).
 
 pub mod ballistic;
