@@ -700,6 +700,35 @@ fn the_estimator_learns_a_tilted_frame_and_the_noise_without_being_told() {
     }
 }
 
+/// The hard conditions are seeded like the kind ones: the same seed gives
+/// the same throws, measurements and predictions.
+#[test]
+fn the_hard_conditions_give_the_same_run_for_the_same_seed() {
+    use skyshow::sim::conditions::ConditionsName;
+    use skyshow::sim::experiments::prediction::{PredictionSetup, SensorKind, run};
+    let repo = crate::util::repo();
+    let setup = |seed| PredictionSetup {
+        figure: repo.join("shows/figures/sky.yaml"),
+        perception: repo.join("shows/perception.yaml"),
+        camera: repo.join("shows/camera.yaml"),
+        throws: 12,
+        seed,
+        profile: skyshow::sim::thrower::Profile::Novice,
+        conditions: ConditionsName::Hard,
+        sensor: SensorKind::Rays,
+    };
+    let a = run(&setup(5)).unwrap();
+    let b = run(&setup(5)).unwrap();
+    let c = run(&setup(6)).unwrap();
+    assert_eq!(a.measurements, b.measurements);
+    assert_eq!(a.report.learned, b.report.learned);
+    assert_eq!(
+        a.report.estimators.skyshow.at_200_ms,
+        b.report.estimators.skyshow.at_200_ms
+    );
+    assert_ne!(a.measurements, c.measurements, "another seed, other throws");
+}
+
 /// A stand-in estimator whose crossing is whatever the test says.
 struct Scripted {
     t_catch_s: std::sync::Arc<std::sync::Mutex<f64>>,

@@ -210,8 +210,9 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         Some(f) => {
             let d = f.detect_ms();
             format!(
-                "; the face detector looked at {} frames (every {}{}): {:.1} / {:.1} / {:.1} ms a look",
+                "; the face detector looked at {} frame{} (every {}{}): {:.1} / {:.1} / {:.1} ms a look",
                 d.len(),
+                if d.len() == 1 { "" } else { "s" },
                 a.head_every,
                 if a.head_inline {
                     ", inline"
