@@ -759,3 +759,32 @@ fn replay_needs_the_takes_control_rate() {
         text(&out)
     );
 }
+
+/// A run in the hard world (spin, a tilted frame, blur, a red shirt) keeps
+/// its conditions in the take, and replays bit for bit.
+#[test]
+fn a_take_of_the_hard_world_replays_bit_for_bit() {
+    let sandbox = Sandbox::new();
+    let out = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--no-reload"])
+        .args(["--status-s", "0", "--throws", "3", "--conditions", "hard"])
+        .args(["--record", "hard.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let out = replay(&sandbox, &["hard.mcap"]);
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("the same as the take:"), "{said}");
+    // Replayed in a kind world instead, it would differ: the conditions
+    // came from the take.
+    let out = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--no-reload"])
+        .args(["--status-s", "0", "--throws", "3", "--record", "kind.mcap"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let hard = std::fs::read(sandbox.path("hard.mcap")).unwrap();
+    let kind = std::fs::read(sandbox.path("kind.mcap")).unwrap();
+    assert_ne!(hard.len(), kind.len(), "the hard world made no other run");
+}

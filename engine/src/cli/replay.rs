@@ -353,6 +353,13 @@ fn world(
             .clone()
             .or_else(|| Some(get("variant")).filter(|v| !v.is_empty())),
         guest_m: parse("guest_m")?.unwrap_or(2.5),
+        // Takes from before the conditions were recorded ran in a kind world.
+        conditions: match take.run.get("conditions") {
+            None => skyshow::sim::conditions::ConditionsName::Kind,
+            Some(c) => c
+                .parse()
+                .map_err(|e| anyhow::anyhow!("{}: the take's conditions: {e}", a.take.display()))?,
+        },
         // However the edited show plays, no longer than the take and 10 s.
         max_s: Some(take.ticks.len() as f64 / take_rate(take) + 10.0),
         record: RecordArgs {

@@ -30,6 +30,7 @@ use skyshow::runtime::{
 use skyshow::show::Show;
 use skyshow::show::reload::Reloader;
 use skyshow::show::runtime::ShowRuntime;
+use skyshow::sim::conditions::{Conditions, ConditionsName};
 use skyshow::sim::report::{HandOutcome, ThrowLog};
 use skyshow::sim::rig::{Sensing, SimRig};
 use skyshow::sim::thrower::Profile;
@@ -59,6 +60,11 @@ pub struct RunArgs {
     /// novice).
     #[arg(long)]
     pub profile: Option<Profile>,
+    /// The simulated world: kind, or hard (spinning balls, a camera mounted
+    /// 2.5 degrees off, motion blur, a thrower in a red shirt;
+    /// docs/SIMULATION.md).
+    #[arg(long, default_value = "kind")]
+    pub conditions: ConditionsName,
     /// Seconds between the guest's throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
@@ -440,7 +446,8 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     let mut truth = None;
     let mut sensors: Box<dyn SensorSource> = match &a.camera {
         CameraSpec::Sim => {
-            let mut config = WorldConfig::new(&figure, a.seed, profile);
+            let mut config = WorldConfig::new(&figure, a.seed, profile)
+                .with_conditions(Conditions::named(a.conditions));
             config.max_throws = a.throws;
             config.plane_z_m = show.calibration.plane_z_m;
             anyhow::ensure!(
@@ -550,6 +557,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     metadata.insert("variant".to_string(), a.variant.clone().unwrap_or_default());
     metadata.insert("profile".to_string(), format!("{profile:?}").to_lowercase());
     metadata.insert("guest_m".to_string(), a.guest_m.to_string());
+    metadata.insert("conditions".to_string(), a.conditions.to_string());
     if let Some(s) = interval_s {
         metadata.insert("interval_s".to_string(), s.to_string());
     }

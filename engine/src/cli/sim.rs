@@ -37,6 +37,10 @@ pub struct SimArgs {
     /// Who throws: novice, expert or juggler.
     #[arg(long, default_value = "novice")]
     pub profile: Profile,
+    /// kind, or hard (spinning balls, a camera mounted 2.5 degrees off,
+    /// motion blur, a thrower in a red shirt; docs/SIMULATION.md).
+    #[arg(long, default_value = "kind")]
+    pub conditions: skyshow::sim::conditions::ConditionsName,
     /// Run as fast as the CPU allows instead of in real time.
     #[arg(long)]
     pub fast: bool,
@@ -211,7 +215,8 @@ impl Controller for Standby {
 
 pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let figure = Arc::new(Figure::load(&a.figure)?);
-    let mut config = WorldConfig::new(&figure, a.seed, a.profile);
+    let mut config = WorldConfig::new(&figure, a.seed, a.profile)
+        .with_conditions(skyshow::sim::conditions::Conditions::named(a.conditions));
     config.max_throws = Some(a.throws);
     if let Some(s) = a.interval_s {
         anyhow::ensure!(
