@@ -113,8 +113,10 @@ pub struct BallDetector {
     stats: Mat,
     centroids: Mat,
     circles: Vector<Vec3f>,
-    /// Reused per circle: (x, y, raw depth) of its pixels in the mask.
+    /// Reused per circle: (x, y, raw depth) of its pixels in the mask, and
+    /// their nonzero depths.
     pixels: Vec<(u16, u16, u16)>,
+    depths: Vec<u16>,
     /// Windows searched in the last call (for the benchmark's accounting).
     pub last_full_searches: u32,
     /// Frames seen so far (paces the searches past a ball at rest).
@@ -165,6 +167,7 @@ impl BallDetector {
             centroids: Mat::default(),
             circles: Vector::new(),
             pixels: Vec::new(),
+            depths: Vec::new(),
             last_full_searches: 0,
             frames: 0,
             rest_spots: RestSpots::default(),
@@ -614,7 +617,9 @@ impl BallDetector {
             // One surface: the pixels within DEPTH_EDGE_M of their median
             // depth. A circle over two things of the colour at different
             // depths (a cushion in front of a shirt) has no ball's depth.
-            let mut depths: Vec<u16> = pixels.iter().map(|p| p.2).filter(|&d| d != 0).collect();
+            let mut depths = std::mem::take(&mut self.depths);
+            depths.clear();
+            depths.extend(pixels.iter().map(|p| p.2).filter(|&d| d != 0));
             let with_depth = depths.len();
             let median = if with_depth > 0 {
                 let mid = with_depth / 2;
@@ -622,6 +627,7 @@ impl BallDetector {
             } else {
                 0
             };
+            self.depths = depths;
             let tolerance = DEPTH_EDGE_M / self.camera.depth_unit_m;
             let near_median = |d: u16| (f64::from(d) - f64::from(median)).abs() <= tolerance;
             let (mut n, mut su, mut sv, mut sz) = (0u32, 0.0, 0.0, 0.0);

@@ -60,7 +60,11 @@ impl HeadDetector {
 
     /// The largest face in the region `roi` of the colour image
     /// (full-resolution pixels), searched at half resolution.
-    fn search(&mut self, color: &Mat, roi: Rect) -> Result<Option<Rect>, PerceptionError> {
+    fn search(
+        &mut self,
+        color: &impl MatTraitConst,
+        roi: Rect,
+    ) -> Result<Option<Rect>, PerceptionError> {
         let region = Mat::roi(color, roi)?;
         imgproc::cvt_color(&region, &mut self.gray, imgproc::COLOR_BGR2GRAY, 0)?;
         // Half resolution: a face 2-3 m away is still 30-40 px across there,
@@ -99,7 +103,7 @@ impl HeadDetector {
     ) -> Result<Option<Vector3<f64>>, PerceptionError> {
         let (w, h) = (frame.width as i32, frame.height as i32);
         let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
-        let color = flat.reshape(3, h)?.try_clone()?;
+        let color = flat.reshape(3, h)?;
         let whole = Rect::new(0, 0, w, h);
         let around_last = self.last_face.and_then(|f| {
             let (x0, y0) = ((f.x - f.width).max(0), (f.y - f.height).max(0));

@@ -73,6 +73,10 @@ pub fn fit_throw(
     let mut keep = vec![true; samples.len()];
     let mut drag = vec![Vector3::zeros(); samples.len()];
     let mut coef = [Vector3::<f64>::zeros(); 3];
+    // The inverse normal matrix of the last round (its samples are the
+    // kept ones: the outliers are dropped in round 1), for the
+    // acceleration's variance.
+    let mut inv = Matrix3::zeros();
     for round in 0..4 {
         // Normal equations of [1, t, t^2/2], shared by the axes.
         let mut ata = Matrix3::zeros();
@@ -88,7 +92,7 @@ pub fn fit_throw(
                 *b += row * y[axis];
             }
         }
-        let inv = ata.try_inverse()?;
+        inv = ata.try_inverse()?;
         for axis in 0..3 {
             let c = inv * atb[axis];
             for (k, ck) in coef.iter_mut().enumerate() {
@@ -134,15 +138,7 @@ pub fn fit_throw(
             }
         }
     }
-    // The normal matrix of the kept samples, for the acceleration's variance.
-    let mut ata = Matrix3::zeros();
-    for (i, t) in tau.iter().enumerate() {
-        if keep[i] {
-            let row = Vector3::new(1.0, *t, 0.5 * t * t);
-            ata += row * row.transpose();
-        }
-    }
-    let c22 = ata.try_inverse()?[(2, 2)];
+    let c22 = inv[(2, 2)];
     Some(ThrowFit {
         accel_mps2: coef[2],
         accel_var: axis_sq / dof * c22,

@@ -597,18 +597,7 @@ impl SimCamera {
             }
             if 2 * count > BLUR_SAMPLES {
                 self.zbuf[i] = z;
-                let dropped = grazing
-                    && self.depth.edge_dropout > 0.0
-                    && self.noise[(noise_offset + 104_729 + i) % NOISE_LEN] < 0.0;
-                frame.depth_raw[i] = if dropped {
-                    0
-                } else {
-                    self.noisy_depth(
-                        z as f64,
-                        self.noise[(noise_offset + 7919 + i) % NOISE_LEN],
-                        shared,
-                    )
-                };
+                frame.depth_raw[i] = self.object_depth(i, z, grazing, noise_offset, shared);
             }
         }
         self.hits = hits;
@@ -632,20 +621,32 @@ impl SimCamera {
                     + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
                 frame.color_bgr[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
             }
-            let dropped = grazing
-                && self.depth.edge_dropout > 0.0
-                && self.noise[(noise_offset + 104_729 + i) % NOISE_LEN] < 0.0;
-            frame.depth_raw[i] = if dropped {
-                0
-            } else {
-                self.noisy_depth(
-                    z as f64,
-                    self.noise[(noise_offset + 7919 + i) % NOISE_LEN],
-                    shared,
-                )
-            };
+            frame.depth_raw[i] = self.object_depth(i, z, grazing, noise_offset, shared);
         }
         self.hits = hits;
+    }
+
+    /// The depth reading of a moving object's pixel `i` at true depth `z`:
+    /// dropped now and then where its surface grazes the ray, else noisy.
+    fn object_depth(
+        &self,
+        i: usize,
+        z: f32,
+        grazing: bool,
+        noise_offset: usize,
+        shared: f32,
+    ) -> u16 {
+        let dropped = grazing
+            && self.depth.edge_dropout > 0.0
+            && self.noise[(noise_offset + 104_729 + i) % NOISE_LEN] < 0.0;
+        if dropped {
+            return 0;
+        }
+        self.noisy_depth(
+            z as f64,
+            self.noise[(noise_offset + 7919 + i) % NOISE_LEN],
+            shared,
+        )
     }
 }
 
