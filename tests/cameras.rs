@@ -84,16 +84,22 @@ fn a_recorded_take_drives_the_show_without_the_simulator() {
     );
 }
 
-#[test]
-fn a_damaged_frame_costs_that_frame_only() {
-    let sandbox = Sandbox::new();
-    let copy = sandbox.path("take");
+/// A copy of the shared take in the sandbox, to damage.
+fn copy_take(sandbox: &Sandbox, name: &str) -> PathBuf {
+    let copy = sandbox.path(name);
     std::fs::create_dir_all(copy.join("color")).unwrap();
     std::fs::create_dir_all(copy.join("depth")).unwrap();
     for entry in walk(take()) {
         let rel = entry.strip_prefix(take()).unwrap();
         std::fs::copy(&entry, copy.join(rel)).unwrap();
     }
+    copy
+}
+
+#[test]
+fn a_damaged_frame_costs_that_frame_only() {
+    let sandbox = Sandbox::new();
+    let copy = copy_take(&sandbox, "take");
     // Frame 10's colour image is cut short, frame 11's is not an image.
     let frames = std::fs::read_to_string(copy.join("frames.csv")).unwrap();
     let row = |k: usize| {
@@ -130,6 +136,88 @@ fn a_damaged_frame_costs_that_frame_only() {
         "{}",
         said[0]
     );
+    // Before: libpng printed lines of its own past the engine's messages.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("libpng"), "{stderr}");
+}
+
+#[test]
+fn absurd_or_backward_frame_times_are_refused_at_their_line() {
+    // Before: a frame stamped 2e10 s in the middle of a throw wrapped the
+    // time arithmetic and hung `run --fast` (no e-stop, Ctrl-C ignored).
+    let sandbox = Sandbox::new();
+    let copy = copy_take(&sandbox, "take");
+    let frames = std::fs::read_to_string(take().join("frames.csv")).unwrap();
+    let rows: Vec<&str> = frames.lines().collect();
+    for (edit, words) in [
+        (
+            Box::new(|k: usize, t: f64| if k >= 20 { 2e10 + t } else { t })
+                as Box<dyn Fn(usize, f64) -> f64>,
+            "frames.csv: line 22: t_s: the time 2.00000000",
+        ),
+        (
+            Box::new(|k: usize, t: f64| if k == 20 { 1e300 } else { t }),
+            "frames.csv: line 22: t_s: the time 1e300 s is further from 0 than a camera's clock goes",
+        ),
+        (
+            Box::new(|k: usize, t: f64| if k == 20 { t - 0.5 } else { t }),
+            "frames.csv: line 22: t_s: the time 0.1",
+        ),
+        (
+            Box::new(|k: usize, t: f64| if k >= 20 { t + 1e5 } else { t }),
+            "line 22: t_s: the time 100000.6",
+        ),
+    ] {
+        let mut text = String::from("t_s,color,depth\n");
+        for (k, row) in rows[1..].iter().enumerate() {
+            let (t, rest) = row.split_once(',').unwrap();
+            text += &format!("{},{rest}\n", edit(k, t.parse().unwrap()));
+        }
+        std::fs::write(copy.join("frames.csv"), text).unwrap();
+        let started = std::time::Instant::now();
+        let out = run_take(&sandbox, &copy, "c.jsonl", &["--fast"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{stderr}");
+        assert!(stderr.contains(words), "{words}\n{stderr}");
+        assert!(started.elapsed() < std::time::Duration::from_secs(30));
+    }
+}
+
+#[test]
+fn a_frames_csv_from_any_system_plays_the_same() {
+    // Before: a file with a byte-order mark or classic Mac line ends was
+    // refused with a header it could not show.
+    let sandbox = Sandbox::new();
+    let copy = copy_take(&sandbox, "take");
+    let first = run_take(&sandbox, &copy, "a.jsonl", &["--fast"]);
+    assert!(first.status.success());
+    let want = std::fs::read_to_string(sandbox.path("a.jsonl")).unwrap();
+    let frames = std::fs::read_to_string(take().join("frames.csv")).unwrap();
+    for (name, text) in [
+        ("crlf", frames.replace('\n', "\r\n")),
+        ("cr", frames.replace('\n', "\r")),
+        ("bom", format!("\u{feff}{frames}")),
+    ] {
+        std::fs::write(copy.join("frames.csv"), &text).unwrap();
+        let log = format!("{name}.jsonl");
+        let out = run_take(&sandbox, &copy, &log, &["--fast"]);
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let got = std::fs::read_to_string(sandbox.path(&log)).unwrap();
+        assert!(got == want, "{name}: other setpoints");
+    }
+    // A 5 MB path is quoted short.
+    let mut text = frames.clone();
+    text.push_str(&format!("99.0,{},depth/x.png\n", "c".repeat(5 << 20)));
+    std::fs::write(copy.join("frames.csv"), &text).unwrap();
+    let out = run_take(&sandbox, &copy, "d.jsonl", &["--fast"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.len() < 1000, "{} bytes of message", stderr.len());
+    assert!(stderr.contains("longer than 65536 bytes"), "{stderr}");
 }
 
 fn walk(dir: &Path) -> Vec<PathBuf> {

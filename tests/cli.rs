@@ -46,6 +46,38 @@ fn sim_prints_one_json_line_per_throw() {
 }
 
 #[test]
+fn sim_in_real_time_reports_its_predictions_on_the_worlds_clock() {
+    // Before: the predicted crossing was in engine time beside the world's
+    // time, 0.14-0.2 s early and different on every run.
+    let out = skyshow()
+        .args(["sim", "--throws", "2", "--seed", "3", "--interval-s", "1.5"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut checked = 0;
+    for line in text.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        let (Some(p), Some(t)) = (
+            r["predicted"]["t_catch_s"].as_f64(),
+            r["plane"]["t_s"].as_f64(),
+        ) else {
+            continue;
+        };
+        assert!(
+            (p - t).abs() < 0.03,
+            "predicted {p} s, crossed at {t} s: {line}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 1, "{text}");
+}
+
+#[test]
 fn same_seed_same_throws() {
     let run = || {
         skyshow()

@@ -7,6 +7,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
+use skyshow::figure::Figure;
 use skyshow::output::Patch;
 
 use crate::util::{Sandbox, repo, sky};
@@ -152,19 +153,72 @@ fn run_with(sandbox: &Sandbox, output: &str) -> (std::process::Output, Vec<Vec<f
     (out, crate::util::setpoint_rows(&lines, &sky()))
 }
 
+/// What a controller decodes from every packet, through `patch`: inside
+/// each joint's limits, moving at most its velocity limit from one packet
+/// to the next, and (when `ends_at_rest`) at rest in the last one, within
+/// a step (half a step, or the step just inside a limit the rest value
+/// lies on).
+fn check_wire(slots: &[&[u8]], patch: &Patch, figure: &Figure, ends_at_rest: bool) {
+    let dt = 1.0 / figure.control_rate_hz;
+    let decode = |data: &[u8], ch: &skyshow::output::patch::Channel| {
+        let n = if ch.bits16 { 2 } else { 1 };
+        ch.decode(&data[ch.slot..ch.slot + n])
+    };
+    for (k, data) in slots.iter().enumerate() {
+        for ch in &patch.channels {
+            let j = &figure.joints[ch.joint];
+            let got = decode(data, ch);
+            assert!(
+                got >= j.min_rad && got <= j.max_rad,
+                "packet {k}: {} decodes {got}, outside {} to {}",
+                j.name,
+                j.min_rad,
+                j.max_rad
+            );
+            if k > 0 {
+                let step = (got - decode(slots[k - 1], ch)).abs();
+                assert!(
+                    step <= j.max_velocity_rad_s * dt * (1.0 + 1e-9),
+                    "packet {k}: {} moves {step} rad in a tick, its limit {}",
+                    j.name,
+                    j.max_velocity_rad_s * dt
+                );
+            }
+        }
+    }
+    if ends_at_rest {
+        let last = slots.last().expect("packets");
+        for ch in &patch.channels {
+            let j = &figure.joints[ch.joint];
+            let got = decode(last, ch);
+            assert!(
+                (got - j.rest_rad).abs() <= ch.resolution_rad() + 1e-12,
+                "the last packet: {} decodes {got}, rest is {}",
+                j.name,
+                j.rest_rad
+            );
+        }
+    }
+}
+
 /// Every packet's slots, decoded through the shipped patch, against the
-/// log's setpoints, tick by tick.
+/// log's setpoints, tick by tick, and on the wire's own terms.
 fn check_against_log(slots: &[&[u8]], log: &[Vec<f64>]) {
-    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &sky()).unwrap();
+    let figure = sky();
+    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &figure).unwrap();
     assert!(log.len() > 90, "a run of two throws: {} ticks", log.len());
     assert_eq!(slots.len(), log.len(), "one packet per tick");
+    check_wire(slots, &patch, &figure, true);
     let mut moved = 0.0f64;
     for (tick, (data, rad)) in slots.iter().zip(log).enumerate() {
         for ch in &patch.channels {
             let got = ch.decode(&data[ch.slot..ch.slot + 2]);
             let want = rad[ch.joint];
+            // Half a step of rounding; while a joint moves at its velocity
+            // limit the wire may lag a few steps behind rather than move
+            // faster than the limit (docs/SAFETY.md): 2 mrad is 30 steps.
             assert!(
-                (got - want).abs() <= ch.resolution_rad() / 2.0 + 1e-9,
+                (got - want).abs() <= 2e-3,
                 "tick {tick}, joint {}: DMX says {got}, the log {want}",
                 ch.joint
             );
@@ -392,7 +446,6 @@ fn a_dmx_output_needs_a_patch_that_fits() {
             .args([
                 "run",
                 "shows/catch.yaml",
-                "--fast",
                 "--throws",
                 "1",
                 "--output",
@@ -408,7 +461,7 @@ fn a_dmx_output_needs_a_patch_that_fits() {
     let run = |output: &str| {
         let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
             .current_dir(sandbox.path(""))
-            .args(["run", "shows/catch.yaml", "--fast", "--throws", "1"])
+            .args(["run", "shows/catch.yaml", "--throws", "1"])
             .arg("--output")
             .arg(output)
             .output()
@@ -416,6 +469,18 @@ fn a_dmx_output_needs_a_patch_that_fits() {
         assert!(!out.status.success());
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
+    // A figure on the network moves in real time: not with --fast.
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .current_dir(sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--fast", "--throws", "1"])
+        .args(["--output", "log:x.jsonl,sacn:127.0.0.1:9"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--fast runs on simulated time, and the figure behind `sacn:127.0.0.1:9` moves in real time"),
+        "{err}"
+    );
     // The figure file's patch carries universe 1 only.
     let err = run("sim,sacn:2@127.0.0.1:9");
     assert!(
@@ -434,4 +499,235 @@ fn a_dmx_output_needs_a_patch_that_fits() {
         ),
         "{err}"
     );
+}
+
+#[test]
+fn a_channel_coarser_than_a_tick_of_motion_is_refused_at_its_line() {
+    // Before: accepted because the range covers the limits; rounding then
+    // put l_thumb 0.39 rad past its limit and stepped 29 times a joint's
+    // velocity limit on the wire.
+    let e =
+        patch_errors("channels:\n  l_thumb: {address: 1, bits: 8, min_rad: -100, max_rad: 100}\n");
+    assert!(
+        e.contains("p.patch.yaml:2:25")
+            && e.contains("an 8-bit channel over -100 to 100 rad moves in steps of 0.784")
+            && e.contains("use 16 bits or a narrower range"),
+        "{e}"
+    );
+    // Fine enough for the joint's speed, but coarser than a step may be.
+    let e = patch_errors("channels:\n  l_elbow_flex: {address: 1, bits: 8, max_rad: 3}\n");
+    assert!(
+        e.contains("p.patch.yaml:2:30") && e.contains("coarser than the 0.01 rad a step may be"),
+        "{e}"
+    );
+
+    // 16 bits over a wide range is fine.
+    let figure = sky();
+    Patch::from_str(
+        Path::new("p.yaml"),
+        "channels:\n  l_thumb: {address: 1, min_rad: -100, max_rad: 100}\n",
+        &figure,
+    )
+    .unwrap();
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+    /// Whatever patch loads and whatever the show asks for, what a
+    /// controller decodes is inside the limits, within the velocity limit
+    /// per tick, and at rest after the e-stop's ease.
+    #[test]
+    fn the_wire_keeps_the_envelopes_promise_for_any_patch_that_loads(
+        bits16 in proptest::bool::ANY,
+        below in 0.0f64..0.5,
+        above in 0.0f64..0.5,
+        invert in proptest::bool::ANY,
+        targets in proptest::collection::vec(-4.0f64..4.0, 20..80),
+    ) {
+        use skyshow::envelope::Envelope;
+        use skyshow::output::patch::ChannelEncoder;
+        let figure = sky();
+        let names = ["jaw", "eye_pan", "l_thumb", "pelvis_tilt"];
+        let mut text = String::from("channels:\n");
+        for (k, name) in names.iter().enumerate() {
+            let j = &figure.joints[figure.joint_id(name).unwrap().0];
+            text += &format!(
+                "  {name}: {{address: {}, bits: {}, min_rad: {}, max_rad: {}, invert: {invert}}}\n",
+                1 + 2 * k,
+                if bits16 { 16 } else { 8 },
+                j.min_rad - below,
+                j.max_rad + above
+            );
+        }
+        let Ok(patch) = Patch::from_str(Path::new("p.yaml"), &text, &figure) else {
+            // Too coarse: refused at load, which is the other half of the rule.
+            return Ok(());
+        };
+        let mut env = Envelope::new(figure.clone(), &figure.rest_pose());
+        let mut encoders: Vec<ChannelEncoder> = patch
+            .channels
+            .iter()
+            .map(|c| ChannelEncoder::new(c, &figure.joints[c.joint], figure.control_rate_hz))
+            .collect();
+        let mut packets: Vec<Vec<u8>> = Vec::new();
+        let mut send = |pose: &skyshow::envelope::SafePose, encoders: &mut Vec<ChannelEncoder>| {
+            let mut slots = vec![0u8; 512];
+            for (c, e) in patch.channels.iter().zip(encoders.iter_mut()) {
+                let (b, n) = c.bytes_of_step(e.step(c, pose.pose().rad[c.joint]));
+                slots[c.slot..c.slot + n].copy_from_slice(&b[..n]);
+            }
+            packets.push(slots);
+        };
+        for t in &targets {
+            let mut want = figure.rest_pose();
+            for c in &patch.channels {
+                want.rad[c.joint] = *t;
+            }
+            let safe = env.apply(&want);
+            send(&safe, &mut encoders);
+        }
+        for _ in 0..200 {
+            let (safe, settled) = env.ease_toward(&figure.rest_pose());
+            send(&safe, &mut encoders);
+            if settled {
+                break;
+            }
+        }
+        // A few ticks at rest: the wire settles on the nearest step.
+        for _ in 0..3 {
+            let safe = env.apply(&figure.rest_pose());
+            send(&safe, &mut encoders);
+        }
+        let slots: Vec<&[u8]> = packets.iter().map(|p| &p[..]).collect();
+        check_wire(&slots, &patch, &figure, true);
+    }
+}
+
+/// Swings the left elbow away from rest, and stalls once at `stall_at` for
+/// `stall`.
+struct Staller {
+    figure: std::sync::Arc<Figure>,
+    stall_at: u64,
+    stall: Duration,
+}
+
+impl skyshow::runtime::Controller for Staller {
+    fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
+        if input.tick == self.stall_at {
+            std::thread::sleep(self.stall);
+        }
+        let mut p = self.figure.rest_pose();
+        p.set(self.figure.joint_id("l_elbow_flex").unwrap(), 1.8);
+        p.set(self.figure.joint_id("l_forearm_roll").unwrap(), 1.2);
+        p.into()
+    }
+}
+
+/// Runs `Staller` in real time through an sACN output to a loopback port:
+/// the report and every packet received.
+fn stalled_run(stall: Duration) -> (skyshow::runtime::RunReport, Vec<Vec<u8>>, Vec<String>, u16) {
+    use skyshow::output::{DmxOutput, DmxTarget, FigureOutput};
+    use skyshow::runtime::{LoopConfig, NoSensors, RealClock, StopFlag, WatchdogConfig};
+    let figure = sky();
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = socket.local_addr().unwrap().port();
+    let rx = receive(socket, Duration::from_millis(1000));
+    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &figure).unwrap();
+    let mut out = DmxOutput::open(
+        DmxTarget::Sacn {
+            universe: None,
+            host: Some("127.0.0.1".into()),
+            port,
+        },
+        patch,
+        &figure,
+    )
+    .unwrap();
+    let said = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let notes = said.clone();
+    let mut c = Staller {
+        figure: figure.clone(),
+        stall_at: 40,
+        stall,
+    };
+    let report = skyshow::runtime::drive(
+        &mut NoSensors,
+        std::sync::Arc::new(RealClock::new()),
+        &figure,
+        &mut c,
+        &mut out as &mut dyn FigureOutput,
+        StopFlag::new(),
+        LoopConfig {
+            max_ticks: Some(70),
+            watchdog: Some(WatchdogConfig {
+                notify: Some(std::sync::Arc::new(move |t: &str| {
+                    notes.lock().unwrap().push(t.to_string())
+                })),
+                ..WatchdogConfig::default()
+            }),
+            ..LoopConfig::default()
+        },
+    )
+    .unwrap();
+    drop(out);
+    let packets = rx.join().unwrap();
+    // The notes are said on threads of their own.
+    std::thread::sleep(Duration::from_millis(100));
+    let said = said.lock().unwrap().clone();
+    (report, packets, said, port)
+}
+
+#[test]
+fn a_stalled_loop_is_eased_to_rest_by_the_watchdog_through_the_wire() {
+    // Before: a loop that stopped ticking (a frame stamped 1e300 made it
+    // spin) sent nothing more, ignored Ctrl-C, and a DMX controller held
+    // the last frame with the arm out.
+    let figure = sky();
+    let patch = Patch::load(&repo().join("shows/figures/sky.patch.yaml"), &figure).unwrap();
+    let (report, packets, said, port) = stalled_run(Duration::from_millis(1500));
+    let e = report.estop.as_ref().expect("an e-stop");
+    assert!(
+        matches!(&e.reason, skyshow::runtime::StopReason::Watchdog(w)
+            if w.contains("had not finished a tick for 0.1") && w.contains("in the show's tick, tick 40")),
+        "{e}"
+    );
+    assert!(e.reached_rest, "{e}");
+    let trip = report.watchdog.as_ref().expect("the watchdog's report");
+    assert_eq!(trip.outputs, format!("sacn:127.0.0.1:{port}"));
+    // Data packets (638 bytes), syncs (49) after each but the last three.
+    let data: Vec<&Vec<u8>> = packets.iter().filter(|p| p.len() == 638).collect();
+    let (frames, ends) = data.split_at(data.len() - 3);
+    assert!(
+        ends.iter().all(|p| p[112] == 0x40),
+        "three stream-terminated packets end it"
+    );
+    assert!(frames.iter().all(|p| p[112] == 0));
+    // 40 ticks of the loop, then the watchdog's ease (elbow 1.8 rad from
+    // rest at 5 rad/s: more than ten ticks), then nothing from the loop.
+    assert!(frames.len() > 40 + 10, "{} frames", frames.len());
+    assert!(frames.len() < 40 + 60, "{} frames", frames.len());
+    for w in data.windows(2) {
+        assert_eq!(w[1][111], w[0][111].wrapping_add(1), "one sequence, no gap");
+    }
+    let slots: Vec<&[u8]> = frames.iter().map(|p| &p[126..]).collect();
+    check_wire(&slots, &patch, &figure, true);
+    // The loop's last frame had the arm out.
+    let elbow = &patch.channels[figure.joint_id("l_elbow_flex").unwrap().0];
+    assert!(elbow.decode(&slots[39][elbow.slot..elbow.slot + 2]) > 1.0);
+    assert!(
+        said.iter()
+            .any(|s| s.contains("easing the figure to rest through sacn")),
+        "{said:?}"
+    );
+    assert!(said.iter().any(|s| s.contains("at rest after")), "{said:?}");
+}
+
+#[test]
+fn an_ordinary_missed_tick_does_not_trip_the_watchdog() {
+    let (report, packets, said, _) = stalled_run(Duration::from_millis(45));
+    assert!(report.watchdog.is_none(), "{:?}", report.watchdog);
+    assert!(said.is_empty(), "{said:?}");
+    let e = report.estop.expect("the run's end");
+    assert_eq!(e.reason, skyshow::runtime::StopReason::OutOfTicks);
+    assert!(packets.len() > 70);
 }

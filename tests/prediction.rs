@@ -342,7 +342,10 @@ mod cli {
         let out = predict("t_s,x_m,y_m,z_m\n0.0,1,2\n", &[]);
         assert!(String::from_utf8_lossy(&out.stderr).contains("line 2: expected 4 fields"));
         let out = predict("t_s,x_m,y_m,z_m\n0.1,1,2,3\n0.05,1,2,3\n", &[]);
-        assert!(String::from_utf8_lossy(&out.stderr).contains("line 3: t_s 0.05 is not after"));
+        assert!(
+            String::from_utf8_lossy(&out.stderr)
+                .contains("line 3: t_s: the time 0.05 s is not after the previous frame's (0.1 s)")
+        );
     }
 }
 

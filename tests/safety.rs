@@ -267,6 +267,7 @@ fn an_estop_that_times_out_says_it_did_not_reach_rest() {
         LoopConfig {
             max_ticks: Some(600),
             estop_timeout_ns: Some(100_000_000),
+            ..LoopConfig::default()
         },
     );
     let e = report.estop.expect("an e-stop");
@@ -308,7 +309,11 @@ fn a_long_tick_counts_every_deadline_it_missed() {
         envelope: Envelope::new(f.clone(), &f.rest_pose()),
         output: &mut Recorder::default(),
         stop: StopFlag::new(),
-        config: config(20),
+        // 120 ms is past the watchdog's 100 ms; this counts missed ticks.
+        config: LoopConfig {
+            watchdog: None,
+            ..config(20)
+        },
     }
     .run()
     .unwrap();

@@ -171,6 +171,30 @@ pub fn printable(text: &str) -> String {
     out
 }
 
+/// The most characters of a file's or a network peer's text a message
+/// quotes.
+pub const QUOTE_CHARS: usize = 120;
+
+/// A piece of text from a file or the network, for a message: escaped as
+/// [`printable`] does, and cut to [`QUOTE_CHARS`] characters with its
+/// length said (a 5 MB path in a CSV is not a 5 MB console line).
+pub fn quote(text: &str) -> String {
+    let mut chars = text.char_indices();
+    match chars.nth(QUOTE_CHARS) {
+        None => printable(text),
+        Some((cut, _)) => format!(
+            "{}... ({} bytes in all)",
+            printable(&text[..cut]),
+            text.len()
+        ),
+    }
+}
+
+/// A path from a file or the network, for a message: [`quote`]d.
+pub fn quote_path(path: &Path) -> String {
+    quote(&path.to_string_lossy())
+}
+
 /// Invisible characters that change how text around them shows: the
 /// bidirectional overrides and isolates (U+202A-202E, U+2066-2069), marks,
 /// zero-width characters and the byte-order mark.

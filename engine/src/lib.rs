@@ -14,6 +14,7 @@
 
 pub mod animation;
 pub mod camera;
+pub mod csv;
 pub mod diag;
 pub mod envelope;
 pub mod figure;
@@ -26,5 +27,6 @@ pub mod rng;
 pub mod runtime;
 pub mod show;
 pub mod sim;
+pub mod stamps;
 pub mod stats;
 pub mod view;

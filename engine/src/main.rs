@@ -24,7 +24,12 @@ fn main() {
         Err(err) => {
             use std::io::Write as _;
             // Never panic on a closed stderr.
-            let _ = writeln!(std::io::stderr().lock(), "skyshow: error: {err:#}");
+            // Nothing from a file or the network drives the terminal.
+            let _ = writeln!(
+                std::io::stderr().lock(),
+                "skyshow: error: {}",
+                skyshow::diag::printable_lines(&format!("{err:#}"))
+            );
             2
         }
     });

@@ -145,9 +145,9 @@ struct Player {
 impl Player {
     /// Frame `i`, read now, stamped with its capture and availability.
     fn observation(&self, i: usize) -> Observation {
-        let dt_s = self.seq.frames[i].t_s - self.seq.frames[0].t_s;
-        let capture_ns = self.start_ns + (dt_s * 1e9).round() as u64;
-        let available_ns = capture_ns + self.latency_ns;
+        // The offset was checked at its line (at most a day): no overflow.
+        let capture_ns = self.start_ns.saturating_add(self.seq.frames[i].offset_ns);
+        let available_ns = capture_ns.saturating_add(self.latency_ns);
         match self.seq.load(i) {
             Ok(frame) => Observation::new(capture_ns, available_ns, Some(Arc::new(frame))),
             Err(e) => {

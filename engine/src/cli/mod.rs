@@ -134,6 +134,33 @@ fn exit_code(report: &skyshow::runtime::RunReport) -> i32 {
     }
 }
 
+/// The watchdog as the command line runs it: what it does goes to stderr
+/// as it happens; a loop still stuck 2 s after the watchdog eased the
+/// figure to rest ends the process with exit code 3 (a stuck thread cannot
+/// be stopped otherwise; the take holds everything to its last second).
+fn watchdog() -> skyshow::runtime::WatchdogConfig {
+    use std::sync::Arc;
+    skyshow::runtime::WatchdogConfig {
+        notify: Some(Arc::new(|text: &str| errln!("skyshow: {text}"))),
+        on_hung: Some((
+            std::time::Duration::from_secs(2),
+            Arc::new(|| {
+                errln!(
+                    "skyshow: error: the loop is still stuck 2 s after the watchdog eased the figure to rest: exiting (code 3); this is an engine defect, please report it"
+                );
+                std::process::exit(3)
+            }),
+        )),
+        ..Default::default()
+    }
+}
+
+/// Real-time scheduling for a run's loop, which runs on this thread: asked
+/// for unless the run is in simulated time (`--fast`) or `off`.
+fn realtime(fast: bool, off: bool) -> Option<skyshow::runtime::realtime::Realtime> {
+    (!fast && !off).then(skyshow::runtime::realtime::request)
+}
+
 /// Runs the command line; the value is the exit code.
 pub fn run() -> anyhow::Result<i32> {
     let args = Args::parse();

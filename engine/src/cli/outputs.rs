@@ -8,14 +8,22 @@ use skyshow::figure::Figure;
 use skyshow::output::{self, OutputSpec, Patch};
 
 /// The outputs named by `--output`, and the patch if one of them is DMX.
+/// A figure on the network is refused with `--fast`: simulated time sends
+/// a tick's motion many times a tick of the figure's own clock.
 pub fn parse(
     output: &str,
     patch: Option<&Path>,
     figure: &Figure,
+    fast: bool,
 ) -> anyhow::Result<(Vec<OutputSpec>, Option<Patch>)> {
     let specs = output::parse_specs(output)?;
-    if !specs.iter().any(|s| matches!(s, OutputSpec::Dmx(_))) {
+    let Some(dmx) = specs.iter().find(|s| matches!(s, OutputSpec::Dmx(_))) else {
         return Ok((specs, None));
+    };
+    if fast {
+        anyhow::bail!(
+            "--fast runs on simulated time, and the figure behind `{dmx}` moves in real time: it would get a tick's motion many times a tick; drop --fast, or use log:FILE to see the setpoints"
+        );
     }
     let Some(patch) = patch.or(figure.patch.as_deref()) else {
         anyhow::bail!(

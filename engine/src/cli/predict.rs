@@ -6,10 +6,9 @@
 //! throw has a prediction, `t_catch_s` (absolute), `x_m`, `y_m` and
 //! `frozen`. Malformed rows are errors that give the line number.
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
 use clap::Args;
 
 use super::args;
@@ -152,31 +151,27 @@ impl Seen {
 }
 
 /// One parsed row: time and an optional position.
-fn parse_row(line: &str, line_no: usize) -> anyhow::Result<(f64, Option<Vector3<f64>>)> {
-    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-    if fields.len() != 4 {
-        bail!(
-            "line {line_no}: expected 4 fields (t_s,x_m,y_m,z_m), found {}",
-            fields.len()
-        );
-    }
-    let t_s: f64 = fields[0]
-        .parse()
-        .ok()
-        .filter(|t: &f64| t.is_finite())
-        .with_context(|| format!("line {line_no}: t_s `{}` is not a finite number", fields[0]))?;
+/// One measurement row's time and position (None: no detection, the
+/// position's fields empty or not finite). The time is checked already.
+fn parse_row(fields: &[String]) -> Result<(f64, Option<Vector3<f64>>), String> {
+    let t_s: f64 = fields[0].parse().unwrap_or_default();
     if fields[1..].iter().all(|f| f.is_empty()) {
         return Ok((t_s, None));
     }
     let mut p = [0.0f64; 3];
     for (k, name) in ["x_m", "y_m", "z_m"].iter().enumerate() {
-        let f = fields[k + 1];
-        p[k] = f
-            .parse()
-            .with_context(|| format!("line {line_no}: {name} `{f}` is not a number (leave x_m, y_m and z_m all empty for a frame with no detection)"))?;
+        let f = &fields[k + 1];
+        p[k] = f.parse().map_err(|_| {
+            format!(
+                "{name} `{}` is not a number (leave x_m, y_m and z_m all empty for a frame with no detection)",
+                skyshow::diag::quote(f)
+            )
+        })?;
     }
     if let Some(v) = p.iter().find(|v| v.is_finite() && v.abs() > 100.0) {
-        bail!("line {line_no}: a position of {v:e} m is beyond the 100 m a camera sees");
+        return Err(format!(
+            "a position of {v:e} m is beyond the 100 m a camera sees"
+        ));
     }
     let z = Vector3::new(p[0], p[1], p[2]);
     Ok((t_s, p.iter().all(|v| v.is_finite()).then_some(z)))
@@ -204,36 +199,17 @@ pub fn run(a: PredictArgs) -> anyhow::Result<i32> {
         let cam = CameraModel::load(path).map_err(|m| anyhow::anyhow!("{m}"))?;
         ballistic.camera_m = Some(cam.camera_to_world.translation.vector);
     }
-    let file = skyshow::diag::open_capped(&a.meas, skyshow::diag::caps::CSV_BYTES)
-        .with_context(|| format!("cannot read {}", a.meas.display()))?;
-    let mut lines = BufReader::new(file).lines();
-    let header = lines.next().transpose()?.unwrap_or_default();
-    if header.trim() != "t_s,x_m,y_m,z_m" {
-        bail!(
-            "{}: line 1: expected the header `t_s,x_m,y_m,z_m`, found `{}`",
-            a.meas.display(),
-            header.trim()
-        );
-    }
+    let mut csv = skyshow::csv::Csv::open(&a.meas, &["t_s", "x_m", "y_m", "z_m"])?;
     // Every row first: the direction toward the figure may come from them.
+    // Measurement times obey the rule of every frame time (finite,
+    // increasing, within a day).
     let mut rows: Vec<(f64, Option<Vector3<f64>>)> = Vec::new();
-    let mut last_t = f64::NEG_INFINITY;
-    for (i, line) in lines.enumerate() {
-        let line_no = i + 2;
-        let line = line?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let (t_s, z) =
-            parse_row(&line, line_no).map_err(|e| anyhow::anyhow!("{}: {e}", a.meas.display()))?;
-        if t_s <= last_t {
-            bail!(
-                "{}: line {line_no}: t_s {t_s} is not after the previous row's {last_t}",
-                a.meas.display()
-            );
-        }
-        last_t = t_s;
-        rows.push((t_s, z));
+    let mut times = skyshow::stamps::FrameTimes::new();
+    while let Some((_, fields)) = csv.next_row()? {
+        times
+            .check_text(&fields[0])
+            .map_err(|e| csv.error(format!("t_s: {e}")))?;
+        rows.push(parse_row(&fields).map_err(|e| csv.error(e))?);
     }
     let mut config = TrackerConfig::new(a.plane_z_m);
     if let Some(v) = &a.toward_figure {

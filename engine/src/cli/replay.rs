@@ -49,18 +49,25 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
     let take = match Take::open(&a.take) {
         Ok(t) => t,
         Err(e) => {
-            errln!("skyshow replay: error: {e}");
+            errln!(
+                "skyshow replay: error: {}",
+                skyshow::diag::printable_lines(&e.to_string())
+            );
             return Ok(1);
         }
     };
     if let Some(why) = &take.truncated {
-        errln!("skyshow replay: warning: {}: {why}", a.take.display());
+        errln!(
+            "skyshow replay: warning: {}: {}",
+            a.take.display(),
+            skyshow::diag::printable_lines(why)
+        );
     }
     let changed = replay::changed_on_disk(&take);
     if !changed.is_empty() {
         outln!(
             "skyshow replay: the take's files differ from the ones on disk: {}",
-            changed.join(", ")
+            skyshow::diag::printable_lines(&changed.join(", "))
         );
     }
     if let Some(r) = &a.record.record
@@ -84,7 +91,11 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<i32> {
         None => match replay::unpack(&take, &unpacked) {
             Ok(p) => p,
             Err(e) => {
-                errln!("skyshow replay: error: {}: {e}", a.take.display());
+                errln!(
+                    "skyshow replay: error: {}: {}",
+                    a.take.display(),
+                    skyshow::diag::printable_lines(&e)
+                );
                 return Ok(1);
             }
         },
@@ -130,7 +141,10 @@ fn replay_with(
             } else {
                 ""
             };
-            errln!("{}{whose}", tidy(&d.to_string()));
+            errln!(
+                "{}{whose}",
+                skyshow::diag::printable_lines(&tidy(&d.to_string()))
+            );
             return Ok(1);
         }
     };
@@ -192,7 +206,11 @@ fn replay_with(
         Some(dir) => match replay::reloads(take, dir, show_path, variant.as_deref()) {
             Ok(r) => r,
             Err(e) => {
-                errln!("skyshow replay: error: {}: {}", a.take.display(), tidy(&e));
+                errln!(
+                    "skyshow replay: error: {}: {}",
+                    a.take.display(),
+                    skyshow::diag::printable_lines(&tidy(&e))
+                );
                 return Ok(1);
             }
         },
@@ -233,18 +251,24 @@ fn replay_with(
         ),
         _ => {
             if let Some(d) = &transition {
-                outln!("skyshow replay: first divergence: {d}");
+                outln!(
+                    "skyshow replay: first divergence: {}",
+                    skyshow::diag::printable_lines(&d.to_string())
+                );
             } else {
                 outln!("skyshow replay: the transitions are the take's");
             }
             if let Some(d) = &setpoints {
-                outln!("skyshow replay: first setpoint divergence: {d}");
+                outln!(
+                    "skyshow replay: first setpoint divergence: {}",
+                    skyshow::diag::printable_lines(&d.to_string())
+                );
             }
         }
     }
     outln!(
         "skyshow replay: states entered, recorded -> now: {}",
-        entered(&take.transitions, &run.transitions)
+        skyshow::diag::printable_lines(&entered(&take.transitions, &run.transitions))
     );
     outln!(
         "skyshow replay: {} ticks with the ease to rest, in {wall_s:.2} s ({:.0}x real time)",
@@ -346,6 +370,7 @@ fn world(
         output: "sim".into(),
         patch: None,
         no_reload: true,
+        no_realtime: false,
         view: None,
         status_s: 0.0,
         variant: a

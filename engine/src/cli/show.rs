@@ -88,6 +88,10 @@ pub struct RunArgs {
     /// How far in front of the figure the simulated guest sits.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(1.0, 5.0, "m"), default_value_t = 2.5)]
     pub guest_m: f64,
+    /// Run the loop as an ordinary thread: no SCHED_FIFO, no locked memory
+    /// (by default a real-time run asks for both; docs/HARDWARE.md).
+    #[arg(long)]
+    pub no_realtime: bool,
     /// Stop after this many seconds of the run (default: when the throws
     /// or the take are done, or Ctrl-C).
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.1, 1e6, "s"))]
@@ -430,7 +434,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     } else {
         Arc::new(RealClock::new())
     };
-    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure)?;
+    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure, a.fast)?;
     // The simulated partner: --profile, else the show's, else a novice.
     let partner = show.partner.as_ref();
     let profile = match (a.profile, partner) {
@@ -623,6 +627,9 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         term: super::console::Terminal::stdout(),
     };
     console.print();
+    if let Some(rt) = super::realtime(a.fast, a.no_realtime) {
+        console.term.line(format!("skyshow run: {}", rt.describe()));
+    }
     let stop = StopFlag::new();
     stop.install_signal_handlers()?;
     let report = skyshow::runtime::drive(
@@ -634,6 +641,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         stop,
         LoopConfig {
             max_ticks: a.max_s.map(|s| (s * figure.control_rate_hz).ceil() as u64),
+            watchdog: Some(super::watchdog()),
             ..LoopConfig::default()
         },
     );

@@ -176,11 +176,19 @@ impl Controller for Standby {
                     .observe_all(capture_s, o.available_ns as f64 * 1e-9, &candidates);
             self.ball_m = det;
             self.catch = out.prediction.filter(|_| out.active);
+            // The rows are on the world's clock, the engine counts from its
+            // first tick: one clock in the report (in real time the two
+            // start apart).
+            let world_s = input.clock_start_ns as f64 * 1e-9;
+            let on_world_clock = |p: CatchPrediction| CatchPrediction {
+                t_catch_s: p.t_catch_s + world_s,
+                ..p
+            };
             if let Some(ThrowEvent::Started { .. }) = out.event {
-                self.predicted.push((capture_s, None));
+                self.predicted.push((capture_s + world_s, None));
             }
             if let (true, Some(last)) = (out.active, self.predicted.last_mut()) {
-                last.1 = out.prediction.or(last.1);
+                last.1 = out.prediction.map(on_world_clock).or(last.1);
             }
         }
         let done = self.log.take_done();
@@ -249,7 +257,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     } else {
         Arc::new(RealClock::new())
     };
-    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure)?;
+    let (specs, patch) = super::outputs::parse(&a.output, a.patch.as_deref(), &figure, a.fast)?;
     let colors = match a.profile {
         Profile::Juggler => Thrower::JUGGLING_COLORS
             .iter()
@@ -325,8 +333,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let config = LoopConfig {
         // Long enough for every throw and its ball to come down.
         max_ticks: Some(((a.throws as f64 * 6.0 + 10.0) * figure.control_rate_hz) as u64),
+        watchdog: Some(super::watchdog()),
         ..LoopConfig::default()
     };
+    if let Some(rt) = super::realtime(a.fast, false).filter(|r| r.is_ordinary()) {
+        errln!("skyshow sim: {}", rt.describe());
+    }
     let report = rig.drive(clock, &figure, &mut standby, &mut outputs, stop, config)?;
     let (_, stats) = rig.stop();
     if let Some(line) = standby.recorder.take().and_then(super::record::finished) {

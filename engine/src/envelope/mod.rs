@@ -197,6 +197,47 @@ impl Envelope {
         }
     }
 
+    /// An envelope that takes over from another's last state: the pose it
+    /// let through and the joints' velocities (the watchdog, easing the
+    /// figure to rest from where the stalled loop left it).
+    pub fn resume(figure: Arc<Figure>, pose: &Pose, vel_rad_s: &[f64]) -> Envelope {
+        let mut e = Envelope::new(figure, pose);
+        for (v, &w) in e.vel_rad_s.iter_mut().zip(vel_rad_s) {
+            *v = if w.is_finite() { w } else { 0.0 };
+        }
+        e
+    }
+
+    /// An upper bound on the time to ease every joint to rest from where it
+    /// is (a full stop, then the way back at the joint's limits), plus a
+    /// second; at most a minute.
+    pub fn rest_time_bound_ns(&self) -> u64 {
+        let mut worst_s: f64 = 0.0;
+        for (i, j) in self.figure.joints.iter().enumerate() {
+            let v = self.vel_rad_s[i];
+            let a = self.amax_rad_s2[i];
+            let stop_s = v.abs() / a;
+            let stop_m = v * v / (2.0 * a);
+            let d = (self.pos_rad[i] - j.rest_rad).abs() + stop_m;
+            let vmax = self.vmax_rad_s[i];
+            let travel_s = d / vmax + 2.0 * vmax / a;
+            worst_s = worst_s.max(stop_s + travel_s);
+        }
+        ((worst_s + 1.0).min(60.0) * 1e9) as u64
+    }
+
+    /// The joint furthest from its rest value, if any is more than a
+    /// milliradian away, and how far.
+    pub fn furthest_from_rest(&self) -> Option<(String, f64)> {
+        self.figure
+            .joints
+            .iter()
+            .zip(&self.pos_rad)
+            .map(|(j, q)| (j.name.clone(), (q - j.rest_rad).abs()))
+            .filter(|(_, d)| *d > 1e-3)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// Takes `figure`'s limits from the next tick on (a figure file
     /// reloaded during a run). Its joints must be the running figure's, in
     /// the same order; the pose and velocity carry over. Returns the limits

@@ -28,13 +28,14 @@
 //! know sync ignores both and acts on the data at once.
 
 use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, ToSocketAddrs, UdpSocket};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use crate::envelope::SafePose;
 use crate::figure::Figure;
 
-use super::patch::{Patch, SLOTS};
-use super::{FigureOutput, OutputError};
+use super::patch::{ChannelEncoder, Patch, SLOTS};
+use super::{FigureOutput, OutputError, Standby};
 
 /// Art-Net's UDP port.
 pub const ARTNET_PORT: u16 = 6454;
@@ -63,28 +64,51 @@ pub enum DmxTarget {
 
 impl DmxTarget {
     /// Parses the part after `artnet:` or `sacn:` (`HOST`, `HOST:PORT`,
-    /// `[v6]:PORT`).
+    /// `[v6]`, `[v6]:PORT`, a bare v6 address); port 0 (nothing can be
+    /// sent there) and unbalanced brackets are refused.
     pub fn parse_host(s: &str, default_port: u16) -> Option<(String, u16)> {
         if s.is_empty() {
             return None;
         }
         if let Ok(addr) = s.parse::<SocketAddr>() {
-            return Some((addr.ip().to_string(), addr.port()));
+            return (addr.port() > 0).then(|| (addr.ip().to_string(), addr.port()));
+        }
+        if let Some(rest) = s.strip_prefix('[') {
+            // `[v6]` or `[v6]:PORT`.
+            let (host, after) = rest.split_once(']')?;
+            let port = match after {
+                "" => default_port,
+                p => p
+                    .strip_prefix(':')?
+                    .parse::<u16>()
+                    .ok()
+                    .filter(|&p| p > 0)?,
+            };
+            return (host.parse::<std::net::Ipv6Addr>().is_ok()).then(|| (host.to_string(), port));
+        }
+        if s.contains(['[', ']']) {
+            return None;
         }
         match s.rsplit_once(':') {
             Some((host, port)) if !host.contains(':') => {
                 let port: u16 = port.parse().ok().filter(|&p| p > 0)?;
                 (!host.is_empty()).then(|| (host.to_string(), port))
             }
-            _ => Some((s.trim_matches(['[', ']']).to_string(), default_port)),
+            // A bare v6 address (it has colons of its own).
+            Some(_) => s
+                .parse::<std::net::Ipv6Addr>()
+                .is_ok()
+                .then(|| (s.to_string(), default_port)),
+            None => Some((s.to_string(), default_port)),
         }
     }
 
-    /// Parses the part after `sacn:` (`UNIVERSE`, `HOST[:PORT]`,
-    /// `UNIVERSE@HOST[:PORT]`); a universe is 1 to 63999.
+    /// Parses what follows `sacn` (`:UNIVERSE`, `:HOST[:PORT]`,
+    /// `:UNIVERSE@HOST[:PORT]`, `@HOST[:PORT]`); a universe is 1 to 63999.
     pub fn parse_sacn(s: &str) -> Option<DmxTarget> {
         let universe = |u: &str| u.parse::<u16>().ok().filter(|n| (1..=63_999).contains(n));
         let (universe, host) = match s.split_once('@') {
+            Some(("", h)) => (None, Some(h)),
             Some((u, h)) => (Some(universe(u)?), Some(h)),
             None if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) => {
                 (Some(universe(s)?), None)
@@ -107,8 +131,16 @@ impl DmxTarget {
 
     /// How the target is written on the command line.
     pub fn spec(&self) -> String {
+        // A v6 address in brackets, so that its port reads apart.
+        let at = |host: &str, port: &u16| {
+            if host.contains(':') {
+                format!("[{host}]:{port}")
+            } else {
+                format!("{host}:{port}")
+            }
+        };
         match self {
-            DmxTarget::ArtNet { host, port } => format!("artnet:{host}:{port}"),
+            DmxTarget::ArtNet { host, port } => format!("artnet:{}", at(host, port)),
             DmxTarget::Sacn {
                 universe,
                 host,
@@ -120,7 +152,7 @@ impl DmxTarget {
                 }
                 if let Some(h) = host {
                     s += if universe.is_some() { "@" } else { ":" };
-                    s += &format!("{h}:{port}");
+                    s += &at(h, port);
                 }
                 s
             }
@@ -239,7 +271,17 @@ struct Universe {
 }
 
 /// The Art-Net or sACN figure output.
+///
+/// Its state sits behind a lock shared with its [`DmxStandby`], so that the
+/// watchdog's thread can take the wire over when the loop stops ticking
+/// (`runtime::watchdog`): from then on the loop's sends go nowhere.
 pub struct DmxOutput {
+    wire: Arc<Mutex<DmxWire>>,
+    spec: String,
+}
+
+/// Everything an Art-Net or sACN stream needs between two packets.
+struct DmxWire {
     target: DmxTarget,
     patch: Patch,
     socket: UdpSocket,
@@ -247,14 +289,21 @@ pub struct DmxOutput {
     /// The universe (index into `universes`) of each of the patch's
     /// channels, if this output carries it.
     routes: Vec<Option<usize>>,
+    /// Per channel of the patch: the steps it may send.
+    encoders: Vec<ChannelEncoder>,
     sync: Sync,
     cid: [u8; 16],
     source_name: String,
     packet: Vec<u8>,
     /// When the packets started being refused (engine time), if they are.
     first_refused_ns: Option<u64>,
-    pub counts: PacketCounts,
+    counts: PacketCounts,
     failed: bool,
+    /// Set when the watchdog took the wire over: the loop sends nothing
+    /// more.
+    taken_over: bool,
+    /// Set once the stream was ended (sACN: terminated).
+    ended: bool,
 }
 
 impl DmxOutput {
@@ -296,16 +345,18 @@ impl DmxOutput {
                 DmxTarget::ArtNet { host, port } => {
                     if number > 0x7fff {
                         return Err(fail(format!(
-                            "universe {number} does not exist in Art-Net (0 to 32767)"
+                            "{}: universe {number} does not exist in Art-Net (0 to 32767): give the joints on it another `universe:` in the patch, or send them with sACN",
+                            patch.universe_place(number)
                         )));
                     }
                     resolve(host, *port).map_err(&fail)?
                 }
                 DmxTarget::Sacn { host, port, .. } => {
                     if number == 0 {
-                        return Err(fail(
-                            "universe 0 does not exist in sACN (1 to 63999)".to_string(),
-                        ));
+                        return Err(fail(format!(
+                            "{}: universe 0 does not exist in sACN (1 to 63999)",
+                            patch.universe_place(number)
+                        )));
                     }
                     match host {
                         Some(h) => resolve(h, *port).map_err(&fail)?,
@@ -361,25 +412,114 @@ impl DmxOutput {
                 }
             }
         };
+        let encoders = patch
+            .channels
+            .iter()
+            .map(|c| ChannelEncoder::new(c, &figure.joints[c.joint], figure.control_rate_hz))
+            .collect();
+        let spec = target.spec();
         Ok(DmxOutput {
-            routes,
-            sync,
-            cid: component_id(&figure.name),
-            source_name: format!("skyshow {}", figure.name),
-            target,
-            patch,
-            socket,
-            universes,
-            packet: Vec::with_capacity(700),
-            first_refused_ns: None,
-            counts: PacketCounts::default(),
-            failed: false,
+            wire: Arc::new(Mutex::new(DmxWire {
+                routes,
+                encoders,
+                sync,
+                cid: component_id(&figure.name),
+                source_name: format!("skyshow {}", figure.name),
+                target,
+                patch,
+                socket,
+                universes,
+                packet: Vec::with_capacity(700),
+                first_refused_ns: None,
+                counts: PacketCounts::default(),
+                failed: false,
+                taken_over: false,
+                ended: false,
+            })),
+            spec,
         })
     }
 
+    fn wire(&self) -> MutexGuard<'_, DmxWire> {
+        self.wire.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
     /// The patch it sends through.
-    pub fn patch(&self) -> &Patch {
-        &self.patch
+    pub fn patch(&self) -> Patch {
+        self.wire().patch.clone()
+    }
+
+    /// The packets sent and dropped so far.
+    pub fn counts(&self) -> PacketCounts {
+        self.wire().counts
+    }
+}
+
+impl DmxWire {
+    /// Puts `pose` into the universes' slots, through each channel's
+    /// encoder.
+    fn encode(&mut self, pose: &SafePose) {
+        let rad = &pose.pose().rad;
+        for ((ch, &route), enc) in self
+            .patch
+            .channels
+            .iter()
+            .zip(&self.routes)
+            .zip(&mut self.encoders)
+        {
+            let Some(k) = route else { continue };
+            // The envelope never hands over a value that is not a number;
+            // should one come, the encoder holds the channel's last step.
+            let value = rad.get(ch.joint).copied().unwrap_or(f64::NAN);
+            let (bytes, n) = ch.bytes_of_step(enc.step(ch, value));
+            self.universes[k].slots[ch.slot..ch.slot + n].copy_from_slice(&bytes[..n]);
+        }
+    }
+
+    /// Sends one tick: the pose's universes, then the sync packet.
+    fn send_pose(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        if self.failed || self.ended {
+            return Ok(());
+        }
+        self.encode(pose);
+        match self.send_all(false) {
+            Ok(()) => {
+                self.first_refused_ns = None;
+                Ok(())
+            }
+            Err(e) => {
+                let since = *self.first_refused_ns.get_or_insert(t_ns);
+                if t_ns.saturating_sub(since) >= FAIL_AFTER.as_nanos() as u64 {
+                    self.failed = true;
+                    return Err(OutputError::Dmx {
+                        target: self.target.spec(),
+                        message: format!(
+                            "the network took nothing for {:.1} s ({} packets dropped): {e}",
+                            (t_ns - since) as f64 * 1e-9,
+                            self.counts.dropped
+                        ),
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Ends the stream once: sACN sends the last frame three times with
+    /// the Stream_Terminated option (E1.31 6.2.6), so receivers let go at
+    /// once; Art-Net has no such packet and simply stops, and its nodes
+    /// apply their own loss-of-signal behaviour.
+    fn end(&mut self) {
+        if self.ended || self.failed {
+            self.ended = true;
+            return;
+        }
+        self.ended = true;
+        if matches!(self.target, DmxTarget::Sacn { .. }) {
+            for _ in 0..3 {
+                let _ = self.send_all(true);
+            }
+        }
     }
 
     /// Sends every universe's packet; the last refusal if any was refused.
@@ -431,6 +571,33 @@ impl DmxOutput {
             }
         }
         refused.map_or(Ok(()), Err)
+    }
+}
+
+/// The watchdog's hold on a DMX output (see `output::Standby`).
+pub struct DmxStandby {
+    wire: Arc<Mutex<DmxWire>>,
+    spec: String,
+}
+
+impl DmxStandby {
+    fn wire(&self) -> MutexGuard<'_, DmxWire> {
+        self.wire.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+impl Standby for DmxStandby {
+    fn take_over(&mut self) {
+        self.wire().taken_over = true;
+    }
+    fn send(&mut self, t_ns: u64, pose: &SafePose) {
+        let _ = self.wire().send_pose(t_ns, pose);
+    }
+    fn end(&mut self) {
+        self.wire().end();
+    }
+    fn name(&self) -> String {
+        self.spec.clone()
     }
 }
 
@@ -505,41 +672,11 @@ fn component_id(figure: &str) -> [u8; 16] {
 
 impl FigureOutput for DmxOutput {
     fn send(&mut self, t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
-        if self.failed {
+        let mut wire = self.wire();
+        if wire.taken_over {
             return Ok(());
         }
-        let rad = &pose.pose().rad;
-        for (ch, &route) in self.patch.channels.iter().zip(&self.routes) {
-            let Some(k) = route else { continue };
-            // A value that is not a number keeps the channel's last bytes
-            // (the envelope never hands one over).
-            let Some(&value) = rad.get(ch.joint).filter(|v| v.is_finite()) else {
-                continue;
-            };
-            let (bytes, n) = ch.encode(value);
-            self.universes[k].slots[ch.slot..ch.slot + n].copy_from_slice(&bytes[..n]);
-        }
-        match self.send_all(false) {
-            Ok(()) => {
-                self.first_refused_ns = None;
-                Ok(())
-            }
-            Err(e) => {
-                let since = *self.first_refused_ns.get_or_insert(t_ns);
-                if t_ns.saturating_sub(since) >= FAIL_AFTER.as_nanos() as u64 {
-                    self.failed = true;
-                    return Err(OutputError::Dmx {
-                        target: self.target.spec(),
-                        message: format!(
-                            "the network took nothing for {:.1} s ({} packets dropped): {e}",
-                            (t_ns - since) as f64 * 1e-9,
-                            self.counts.dropped
-                        ),
-                    });
-                }
-                Ok(())
-            }
-        }
+        wire.send_pose(t_ns, pose)
     }
 
     fn flush(&mut self) -> Result<(), OutputError> {
@@ -547,16 +684,35 @@ impl FigureOutput for DmxOutput {
     }
 
     fn alive(&self) -> bool {
-        !self.failed
+        let wire = self.wire();
+        !wire.failed && !wire.taken_over
+    }
+
+    fn adopt(&mut self, figure: &Figure) {
+        let mut wire = self.wire();
+        let DmxWire {
+            patch, encoders, ..
+        } = &mut *wire;
+        for (c, e) in patch.channels.iter().zip(encoders) {
+            if let Some(j) = figure.joints.get(c.joint) {
+                e.adopt(c, j, figure.control_rate_hz);
+            }
+        }
+    }
+
+    fn standby(&mut self) -> Option<Box<dyn Standby>> {
+        Some(Box::new(DmxStandby {
+            wire: self.wire.clone(),
+            spec: self.spec.clone(),
+        }))
     }
 }
 
 impl Drop for DmxOutput {
     fn drop(&mut self) {
-        if matches!(self.target, DmxTarget::Sacn { .. }) && !self.failed {
-            for _ in 0..3 {
-                let _ = self.send_all(true);
-            }
+        let mut wire = self.wire();
+        if !wire.taken_over {
+            wire.end();
         }
     }
 }
@@ -564,7 +720,6 @@ impl Drop for DmxOutput {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Arc;
 
     #[test]
     fn a_network_that_takes_nothing_fails_the_output_after_a_second() {
@@ -594,11 +749,10 @@ mod tests {
         assert!(e.contains("artnet:127.0.0.1:0"), "{e}");
         assert!(!out.alive());
         // Each tick: one ArtDmx and one ArtSync.
-        assert_eq!(out.counts.dropped, 62);
+        assert_eq!(out.counts().dropped, 62);
         // Once failed, it takes nothing more and says nothing more.
         assert!(out.send(t(31), &pose).is_ok());
-        // Each tick: one ArtDmx and one ArtSync.
-        assert_eq!(out.counts.dropped, 62);
+        assert_eq!(out.counts().dropped, 62);
     }
 
     #[test]
@@ -624,6 +778,18 @@ mod tests {
             Some(("::1".into(), 5568))
         );
         assert_eq!(DmxTarget::parse_host("host:0", 6454), None);
+        // Before: accepted, then failing after a second of refused sends.
+        assert_eq!(DmxTarget::parse_host("127.0.0.1:0", 6454), None);
+        assert_eq!(DmxTarget::parse_host("[::1]:0", 6454), None);
+        // Before: accepted as the host `::1`.
+        assert_eq!(DmxTarget::parse_host("[::1", 6454), None);
+        assert_eq!(DmxTarget::parse_host("::1]", 6454), None);
+        assert_eq!(DmxTarget::parse_host("[::1]x", 6454), None);
+        assert_eq!(
+            DmxTarget::parse_host("[::1]", 6454),
+            Some(("::1".into(), 6454))
+        );
+        assert_eq!(DmxTarget::parse_host("[node]:5", 6454), None);
         assert_eq!(DmxTarget::parse_host("host:x", 6454), None);
         assert_eq!(DmxTarget::parse_host("", 6454), None);
     }

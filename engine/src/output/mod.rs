@@ -23,7 +23,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crate::envelope::SafePose;
 use crate::figure::{Figure, Pose};
@@ -72,6 +72,53 @@ pub trait FigureOutput: Send {
     fn flush(&mut self) -> Result<(), OutputError>;
     /// False once the backend has failed: it takes nothing more.
     fn alive(&self) -> bool;
+    /// The limits in force changed: a figure file reloaded during the run
+    /// (its joints are the running figure's, in the same order). The loop
+    /// calls it on the tick the envelope takes them.
+    fn adopt(&mut self, _figure: &Figure) {}
+    /// A hold on this output for the watchdog's thread, when the loop has
+    /// stopped ticking (`runtime::watchdog`); None for an output the
+    /// watchdog cannot drive (it then gets nothing more from the loop).
+    fn standby(&mut self) -> Option<Box<dyn Standby>> {
+        None
+    }
+}
+
+/// The watchdog's hold on an output: once the loop has not finished a
+/// tick for too long, the watchdog's thread silences the loop's side,
+/// eases the figure to rest through it and ends its stream.
+pub trait Standby: Send {
+    /// From now on the loop's sends through this output go nowhere.
+    fn take_over(&mut self);
+    /// Sends one tick's setpoints, stamped with engine time.
+    fn send(&mut self, t_ns: u64, pose: &SafePose);
+    /// Ends the stream the way its receivers understand as the source lost
+    /// (sACN: stream terminated); an output without such a thing stops.
+    fn end(&mut self);
+    /// How the output is named on the command line.
+    fn name(&self) -> String;
+}
+
+/// Several outputs' holds, as one.
+struct TeeStandby(Vec<Box<dyn Standby>>);
+
+impl Standby for TeeStandby {
+    fn take_over(&mut self) {
+        self.0.iter_mut().for_each(|s| s.take_over());
+    }
+    fn send(&mut self, t_ns: u64, pose: &SafePose) {
+        self.0.iter_mut().for_each(|s| s.send(t_ns, pose));
+    }
+    fn end(&mut self) {
+        self.0.iter_mut().for_each(|s| s.end());
+    }
+    fn name(&self) -> String {
+        self.0
+            .iter()
+            .map(|s| s.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// One backend named on the command line.
@@ -115,7 +162,11 @@ impl FromStr for OutputSpec {
             let (host, port) = DmxTarget::parse_host(rest, dmx::ARTNET_PORT).ok_or_else(unknown)?;
             return Ok(OutputSpec::Dmx(DmxTarget::ArtNet { host, port }));
         }
-        if let Some(rest) = s.strip_prefix("sacn:") {
+        // `sacn:...` and `sacn@HOST[:PORT]`, as `--help` writes them.
+        if let Some(rest) = s
+            .strip_prefix("sacn:")
+            .or_else(|| s.strip_prefix("sacn").filter(|r| r.starts_with('@')))
+        {
             return DmxTarget::parse_sacn(rest)
                 .map(OutputSpec::Dmx)
                 .ok_or_else(unknown);
@@ -151,7 +202,9 @@ pub fn parse_specs(s: &str) -> Result<Vec<OutputSpec>, OutputError> {
 pub struct LogOutput {
     path: PathBuf,
     names: Vec<String>,
-    queue: Option<crossbeam::channel::Sender<LogCmd>>,
+    /// The writer's queue; shared with the watchdog's [`LogStandby`], which
+    /// takes it over when the loop stops ticking.
+    queue: Arc<Mutex<LogQueue>>,
     /// The writer's first error, if it had one.
     error: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
     line: String,
@@ -185,7 +238,10 @@ impl LogOutput {
         Ok(LogOutput {
             path: path.to_path_buf(),
             names: figure.joints.iter().map(|j| j.name.clone()).collect(),
-            queue: Some(tx),
+            queue: Arc::new(Mutex::new(LogQueue {
+                tx: Some(tx),
+                taken_over: false,
+            })),
             error,
             line: String::with_capacity(2048),
             failed: false,
@@ -207,7 +263,7 @@ impl LogOutput {
             .unwrap_or_else(|p| p.into_inner())
             .take()?;
         self.failed = true;
-        self.queue = None;
+        self.lock_queue().tx = None;
         Some(self.io(e))
     }
 }
@@ -308,16 +364,25 @@ impl FigureOutput for LogOutput {
         }
         let mut line = std::mem::take(&mut self.line);
         format_log_line(&mut line, &self.names, t_ns, pose.pose());
-        let queued = self
-            .queue
-            .as_ref()
-            .map(|q| q.try_send(LogCmd::Line(line.clone())));
+        let (taken_over, queued) = {
+            let q = self.lock_queue();
+            let queued = (!q.taken_over)
+                .then(|| {
+                    q.tx.as_ref()
+                        .map(|q| q.try_send(LogCmd::Line(line.clone())))
+                })
+                .flatten();
+            (q.taken_over, queued)
+        };
         self.line = line;
+        if taken_over {
+            return Ok(());
+        }
         match queued {
             Some(Ok(())) => Ok(()),
             Some(Err(crossbeam::channel::TrySendError::Full(_))) => {
                 self.failed = true;
-                self.queue = None;
+                self.lock_queue().tx = None;
                 Err(self.io(std::io::Error::other(format!(
                     "the log's reader is not keeping up ({LOG_QUEUE_LINES} lines behind): the log stops here"
                 ))))
@@ -336,7 +401,8 @@ impl FigureOutput for LogOutput {
             return Ok(());
         }
         let (done_tx, done_rx) = crossbeam::channel::bounded(1);
-        let sent = self.queue.as_ref().is_some_and(|q| {
+        let tx = self.lock_queue().tx.clone();
+        let sent = tx.is_some_and(|q| {
             q.send_timeout(LogCmd::Flush(done_tx), LOG_FLUSH_WAIT)
                 .is_ok()
         });
@@ -357,6 +423,62 @@ impl FigureOutput for LogOutput {
 
     fn alive(&self) -> bool {
         !self.failed
+    }
+
+    fn standby(&mut self) -> Option<Box<dyn Standby>> {
+        Some(Box::new(LogStandby {
+            queue: self.queue.clone(),
+            names: self.names.clone(),
+            path: self.path.clone(),
+            line: String::new(),
+        }))
+    }
+}
+
+/// The log's writer queue, and whether the watchdog has taken it.
+struct LogQueue {
+    tx: Option<crossbeam::channel::Sender<LogCmd>>,
+    taken_over: bool,
+}
+
+impl LogOutput {
+    fn lock_queue(&self) -> std::sync::MutexGuard<'_, LogQueue> {
+        self.queue.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// The watchdog's hold on a setpoint log: its lines go on through the
+/// same writer, so the log shows the ease to rest.
+struct LogStandby {
+    queue: Arc<Mutex<LogQueue>>,
+    names: Vec<String>,
+    path: PathBuf,
+    line: String,
+}
+
+impl Standby for LogStandby {
+    fn take_over(&mut self) {
+        self.queue
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .taken_over = true;
+    }
+    fn send(&mut self, t_ns: u64, pose: &SafePose) {
+        format_log_line(&mut self.line, &self.names, t_ns, pose.pose());
+        let q = self.queue.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(tx) = &q.tx {
+            let _ = tx.try_send(LogCmd::Line(self.line.clone()));
+        }
+    }
+    fn end(&mut self) {
+        let q = self.queue.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(tx) = &q.tx {
+            let (done, _) = crossbeam::channel::bounded(1);
+            let _ = tx.try_send(LogCmd::Flush(done));
+        }
+    }
+    fn name(&self) -> String {
+        format!("log:{}", self.path.display())
     }
 }
 
@@ -405,6 +527,18 @@ impl FigureOutput for Tee {
     }
     fn alive(&self) -> bool {
         self.0.iter().any(|o| o.alive())
+    }
+    fn adopt(&mut self, figure: &Figure) {
+        self.0.iter_mut().for_each(|o| o.adopt(figure));
+    }
+    fn standby(&mut self) -> Option<Box<dyn Standby>> {
+        let holds: Vec<Box<dyn Standby>> = self
+            .0
+            .iter_mut()
+            .filter(|o| o.alive())
+            .filter_map(|o| o.standby())
+            .collect();
+        (!holds.is_empty()).then(|| Box::new(TeeStandby(holds)) as Box<dyn Standby>)
     }
 }
 
@@ -506,6 +640,18 @@ mod tests {
         assert!(parse_specs("sacn:2@").is_err());
         assert!(parse_specs("sacn:x@host").is_err());
         assert!(parse_specs("artnet:host:99999").is_err());
+        assert!(parse_specs("artnet:127.0.0.1:0").is_err());
+        assert!(parse_specs("artnet:[::1").is_err());
+        assert_eq!(
+            parse_specs("sacn@127.0.0.1:15568").unwrap(),
+            vec![OutputSpec::Dmx(DmxTarget::Sacn {
+                universe: None,
+                host: Some("127.0.0.1".into()),
+                port: 15568
+            })]
+        );
+        assert!(parse_specs("sacn@").is_err());
+        assert!(parse_specs("sacnx").is_err());
         assert!(parse_specs("log:").is_err());
         assert!(matches!(parse_specs(""), Err(OutputError::NoOutput)));
         assert!(matches!(parse_specs(" , "), Err(OutputError::NoOutput)));

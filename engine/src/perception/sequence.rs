@@ -16,7 +16,7 @@
 //! (docs/PERCEPTION.md shows how to record one from any RGB-D camera).
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
@@ -26,13 +26,16 @@ use opencv::prelude::*;
 
 use super::camera::CameraModel;
 use super::frame::RgbdFrame;
+use crate::csv::{Csv, CsvError};
+use crate::diag::{quote, quote_path};
+use crate::stamps::FrameTimes;
 
 /// Errors from reading or writing a sequence; each names its file.
 #[derive(Debug, thiserror::Error)]
 pub enum SequenceError {
-    #[error("{path}: {message}")]
+    #[error("{}: {message}", quote_path(path))]
     Bad { path: PathBuf, message: String },
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", quote_path(path))]
     Io {
         path: PathBuf,
         source: std::io::Error,
@@ -40,11 +43,13 @@ pub enum SequenceError {
     /// camera.yaml's problem, with its file and place.
     #[error("{0}")]
     Camera(String),
-    #[error("{path}: OpenCV: {source}")]
+    #[error("{}: OpenCV: {source}", quote_path(path))]
     OpenCv {
         path: PathBuf,
         source: opencv::Error,
     },
+    #[error(transparent)]
+    Csv(#[from] CsvError),
 }
 
 fn bad(path: &Path, message: impl Into<String>) -> SequenceError {
@@ -72,6 +77,8 @@ fn cv(path: &Path) -> impl FnOnce(opencv::Error) -> SequenceError + '_ {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameEntry {
     pub t_s: f64,
+    /// After the first frame, nanoseconds (checked: see [`crate::stamps`]).
+    pub offset_ns: u64,
     pub color: PathBuf,
     pub depth: PathBuf,
 }
@@ -84,6 +91,13 @@ pub struct TruthRow {
     pub pos_m: Vector3<f64>,
 }
 
+/// The most frames a sequence may hold: four hours at 30 Hz.
+pub const MAX_FRAMES: usize = 432_000;
+/// The most rows `truth.csv` may hold (several balls and a head a frame).
+pub const MAX_TRUTH_ROWS: usize = 4 * MAX_FRAMES;
+/// The longest path a row may give (Linux's PATH_MAX).
+const MAX_PATH_BYTES: usize = 4096;
+
 /// A sequence opened for reading.
 #[derive(Debug)]
 pub struct Sequence {
@@ -94,7 +108,9 @@ pub struct Sequence {
 }
 
 impl Sequence {
-    /// Opens and checks `camera.yaml`, `frames.csv` and `truth.csv`.
+    /// Opens and checks `camera.yaml`, `frames.csv` and `truth.csv`: every
+    /// frame time by the rule of [`crate::stamps`] (finite, increasing,
+    /// within a day of the first), at its line.
     pub fn open(dir: &Path) -> Result<Sequence, SequenceError> {
         if !dir.is_dir() {
             return Err(bad(
@@ -106,19 +122,28 @@ impl Sequence {
         let camera = CameraModel::load(&cam_path).map_err(SequenceError::Camera)?;
 
         let frames_path = dir.join("frames.csv");
+        let mut csv = Csv::open(&frames_path, &["t_s", "color", "depth"])?;
         let mut frames = Vec::new();
-        for (line_no, fields) in read_csv(&frames_path, &["t_s", "color", "depth"])? {
-            let t_s = parse_f64(&frames_path, line_no, "t_s", &fields[0])?;
-            if frames.last().is_some_and(|f: &FrameEntry| t_s <= f.t_s) {
-                return Err(bad(
-                    &frames_path,
-                    format!("line {line_no}: t_s {t_s} is not after the previous frame's"),
-                ));
+        let mut times = FrameTimes::new();
+        while let Some((_, mut fields)) = csv.next_row()? {
+            if frames.len() == MAX_FRAMES {
+                return Err(csv
+                    .error(format!(
+                        "a sequence holds at most {MAX_FRAMES} frames (four hours at 30 Hz): split the take"
+                    ))
+                    .into());
             }
+            let offset_ns = times
+                .check_text(&fields[0])
+                .map_err(|e| csv.error(format!("t_s: {e}")))?;
+            let t_s = fields[0].parse::<f64>().unwrap_or_default();
+            let depth = row_path(&csv, "depth", fields.pop().unwrap_or_default())?;
+            let color = row_path(&csv, "color", fields.pop().unwrap_or_default())?;
             frames.push(FrameEntry {
                 t_s,
-                color: PathBuf::from(&fields[1]),
-                depth: PathBuf::from(&fields[2]),
+                offset_ns,
+                color,
+                depth,
             });
         }
         if frames.is_empty() {
@@ -128,15 +153,26 @@ impl Sequence {
         let truth_path = dir.join("truth.csv");
         let mut truth = Vec::new();
         if truth_path.exists() {
-            for (line_no, f) in read_csv(&truth_path, &["t_s", "color", "x_m", "y_m", "z_m"])? {
+            let mut csv = Csv::open(&truth_path, &["t_s", "color", "x_m", "y_m", "z_m"])?;
+            while let Some((_, f)) = csv.next_row()? {
+                if truth.len() == MAX_TRUTH_ROWS {
+                    return Err(csv
+                        .error(format!("truth.csv holds at most {MAX_TRUTH_ROWS} rows"))
+                        .into());
+                }
+                let num = |name: &str, s: &str| -> Result<f64, SequenceError> {
+                    s.parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| {
+                            csv.error(format!("{name} `{}` is not a finite number", quote(s)))
+                                .into()
+                        })
+                };
                 truth.push(TruthRow {
-                    t_s: parse_f64(&truth_path, line_no, "t_s", &f[0])?,
+                    t_s: num("t_s", &f[0])?,
                     color: f[1].clone(),
-                    pos_m: Vector3::new(
-                        parse_f64(&truth_path, line_no, "x_m", &f[2])?,
-                        parse_f64(&truth_path, line_no, "y_m", &f[3])?,
-                        parse_f64(&truth_path, line_no, "z_m", &f[4])?,
-                    ),
+                    pos_m: Vector3::new(num("x_m", &f[2])?, num("y_m", &f[3])?, num("z_m", &f[4])?),
                 });
             }
         }
@@ -154,31 +190,13 @@ impl Sequence {
         let (w, h) = (self.camera.width, self.camera.height);
         let color_path = self.dir.join(&entry.color);
         let depth_path = self.dir.join(&entry.depth);
-        let color = read_image(&color_path)?;
-        let depth = read_image(&depth_path)?;
-        check_image(
-            &color_path,
-            &color,
-            core::CV_8UC3,
-            "an 8-bit 3-channel colour PNG",
-            w,
-            h,
-        )?;
-        check_image(
-            &depth_path,
-            &depth,
-            core::CV_16UC1,
-            "a 16-bit 1-channel depth PNG",
-            w,
-            h,
-        )?;
-        let color_bytes = color.data_bytes().map_err(cv(&color_path))?.to_vec();
-        let depth_vals = depth.data_typed::<u16>().map_err(cv(&depth_path))?.to_vec();
+        let color_bgr = read_color(&color_path, w, h)?;
+        let depth_raw = read_depth(&depth_path, w, h)?;
         Ok(RgbdFrame {
             width: w,
             height: h,
-            color_bgr: color_bytes,
-            depth_raw: depth_vals,
+            color_bgr,
+            depth_raw,
         })
     }
 
@@ -191,78 +209,191 @@ impl Sequence {
     }
 }
 
-/// A PNG's width and height from its header, without decoding it.
-fn png_size(path: &Path) -> Option<(u32, u32)> {
-    use std::io::Read;
-    let mut head = [0u8; 24];
-    File::open(path).ok()?.read_exact(&mut head).ok()?;
-    if &head[..8] != b"\x89PNG\r\n\x1a\n" || &head[12..16] != b"IHDR" {
-        return None;
+/// A row's image path, checked for length.
+fn row_path(csv: &Csv, what: &str, text: String) -> Result<PathBuf, SequenceError> {
+    if text.is_empty() {
+        return Err(csv
+            .error(format!("the {what} image's path is empty"))
+            .into());
     }
-    let w = u32::from_be_bytes([head[16], head[17], head[18], head[19]]);
-    let h = u32::from_be_bytes([head[20], head[21], head[22], head[23]]);
-    Some((w, h))
+    if text.len() > MAX_PATH_BYTES {
+        return Err(csv
+            .error(format!(
+                "the {what} image's path `{}` is longer than a path may be ({MAX_PATH_BYTES} bytes)",
+                quote(&text)
+            ))
+            .into());
+    }
+    Ok(PathBuf::from(text))
 }
 
 /// The largest image a sequence may hold (the camera's size is checked
 /// after decoding; this keeps a forged header from taking gigabytes).
 const MAX_IMAGE_PIXELS: u64 = 4096 * 4096;
 
-fn read_image(path: &Path) -> Result<Mat, SequenceError> {
+/// Checks that `path` is a regular file that can be read.
+fn check_file(path: &Path) -> Result<(), SequenceError> {
     match std::fs::metadata(path) {
-        Ok(m) if m.is_file() => {}
-        Ok(_) => {
-            return Err(bad(
-                path,
-                "not a regular file (a folder, a device or a FIFO)",
-            ));
-        }
-        Err(_) => return Err(bad(path, "missing image")),
-    }
-    if let Some((w, h)) = png_size(path)
-        && u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
-    {
-        return Err(bad(
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(_) => Err(bad(
             path,
-            format!("a {w}x{h} image is larger than a camera frame may be"),
-        ));
+            "not a regular file (a folder, a device or a FIFO)",
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(bad(path, "missing image")),
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => Err(bad(
+            path,
+            "a symbolic link that leads round in a loop (or through too many links)",
+        )),
+        Err(e) => Err(bad(path, format!("cannot read the image: {e}"))),
     }
-    let m = imgcodecs::imread(path, imgcodecs::IMREAD_UNCHANGED).map_err(cv(path))?;
-    if m.empty() {
-        return Err(bad(path, "not an image OpenCV can read"));
-    }
-    Ok(m)
 }
 
-fn check_image(
-    path: &Path,
-    m: &Mat,
-    typ: i32,
-    what: &str,
-    w: u32,
-    h: u32,
-) -> Result<(), SequenceError> {
+/// What a decoded image is, for messages.
+fn describe(bits: u8, channels: usize) -> String {
+    format!("a {bits}-bit image with {channels} channel(s)")
+}
+
+/// An image file's decoded pixels: PNGs through the `png` decoder (its
+/// errors are values, never lines of its own on the terminal), other
+/// formats through OpenCV.
+enum Decoded {
+    /// 8-bit samples, `channels` per pixel, in RGB order for colour.
+    U8 { data: Vec<u8>, channels: usize },
+    /// 16-bit samples.
+    U16 { data: Vec<u16>, channels: usize },
+    /// OpenCV's decoding (BGR order for colour).
+    OpenCv(Mat),
+}
+
+/// Decodes `path`, checking its size against `w`x`h` before the pixels
+/// are read.
+fn decode(path: &Path, w: u32, h: u32) -> Result<Decoded, SequenceError> {
+    use std::io::{Read, Seek};
+    check_file(path)?;
+    let mut file = File::open(path).map_err(io(path))?;
+    let mut head = [0u8; 8];
+    let is_png = file.read_exact(&mut head).is_ok() && &head == b"\x89PNG\r\n\x1a\n";
+    file.rewind().map_err(io(path))?;
+    if !is_png {
+        let m = imgcodecs::imread(path, imgcodecs::IMREAD_UNCHANGED).map_err(cv(path))?;
+        if m.empty() {
+            return Err(bad(path, "not an image OpenCV can read"));
+        }
+        if m.cols() != w as i32 || m.rows() != h as i32 {
+            return Err(bad(
+                path,
+                format!(
+                    "image is {}x{}, camera.yaml says {w}x{h}",
+                    m.cols(),
+                    m.rows()
+                ),
+            ));
+        }
+        return Ok(Decoded::OpenCv(m));
+    }
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| bad(path, format!("not a PNG that can be read: {e}")))?;
+    let info = reader.info();
+    let (iw, ih) = (info.width, info.height);
+    if u64::from(iw) * u64::from(ih) > MAX_IMAGE_PIXELS {
+        return Err(bad(
+            path,
+            format!("a {iw}x{ih} image is larger than a camera frame may be"),
+        ));
+    }
+    if (iw, ih) != (w, h) {
+        return Err(bad(
+            path,
+            format!("image is {iw}x{ih}, camera.yaml says {w}x{h}"),
+        ));
+    }
+    let (color, depth) = reader.output_color_type();
+    let channels = color.samples();
+    let mut buf = vec![0u8; reader.output_buffer_size().unwrap_or(0)];
+    let frame = reader
+        .next_frame(&mut buf)
+        .map_err(|e| bad(path, format!("the PNG is damaged: {e}")))?;
+    buf.truncate(frame.buffer_size());
+    match depth {
+        png::BitDepth::Sixteen => Ok(Decoded::U16 {
+            data: buf
+                .chunks_exact(2)
+                .map(|b| u16::from_be_bytes([b[0], b[1]]))
+                .collect(),
+            channels,
+        }),
+        png::BitDepth::Eight => Ok(Decoded::U8 {
+            data: buf,
+            channels,
+        }),
+        other => Err(bad(
+            path,
+            format!(
+                "a PNG of {} bits a sample is not a camera frame",
+                other as u8
+            ),
+        )),
+    }
+}
+
+/// A colour image as BGR bytes.
+fn read_color(path: &Path, w: u32, h: u32) -> Result<Vec<u8>, SequenceError> {
+    let want = "expected an 8-bit 3-channel colour PNG, found";
+    match decode(path, w, h)? {
+        Decoded::U8 { data, channels: 3 } => {
+            let mut bgr = data;
+            for px in bgr.chunks_exact_mut(3) {
+                px.swap(0, 2);
+            }
+            Ok(bgr)
+        }
+        Decoded::U8 { channels, .. } => Err(bad(path, format!("{want} {}", describe(8, channels)))),
+        Decoded::U16 { channels, .. } => {
+            Err(bad(path, format!("{want} {}", describe(16, channels))))
+        }
+        Decoded::OpenCv(m) => {
+            check_mat(path, &m, core::CV_8UC3, "an 8-bit 3-channel colour image")?;
+            Ok(m.data_bytes().map_err(cv(path))?.to_vec())
+        }
+    }
+}
+
+/// A depth image as raw 16-bit readings.
+fn read_depth(path: &Path, w: u32, h: u32) -> Result<Vec<u16>, SequenceError> {
+    let want = "expected a 16-bit 1-channel depth PNG, found";
+    match decode(path, w, h)? {
+        Decoded::U16 { data, channels: 1 } => Ok(data),
+        Decoded::U16 { channels, .. } => {
+            Err(bad(path, format!("{want} {}", describe(16, channels))))
+        }
+        Decoded::U8 { channels, .. } => Err(bad(path, format!("{want} {}", describe(8, channels)))),
+        Decoded::OpenCv(m) => {
+            check_mat(path, &m, core::CV_16UC1, "a 16-bit 1-channel depth image")?;
+            Ok(m.data_typed::<u16>().map_err(cv(path))?.to_vec())
+        }
+    }
+}
+
+/// Checks an image OpenCV decoded.
+fn check_mat(path: &Path, m: &Mat, typ: i32, what: &str) -> Result<(), SequenceError> {
     if m.typ() != typ {
-        let depth_bits = match m.depth() {
-            core::CV_8U => "8-bit",
-            core::CV_16U => "16-bit",
-            _ => "other",
+        let bits = match m.depth() {
+            core::CV_8U => 8,
+            core::CV_16U => 16,
+            _ => 0,
         };
         return Err(bad(
             path,
             format!(
-                "expected {what}, found a {depth_bits} image with {} channel(s)",
-                m.channels()
-            ),
-        ));
-    }
-    if m.cols() != w as i32 || m.rows() != h as i32 {
-        return Err(bad(
-            path,
-            format!(
-                "image is {}x{}, camera.yaml says {w}x{h}",
-                m.cols(),
-                m.rows()
+                "expected {what}, found {}",
+                if bits == 0 {
+                    format!("an image with {} channel(s) of another type", m.channels())
+                } else {
+                    describe(bits, m.channels() as usize)
+                }
             ),
         ));
     }
@@ -270,62 +401,6 @@ fn check_image(
         return Err(bad(path, "image data is not contiguous"));
     }
     Ok(())
-}
-
-/// Reads a CSV with the given header: (line number, fields) per row.
-fn read_csv(path: &Path, header: &[&str]) -> Result<Vec<(usize, Vec<String>)>, SequenceError> {
-    let file = crate::diag::open_capped(path, crate::diag::caps::CSV_BYTES)
-        .map_err(|e| bad(path, format!("cannot read: {e}")))?;
-    let mut lines = BufReader::new(file).lines();
-    let first = lines
-        .next()
-        .transpose()
-        .map_err(io(path))?
-        .ok_or_else(|| bad(path, "empty file"))?;
-    let got: Vec<&str> = first.trim().split(',').map(str::trim).collect();
-    if got != header {
-        return Err(bad(
-            path,
-            format!(
-                "line 1: expected the header `{}`, found `{}`",
-                header.join(","),
-                first.trim()
-            ),
-        ));
-    }
-    let mut rows = Vec::new();
-    for (i, line) in lines.enumerate() {
-        let line = line.map_err(io(path))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<String> = line.split(',').map(|s| s.trim().to_string()).collect();
-        if fields.len() != header.len() {
-            return Err(bad(
-                path,
-                format!(
-                    "line {}: expected {} fields, found {}",
-                    i + 2,
-                    header.len(),
-                    fields.len()
-                ),
-            ));
-        }
-        rows.push((i + 2, fields));
-    }
-    Ok(rows)
-}
-
-fn parse_f64(path: &Path, line: usize, name: &str, s: &str) -> Result<f64, SequenceError> {
-    s.parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| {
-            bad(
-                path,
-                format!("line {line}: {name} `{s}` is not a finite number"),
-            )
-        })
 }
 
 /// Writes a sequence folder.

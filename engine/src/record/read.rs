@@ -14,7 +14,7 @@ use prost::Message;
 
 use super::topics::*;
 
-/// The largest take `replay` reads (it is read whole).
+/// The largest take `replay` reads.
 pub const TAKE_MAX_BYTES: u64 = 8 << 30;
 
 #[derive(Debug, thiserror::Error)]
@@ -59,8 +59,20 @@ pub struct Take {
     pub truncated: Option<String>,
 }
 
+/// The longest record a take may hold (a camera frame is under 1 MB; the
+/// show's files are small): a forged length is refused, not allocated.
+const RECORD_MAX_BYTES: usize = 256 << 20;
+
+/// An attachment as read, classified once the run's start is known.
+struct Attached {
+    log_time: u64,
+    name: String,
+    data: Vec<u8>,
+}
+
 impl Take {
-    /// Reads the take at `path`.
+    /// Reads the take at `path`, streaming it: only the records replay
+    /// uses are kept (a take's camera frames are read past).
     pub fn open(path: &Path) -> Result<Take, TakeError> {
         let read_err = |source| TakeError::Read {
             path: path.to_path_buf(),
@@ -79,85 +91,107 @@ impl Take {
                 bytes,
             });
         }
-        let data = std::fs::read(path).map_err(read_err)?;
-        Take::parse(path, &data)
+        let file = std::fs::File::open(path).map_err(read_err)?;
+        use std::io::Read;
+        Take::read(path, file.take(TAKE_MAX_BYTES))
     }
 
     /// Reads a take from its bytes.
     pub fn parse(path: &Path, data: &[u8]) -> Result<Take, TakeError> {
+        Take::read(path, data)
+    }
+
+    /// Reads a take from `source`, record by record. What a record means
+    /// does not depend on where it stands: times are taken from the run's
+    /// start once the whole take is read, and the files it carried at the
+    /// start are told from the later versions then.
+    pub fn read(path: &Path, mut source: impl std::io::Read) -> Result<Take, TakeError> {
+        use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
         let p = || path.to_path_buf();
-        if !data.starts_with(mcap::MAGIC) {
+        let damaged = |message: String| TakeError::Damaged { path: p(), message };
+        let mut magic = [0u8; mcap::MAGIC.len()];
+        let got = read_full(&mut source, &mut magic)
+            .map_err(|source| TakeError::Read { path: p(), source })?;
+        if got < magic.len() || magic != mcap::MAGIC {
             return Err(TakeError::NotMcap { path: p() });
         }
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true)
+                .with_validate_chunk_crcs(true)
+                .with_record_length_limit(RECORD_MAX_BYTES),
+        );
         let mut take = Take {
             path: p(),
             ..Default::default()
         };
-        let reader = mcap::read::ChunkFlattener::new_with_options(
-            data,
-            mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs,
-        )
-        .map_err(|e| TakeError::Damaged {
-            path: p(),
-            message: e.to_string(),
-        })?;
         let mut topics: HashMap<u16, String> = HashMap::new();
         let mut profile: Option<String> = None;
-        let mut start_unix_ns: u64 = 0;
+        let mut start_text: Option<String> = None;
+        let mut attached: Vec<Attached> = Vec::new();
         let mut closed = false;
         let mut last_log_ns = 0u64;
-        for (records, record) in reader.enumerate() {
-            let record = match record {
-                Ok(r) => r,
+        let mut records = 0usize;
+        let mut ended_early: Option<String> = None;
+        while let Some(event) = reader.next_event() {
+            let event = match event {
+                Ok(e) => e,
                 Err(e) => {
                     if records == 0 || matches!(e, mcap::McapError::BadChunkCrc { .. }) {
-                        return Err(TakeError::Damaged {
-                            path: p(),
-                            message: e.to_string(),
-                        });
+                        return Err(damaged(e.to_string()));
                     }
-                    take.truncated = Some(format!(
-                        "it ends early ({e}); it reads up to {:.2} s",
-                        last_log_ns.saturating_sub(start_unix_ns) as f64 * 1e-9
-                    ));
+                    ended_early = Some(e.to_string());
                     break;
                 }
             };
+            let (opcode, data) = match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let buf = reader.insert(need.min(1 << 20));
+                    let n = source
+                        .read(buf)
+                        .map_err(|source| TakeError::Read { path: p(), source })?;
+                    reader.notify_read(n);
+                    continue;
+                }
+                LinearReadEvent::Record { opcode, data } => (opcode, data),
+            };
+            let record = match mcap::parse_record(opcode, data) {
+                Ok(r) => r,
+                Err(e) if records == 0 => return Err(damaged(e.to_string())),
+                Err(e) => {
+                    ended_early = Some(e.to_string());
+                    break;
+                }
+            };
+            records += 1;
             use mcap::records::Record;
             match record {
                 Record::Header(h) => profile = Some(h.profile),
                 Record::Metadata(m) if m.name == RUN_METADATA => {
-                    start_unix_ns = m
-                        .metadata
-                        .get("start_unix_ns")
-                        .and_then(|s| s.parse().ok())
-                        .unwrap_or(0);
+                    start_text = m.metadata.get("start_unix_ns").cloned();
                     take.run = m.metadata;
                 }
-                Record::Attachment { header, data, .. } => {
-                    if header.log_time > start_unix_ns && !take.files.is_empty() {
-                        take.versions.push((
-                            header.log_time - start_unix_ns,
-                            header.name,
-                            data.into_owned(),
-                        ));
-                    } else {
-                        take.files.insert(header.name, data.into_owned());
-                    }
-                }
+                Record::Attachment { header, data, .. } => attached.push(Attached {
+                    log_time: header.log_time,
+                    name: header.name,
+                    data: data.into_owned(),
+                }),
                 Record::Channel(c) => {
                     topics.insert(c.id, c.topic);
                 }
                 Record::Message { header, data } => {
-                    last_log_ns = header.log_time;
+                    last_log_ns = last_log_ns.max(header.log_time);
                     let Some(topic) = topics.get(&header.channel_id) else {
                         continue;
                     };
-                    let t_ns = header.log_time.saturating_sub(start_unix_ns);
-                    take.message(topic, t_ns, &data)
-                        .map_err(|message| TakeError::Damaged {
-                            path: p(),
-                            message: format!("a message on {topic}: {message}"),
+                    // Absolute for now: the run's start may come later.
+                    take.message(topic, header.log_time, &data)
+                        .map_err(|message| {
+                            damaged(format!(
+                                "a message on {}: {message}",
+                                crate::diag::quote(topic)
+                            ))
                         })?;
                 }
                 Record::Footer(_) => closed = true,
@@ -169,7 +203,7 @@ impl Take {
                 path: p(),
                 why: match profile {
                     Some(pr) if pr.is_empty() => "it names no profile".to_string(),
-                    Some(pr) => format!("its profile is `{pr}`"),
+                    Some(pr) => format!("its profile is `{}`", crate::diag::quote(&pr)),
                     None => "it has no header".to_string(),
                 },
             });
@@ -179,6 +213,36 @@ impl Take {
                 path: p(),
                 why: format!("it has no `{RUN_METADATA}` metadata"),
             });
+        }
+        let start_unix_ns: u64 = match &start_text {
+            None => 0,
+            Some(t) => t.trim().parse().map_err(|_| {
+                damaged(format!(
+                    "its `start_unix_ns` `{}` is not a time in nanoseconds",
+                    crate::diag::quote(t)
+                ))
+            })?,
+        };
+        for (t, _) in &mut take.logs {
+            *t = t.saturating_sub(start_unix_ns);
+        }
+        for (t, _) in &mut take.safe {
+            *t = t.saturating_sub(start_unix_ns);
+        }
+        // The files as the run started, then the versions reloads added.
+        for a in attached {
+            if a.log_time > start_unix_ns && !take.files.is_empty() {
+                take.versions
+                    .push((a.log_time - start_unix_ns, a.name, a.data));
+            } else {
+                take.files.insert(a.name, a.data);
+            }
+        }
+        let reads_to_s = last_log_ns.saturating_sub(start_unix_ns) as f64 * 1e-9;
+        if let Some(e) = ended_early {
+            take.truncated = Some(format!(
+                "it ends early ({e}); it reads up to {reads_to_s:.2} s"
+            ));
         }
         let mut next = 0u64;
         for t in &take.ticks {
@@ -196,8 +260,7 @@ impl Take {
         }
         if !closed && take.truncated.is_none() {
             take.truncated = Some(format!(
-                "it was not closed (the run was killed); it reads up to {:.2} s",
-                last_log_ns.saturating_sub(start_unix_ns) as f64 * 1e-9
+                "it was not closed (the run was killed); it reads up to {reads_to_s:.2} s"
             ));
         }
         Ok(take)
@@ -240,4 +303,18 @@ impl Take {
             .map(|s| s.split(',').map(str::to_string).collect())
             .unwrap_or_default()
     }
+}
+
+/// Reads until `buf` is full or the source ends; how much was read.
+fn read_full(source: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match source.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
 }

@@ -174,7 +174,7 @@ pub fn replay(
             stop,
             LoopConfig {
                 max_ticks: Some(ticks),
-                estop_timeout_ns: None,
+                ..LoopConfig::default()
             },
         )?
     };
@@ -199,6 +199,12 @@ impl FigureOutput for Both<'_> {
     }
     fn alive(&self) -> bool {
         true
+    }
+    fn adopt(&mut self, figure: &crate::figure::Figure) {
+        self.1.adopt(figure);
+    }
+    fn standby(&mut self) -> Option<Box<dyn crate::output::Standby>> {
+        self.1.standby()
     }
 }
 
@@ -345,7 +351,10 @@ pub fn unpack(take: &Take, dir: &Path) -> Result<PathBuf, String> {
         .get("show")
         .ok_or_else(|| "the take does not say which show it ran (a take of `skyshow sim` has none: replay takes of `skyshow run`)".to_string())?;
     if !take.files.contains_key(show) {
-        return Err(format!("the take does not carry its show file {show}"));
+        return Err(format!(
+            "the take does not carry its show file {}",
+            crate::diag::quote(show)
+        ));
     }
     inside(show)
 }
@@ -382,10 +391,21 @@ fn inside(dir: &Path, name: &str) -> Result<PathBuf, String> {
     let p = Path::new(name);
     if !p.is_absolute() || p.components().any(|c| matches!(c, Component::ParentDir)) {
         return Err(format!(
-            "the take names a file `{name}` that replay will not write"
+            "the take names a file `{}` that replay will not write",
+            crate::diag::quote(name)
         ));
     }
     Ok(dir.join(p.strip_prefix("/").unwrap_or(p)))
+}
+
+/// Whether the regular file at `path` holds `data` (a name in a take may
+/// point at a device or a FIFO: those are never read).
+fn same_bytes(path: &Path, data: &[u8]) -> std::io::Result<bool> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() || meta.len() != data.len() as u64 {
+        return Ok(false);
+    }
+    Ok(std::fs::read(path)? == data)
 }
 
 /// The take's files that differ from the files on disk at their paths
@@ -393,10 +413,13 @@ fn inside(dir: &Path, name: &str) -> Result<PathBuf, String> {
 pub fn changed_on_disk(take: &Take) -> Vec<String> {
     take.files
         .iter()
-        .filter_map(|(name, data)| match std::fs::read(name) {
-            Ok(now) if &now == data => None,
-            Ok(_) => Some(format!("{name} (changed since the take)")),
-            Err(_) => Some(format!("{name} (not on disk)")),
+        .filter_map(|(name, data)| match same_bytes(Path::new(name), data) {
+            Ok(true) => None,
+            Ok(false) => Some(format!(
+                "{} (changed since the take)",
+                crate::diag::quote(name)
+            )),
+            Err(_) => Some(format!("{} (not on disk)", crate::diag::quote(name))),
         })
         .collect()
 }

@@ -17,7 +17,9 @@
 //! the report says why, and whether the figure reached rest.
 
 pub mod clock;
+pub mod realtime;
 pub mod sensors;
+pub mod watchdog;
 
 use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
@@ -32,6 +34,7 @@ pub use clock::{Clock, PacedClock, RealClock, SimClock, deadline_ns};
 pub use sensors::{
     ChannelSensors, LOCKSTEP_WAIT_MAX, NoSensors, Observation, Pace, SensorMsg, SensorSource,
 };
+pub use watchdog::{Stage, WatchdogConfig, WatchdogTrip};
 
 /// Errors that end a run.
 #[derive(Debug, thiserror::Error)]
@@ -125,6 +128,9 @@ pub enum StopReason {
     ControllerPanicked(String),
     /// The figure file changed in a way the running loop cannot take.
     FigureRefused(String),
+    /// The loop stopped ticking and the watchdog eased the figure to rest
+    /// without it.
+    Watchdog(String),
 }
 
 impl std::fmt::Display for StopReason {
@@ -140,6 +146,7 @@ impl std::fmt::Display for StopReason {
                 write!(f, "internal error in the show's controller: {e}")
             }
             StopReason::FigureRefused(e) => write!(f, "figure change refused: {e}"),
+            StopReason::Watchdog(e) => write!(f, "the watchdog tripped: {e}"),
         }
     }
 }
@@ -198,7 +205,7 @@ impl StopFlag {
 }
 
 /// How long to run.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone)]
 pub struct LoopConfig {
     /// Stop after this many ticks (None: until stopped or done).
     pub max_ticks: Option<u64>,
@@ -207,6 +214,18 @@ pub struct LoopConfig {
     /// figure's limits from where it is (at least 2 s; see
     /// [`ControlLoop::run`]).
     pub estop_timeout_ns: Option<u64>,
+    /// The watchdog (on by default; [`watchdog`]).
+    pub watchdog: Option<WatchdogConfig>,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            max_ticks: None,
+            estop_timeout_ns: None,
+            watchdog: Some(WatchdogConfig::default()),
+        }
+    }
 }
 
 /// How a run went.
@@ -234,6 +253,8 @@ pub struct RunReport {
     pub output_errors: Vec<String>,
     /// Figure changes the envelope took on, with the limits they moved.
     pub figure_changes: Vec<Vec<LimitChange>>,
+    /// What the watchdog did, if it tripped.
+    pub watchdog: Option<WatchdogTrip>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -337,7 +358,18 @@ impl ControlLoop<'_> {
             clamps: ClampCounts::default(),
             output_errors: Vec::new(),
             figure_changes: Vec::new(),
+            watchdog: None,
         };
+        let progress = self.config.watchdog.clone().map(|config| {
+            let standby = self.output.standby();
+            watchdog::Progress::start(config, &self.envelope, lockstep, standby)
+        });
+        let stage = |k: u64, s: Stage| {
+            if let Some(p) = &progress {
+                p.stage(k, s);
+            }
+        };
+        let tripped = || progress.as_ref().is_some_and(|p| p.tripped());
         let mut pending: Vec<Observation> = Vec::new();
         let mut ready: Vec<Observation> = Vec::new();
         let mut estop: Option<(u64, StopReason, u64)> = None;
@@ -345,7 +377,11 @@ impl ControlLoop<'_> {
         let mut k: u64 = 0;
         loop {
             let deadline = start_ns + deadline_ns(k, rate_hz);
+            stage(k, Stage::Sleeping);
             self.clock.sleep_until_ns(deadline);
+            if tripped() {
+                break;
+            }
             let now = self.clock.now_ns();
             let late_ns = now.saturating_sub(deadline);
             report.max_late_ns = report.max_late_ns.max(now.saturating_sub(deadline));
@@ -355,6 +391,7 @@ impl ControlLoop<'_> {
 
             // 1. Sense: what the camera has delivered by now (in lockstep
             // the sensors also move the simulated world, e-stop or not).
+            stage(k, Stage::Sensing);
             if sensors_ok {
                 if let Err(e) = self
                     .sensors
@@ -385,6 +422,14 @@ impl ControlLoop<'_> {
             });
 
             // 2. Decide, 3. make safe.
+            stage(
+                k,
+                if estop.is_none() {
+                    Stage::Deciding
+                } else {
+                    Stage::Ending
+                },
+            );
             if estop.is_none()
                 && let Some(why) = self.stop.reason()
             {
@@ -410,6 +455,7 @@ impl ControlLoop<'_> {
                             if let Some(f) = out.figure {
                                 match self.envelope.adopt(f.clone()) {
                                     Ok(changes) => {
+                                        self.output.adopt(&f);
                                         self.figure = f;
                                         report.figure_changes.push(changes);
                                     }
@@ -441,6 +487,9 @@ impl ControlLoop<'_> {
                     let (safe, settled) = self.ease_step();
                     let elapsed = deadline - t0;
                     if settled || elapsed >= timeout_ns {
+                        if tripped() {
+                            break;
+                        }
                         self.send(
                             deadline - start_ns,
                             &safe,
@@ -463,6 +512,10 @@ impl ControlLoop<'_> {
             };
 
             // 4. Act.
+            if tripped() {
+                break;
+            }
+            stage(k, Stage::Sending);
             if !self.send(
                 deadline - start_ns,
                 &safe,
@@ -483,6 +536,9 @@ impl ControlLoop<'_> {
                 });
                 report.ticks = k + 1;
                 break;
+            }
+            if let Some(p) = &progress {
+                p.finished(deadline - start_ns, &self.envelope);
             }
             k += 1;
             report.ticks = k;
@@ -506,6 +562,19 @@ impl ControlLoop<'_> {
                     self.begin_estop(&mut estop, next, StopReason::OutOfTicks);
                 }
             }
+        }
+        // The watchdog ends first (the flush may wait for a slow disk), and
+        // if it tripped, its ease is the run's e-stop.
+        if let Some(trip) = progress.and_then(watchdog::Progress::finish) {
+            report.estop = Some(EstopReport {
+                reason: StopReason::Watchdog(trip.why()),
+                requested_ns: trip.t_ns,
+                settle_ns: trip.settle_ns,
+                reached_rest: trip.reached_rest,
+                furthest_rad: trip.furthest_rad.clone(),
+            });
+            report.ticks = report.ticks.max(trip.tick);
+            report.watchdog = Some(trip);
         }
         if let Err(e) = self.output.flush() {
             report.output_errors.push(e.to_string());
@@ -570,34 +639,15 @@ impl ControlLoop<'_> {
     }
 
     /// An upper bound on the time to ease every joint to rest from where it
-    /// is (a full stop, then the way back at the joint's limits), plus a
-    /// second: lowered limits make it longer than the default.
+    /// is: lowered limits make it longer than the default.
     fn rest_time_bound_ns(&self) -> u64 {
-        let pose = self.envelope.current();
-        let v = self.envelope.velocity();
-        let mut worst_s: f64 = 0.0;
-        for (i, j) in self.figure.joints.iter().enumerate() {
-            let stop_s = v[i].abs() / j.max_accel_rad_s2;
-            let stop_m = v[i] * v[i] / (2.0 * j.max_accel_rad_s2);
-            let d = (pose.pose().rad[i] - j.rest_rad).abs() + stop_m;
-            let travel_s =
-                d / j.max_velocity_rad_s + 2.0 * j.max_velocity_rad_s / j.max_accel_rad_s2;
-            worst_s = worst_s.max(stop_s + travel_s);
-        }
-        ((worst_s + 1.0).min(60.0) * 1e9) as u64
+        self.envelope.rest_time_bound_ns()
     }
 
     /// The joint furthest from its rest value, if any is more than a
     /// milliradian away.
     fn furthest_from_rest(&self) -> Option<(String, f64)> {
-        let pose = self.envelope.current();
-        self.figure
-            .joints
-            .iter()
-            .zip(&pose.pose().rad)
-            .map(|(j, q)| (j.name.clone(), (q - j.rest_rad).abs()))
-            .filter(|(_, d)| *d > 1e-3)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
+        self.envelope.furthest_from_rest()
     }
 }
 

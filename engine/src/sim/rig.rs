@@ -11,12 +11,12 @@
 //! perception's statistics.
 
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crossbeam::channel::Sender;
 
 use crate::envelope::SafePose;
-use crate::output::{FigureOutput, OutputError};
+use crate::output::{FigureOutput, OutputError, Standby};
 use crate::perception::stage::{self, HeadSource, PerceptionStage, StageStats};
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
 use crate::runtime::{ChannelSensors, Clock, Pace};
@@ -28,17 +28,28 @@ use super::world::World;
 /// Sends setpoints to the simulated figure's thread: the `sim` output.
 pub struct SimOutput {
     tx: Sender<WorldCmd>,
+    /// Set when the watchdog took the figure over (the loop stopped
+    /// ticking): the loop's setpoints go nowhere from then on.
+    taken_over: Arc<Mutex<bool>>,
     failed: bool,
 }
 
 impl SimOutput {
     pub fn new(tx: Sender<WorldCmd>) -> Self {
-        SimOutput { tx, failed: false }
+        SimOutput {
+            tx,
+            taken_over: Arc::new(Mutex::new(false)),
+            failed: false,
+        }
     }
 }
 
 impl FigureOutput for SimOutput {
     fn send(&mut self, _t_ns: u64, pose: &SafePose) -> Result<(), OutputError> {
+        let taken_over = self.taken_over.lock().unwrap_or_else(|p| p.into_inner());
+        if *taken_over {
+            return Ok(());
+        }
         let r = self
             .tx
             .send(WorldCmd::Setpoints(pose.pose().clone()))
@@ -51,6 +62,31 @@ impl FigureOutput for SimOutput {
     }
     fn alive(&self) -> bool {
         !self.failed
+    }
+    fn standby(&mut self) -> Option<Box<dyn Standby>> {
+        Some(Box::new(SimStandby {
+            tx: self.tx.clone(),
+            taken_over: self.taken_over.clone(),
+        }))
+    }
+}
+
+/// The watchdog's hold on the simulated figure.
+struct SimStandby {
+    tx: Sender<WorldCmd>,
+    taken_over: Arc<Mutex<bool>>,
+}
+
+impl Standby for SimStandby {
+    fn take_over(&mut self) {
+        *self.taken_over.lock().unwrap_or_else(|p| p.into_inner()) = true;
+    }
+    fn send(&mut self, _t_ns: u64, pose: &SafePose) {
+        let _ = self.tx.send(WorldCmd::Setpoints(pose.pose().clone()));
+    }
+    fn end(&mut self) {}
+    fn name(&self) -> String {
+        "sim".to_string()
     }
 }
 
