@@ -304,6 +304,144 @@ proptest! {
     }
 }
 
+/// A take of one simulated throw, recorded once for the take fuzzing.
+fn small_take() -> &'static [u8] {
+    static TAKE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    TAKE.get_or_init(|| {
+        let s = Sandbox::new();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .current_dir(s.path(""))
+            .args([
+                "run",
+                "shows/catch.yaml",
+                "--fast",
+                "--no-reload",
+                "--status-s",
+                "0",
+            ])
+            .args(["--throws", "1", "--record", "t.mcap"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read(s.path("t.mcap")).unwrap()
+    })
+}
+
+/// A damage to a take's bytes.
+#[derive(Debug, Clone)]
+enum ByteDamage {
+    /// Flip the bits of `mask` at a fraction of the file.
+    Flip(f64, u8),
+    /// Cut the file at a fraction of its length.
+    Cut(f64),
+    /// Put eight bytes (a length, a time) at a fraction of the file.
+    Word(f64, u64),
+}
+
+fn byte_damage() -> impl Strategy<Value = ByteDamage> {
+    prop_oneof![
+        3 => (0.0..1.0f64, 1..=255u8).prop_map(|(f, m)| ByteDamage::Flip(f, m)),
+        1 => (0.0..1.0f64).prop_map(ByteDamage::Cut),
+        2 => (0.0..1.0f64, prop_oneof![Just(u64::MAX), Just(1u64 << 40), Just(0u64), any::<u64>()])
+            .prop_map(|(f, w)| ByteDamage::Word(f, w)),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A patch loads only if every value a controller can decode from it is
+    /// inside its joint's limits and no step is coarser than the rule.
+    #[test]
+    fn mutated_patches_load_or_are_refused_with_their_place(muts in prop::collection::vec(mutation(), 1..5)) {
+        let text = apply(&shipped("shows/figures/sky.patch.yaml"), &muts);
+        let f = crate::util::sky();
+        let ff = f.clone();
+        let r = bounded("patch", move || {
+            skyshow::output::Patch::from_str(Path::new("sky.patch.yaml"), &text, &ff).map_err(|e| e.to_string())
+        });
+        match r {
+            Ok(p) => {
+                for c in &p.channels {
+                    let j = &f.joints[c.joint];
+                    prop_assert!(c.resolution_rad() <= (j.max_velocity_rad_s / f.control_rate_hz).min(skyshow::output::patch::MAX_STEP_RAD));
+                    let mut enc = skyshow::output::patch::ChannelEncoder::new(c, j, f.control_rate_hz);
+                    for v in [f64::NAN, -1e9, j.min_rad, j.rest_rad, j.max_rad, 1e9] {
+                        let got = c.angle_of_step(enc.step(c, v));
+                        prop_assert!(got >= j.min_rad && got <= j.max_rad, "{}: {got}", j.name);
+                    }
+                }
+            }
+            Err(e) => prop_assert!(located(&e, Path::new("sky.patch.yaml")).is_ok(), "{e}"),
+        }
+    }
+
+    /// A damaged `frames.csv` opens with frame times that obey the rule, or
+    /// is refused at its line.
+    #[test]
+    fn mutated_frame_lists_open_or_are_refused_at_their_line(muts in prop::collection::vec(mutation(), 1..5)) {
+        let s = Sandbox::new();
+        let dir = s.path("take");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(repo().join("shows/camera.yaml"), dir.join("camera.yaml")).unwrap();
+        let mut frames = String::from("t_s,color,depth\n");
+        for k in 0..40 {
+            frames += &format!("{:.6},color/{k:06}.png,depth/{k:06}.png\n", 1_734_000_000.0 + k as f64 / 30.0);
+        }
+        std::fs::write(dir.join("frames.csv"), apply(&frames, &muts)).unwrap();
+        let d = dir.clone();
+        let r = bounded("sequence", move || skyshow::perception::sequence::Sequence::open(&d).map_err(|e| e.to_string()));
+        match r {
+            Ok(seq) => {
+                for w in seq.frames.windows(2) {
+                    prop_assert!(w[1].offset_ns > w[0].offset_ns && w[1].t_s > w[0].t_s);
+                }
+                prop_assert!(seq.frames.iter().all(|f| f.offset_ns <= 86_400_000_000_000));
+            }
+            Err(e) => prop_assert!(
+                e.contains("frames.csv: line ") || e.contains("frames.csv: no frames") || e.contains("frames.csv: empty file"),
+                "{e}"
+            ),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A damaged take is read as far as it goes, or refused with one line;
+    /// never a panic, never a hang, never a run of memory.
+    #[test]
+    fn damaged_takes_read_or_are_refused(damage in prop::collection::vec(byte_damage(), 1..4)) {
+        let mut bytes = small_take().to_vec();
+        for d in &damage {
+            match d {
+                ByteDamage::Flip(f, m) => {
+                    let at = ((bytes.len() as f64 * f) as usize).min(bytes.len() - 1);
+                    bytes[at] ^= m;
+                }
+                ByteDamage::Cut(f) => bytes.truncate((bytes.len() as f64 * f) as usize),
+                ByteDamage::Word(f, w) => {
+                    let at = (bytes.len() as f64 * f) as usize;
+                    if at + 8 <= bytes.len() {
+                        bytes[at..at + 8].copy_from_slice(&w.to_le_bytes());
+                    }
+                }
+            }
+        }
+        let r = bounded("take", move || {
+            skyshow::record::Take::parse(Path::new("t.mcap"), &bytes).map(|t| t.ticks.len()).map_err(|e| e.to_string())
+        });
+        if let Err(e) = r {
+            prop_assert!(e.starts_with("t.mcap: ") && !e.contains('\n'), "{e}");
+        }
+    }
+}
+
 /// A wild number as a Rhai expression.
 fn wild_number() -> impl Strategy<Value = String> {
     prop_oneof![

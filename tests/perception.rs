@@ -352,6 +352,14 @@ mod sequences {
         std::fs::remove_file(d.join("color/000000.png")).unwrap();
         let e = err(d);
         assert!(e.contains("color/000000.png: missing image"), "{e}");
+        // A link that leads round in a loop (before: "missing image").
+        std::os::unix::fs::symlink("000000.png", d.join("color/000000.png")).unwrap();
+        let e = err(d);
+        assert!(
+            e.contains("color/000000.png: a symbolic link that leads round in a loop"),
+            "{e}"
+        );
+        std::fs::remove_file(d.join("color/000000.png")).unwrap();
         // A broken header.
         let text = std::fs::read_to_string(d.join("frames.csv")).unwrap();
         std::fs::write(

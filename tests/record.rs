@@ -292,6 +292,175 @@ fn broken_takes_are_refused_with_the_file_and_the_reason() {
     }
 }
 
+/// A take's top-level records: (opcode, body), between its two magics.
+fn records_of(take: &[u8]) -> Vec<(u8, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut at = 8;
+    while at + 9 <= take.len() - 8 {
+        let op = take[at];
+        let len = u64::from_le_bytes(take[at + 1..at + 9].try_into().unwrap()) as usize;
+        out.push((op, take[at + 9..at + 9 + len].to_vec()));
+        at += 9 + len;
+    }
+    out
+}
+
+/// A take from top-level records.
+fn take_of(records: &[(u8, Vec<u8>)]) -> Vec<u8> {
+    let mut out = b"\x89MCAP0\r\n".to_vec();
+    for (op, body) in records {
+        out.push(*op);
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(body);
+    }
+    out.extend_from_slice(b"\x89MCAP0\r\n");
+    out
+}
+
+/// MCAP's length-prefixed string, read at `at`; the string and what follows.
+fn mcap_str(b: &[u8], at: usize) -> (String, usize) {
+    let n = u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize;
+    (
+        String::from_utf8_lossy(&b[at + 4..at + 4 + n]).into_owned(),
+        at + 4 + n,
+    )
+}
+
+fn put_str(out: &mut Vec<u8>, s: &str) {
+    out.extend_from_slice(&(s.len() as u32).to_le_bytes());
+    out.extend_from_slice(s.as_bytes());
+}
+
+const OP_ATTACHMENT: u8 = 0x09;
+const OP_METADATA: u8 = 0x0c;
+const OP_DATA_END: u8 = 0x0f;
+
+/// A metadata record's name and map.
+fn metadata_of(body: &[u8]) -> (String, Vec<(String, String)>) {
+    let (name, at) = mcap_str(body, 0);
+    let len = u32::from_le_bytes(body[at..at + 4].try_into().unwrap()) as usize;
+    let mut map = Vec::new();
+    let mut k = at + 4;
+    while k < at + 4 + len {
+        let (key, next) = mcap_str(body, k);
+        let (value, next) = mcap_str(body, next);
+        map.push((key, value));
+        k = next;
+    }
+    (name, map)
+}
+
+fn metadata_body(name: &str, map: &[(String, String)]) -> Vec<u8> {
+    let mut entries = Vec::new();
+    for (k, v) in map {
+        put_str(&mut entries, k);
+        put_str(&mut entries, v);
+    }
+    let mut out = Vec::new();
+    put_str(&mut out, name);
+    out.extend_from_slice(&(entries.len() as u32).to_le_bytes());
+    out.extend_from_slice(&entries);
+    out
+}
+
+fn attachment_body(log_time: u64, name: &str, data: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&log_time.to_le_bytes());
+    out.extend_from_slice(&log_time.to_le_bytes());
+    put_str(&mut out, name);
+    put_str(&mut out, "text/plain");
+    out.extend_from_slice(&(data.len() as u64).to_le_bytes());
+    out.extend_from_slice(data);
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out
+}
+
+#[test]
+fn a_take_reads_the_same_whatever_the_order_of_its_records() {
+    // Before: a valid take with its metadata after the attachments failed
+    // with "cannot read the figure file ... in the files the take carries";
+    // an unparsable start time was taken as 0.
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "good.mcap", "1").status.success());
+    let good = std::fs::read(sandbox.path("good.mcap")).unwrap();
+    let records = records_of(&good);
+    let meta = records
+        .iter()
+        .position(|(op, b)| *op == OP_METADATA && metadata_of(b).0 == "skyshow.run")
+        .expect("the run's metadata");
+    let mut moved = records.clone();
+    let m = moved.remove(meta);
+    let end = moved.iter().position(|(op, _)| *op == OP_DATA_END).unwrap();
+    assert!(
+        moved[..end]
+            .iter()
+            .rposition(|(op, _)| *op == OP_ATTACHMENT)
+            .unwrap()
+            > meta,
+        "the metadata now comes after the attachments"
+    );
+    moved.insert(end, m.clone());
+    std::fs::write(sandbox.path("moved.mcap"), take_of(&moved)).unwrap();
+    let out = replay(&sandbox, &["moved.mcap"]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(
+        text(&out).contains("the same as the take"),
+        "{}",
+        text(&out)
+    );
+
+    // An unparsable start time is said, not taken as 0.
+    let (name, mut map) = metadata_of(&m.1);
+    for (k, v) in &mut map {
+        if k == "start_unix_ns" {
+            *v = "soon\u{1b}[2J".into();
+        }
+    }
+    let mut bad = records.clone();
+    bad[meta] = (OP_METADATA, metadata_body(&name, &map));
+    std::fs::write(sandbox.path("start.mcap"), take_of(&bad)).unwrap();
+    let out = replay(&sandbox, &["start.mcap"]);
+    let said = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("its `start_unix_ns` `soon\\u{1b}[2J` is not a time in nanoseconds"),
+        "{said}"
+    );
+}
+
+#[test]
+fn names_from_a_take_never_reach_the_terminal_raw() {
+    // Before: an attachment's name went to the console with its ESC, BEL
+    // and NUL.
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "good.mcap", "1").status.success());
+    let good = std::fs::read(sandbox.path("good.mcap")).unwrap();
+    let mut records = records_of(&good);
+    let first = records
+        .iter()
+        .position(|(op, _)| *op == OP_ATTACHMENT)
+        .unwrap();
+    let log_time = u64::from_le_bytes(records[first].1[..8].try_into().unwrap());
+    records.insert(
+        first,
+        (
+            OP_ATTACHMENT,
+            attachment_body(log_time, "/tmp/evil\u{1b}]0;pwned\u{7}\u{0}.yaml", b"x"),
+        ),
+    );
+    std::fs::write(sandbox.path("evil.mcap"), take_of(&records)).unwrap();
+    let out = replay(&sandbox, &["evil.mcap"]);
+    let said = text(&out);
+    assert!(
+        !said.contains(['\u{1b}', '\u{7}', '\u{0}']),
+        "raw control characters: {said:?}"
+    );
+    assert!(
+        said.contains("/tmp/evil\\u{1b}]0;pwned\\u{7}\\u{0}.yaml (not on disk)"),
+        "{said}"
+    );
+}
+
 #[test]
 fn a_full_disk_stops_the_recording_not_the_run() {
     let sandbox = Sandbox::new();

@@ -1391,3 +1391,50 @@ mod reloads {
         );
     }
 }
+
+#[test]
+fn a_lockstep_log_waits_for_a_slow_reader_instead_of_failing() {
+    // Before: `run --fast` on a take with a long gap between frames ticked
+    // faster than the log's writer, and the log failed 300 lines behind
+    // ("the log's reader is not keeping up"), which ended the run.
+    use std::io::Read;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("log.fifo");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let f = sky();
+    // A reader that takes 4 KiB every 2 ms: slower than the ticks.
+    let path = fifo.clone();
+    let reader = std::thread::spawn(move || {
+        let mut file = std::fs::File::open(path).unwrap();
+        let mut buf = [0u8; 4096];
+        let mut lines = 0usize;
+        loop {
+            match file.read(&mut buf) {
+                Ok(0) | Err(_) => return lines,
+                Ok(n) => lines += buf[..n].iter().filter(|&&b| b == b'\n').count(),
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    });
+    // Opening a FIFO for writing needs its reader: wait for it.
+    let mut out = loop {
+        match LogOutput::create(&fifo, &f) {
+            Ok(o) => break o.in_lockstep(true),
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
+        }
+    };
+    let pose = Envelope::new(f.clone(), &f.rest_pose()).current();
+    for k in 0..3000u64 {
+        out.send(k * 33_333_333, &pose)
+            .unwrap_or_else(|e| panic!("tick {k}: {e}"));
+    }
+    out.flush().unwrap();
+    drop(out);
+    assert_eq!(reader.join().unwrap(), 3000);
+}

@@ -512,6 +512,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             .map(|r| Box::new(r.output()) as Box<dyn output::FigureOutput>),
         patch.as_ref(),
         &show.sources,
+        a.fast,
     )?;
     let reloader = if a.no_reload {
         None

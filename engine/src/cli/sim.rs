@@ -280,6 +280,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         Some(Box::new(rig.output())),
         patch.as_ref(),
         &protected,
+        a.fast,
     )
     .context("setting up the outputs")?;
     let ready = figure

@@ -344,18 +344,20 @@ impl DmxOutput {
             let to = match &target {
                 DmxTarget::ArtNet { host, port } => {
                     if number > 0x7fff {
-                        return Err(fail(format!(
-                            "{}: universe {number} does not exist in Art-Net (0 to 32767): give the joints on it another `universe:` in the patch, or send them with sACN",
-                            patch.universe_place(number)
+                        return Err(OutputError::Patch(patch.universe_error(
+                            number,
+                            format!(
+                                "universe {number} does not exist in Art-Net (0 to 32767): give the joints on it another `universe:`, or send them with sACN"
+                            ),
                         )));
                     }
                     resolve(host, *port).map_err(&fail)?
                 }
                 DmxTarget::Sacn { host, port, .. } => {
                     if number == 0 {
-                        return Err(fail(format!(
-                            "{}: universe 0 does not exist in sACN (1 to 63999)",
-                            patch.universe_place(number)
+                        return Err(OutputError::Patch(patch.universe_error(
+                            number,
+                            "universe 0 does not exist in sACN (1 to 63999)".to_string(),
                         )));
                     }
                     match host {

@@ -209,6 +209,10 @@ pub struct LogOutput {
     error: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
     line: String,
     failed: bool,
+    /// In lockstep a full queue is waited on (for at most
+    /// [`LOCKSTEP_LOG_WAIT`]), not a failure: simulated time runs ahead of
+    /// any disk, and no figure waits on the tick.
+    lockstep: bool,
 }
 
 enum LogCmd {
@@ -218,6 +222,9 @@ enum LogCmd {
 
 /// Lines the log's writer may fall behind by: ten seconds at 30 Hz.
 pub const LOG_QUEUE_LINES: usize = 300;
+/// How long a lockstep tick waits for room in the log's queue (less than
+/// the watchdog's lockstep limit).
+pub const LOCKSTEP_LOG_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 /// How long the end of a run waits for the log to be written.
 pub const LOG_FLUSH_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
 
@@ -245,7 +252,15 @@ impl LogOutput {
             error,
             line: String::with_capacity(2048),
             failed: false,
+            lockstep: false,
         })
+    }
+
+    /// Waits for room when the queue is full instead of failing (a run in
+    /// simulated time).
+    pub fn in_lockstep(mut self, lockstep: bool) -> Self {
+        self.lockstep = lockstep;
+        self
     }
 
     fn io(&self, source: std::io::Error) -> OutputError {
@@ -364,16 +379,27 @@ impl FigureOutput for LogOutput {
         }
         let mut line = std::mem::take(&mut self.line);
         format_log_line(&mut line, &self.names, t_ns, pose.pose());
-        let (taken_over, queued) = {
+        // The sender is taken out of the lock, so a wait for room never
+        // holds the watchdog's hold on the queue.
+        let (taken_over, tx) = {
             let q = self.lock_queue();
-            let queued = (!q.taken_over)
-                .then(|| {
-                    q.tx.as_ref()
-                        .map(|q| q.try_send(LogCmd::Line(line.clone())))
-                })
-                .flatten();
-            (q.taken_over, queued)
+            (q.taken_over, q.tx.clone())
         };
+        let cmd = LogCmd::Line(line.clone());
+        let queued = (!taken_over).then_some(()).and(tx).map(|q| {
+            if self.lockstep {
+                q.send_timeout(cmd, LOCKSTEP_LOG_WAIT).map_err(|e| match e {
+                    crossbeam::channel::SendTimeoutError::Timeout(c) => {
+                        crossbeam::channel::TrySendError::Full(c)
+                    }
+                    crossbeam::channel::SendTimeoutError::Disconnected(c) => {
+                        crossbeam::channel::TrySendError::Disconnected(c)
+                    }
+                })
+            } else {
+                q.try_send(cmd)
+            }
+        });
         self.line = line;
         if taken_over {
             return Ok(());
@@ -545,13 +571,14 @@ impl FigureOutput for Tee {
 /// Builds the backends named by `specs`; `sim` is the simulated figure's
 /// backend, if a simulator runs, `patch` the DMX channels if a DMX output
 /// is named. A log may not replace any of `protected` (the show's own
-/// files).
+/// files); in `lockstep` it waits for its disk rather than fail.
 pub fn build(
     specs: &[OutputSpec],
     figure: &Arc<Figure>,
     mut sim: Option<Box<dyn FigureOutput>>,
     patch: Option<&Patch>,
     protected: &[PathBuf],
+    lockstep: bool,
 ) -> Result<Tee, OutputError> {
     let resolved = |p: &Path| -> PathBuf {
         let name = p.file_name().map(PathBuf::from).unwrap_or_default();
@@ -577,7 +604,9 @@ pub fn build(
         }
         match spec {
             OutputSpec::Sim => outs.push(sim.take().ok_or(OutputError::SimGone)?),
-            OutputSpec::Log(path) => outs.push(Box::new(LogOutput::create(path, figure)?)),
+            OutputSpec::Log(path) => outs.push(Box::new(
+                LogOutput::create(path, figure)?.in_lockstep(lockstep),
+            )),
             OutputSpec::Dmx(target) => {
                 let patch = patch.ok_or_else(|| OutputError::NoPatch(target.spec()))?;
                 outs.push(Box::new(DmxOutput::open(

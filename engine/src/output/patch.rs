@@ -263,15 +263,21 @@ pub struct Patch {
 }
 
 impl Patch {
-    /// Where the patch gives universe `number` (`file:line:col`).
-    pub fn universe_place(&self, number: u16) -> String {
-        self.channels
+    /// A problem with universe `number`, where the patch gives it.
+    pub fn universe_error(&self, number: u16, message: String) -> Diagnostics {
+        let loc = self
+            .channels
             .iter()
             .find(|c| c.universe == number)
             .map_or_else(
-                || self.path.display().to_string(),
-                |c| c.universe_at.to_string(),
-            )
+                || SourceLoc {
+                    file: self.path.clone(),
+                    line: 1,
+                    col: 1,
+                },
+                |c| c.universe_at.clone(),
+            );
+        Diagnostics(vec![Diagnostic::error(loc, message)])
     }
 
     /// The universes used, in order.
