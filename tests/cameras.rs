@@ -260,26 +260,21 @@ fn camera_mistakes_are_explained() {
     for (args, words) in [
         (
             vec!["--camera", "usb0"],
-            "unknown camera `usb0` (expected `sim`, `recording:DIR` or `openni2[:URI]`)",
+            "unknown camera `usb0` (expected `sim`, `recording:DIR`, `openni2[:URI]` or `openni2:FILE.oni`)",
         ),
         (
             vec!["--camera", "recording:no/such/take"],
             "no/such/take: not a folder",
         ),
-        #[cfg(not(feature = "openni2"))]
-        (vec!["--camera", "openni2"], "built without OpenNI2 support"),
-        // Built with the feature, on a machine without a camera (CI).
-        #[cfg(feature = "openni2")]
+        // OpenNI2 is in every build; this machine has no camera (CI).
         (
             vec!["--camera", "openni2"],
-            "OpenNI2: no camera could be opened",
+            "no camera could be opened (is it plugged in",
         ),
-        #[cfg(feature = "openni2")]
         (
             vec!["--camera", "openni2:no/such/device"],
-            "OpenNI2: no camera could be opened",
+            "OpenNI2 cannot open `no/such/device`",
         ),
-        #[cfg(feature = "openni2")]
         (
             vec!["--camera", "openni2", "--fast"],
             "a live camera cannot follow",

@@ -15,6 +15,7 @@ mod experiments;
 mod flight;
 mod fuzz;
 mod ik;
+mod oni;
 mod perception;
 mod prediction;
 mod record;

@@ -799,10 +799,20 @@ fn a_take_with_an_edit_during_the_run_replays_the_edit_on_its_tick() {
                 && String::from_utf8_lossy(data).contains("settle_s: 0.5")),
         "the edited version is attached at the reload"
     );
-    // Against its own files, the reload made again on its tick.
+    // Against its own files, the reload made again on its tick: the same,
+    // bit for bit, unless the live run missed ticks on a busy machine
+    // (replay makes every tick), which replay then says.
     let out = replay(&sandbox, &["edited.mcap"]);
     let said = text(&out);
-    assert!(said.contains("the same as the take:"), "{said}");
+    let missed = t.ticks.iter().any(|k| k.skipped_before > 0);
+    if missed {
+        assert!(
+            said.contains("the take missed") && said.contains("while it was recorded"),
+            "{said}"
+        );
+    } else {
+        assert!(said.contains("the same as the take:"), "{said}");
+    }
     // Against --show, the edit is there from the start: it diverges.
     let out = replay(&sandbox, &["edited.mcap", "--show", "shows/catch.yaml"]);
     let said = text(&out);

@@ -179,8 +179,14 @@ pub const QUOTE_CHARS: usize = 120;
 /// [`printable`] does, and cut to [`QUOTE_CHARS`] characters with its
 /// length said (a 5 MB path in a CSV is not a 5 MB console line).
 pub fn quote(text: &str) -> String {
-    let mut chars = text.char_indices();
-    match chars.nth(QUOTE_CHARS) {
+    quote_n(text, QUOTE_CHARS)
+}
+
+/// [`quote`] with a cap of `chars` characters (a whole message from a
+/// helper process, say).
+pub fn quote_n(text: &str, chars: usize) -> String {
+    let mut at = text.char_indices();
+    match at.nth(chars) {
         None => printable(text),
         Some((cut, _)) => format!(
             "{}... ({} bytes in all)",

@@ -10,13 +10,13 @@
 //! - `recording:DIR`: a recorded sequence ([`recording`], the folder format
 //!   of `perception::sequence`), played at its own pace in real time, or in
 //!   lockstep with the loop's simulated clock;
-//! - `openni2[:URI]`: a PrimeSense/Xtion camera through OpenNI2, when the
-//!   engine is built with the `openni2` feature (docs/HARDWARE.md).
+//! - `openni2[:URI]`: a PrimeSense/Xtion camera through OpenNI2, or a `.oni`
+//!   recording played through OpenNI2's file driver ([`openni2`],
+//!   docs/HARDWARE.md).
 
 use std::path::PathBuf;
 use std::str::FromStr;
 
-#[cfg(feature = "openni2")]
 pub mod openni2;
 pub mod recording;
 
@@ -25,13 +25,31 @@ pub mod recording;
 pub enum CameraSpec {
     Sim,
     Recording(PathBuf),
-    /// A device URI (the first camera found if `None`).
+    /// A device URI (the first camera found if `None`), or a `.oni` file.
     OpenNi2(Option<String>),
+}
+
+impl CameraSpec {
+    /// The `.oni` recording an `openni2:` camera names, if it names one:
+    /// a path ending in `.oni`, or any file that exists (OpenNI2's device
+    /// URIs are not paths).
+    pub fn oni_file(&self) -> Option<PathBuf> {
+        match self {
+            CameraSpec::OpenNi2(Some(uri)) => {
+                let p = PathBuf::from(uri);
+                let oni = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("oni"));
+                (oni || p.exists()).then_some(p)
+            }
+            _ => None,
+        }
+    }
 }
 
 /// A `--camera` value that names no source.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown camera `{0}` (expected `sim`, `recording:DIR` or `openni2[:URI]`)")]
+#[error(
+    "unknown camera `{0}` (expected `sim`, `recording:DIR`, `openni2[:URI]` or `openni2:FILE.oni`)"
+)]
 pub struct UnknownCamera(pub String);
 
 impl FromStr for CameraSpec {

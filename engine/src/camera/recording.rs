@@ -1,20 +1,25 @@
-//! A recorded sequence as a camera: `--camera recording:DIR`.
+//! A recorded take as a camera: `--camera recording:DIR` (and an OpenNI2
+//! file, through the same player).
 //!
-//! Plays the frames of a sequence folder (`perception::sequence`: the format
-//! `skyshow record-sim` writes and docs/PERCEPTION.md tells how to record
-//! from any RGB-D camera) as if a camera were taking them now: frame `i` is
-//! captured at the engine time the playing started plus its `t_s` after the
-//! first frame's, and becomes available `latency_ns` later. With a real
+//! Plays the frames of a [`FrameSupply`] (a sequence folder,
+//! `perception::sequence`: the format `skyshow record-sim` writes and
+//! docs/PERCEPTION.md tells how to record from any RGB-D camera; or a
+//! `.oni` file) as if a camera were taking them now: a frame is captured at
+//! the engine time the playing started plus its offset after the first
+//! frame, and becomes available `latency_ns` later. With a real
 //! clock the player sleeps to each frame's time (so a take is seen at the
 //! pace it was filmed); with a simulated clock it plays in lockstep with the
 //! loop (each tick's [`Pace::advance_to`] releases the frames due by then,
 //! and a barrier), as fast as the CPU allows and the same every time.
 //!
 //! A frame whose images cannot be read reaches the loop as an observation
-//! with its error (the show goes on, blind for that frame). When the last
-//! frame has been sent, [`Recording::finished`] turns true; the channel
-//! stays open until the recording is dropped, so the end of a take is not
-//! mistaken for a camera failure.
+//! with its error (the show goes on, blind for that frame); a take that
+//! cannot go on (a frame time found to break the rule while streaming, a
+//! reader that died) sends [`SensorMsg::Failed`], and the run ends through
+//! the e-stop with the reason. When the last frame has been sent,
+//! [`Recording::finished`] turns true; the channel stays open until the
+//! recording is dropped, so the end of a take is not mistaken for a camera
+//! failure.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -24,8 +29,8 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
-use crate::perception::CameraModel;
 use crate::perception::sequence::{Sequence, SequenceError};
+use crate::perception::{CameraModel, RgbdFrame};
 use crate::runtime::{Clock, Observation, Pace, SensorMsg};
 
 /// A USB RGB-D camera's usual delay from exposure to the frame in memory.
@@ -35,14 +40,62 @@ enum Cmd {
     Advance(u64),
 }
 
-/// A sequence being played.
+/// Where a played take's frames come from, in order: a recorded folder
+/// ([`SequenceFrames`]), an OpenNI2 file (`camera::openni2`).
+pub trait FrameSupply: Send + 'static {
+    /// The next frame: when it was captured, in nanoseconds after the first
+    /// frame (checked by the rule of [`crate::stamps`]), and the frame or
+    /// why it cannot be used. `Ok(None)` at the end of the take; `Err` when
+    /// the take cannot go on (a time that breaks the rule, a reader that
+    /// died): the run then ends through the e-stop, with the reason.
+    fn next_frame(&mut self) -> Result<Option<SuppliedFrame>, String>;
+}
+
+/// One frame of a take, as supplied.
+pub struct SuppliedFrame {
+    pub offset_ns: u64,
+    /// The time the source gives the frame, seconds (a `frames.csv` row's
+    /// `t_s`, a `.oni` frame's timestamp).
+    pub t_s: f64,
+    pub frame: Result<RgbdFrame, String>,
+}
+
+/// A recorded folder's frames, read as they are played.
+pub struct SequenceFrames {
+    seq: Sequence,
+    next: usize,
+}
+
+impl SequenceFrames {
+    pub fn new(seq: Sequence) -> Self {
+        SequenceFrames { seq, next: 0 }
+    }
+}
+
+impl FrameSupply for SequenceFrames {
+    fn next_frame(&mut self) -> Result<Option<SuppliedFrame>, String> {
+        let Some(entry) = self.seq.frames.get(self.next) else {
+            return Ok(None);
+        };
+        let (offset_ns, t_s) = (entry.offset_ns, entry.t_s);
+        let frame = self.seq.load(self.next).map_err(|e| e.to_string());
+        self.next += 1;
+        Ok(Some(SuppliedFrame {
+            offset_ns,
+            t_s,
+            frame,
+        }))
+    }
+}
+
+/// A take being played.
 pub struct Recording {
     /// The frames, for the perception stage.
     pub frames: Receiver<SensorMsg>,
-    /// The camera the sequence was recorded with.
+    /// The camera the take was recorded with.
     pub camera: CameraModel,
-    /// How many frames it has.
-    pub frame_count: usize,
+    /// How many frames it has, if known before playing.
+    pub frame_count: Option<usize>,
     cmds: Sender<Cmd>,
     lockstep: bool,
     finished: Arc<AtomicBool>,
@@ -71,13 +124,35 @@ impl Recording {
         let seq = Sequence::open(dir)?;
         let camera = seq.camera.clone();
         let frame_count = seq.frames.len();
+        Recording::play(
+            Box::new(SequenceFrames::new(seq)),
+            camera,
+            Some(frame_count),
+            clock,
+            latency_ns,
+        )
+        .map_err(|source| SequenceError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Plays `supply`'s frames, filmed with `camera`, on `clock`: in
+    /// lockstep if the clock is simulated, at the recorded pace if not.
+    pub fn play(
+        supply: Box<dyn FrameSupply>,
+        camera: CameraModel,
+        frame_count: Option<usize>,
+        clock: Arc<dyn Clock>,
+        latency_ns: u64,
+    ) -> std::io::Result<Recording> {
         let (tx, frames) = channel::bounded::<SensorMsg>(64);
         let (cmds, cmd_rx) = channel::unbounded::<Cmd>();
         let finished = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
         let lockstep = clock.is_simulated();
         let player = Player {
-            seq,
+            supply,
             start_ns: clock.now_ns(),
             clock,
             latency_ns,
@@ -93,10 +168,6 @@ impl Recording {
                 } else {
                     player.real_time(&cmd_rx)
                 }
-            })
-            .map_err(|source| SequenceError::Io {
-                path: dir.to_path_buf(),
-                source,
             })?;
         Ok(Recording {
             frames,
@@ -133,7 +204,7 @@ impl Drop for Recording {
 }
 
 struct Player {
-    seq: Sequence,
+    supply: Box<dyn FrameSupply>,
     clock: Arc<dyn Clock>,
     start_ns: u64,
     latency_ns: u64,
@@ -142,18 +213,31 @@ struct Player {
     stop: Arc<AtomicBool>,
 }
 
+/// What the player has next.
+enum Next {
+    Frame(Observation),
+    End,
+    Failed(String),
+}
+
 impl Player {
-    /// Frame `i`, read now, stamped with its capture and availability.
-    fn observation(&self, i: usize) -> Observation {
-        // The offset was checked at its line (at most a day): no overflow.
-        let capture_ns = self.start_ns.saturating_add(self.seq.frames[i].offset_ns);
-        let available_ns = capture_ns.saturating_add(self.latency_ns);
-        match self.seq.load(i) {
-            Ok(frame) => Observation::new(capture_ns, available_ns, Some(Arc::new(frame))),
-            Err(e) => {
-                let mut o = Observation::new(capture_ns, available_ns, None);
-                o.frame_error = Some(e.to_string());
-                o
+    /// The next frame, stamped with its capture and availability.
+    fn next(&mut self) -> Next {
+        match self.supply.next_frame() {
+            Ok(None) => Next::End,
+            Err(why) => Next::Failed(why),
+            Ok(Some(f)) => {
+                // The offset was checked (at most a day): no overflow.
+                let capture_ns = self.start_ns.saturating_add(f.offset_ns);
+                let available_ns = capture_ns.saturating_add(self.latency_ns);
+                Next::Frame(match f.frame {
+                    Ok(frame) => Observation::new(capture_ns, available_ns, Some(Arc::new(frame))),
+                    Err(e) => {
+                        let mut o = Observation::new(capture_ns, available_ns, None);
+                        o.frame_error = Some(e);
+                        o
+                    }
+                })
             }
         }
     }
@@ -175,9 +259,9 @@ impl Player {
         }
     }
 
-    fn lockstep(self, cmds: &Receiver<Cmd>) {
-        let mut next = 0;
+    fn lockstep(mut self, cmds: &Receiver<Cmd>) {
         let mut loaded: Option<Observation> = None;
+        let mut ended = false;
         loop {
             let t_ns = match cmds.recv_timeout(Duration::from_millis(50)) {
                 Ok(Cmd::Advance(t_ns)) => t_ns,
@@ -186,8 +270,21 @@ impl Player {
                 }
                 Err(_) => return,
             };
-            while next < self.seq.frames.len() {
-                let o = loaded.take().unwrap_or_else(|| self.observation(next));
+            while !ended {
+                let o = match loaded.take() {
+                    Some(o) => o,
+                    None => match self.next() {
+                        Next::Frame(o) => o,
+                        Next::End => {
+                            ended = true;
+                            break;
+                        }
+                        Next::Failed(why) => {
+                            let _ = self.send(SensorMsg::Failed(why));
+                            return;
+                        }
+                    },
+                };
                 if o.available_ns > t_ns {
                     loaded = Some(o);
                     break;
@@ -195,9 +292,8 @@ impl Player {
                 if !self.send(SensorMsg::Observation(Box::new(o))) {
                     return;
                 }
-                next += 1;
             }
-            if next == self.seq.frames.len() {
+            if ended {
                 self.finished.store(true, Ordering::Relaxed);
             }
             if !self.send(SensorMsg::Barrier(t_ns)) {
@@ -206,9 +302,16 @@ impl Player {
         }
     }
 
-    fn real_time(self, cmds: &Receiver<Cmd>) {
-        for i in 0..self.seq.frames.len() {
-            let o = self.observation(i);
+    fn real_time(mut self, cmds: &Receiver<Cmd>) {
+        loop {
+            let o = match self.next() {
+                Next::Frame(o) => o,
+                Next::End => break,
+                Next::Failed(why) => {
+                    let _ = self.send(SensorMsg::Failed(why));
+                    return;
+                }
+            };
             // Sleep in short steps, so a stop is never kept waiting.
             while self.clock.now_ns() < o.available_ns {
                 if self.stop.load(Ordering::Relaxed) {

@@ -38,6 +38,7 @@ mod args;
 mod calibrate;
 mod console;
 mod experiment;
+mod openni2;
 mod outputs;
 mod perception;
 mod predict;
@@ -90,6 +91,11 @@ pub enum Command {
     /// Replay a take against its own show or an edited one: the decision
     /// trace, and where it first differs from the take.
     Replay(replay::ReplayArgs),
+    /// Write a `.oni` recording (OpenNI2) as a recorded sequence folder.
+    Convert(openni2::ConvertArgs),
+    /// The OpenNI2 reader process skyshow starts for itself.
+    #[command(hide = true)]
+    Openni2Reader(openni2::ReaderArgs),
 }
 
 /// Set when writing the command's output failed otherwise than by a
@@ -177,5 +183,7 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Perceive(a) => perception::perceive(a),
         Command::Predict(a) => predict::run(a),
         Command::Calibrate(a) => calibrate::run(a),
+        Command::Convert(a) => openni2::convert(a),
+        Command::Openni2Reader(a) => openni2::reader(a),
     }
 }

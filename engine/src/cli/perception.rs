@@ -2,8 +2,9 @@
 //!
 //! `record-sim OUT` writes a sequence folder from the simulator (the figure
 //! holding its ready pose, a thrower throwing), with ground truth.
-//! `perceive DIR` runs the ball pipeline (and the face detector for the
-//! head) on every frame of a sequence and prints one JSON line per frame.
+//! `perceive DIR` (or `perceive openni2:FILE.oni`) runs the ball pipeline
+//! (and the face detector for the head) on every frame of a sequence and
+//! prints one JSON line per frame.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -15,6 +16,8 @@ use clap::Args;
 use super::args;
 use serde_json::json;
 
+use skyshow::camera::openni2::OniFile;
+use skyshow::camera::recording::{FrameSupply, SequenceFrames};
 use skyshow::figure::Figure;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
 use skyshow::perception::sequence::{Sequence, SequenceWriter};
@@ -98,8 +101,14 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
 
 #[derive(Debug, Args)]
 pub struct PerceiveArgs {
-    /// A recorded sequence folder.
-    pub dir: PathBuf,
+    /// A recorded sequence folder, or `openni2:FILE.oni` (an OpenNI2
+    /// recording, through OpenNI2's file driver).
+    #[arg(value_name = "DIR|openni2:FILE")]
+    pub source: String,
+    /// For a `.oni` file with no camera.yaml beside it: the camera whose
+    /// pose it is taken to have (its intrinsics are the file's own).
+    #[arg(long, default_value = "shows/camera.yaml")]
+    pub camera: PathBuf,
     /// Only these colours (comma-separated); default: every colour.
     #[arg(long, value_delimiter = ',')]
     pub colors: Vec<String>,
@@ -133,12 +142,31 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             config.color_names().join(", ")
         );
     }
-    let seq = Sequence::open(&a.dir)?;
-    let mut detector = BallDetector::new(config, seq.camera.clone())?;
+    // A folder, or a `.oni` file through OpenNI2's file driver.
+    let (mut supply, camera): (Box<dyn FrameSupply>, CameraModel) =
+        match a.source.strip_prefix("openni2:") {
+            Some(file) => {
+                let stand_in = CameraModel::load(&a.camera).map_err(anyhow::Error::msg)?;
+                let exe = std::env::current_exe()?;
+                let (oni, setup) = OniFile::open(std::path::Path::new(file), &exe, &stand_in)?;
+                errln!(
+                    "skyshow perceive: {file}: {}; {}",
+                    setup.camera_from,
+                    setup.registration
+                );
+                (Box::new(oni), setup.camera)
+            }
+            None => {
+                let seq = Sequence::open(std::path::Path::new(&a.source))?;
+                let camera = seq.camera.clone();
+                (Box::new(SequenceFrames::new(seq)), camera)
+            }
+        };
+    let mut detector = BallDetector::new(config, camera.clone())?;
     let mut heads = match HeadDetector::new(&a.cascade) {
         Ok(h) => Some(Faces::start(
             Box::new(h),
-            Box::new(seq.camera.clone()),
+            Box::new(camera.clone()),
             !a.head_inline,
         )),
         Err(e) => {
@@ -157,13 +185,21 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         ("head", LogHistogram::new()),
         ("total", LogHistogram::new()),
     ];
-    for (i, entry) in seq.frames.iter().enumerate() {
+    let mut frames = 0usize;
+    loop {
         let t0 = Instant::now();
-        let frame = seq.load(i)?;
+        let Some(supplied) = supply.next_frame().map_err(anyhow::Error::msg)? else {
+            break;
+        };
+        let frame = supplied
+            .frame
+            .map_err(|e| anyhow::anyhow!("frame {frames}: {e}"))?;
+        let i = frames;
+        frames += 1;
         let t1 = Instant::now();
         let balls = detector
             .detect(&frame, &colors)
-            .with_context(|| format!("frame {} ({})", i, entry.color.display()))?;
+            .with_context(|| format!("frame {i} (t_s {})", supplied.t_s))?;
         let t2 = Instant::now();
         let frame = Arc::new(frame);
         let head = match heads.as_mut() {
@@ -179,7 +215,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             stage_ms[k].1.record(v);
         }
         let line = json!({
-            "t_s": entry.t_s,
+            "t_s": supplied.t_s,
             "balls": balls.iter().map(|b| json!({
                 "color": b.color,
                 "x_m": b.pos_m.x,
@@ -191,7 +227,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         });
         writeln!(out, "{line}")?;
     }
-    if seq.frames.is_empty() {
+    if frames == 0 {
         return Ok(0);
     }
     let per_stage: Vec<String> = stage_ms
@@ -207,6 +243,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         .collect();
     let faces = match &heads {
         None => " (no head tracking)".to_string(),
+        Some(f) if f.detect_ms().is_empty() => "; the face detector looked at no frame".to_string(),
         Some(f) => {
             let d = f.detect_ms();
             format!(
@@ -226,8 +263,8 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         }
     };
     errln!(
-        "skyshow perceive: {} frames, median / p90 / max a frame: {}{faces}",
-        seq.frames.len(),
+        "skyshow perceive: {frames} frame{}, median / p90 / max a frame: {}{faces}",
+        if frames == 1 { "" } else { "s" },
         per_stage.join(", "),
     );
     Ok(0)

@@ -258,6 +258,18 @@ fn replay_with(
             } else {
                 outln!("skyshow replay: the transitions are the take's");
             }
+            // A live take that missed ticks cannot be made again tick for
+            // tick: say so, with where the first was missed.
+            let missed: Vec<&skyshow::record::topics::TickRecord> =
+                take.ticks.iter().filter(|t| t.skipped_before > 0).collect();
+            if let Some(first) = missed.first() {
+                outln!(
+                    "skyshow replay: the take missed {} ticks while it was recorded (the first before tick {}, {:.2} s; the machine was busy): replay makes every tick, so it cannot match the take from there",
+                    missed.iter().map(|t| t.skipped_before).sum::<u64>(),
+                    first.tick,
+                    first.tick as f64 / take_rate(take)
+                );
+            }
             if let Some(d) = &setpoints {
                 outln!(
                     "skyshow replay: first setpoint divergence: {}",

@@ -485,25 +485,25 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             live = Some(source);
             sensors
         }
-        #[cfg(feature = "openni2")]
         CameraSpec::OpenNi2(uri) => {
             anyhow::ensure!(
                 !specs.contains(&OutputSpec::Sim),
                 "`--output sim` drives the simulated figure, which runs only with `--camera sim`: use log:FILE, artnet:HOST or sacn with a camera"
             );
-            anyhow::ensure!(
-                !a.fast,
-                "--fast runs on simulated time, which a live camera cannot follow"
-            );
-            let source = Live::openni2(uri.as_deref(), clock.clone(), &show)?;
+            let source = match a.camera.oni_file() {
+                Some(file) => Live::oni_file(&file, clock.clone(), &show)?,
+                None => {
+                    anyhow::ensure!(
+                        !a.fast,
+                        "--fast runs on simulated time, which a live camera cannot follow"
+                    );
+                    Live::openni2(uri.as_deref(), clock.clone(), &show)?
+                }
+            };
             let sensors = Box::new(source.sensors());
             live = Some(source);
             sensors
         }
-        #[cfg(not(feature = "openni2"))]
-        CameraSpec::OpenNi2(_) => anyhow::bail!(
-            "this skyshow was built without OpenNI2 support (docs/HARDWARE.md says how to build it with `--features openni2`)"
-        ),
     };
     let mut outputs = output::build(
         &specs,
@@ -739,9 +739,12 @@ struct Live {
 
 /// Where a live run's frames come from.
 enum LiveSource {
-    Recording(Recording),
-    #[cfg(feature = "openni2")]
-    OpenNi2(skyshow::camera::openni2::OpenNi2),
+    /// A recorded folder or an OpenNI2 file, played.
+    Take {
+        recording: Recording,
+        what: String,
+    },
+    OpenNi2(skyshow::camera::openni2::OpenNi2Live),
 }
 
 impl Live {
@@ -755,8 +758,14 @@ impl Live {
         let recording = Recording::open(dir, clock.clone(), recording::DEFAULT_LATENCY_NS)?;
         let camera = recording.camera.clone();
         let frames = recording.frames.clone();
+        let what = format!(
+            "a recorded take ({} frames at {:.0} Hz, each available {:.0} ms after its capture)",
+            recording.frame_count.unwrap_or(0),
+            recording.camera.fps,
+            recording::DEFAULT_LATENCY_NS as f64 * 1e-6
+        );
         Self::start(
-            LiveSource::Recording(recording),
+            LiveSource::Take { recording, what },
             frames,
             camera,
             &clock,
@@ -764,10 +773,50 @@ impl Live {
         )
     }
 
+    /// Plays a `.oni` recording through OpenNI2's file driver.
+    fn oni_file(
+        file: &std::path::Path,
+        clock: Arc<dyn Clock>,
+        show: &Show,
+    ) -> anyhow::Result<Live> {
+        let exe = std::env::current_exe()?;
+        let (oni, setup) = skyshow::camera::openni2::OniFile::open(file, &exe, &show.camera)?;
+        let what = format!(
+            "the OpenNI2 recording {} ({} frames at {} Hz, {} {}, each available {:.0} ms after its capture); {}; {}",
+            file.display(),
+            oni.info
+                .frames
+                .map_or_else(|| "some".to_string(), |n| n.to_string()),
+            oni.info.depth.fps,
+            skyshow::diag::quote(&oni.info.vendor),
+            skyshow::diag::quote(&oni.info.name),
+            recording::DEFAULT_LATENCY_NS as f64 * 1e-6,
+            setup.camera_from,
+            setup.registration
+        );
+        let frame_count = oni.info.frames.map(|n| n as usize);
+        let recording = Recording::play(
+            Box::new(oni),
+            setup.camera.clone(),
+            frame_count,
+            clock.clone(),
+            recording::DEFAULT_LATENCY_NS,
+        )?;
+        let frames = recording.frames.clone();
+        Self::start(
+            LiveSource::Take { recording, what },
+            frames,
+            setup.camera,
+            &clock,
+            show,
+        )
+    }
+
     /// Streams an OpenNI2 camera standing where the show's camera.yaml says.
-    #[cfg(feature = "openni2")]
     fn openni2(uri: Option<&str>, clock: Arc<dyn Clock>, show: &Show) -> anyhow::Result<Live> {
-        let cam = skyshow::camera::openni2::OpenNi2::open(uri, &show.camera, clock.clone())?;
+        let exe = std::env::current_exe()?;
+        let cam =
+            skyshow::camera::openni2::OpenNi2Live::open(uri, &show.camera, &exe, clock.clone())?;
         let frames = cam.frames.clone();
         Self::start(
             LiveSource::OpenNi2(cam),
@@ -808,8 +857,7 @@ impl Live {
         ChannelSensors {
             rx: self.stage.rx.clone(),
             pace: match &self.source {
-                LiveSource::Recording(r) => r.pace(),
-                #[cfg(feature = "openni2")]
+                LiveSource::Take { recording, .. } => recording.pace(),
                 LiveSource::OpenNi2(_) => None,
             },
             perception: Some(self.stage.cmds.clone()),
@@ -819,8 +867,7 @@ impl Live {
     /// Set once a recorded take has sent its last frame.
     fn finished(&self) -> Option<Arc<AtomicBool>> {
         match &self.source {
-            LiveSource::Recording(r) => Some(r.finished()),
-            #[cfg(feature = "openni2")]
+            LiveSource::Take { recording, .. } => Some(recording.finished()),
             LiveSource::OpenNi2(_) => None,
         }
     }
@@ -828,17 +875,16 @@ impl Live {
     /// A line for the start of the run.
     fn describe(&self) -> String {
         match &self.source {
-            LiveSource::Recording(r) => format!(
-                "a recorded take ({} frames at {:.0} Hz, each available {:.0} ms after its capture)",
-                r.frame_count,
-                r.camera.fps,
-                recording::DEFAULT_LATENCY_NS as f64 * 1e-6
-            ),
-            #[cfg(feature = "openni2")]
+            LiveSource::Take { what, .. } => what.clone(),
             LiveSource::OpenNi2(cam) => format!(
-                "an OpenNI2 camera (30 Hz, each frame taken as captured {:.0} ms before it arrives; {} waiting)",
+                "an OpenNI2 camera ({} {}, {}x{} at {} Hz, registration {}; each frame taken as captured {:.0} ms before it arrives)",
+                skyshow::diag::quote(&cam.info.vendor),
+                skyshow::diag::quote(&cam.info.name),
+                cam.info.color.width,
+                cam.info.color.height,
+                cam.info.depth.fps,
+                cam.info.registration,
                 skyshow::camera::openni2::EXPOSURE_TO_HOST_NS as f64 * 1e-6,
-                cam.frames.len()
             ),
         }
     }

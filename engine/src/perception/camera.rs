@@ -22,6 +22,41 @@ pub struct CameraModel {
     pub depth_unit_m: f64,
     pub fps: f64,
     pub camera_to_world: nalgebra::Isometry3<f64>,
+    /// The depth camera, when its images are not registered to the colour
+    /// image's pixels (a recording of a device that did not register them):
+    /// skyshow then registers each depth image in software
+    /// (`perception::register`).
+    pub registration: Option<DepthCamera>,
+}
+
+/// A depth camera beside the colour camera: its intrinsics, and where it
+/// sits in the colour camera's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthCamera {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// Depth camera coordinates to colour camera coordinates, metres.
+    pub depth_to_color: nalgebra::Isometry3<f64>,
+}
+
+/// `registration:` in `camera.yaml`: the depth camera of an unregistered
+/// recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RegistrationFile {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// 4x4, row-major: the depth camera's coordinates to the colour
+    /// camera's (metres); a rotation and a translation within 0.5 m.
+    pub depth_to_color: MatrixFile,
 }
 
 /// A `camera.yaml` (the show's camera, or a recorded sequence's).
@@ -38,6 +73,10 @@ pub struct CameraFile {
     /// 4x4, row-major: four rows of four, or sixteen numbers.
     pub camera_to_world: MatrixFile,
     pub fps: f64,
+    /// The depth camera, for a recording whose depth is not registered to
+    /// its colour (docs/HARDWARE.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub registration: Option<RegistrationFile>,
 }
 
 /// A 4x4 matrix as written: rows, or one flat row-major list.
@@ -49,23 +88,79 @@ pub enum MatrixFile {
 }
 
 impl MatrixFile {
-    fn values(&self) -> Result<Vec<f64>, String> {
+    fn values(&self, name: &str) -> Result<Vec<f64>, String> {
         match self {
             MatrixFile::Flat(v) if v.len() == 16 => Ok(v.clone()),
             MatrixFile::Rows(rows) if rows.len() == 4 && rows.iter().all(|r| r.len() == 4) => {
                 Ok(rows.iter().flatten().copied().collect())
             }
             MatrixFile::Flat(v) => Err(format!(
-                "camera_to_world must be 4x4 (four rows of four, or 16 numbers row-major), found {} numbers",
+                "{name} must be 4x4 (four rows of four, or 16 numbers row-major), found {} numbers",
                 v.len()
             )),
             MatrixFile::Rows(rows) => Err(format!(
-                "camera_to_world must be 4x4 (four rows of four, or 16 numbers row-major), found {} rows of {:?}",
+                "{name} must be 4x4 (four rows of four, or 16 numbers row-major), found {} rows of {:?}",
                 rows.len(),
                 rows.iter().map(Vec::len).collect::<Vec<_>>()
             )),
         }
     }
+
+    /// The matrix as a rigid transform: finite, a rotation, its
+    /// translation within `max_m`.
+    fn isometry(&self, name: &str, max_m: f64) -> Result<nalgebra::Isometry3<f64>, String> {
+        let values = self.values(name)?;
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            return Err(format!("{name} must be finite numbers, got {v}"));
+        }
+        if values[3..12].iter().step_by(4).any(|t| t.abs() > max_m) {
+            return Err(format!("{name}'s translation must be within {max_m} m"));
+        }
+        if values[12..] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(format!("{name}'s last row must be [0, 0, 0, 1]"));
+        }
+        let m = Matrix4::from_row_slice(&values);
+        let rot = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let ortho = (rot.transpose() * rot - Matrix3::identity()).norm();
+        if !(ortho < 1e-4 && (rot.determinant() - 1.0).abs() < 1e-4) {
+            return Err(format!("{name}'s upper-left 3x3 must be a rotation"));
+        }
+        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        let t = Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+        Ok(nalgebra::Isometry3::from_parts(
+            Translation3::from(t),
+            rotation,
+        ))
+    }
+}
+
+/// Checks a camera's intrinsics: a size from 1 to 8192 px, focal lengths
+/// over 0 and at most 1e5 px, the principal point inside the image.
+fn check_intrinsics(
+    what: &str,
+    (width, height): (u32, u32),
+    (fx, fy, cx, cy): (f64, f64, f64, f64),
+) -> Result<(), String> {
+    if !(1..=8192).contains(&width) || !(1..=8192).contains(&height) {
+        return Err(format!(
+            "{what}width and height must be from 1 to 8192 pixels, got {width} x {height}"
+        ));
+    }
+    for (name, v) in [("fx", fx), ("fy", fy)] {
+        if !(v.is_finite() && v > 0.0 && v <= 1e5) {
+            return Err(format!(
+                "{what}{name} must be more than 0 and at most 100000, got {v}"
+            ));
+        }
+    }
+    for (name, v, size) in [("cx", cx, width), ("cy", cy, height)] {
+        if !(v.is_finite() && v >= 0.0 && v <= f64::from(size)) {
+            return Err(format!(
+                "{what}{name} (the principal point) must be inside the image, 0 to {size} px, got {v}"
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl CameraModel {
@@ -78,8 +173,18 @@ impl CameraModel {
         CameraModel::from_file(&file).map_err(|m| {
             // Placed at the key the message names, if it names one.
             let loc = crate::diag::YamlLocator::new(path, &text);
-            let key = m.split_whitespace().next().unwrap_or("").trim_matches('`');
-            let at = loc.locate(&[crate::diag::PathSeg::Key(key.to_string())]);
+            let mut keys = Vec::new();
+            let mut rest = m.as_str();
+            if let Some(r) = rest.strip_prefix("registration: ") {
+                keys.push(crate::diag::PathSeg::Key("registration".into()));
+                rest = r;
+            }
+            // The key the message starts with (`camera_to_world's ...`).
+            let word = rest.split_whitespace().next().unwrap_or("");
+            let key = word.trim_matches('`');
+            let key = key.strip_suffix("'s").unwrap_or(key);
+            keys.push(crate::diag::PathSeg::Key(key.to_string()));
+            let at = loc.locate(&keys);
             crate::diag::Diagnostic::error(at, m).to_string()
         })
     }
@@ -105,6 +210,7 @@ impl CameraModel {
                 Translation3::from(position_m),
                 rotation,
             ),
+            registration: None,
         }
     }
 
@@ -174,6 +280,22 @@ impl CameraModel {
             depth_unit_m: self.depth_unit_m,
             camera_to_world: MatrixFile::Rows(rows),
             fps: self.fps,
+            registration: self.registration.as_ref().map(|r| {
+                let m = r.depth_to_color.to_homogeneous();
+                RegistrationFile {
+                    width: r.width,
+                    height: r.height,
+                    fx: r.fx,
+                    fy: r.fy,
+                    cx: r.cx,
+                    cy: r.cy,
+                    depth_to_color: MatrixFile::Rows(
+                        (0..4)
+                            .map(|row| (0..4).map(|c| m[(row, c)]).collect())
+                            .collect(),
+                    ),
+                }
+            }),
         }
     }
 
@@ -204,16 +326,9 @@ impl CameraModel {
 
     /// From `camera.yaml`; the message says what is wrong.
     pub fn from_file(f: &CameraFile) -> Result<CameraModel, String> {
-        let values = f.camera_to_world.values()?;
-        if !(1..=8192).contains(&f.width) || !(1..=8192).contains(&f.height) {
-            return Err(format!(
-                "width and height must be from 1 to 8192 pixels, got {} x {}",
-                f.width, f.height
-            ));
-        }
+        let camera_to_world = f.camera_to_world.isometry("camera_to_world", 100.0)?;
+        check_intrinsics("", (f.width, f.height), (f.fx, f.fy, f.cx, f.cy))?;
         for (name, v, hi) in [
-            ("fx", f.fx, 1e5),
-            ("fy", f.fy, 1e5),
             ("depth_unit_m", f.depth_unit_m, 0.1),
             ("fps", f.fps, 1000.0),
         ] {
@@ -223,30 +338,27 @@ impl CameraModel {
                 ));
             }
         }
-        for (name, v, size) in [("cx", f.cx, f.width), ("cy", f.cy, f.height)] {
-            if !(v.is_finite() && v >= 0.0 && v <= f64::from(size)) {
-                return Err(format!(
-                    "{name} (the principal point) must be inside the image, 0 to {size} px, got {v}"
-                ));
+        let registration = match &f.registration {
+            None => None,
+            Some(r) => {
+                check_intrinsics(
+                    "registration: ",
+                    (r.width, r.height),
+                    (r.fx, r.fy, r.cx, r.cy),
+                )?;
+                Some(DepthCamera {
+                    width: r.width,
+                    height: r.height,
+                    fx: r.fx,
+                    fy: r.fy,
+                    cx: r.cx,
+                    cy: r.cy,
+                    depth_to_color: r
+                        .depth_to_color
+                        .isometry("registration: depth_to_color", 0.5)?,
+                })
             }
-        }
-        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-            return Err(format!("camera_to_world must be finite numbers, got {v}"));
-        }
-        if values[3..12].iter().step_by(4).any(|t| t.abs() > 100.0) {
-            return Err("camera_to_world's translation must be within 100 m".into());
-        }
-        if values[12..] != [0.0, 0.0, 0.0, 1.0] {
-            return Err("camera_to_world's last row must be [0, 0, 0, 1]".into());
-        }
-        let m = Matrix4::from_row_slice(&values);
-        let rot = m.fixed_view::<3, 3>(0, 0).into_owned();
-        let ortho = (rot.transpose() * rot - Matrix3::identity()).norm();
-        if !(ortho < 1e-4 && (rot.determinant() - 1.0).abs() < 1e-4) {
-            return Err("camera_to_world's upper-left 3x3 must be a rotation".into());
-        }
-        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
-        let t = Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+        };
         Ok(CameraModel {
             width: f.width,
             height: f.height,
@@ -256,7 +368,8 @@ impl CameraModel {
             cy: f.cy,
             depth_unit_m: f.depth_unit_m,
             fps: f.fps,
-            camera_to_world: nalgebra::Isometry3::from_parts(Translation3::from(t), rotation),
+            camera_to_world,
+            registration,
         })
     }
 }

@@ -20,6 +20,7 @@ pub mod balls;
 pub mod camera;
 pub mod frame;
 pub mod head;
+pub mod register;
 pub mod sequence;
 pub mod stage;
 

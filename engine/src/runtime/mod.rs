@@ -43,6 +43,8 @@ pub enum RuntimeError {
     Output(#[from] OutputError),
     #[error("the camera's source stopped")]
     SensorsGone,
+    #[error("{0}")]
+    SensorsFailed(String),
     #[error("the camera's source sent nothing for {0:.1} s in lockstep (stalled)")]
     SensorsStalled(f64),
     #[error("cannot install the signal handler: {0}")]

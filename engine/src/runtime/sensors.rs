@@ -65,6 +65,10 @@ pub enum SensorMsg {
     Observation(Box<Observation>),
     /// Lockstep: everything up to this time has been sent.
     Barrier(u64),
+    /// The source cannot go on, and why (a frame time that breaks the
+    /// rule, a camera reader that crashed): the loop ends the run through
+    /// the e-stop with this reason.
+    Failed(String),
 }
 
 /// Where observations come from.
@@ -136,6 +140,7 @@ impl SensorSource for ChannelSensors {
                     Ok(SensorMsg::Observation(o)) => out.push(*o),
                     Ok(SensorMsg::Barrier(t)) if t >= now_ns => return Ok(()),
                     Ok(SensorMsg::Barrier(_)) => {}
+                    Ok(SensorMsg::Failed(why)) => return Err(RuntimeError::SensorsFailed(why)),
                     Err(RecvTimeoutError::Disconnected) => return Err(RuntimeError::SensorsGone),
                     Err(RecvTimeoutError::Timeout) => {
                         // Stopping does not wait for a slow camera.
@@ -155,6 +160,7 @@ impl SensorSource for ChannelSensors {
             match self.rx.try_recv() {
                 Ok(SensorMsg::Observation(o)) => out.push(*o),
                 Ok(SensorMsg::Barrier(_)) => {}
+                Ok(SensorMsg::Failed(why)) => return Err(RuntimeError::SensorsFailed(why)),
                 Err(TryRecvError::Empty) => return Ok(()),
                 Err(TryRecvError::Disconnected) => return Err(RuntimeError::SensorsGone),
             }
