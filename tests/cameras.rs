@@ -184,6 +184,55 @@ fn absurd_or_backward_frame_times_are_refused_at_their_line() {
 }
 
 #[test]
+fn a_burst_of_frames_does_not_keep_ctrl_c_waiting() {
+    // Before: 3000 frames 1 us apart kept `run --fast` from hearing Ctrl-C
+    // for 49 s (the sensors looked at the stop flag only when no frame
+    // came for 50 ms).
+    let sandbox = Sandbox::new();
+    let copy = copy_take(&sandbox, "take");
+    let frames = std::fs::read_to_string(take().join("frames.csv")).unwrap();
+    let rows: Vec<&str> = frames.lines().skip(1).collect();
+    let mut text = String::from("t_s,color,depth\n");
+    for k in 0..3000 {
+        let (_, rest) = rows[k % rows.len()].split_once(',').unwrap();
+        text += &format!("{:.6},{rest}\n", k as f64 * 1e-6);
+    }
+    std::fs::write(copy.join("frames.csv"), text).unwrap();
+    let mut child = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--no-reload",
+            "--status-s",
+            "0",
+            "--fast",
+        ])
+        .arg(format!("--camera=recording:{}", copy.display()))
+        .args(["--output", "log:b.jsonl", "--no-record"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let sent = std::time::Instant::now();
+    // SAFETY: a signal to the child this test started.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        assert!(
+            sent.elapsed() < std::time::Duration::from_secs(15),
+            "still running 15 s after Ctrl-C"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("e-stop (SIGINT (Ctrl-C))"), "{stdout}");
+}
+
+#[test]
 fn a_frames_csv_from_any_system_plays_the_same() {
     // Before: a file with a byte-order mark or classic Mac line ends was
     // refused with a header it could not show.

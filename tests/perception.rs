@@ -53,26 +53,48 @@ fn detector() -> BallDetector {
     BallDetector::new(config(), crate::util::camera()).unwrap()
 }
 
+/// A detector that has seen the room once without balls, as a camera does
+/// before the first throw: its background model knows the room, and a
+/// ball is what stands in front of it. The room is filmed by a camera of
+/// its own (the same place, other noise), so `cam`'s noise is the test's.
+fn primed(cam: &mut SimCamera, f: &Arc<Figure>) -> BallDetector {
+    primed_in(cam, f, &skyshow::sim::conditions::Conditions::kind())
+}
+
+/// [`primed`] in a room under `conditions` (the thrower's shirt).
+fn primed_in(
+    cam: &mut SimCamera,
+    f: &Arc<Figure>,
+    conditions: &skyshow::sim::conditions::Conditions,
+) -> BallDetector {
+    let mut det = detector();
+    let mut before = SimCamera::new_in(cam.model.clone(), f, &Guest::new(1, 2.5), 99, conditions);
+    let frame = before.render(&scene(f, &[]), f).frame;
+    det.detect(&frame, &colors(&["red"])).unwrap();
+    det
+}
+
 #[test]
 fn balls_two_to_three_metres_away_are_found_to_a_centimetre() {
     let f = sky();
     let mut cam = camera(&f);
     let model = crate::util::camera();
     let mut errors = Vec::new();
-    // Points along a throw's path, each colour, fresh noise every frame.
-    for k in 0..30 {
-        // From the release to 15 cm short of the figure's hand.
-        let s = 0.9 * k as f64 / 29.0;
-        let p = Vector3::new(
-            2.2 - 1.7 * s,
-            0.18 + 0.1 * s,
-            1.45 + 1.6 * s * (1.0 - s) + 0.25 * s,
-        );
-        let z = model.project(&p).unwrap().2;
-        assert!((2.0..=3.2).contains(&z), "{p:?} is {z} m away");
-        for color in ["red", "green", "yellow"] {
+    // Points along a throw's path, each colour, fresh noise every frame; the
+    // camera saw the room before the throw.
+    for color in ["red", "green", "yellow"] {
+        let mut det = primed(&mut cam, &f);
+        for k in 0..30 {
+            // From the release to 15 cm short of the figure's hand.
+            let s = 0.9 * k as f64 / 29.0;
+            let p = Vector3::new(
+                2.2 - 1.7 * s,
+                0.18 + 0.1 * s,
+                1.45 + 1.6 * s * (1.0 - s) + 0.25 * s,
+            );
+            let z = model.project(&p).unwrap().2;
+            assert!((2.0..=3.2).contains(&z), "{p:?} is {z} m away");
             let frame = cam.render(&scene(&f, &[(color, p)]), &f).frame;
-            let mut det = detector();
             let found = det.detect(&frame, &colors(&[color])).unwrap();
             assert_eq!(found.len(), 1, "{color} ball at {p:?} not found");
             errors.push((found[0].pos_m - p).norm());
@@ -91,10 +113,10 @@ fn only_the_active_colour_is_seen_and_switching_is_immediate() {
     let mut cam = camera(&f);
     let red = Vector3::new(1.3, 0.2, 1.9);
     let green = Vector3::new(1.8, 0.1, 1.7);
+    let mut det = primed(&mut cam, &f);
     let frame = cam
         .render(&scene(&f, &[("red", red), ("green", green)]), &f)
         .frame;
-    let mut det = detector();
     let g = det.detect(&frame, &colors(&["green"])).unwrap();
     assert_eq!(g.len(), 1);
     assert_eq!(g[0].color, "green");
@@ -110,7 +132,8 @@ fn only_the_active_colour_is_seen_and_switching_is_immediate() {
 fn a_ball_lying_in_view_does_not_hide_a_thrown_one_of_its_colour() {
     let f = sky();
     let mut cam = camera(&f);
-    let mut det = detector();
+    // The ball came to lie there after the camera started.
+    let mut det = primed(&mut cam, &f);
     let red = colors(&["red"]);
     let lying = Vector3::new(1.2, 0.45, 1.3);
     for _ in 0..20 {
@@ -233,8 +256,8 @@ fn missing_or_corrupt_depth_gives_no_detection_and_bad_frames_an_error() {
     let f = sky();
     let mut cam = camera(&f);
     let p = Vector3::new(1.3, 0.2, 1.9);
+    let mut det = primed(&mut cam, &f);
     let mut frame = cam.render(&scene(&f, &[("red", p)]), &f).frame;
-    let mut det = detector();
     assert_eq!(det.detect(&frame, &colors(&["red"])).unwrap().len(), 1);
     frame.depth_raw.iter_mut().for_each(|d| *d = 0);
     det.reset();
@@ -262,7 +285,10 @@ fn the_face_detector_loads_debians_cascade_and_finds_no_face_on_a_sphere() {
     let mut cam = camera(&f);
     let frame = cam.render(&scene(&f, &[]), &f).frame;
     let mut heads = HeadDetector::new(Path::new(DEFAULT_CASCADE)).expect("opencv-data's cascade");
-    assert_eq!(heads.detect(&frame, &crate::util::camera()).unwrap(), None);
+    assert_eq!(
+        heads.detect(&frame, &crate::util::camera(), &[]).unwrap(),
+        None
+    );
     assert!(HeadDetector::new(Path::new("/nonexistent.xml")).is_err());
 }
 
@@ -277,8 +303,11 @@ mod sequences {
         let mut cam = camera(&f);
         let model = crate::util::camera();
         let mut w = SequenceWriter::create(dir, &model).unwrap();
+        // The room first, as the camera saw it before the throw.
+        let empty = scene(&f, &[]);
+        w.push(0.0, &cam.render(&empty, &f).frame, &[]).unwrap();
         let mut truth = Vec::new();
-        for k in 0..6 {
+        for k in 1..=6 {
             let p = Vector3::new(2.0 - 0.2 * k as f64, 0.2, 1.8);
             let snap = scene(&f, &[("red", p)]);
             let frame = cam.render(&snap, &f).frame;
@@ -290,7 +319,7 @@ mod sequences {
             .unwrap();
             truth.push(p);
         }
-        assert_eq!(w.finish().unwrap(), 6);
+        assert_eq!(w.finish().unwrap(), 7);
         truth
     }
 
@@ -299,10 +328,17 @@ mod sequences {
         let dir = tempfile::tempdir().unwrap();
         let truth = record(dir.path());
         let seq = Sequence::open(dir.path()).unwrap();
-        assert_eq!(seq.frames.len(), 6);
+        assert_eq!(seq.frames.len(), 7);
         assert_eq!(seq.truth.len(), 12);
         let mut det = BallDetector::new(config(), seq.camera.clone()).unwrap();
-        for (i, p) in truth.iter().enumerate() {
+        // The room, with no ball: nothing found, and the background learnt.
+        assert!(
+            det.detect(&seq.load(0).unwrap(), &colors(&["red"]))
+                .unwrap()
+                .is_empty()
+        );
+        for (k, p) in truth.iter().enumerate() {
+            let i = k + 1;
             let frame = seq.load(i).unwrap();
             let found = det.detect(&frame, &colors(&["red"])).unwrap();
             assert_eq!(found.len(), 1);
@@ -386,7 +422,7 @@ mod sequences {
 fn the_windowed_pipeline_agrees_with_the_naive_full_frame_one() {
     let f = sky();
     let mut cam = camera(&f);
-    let mut det = detector();
+    let mut det = primed(&mut cam, &f);
     for k in 0..8 {
         let p = Vector3::new(2.0 - 0.2 * k as f64, 0.2, 1.7 + 0.05 * k as f64);
         let frame = cam.render(&scene(&f, &[("yellow", p)]), &f).frame;
@@ -482,7 +518,7 @@ fn a_ball_leaving_a_hand_in_front_of_a_shirt_of_its_colour_is_found_and_the_shir
     let mut cam = SimCamera::new_in(crate::util::camera(), &f, &guest, 1, &Conditions::hard());
     let release = guest.release_point_m(1.0);
     let vel = Vector3::new(-3.6, 0.15, 3.2);
-    let mut det = detector();
+    let mut det = primed_in(&mut cam, &f, &Conditions::hard());
     let mut errors = Vec::new();
     for k in 1..=6 {
         let t = k as f64 / 30.0;

@@ -461,6 +461,139 @@ fn names_from_a_take_never_reach_the_terminal_raw() {
     );
 }
 
+fn channel_body(id: u16, topic: &str) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&id.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    put_str(&mut out, topic);
+    put_str(&mut out, "json");
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out
+}
+
+fn message_body(channel: u16, log_time: u64, data: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&channel.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&log_time.to_le_bytes());
+    out.extend_from_slice(&log_time.to_le_bytes());
+    out.extend_from_slice(data);
+    out
+}
+
+#[test]
+fn crafted_takes_are_refused_before_they_cost_memory_or_time() {
+    // Before: a 1.3 MB take whose chunk unpacked to a 100 MB truth record
+    // took 3.85 GB to replay; 200 000 one-byte attachments took minutes
+    // and ignored Ctrl-C; an attachment named /proc/kmsg hung replay; a
+    // missing or absurd start time, two run records and messages before
+    // their channel gave misleading messages or silently nothing.
+    let sandbox = Sandbox::new();
+    assert!(record(&sandbox, "good.mcap", "1").status.success());
+    let good = std::fs::read(sandbox.path("good.mcap")).unwrap();
+    let records = records_of(&good);
+    let end = records
+        .iter()
+        .position(|(op, _)| *op == OP_DATA_END)
+        .unwrap();
+    let meta = records
+        .iter()
+        .position(|(op, b)| *op == OP_METADATA && metadata_of(b).0 == "skyshow.run")
+        .unwrap();
+    let (name, map) = metadata_of(&records[meta].1);
+    let start: u64 = map
+        .iter()
+        .find(|(k, _)| k == "start_unix_ns")
+        .unwrap()
+        .1
+        .parse()
+        .unwrap();
+    let with = |extra: Vec<(u8, Vec<u8>)>| {
+        let mut r = records.clone();
+        for (k, x) in extra.into_iter().enumerate() {
+            r.insert(end + k, x);
+        }
+        take_of(&r)
+    };
+    let with_run = |edit: &dyn Fn(&mut Vec<(String, String)>)| {
+        let mut r = records.clone();
+        let mut m = map.clone();
+        edit(&mut m);
+        r[meta] = (OP_METADATA, metadata_body(&name, &m));
+        take_of(&r)
+    };
+    let big = format!("[{}0]", "0,".repeat(1 << 20)).into_bytes();
+    let mut many = Vec::new();
+    for k in 0..10_001u64 {
+        many.push((
+            OP_ATTACHMENT,
+            attachment_body(start + k, &format!("/x/{k}"), b"x"),
+        ));
+    }
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "big.mcap",
+            with(vec![
+                (0x04, channel_body(999, "/sim/truth")),
+                (0x05, message_body(999, start + 1, &big)),
+            ]),
+            "bytes, more than a record of it can be",
+        ),
+        ("many.mcap", with(many), "it carries more than 10000 files"),
+        (
+            "orphan.mcap",
+            with(vec![(0x05, message_body(4321, start + 1, b"{}"))]),
+            "1 of its messages name a channel it has not described before them",
+        ),
+        (
+            "two_runs.mcap",
+            with(vec![records[meta].clone()]),
+            "it has 2 `skyshow.run` records",
+        ),
+        (
+            "no_start.mcap",
+            with_run(&|m| m.retain(|(k, _)| k != "start_unix_ns")),
+            "has no `start_unix_ns`",
+        ),
+        (
+            "far_start.mcap",
+            with_run(&|m| {
+                for (k, v) in m.iter_mut() {
+                    if k == "start_unix_ns" {
+                        *v = u64::MAX.to_string();
+                    }
+                }
+            }),
+            "between the years 2000 and 2300",
+        ),
+    ];
+    for (file, bytes, words) in cases {
+        std::fs::write(sandbox.path(file), bytes).unwrap();
+        let started = std::time::Instant::now();
+        let out = replay(&sandbox, &[file]);
+        let said = text(&out);
+        assert_eq!(out.status.code(), Some(1), "{file}: {said}");
+        assert!(said.contains(words), "{file}: {words}\n{said}");
+        assert!(started.elapsed() < Duration::from_secs(30), "{file}");
+    }
+    // A file the take names in the kernel's folders is never read.
+    let mut r = records.clone();
+    let first = r.iter().position(|(op, _)| *op == OP_ATTACHMENT).unwrap();
+    r.insert(
+        first,
+        (OP_ATTACHMENT, attachment_body(start, "/proc/kmsg", b"")),
+    );
+    std::fs::write(sandbox.path("kmsg.mcap"), take_of(&r)).unwrap();
+    let started = std::time::Instant::now();
+    let out = replay(&sandbox, &["kmsg.mcap"]);
+    let said = text(&out);
+    assert!(
+        said.contains("/proc/kmsg (changed since the take)"),
+        "{said}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(30));
+}
+
 #[test]
 fn a_full_disk_stops_the_recording_not_the_run() {
     let sandbox = Sandbox::new();

@@ -58,8 +58,14 @@ fn frame_costs(c: &mut Criterion) {
     c.bench_function("render one 640x480 RGB-D frame (simulator)", |b| {
         b.iter(|| camera.render(&snap, &figure).frame.depth_raw.len())
     });
-    let frame: RgbdFrame = camera.render(&snap, &figure).frame;
     let red = vec!["red".to_string()];
+    // The room first, as the camera sees it before a throw: the ball is
+    // what stands in front of it.
+    let mut room = snap.clone();
+    room.balls.clear();
+    let empty: RgbdFrame = camera.render(&room, &figure).frame;
+    assert!(det.detect(&empty, &red).unwrap().is_empty());
+    let frame: RgbdFrame = camera.render(&snap, &figure).frame;
     assert_eq!(det.detect(&frame, &red).unwrap().len(), 1);
     c.bench_function("pipeline while tracking (one colour)", |b| {
         b.iter(|| det.detect(&frame, &red).unwrap().len())

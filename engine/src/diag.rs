@@ -301,7 +301,7 @@ pub fn read_text(path: &Path, cap: u64) -> Result<String, ReadError> {
             cap,
         });
     }
-    let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    let file = open_regular(path)?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     // The file may grow between the two looks: never read past the cap.
     file.take(cap + 1)
@@ -331,8 +331,25 @@ pub fn open_capped(path: &Path, cap: u64) -> Result<std::io::Take<std::fs::File>
             cap,
         });
     }
-    let file = std::fs::File::open(path).map_err(|e| ReadError::Io(e.to_string()))?;
+    let file = open_regular(path)?;
     Ok(file.take(cap))
+}
+
+/// Opens `path` for reading without waiting, and checks that what was
+/// opened is a regular file: a file swapped for a FIFO after the first look
+/// would otherwise block the open.
+fn open_regular(path: &Path) -> Result<std::fs::File, ReadError> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| ReadError::Io(e.to_string()))?;
+    match file.metadata() {
+        Ok(m) if m.is_file() => Ok(file),
+        Ok(_) => Err(ReadError::NotAFile(String::new())),
+        Err(e) => Err(ReadError::Io(e.to_string())),
+    }
 }
 
 /// The deepest nesting a YAML file may have (flow brackets, or block

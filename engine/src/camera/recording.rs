@@ -38,6 +38,8 @@ pub const DEFAULT_LATENCY_NS: u64 = 50_000_000;
 
 enum Cmd {
     Advance(u64),
+    /// Real time: the loop's first tick, on the clock.
+    Start(u64),
 }
 
 /// Where a played take's frames come from, in order: a recorded folder
@@ -97,20 +99,33 @@ pub struct Recording {
     /// How many frames it has, if known before playing.
     pub frame_count: Option<usize>,
     cmds: Sender<Cmd>,
-    lockstep: bool,
     finished: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     join: Option<JoinHandle<()>>,
 }
 
-/// The loop's handle for pacing a recording in lockstep.
-struct RecordingPace(Sender<Cmd>);
+/// The loop's handle for pacing a recording: every tick's deadline in
+/// lockstep, the first tick's time in real time.
+struct RecordingPace {
+    cmds: Sender<Cmd>,
+    started: bool,
+}
 
 impl Pace for RecordingPace {
     fn advance_to(&mut self, t_ns: u64) -> bool {
-        self.0.send(Cmd::Advance(t_ns)).is_ok()
+        self.cmds.send(Cmd::Advance(t_ns)).is_ok()
+    }
+    fn start_at(&mut self, t_ns: u64) {
+        if !self.started {
+            self.started = true;
+            let _ = self.cmds.send(Cmd::Start(t_ns));
+        }
     }
 }
+
+/// How long a real-time take waits for the loop's first tick before it
+/// starts playing anyway (a player without a loop).
+const START_WAIT: Duration = Duration::from_secs(2);
 
 impl Recording {
     /// Opens the sequence in `dir` (its `camera.yaml` and `frames.csv`
@@ -174,17 +189,19 @@ impl Recording {
             camera,
             frame_count,
             cmds,
-            lockstep,
             finished,
             stop,
             join: Some(join),
         })
     }
 
-    /// The lockstep pace, if the clock is simulated.
+    /// The loop's pace: lockstep's ticks, or real time's first tick (the
+    /// take starts playing with the loop, not when it was opened).
     pub fn pace(&self) -> Option<Box<dyn Pace>> {
-        self.lockstep
-            .then(|| Box::new(RecordingPace(self.cmds.clone())) as Box<dyn Pace>)
+        Some(Box::new(RecordingPace {
+            cmds: self.cmds.clone(),
+            started: false,
+        }))
     }
 
     /// True once the last frame has been sent.
@@ -195,10 +212,12 @@ impl Recording {
 
 impl Drop for Recording {
     fn drop(&mut self) {
-        // The player looks at the flag at least every 50 ms.
+        // The player looks at the flag between frames and every 50 ms while
+        // it waits; one stuck in a file system call is left behind rather
+        // than waited for.
         self.stop.store(true, Ordering::Relaxed);
         if let Some(j) = self.join.take() {
-            let _ = j.join();
+            crate::runtime::join_within(j, Duration::from_secs(3));
         }
     }
 }
@@ -265,12 +284,16 @@ impl Player {
         loop {
             let t_ns = match cmds.recv_timeout(Duration::from_millis(50)) {
                 Ok(Cmd::Advance(t_ns)) => t_ns,
+                Ok(Cmd::Start(_)) => continue,
                 Err(channel::RecvTimeoutError::Timeout) if !self.stop.load(Ordering::Relaxed) => {
                     continue;
                 }
                 Err(_) => return,
             };
             while !ended {
+                if self.stop.load(Ordering::Relaxed) {
+                    return;
+                }
                 let o = match loaded.take() {
                     Some(o) => o,
                     None => match self.next() {
@@ -303,7 +326,26 @@ impl Player {
     }
 
     fn real_time(mut self, cmds: &Receiver<Cmd>) {
+        // Frame 0 is captured when the loop starts ticking.
+        let waited = std::time::Instant::now();
+        let mut started = None;
+        while started.is_none() && waited.elapsed() < START_WAIT {
+            match cmds.recv_timeout(Duration::from_millis(50)) {
+                Ok(Cmd::Start(t_ns)) => started = Some(t_ns),
+                Ok(Cmd::Advance(_)) => {}
+                Err(channel::RecvTimeoutError::Timeout) => {
+                    if self.stop.load(Ordering::Relaxed) {
+                        return;
+                    }
+                }
+                Err(channel::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        self.start_ns = started.unwrap_or_else(|| self.clock.now_ns());
         loop {
+            if self.stop.load(Ordering::Relaxed) {
+                return;
+            }
             let o = match self.next() {
                 Next::Frame(o) => o,
                 Next::End => break,

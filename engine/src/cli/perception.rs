@@ -203,7 +203,10 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         let t2 = Instant::now();
         let frame = Arc::new(frame);
         let head = match heads.as_mut() {
-            Some(h) => h.head(&frame, i % a.head_every as usize == 0),
+            Some(h) => {
+                let people = detector.people(&frame);
+                h.head(&frame, &people, i % a.head_every as usize == 0)
+            }
             None => None,
         };
         let t3 = Instant::now();

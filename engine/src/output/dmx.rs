@@ -91,7 +91,7 @@ impl DmxTarget {
         }
         match s.rsplit_once(':') {
             Some((host, port)) if !host.contains(':') => {
-                let port: u16 = port.parse().ok().filter(|&p| p > 0)?;
+                let port = port_number(port)?;
                 (!host.is_empty()).then(|| (host.to_string(), port))
             }
             // A bare v6 address (it has colons of its own).
@@ -158,6 +158,14 @@ impl DmxTarget {
             }
         }
     }
+}
+
+/// A port written in digits only, 1 to 65535.
+fn port_number(s: &str) -> Option<u16> {
+    if s.is_empty() || !s.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    s.parse::<u16>().ok().filter(|&p| p > 0)
 }
 
 /// Writes an ArtDmx packet for `universe` (15-bit port-address) into `out`.
@@ -793,6 +801,7 @@ mod tests {
         );
         assert_eq!(DmxTarget::parse_host("[node]:5", 6454), None);
         assert_eq!(DmxTarget::parse_host("host:x", 6454), None);
+        assert_eq!(DmxTarget::parse_host("host:+5", 6454), None);
         assert_eq!(DmxTarget::parse_host("", 6454), None);
     }
 

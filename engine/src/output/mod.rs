@@ -49,6 +49,10 @@ pub enum OutputError {
     )]
     UnknownSpec(String),
     #[error(
+        "unknown output `{0}`: port 0 cannot be sent to (give the receiver's port, or leave it out for the protocol's own)"
+    )]
+    PortZero(String),
+    #[error(
         "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas)"
     )]
     NoOutput,
@@ -142,7 +146,13 @@ impl std::fmt::Display for OutputSpec {
 impl FromStr for OutputSpec {
     type Err = OutputError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let unknown = || OutputError::UnknownSpec(s.to_string());
+        let unknown = || {
+            if s.ends_with(":0") {
+                OutputError::PortZero(s.to_string())
+            } else {
+                OutputError::UnknownSpec(s.to_string())
+            }
+        };
         if s == "sim" {
             return Ok(OutputSpec::Sim);
         }

@@ -13,7 +13,14 @@
 //! 5. for the best circle: the centroid and mean depth of the pixels active
 //!    in both masks within it; too few pixels with depth, or a blob whose
 //!    size does not fit a ball at that depth, gives no detection,
-//! 6. back-projection of the centroid at the mean depth plus two thirds of
+//! 6. a new sighting must stand in front of the room: at least half of its
+//!    pixels nearer than the background model's depth there
+//!    (`super::background`: learnt from the first frames, people in view or
+//!    not, and kept up to date), so furniture, lamps and bins of the ball's
+//!    colour that were there all along are never balls; a ball tracked into
+//!    its window moved there and may lie against the room (a palm, the
+//!    floor);
+//! 7. back-projection of the centroid at the mean depth plus two thirds of
 //!    the ball's radius (the visible cap's mean depth lies that far in front
 //!    of the centre), then the camera-to-world transform.
 //!
@@ -24,6 +31,8 @@ use opencv::core::{self, Mat, Point, Rect, Scalar, Size, ToInputArray, Vec3f, Ve
 use opencv::imgproc;
 use opencv::prelude::*;
 
+use super::background::DepthBackground;
+use super::people::{PeopleFinder, Person};
 use super::{BallColor, CameraModel, PerceptionConfig, PerceptionError, RgbdFrame};
 
 /// A ball found in a frame.
@@ -122,6 +131,9 @@ pub struct BallDetector {
     /// Frames seen so far (paces the searches past a ball at rest).
     frames: u32,
     rest_spots: RestSpots,
+    /// The room without its people: a ball stands in front of it.
+    background: DepthBackground,
+    people: PeopleFinder,
 }
 
 impl BallDetector {
@@ -129,6 +141,7 @@ impl BallDetector {
         config: PerceptionConfig,
         camera: CameraModel,
     ) -> Result<BallDetector, PerceptionError> {
+        super::quiet_opencv();
         let kernel = imgproc::get_structuring_element(
             imgproc::MORPH_ELLIPSE,
             Size::new(3, 3),
@@ -141,7 +154,6 @@ impl BallDetector {
             .collect();
         Ok(BallDetector {
             config,
-            camera,
             tracks,
             kernel,
             hsv: Mat::default(),
@@ -171,7 +183,21 @@ impl BallDetector {
             last_full_searches: 0,
             frames: 0,
             rest_spots: RestSpots::default(),
+            background: DepthBackground::new(camera.width, camera.height, camera.depth_unit_m),
+            people: PeopleFinder::new(),
+            camera,
         })
+    }
+
+    /// The people in front of the room in `frame` (the frame last given
+    /// to [`Self::detect`], whose depth the background has taken).
+    pub fn people(&mut self, frame: &RgbdFrame) -> Vec<Person> {
+        self.people.find(frame, &self.background, &self.camera)
+    }
+
+    /// The background model the pipeline keeps.
+    pub fn background(&self) -> &DepthBackground {
+        &self.background
     }
 
     /// Forgets every track (the next frame is searched in full).
@@ -218,6 +244,7 @@ impl BallDetector {
         let depth = Mat::new_rows_cols_with_data::<u16>(h as i32, w as i32, &frame.depth_raw)?;
         self.last_full_searches = 0;
         self.frames = self.frames.wrapping_add(1);
+        self.background.update(&frame.depth_raw, &frame.color_bgr);
         let mut found = Vec::new();
         let mut searched = false;
         for name in active {
@@ -239,6 +266,7 @@ impl BallDetector {
                     frame,
                     &ball_color,
                     window(pu, pv, half, w, h),
+                    Room::TrackedHere,
                 )?;
             }
             // A ball at rest is looked past now and then for another one:
@@ -277,6 +305,7 @@ impl BallDetector {
                             frame,
                             &ball_color,
                             window(cu, cv, half, w, h),
+                            Room::InFront,
                         )?
                         else {
                             continue;
@@ -330,6 +359,7 @@ impl BallDetector {
             frame,
             &ball_color,
             Some(Rect::new(0, 0, w, h)),
+            Room::InFront,
         )
     }
 
@@ -560,6 +590,7 @@ impl BallDetector {
         frame: &RgbdFrame,
         ball_color: &BallColor,
         win: Option<Rect>,
+        room: Room,
     ) -> Result<Option<BallDetection>, PerceptionError> {
         let Some(win) = win else { return Ok(None) };
         let color_roi = Mat::roi(color, win)?;
@@ -632,6 +663,8 @@ impl BallDetector {
             let near_median = |d: u16| (f64::from(d) - f64::from(median)).abs() <= tolerance;
             let (mut n, mut su, mut sv, mut sz) = (0u32, 0.0, 0.0, 0.0);
             let mut active = 0u32;
+            let mut in_front = 0u32;
+            let (wx, wy) = (win.x as usize, win.y as usize);
             for &(x, y, raw) in &pixels {
                 if raw != 0 && !near_median(raw) {
                     continue;
@@ -644,9 +677,28 @@ impl BallDetector {
                 su += f64::from(x) + 0.5;
                 sv += f64::from(y) + 0.5;
                 sz += f64::from(raw);
+                // New here: in front of the room, or where the room was not
+                // of the ball's colour (a ball just out of the thrower's
+                // hand, a few centimetres in front of the body).
+                let (fx, fy) = (wx + usize::from(x), wy + usize::from(y));
+                let new_here = self.background.foreground_at(fx, fy, raw)
+                    || self
+                        .background
+                        .color_at(fx, fy)
+                        .is_some_and(|bgr| !ball_color.contains(hsv_of(bgr)));
+                if new_here {
+                    in_front += 1;
+                }
             }
             self.pixels = pixels;
             if n < MIN_DEPTH_PIXELS || (n as usize) * 10 < with_depth * 7 {
+                continue;
+            }
+            // A ball stands in front of the room: a thing of its colour that
+            // was there from the start (a lamp, candles on a sill, a bin) is
+            // part of the background. A ball being tracked may come to lie
+            // against the room (in the palm, on the floor) and stays found.
+            if room == Room::InFront && in_front * 2 < n {
                 continue;
             }
             let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
@@ -688,6 +740,16 @@ impl BallDetector {
         }
         Ok(None)
     }
+}
+
+/// What a candidate must show of the room.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Room {
+    /// Stand in front of the background (a new sighting).
+    InFront,
+    /// Nothing: the colour's ball was tracked into this window, so it moved
+    /// here; it may now lie against the room (in a palm, on the floor).
+    TrackedHere,
 }
 
 /// What lies in the ring 1.3 to 2 radii around a candidate circle, as

@@ -16,10 +16,12 @@
 //! [`balls`] (the pipeline and its tracking windows), [`head`] (the
 //! guest's face on real images), [`sequence`] (recorded sequences on disk).
 
+pub mod background;
 pub mod balls;
 pub mod camera;
 pub mod frame;
 pub mod head;
+pub mod people;
 pub mod register;
 pub mod sequence;
 pub mod stage;
@@ -36,6 +38,17 @@ use crate::yaml_path;
 pub use balls::{BallDetection, BallDetector};
 pub use camera::CameraModel;
 pub use frame::RgbdFrame;
+
+/// Silences OpenCV's own log lines (`[ERROR:...]`, `imread_(...)`): what
+/// goes wrong reaches people as skyshow's messages, escaped and placed,
+/// never as a library's lines on the terminal. Once per process; every
+/// user of OpenCV in the engine calls it.
+pub fn quiet_opencv() {
+    static QUIET: std::sync::Once = std::sync::Once::new();
+    QUIET.call_once(|| {
+        let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_SILENT);
+    });
+}
 
 /// Errors from perception.
 #[derive(Debug, thiserror::Error)]

@@ -20,7 +20,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use opencv::core::{self, Mat, Vector};
+use opencv::core::{Mat, Vector};
 use opencv::imgcodecs;
 use opencv::prelude::*;
 
@@ -253,43 +253,44 @@ fn describe(bits: u8, channels: usize) -> String {
     format!("a {bits}-bit image with {channels} channel(s)")
 }
 
-/// An image file's decoded pixels: PNGs through the `png` decoder (its
-/// errors are values, never lines of its own on the terminal), other
-/// formats through OpenCV.
+/// A PNG's decoded pixels, through the `png` decoder: its errors are
+/// values, never lines of its own on the terminal (libpng's were).
 enum Decoded {
     /// 8-bit samples, `channels` per pixel, in RGB order for colour.
     U8 { data: Vec<u8>, channels: usize },
     /// 16-bit samples.
     U16 { data: Vec<u16>, channels: usize },
-    /// OpenCV's decoding (BGR order for colour).
-    OpenCv(Mat),
 }
 
-/// Decodes `path`, checking its size against `w`x`h` before the pixels
-/// are read.
+/// Decodes the PNG at `path`, checking its size against `w`x`h` before
+/// the pixels are read.
 fn decode(path: &Path, w: u32, h: u32) -> Result<Decoded, SequenceError> {
     use std::io::{Read, Seek};
     check_file(path)?;
-    let mut file = File::open(path).map_err(io(path))?;
+    // Opened without waiting (a file swapped for a FIFO since the check
+    // would block the open), then checked again on what was opened.
+    let mut file = {
+        use std::os::unix::fs::OpenOptionsExt;
+        std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)
+            .map_err(io(path))?
+    };
+    if !file.metadata().map_err(io(path))?.is_file() {
+        return Err(bad(
+            path,
+            "not a regular file (a folder, a device or a FIFO)",
+        ));
+    }
     let mut head = [0u8; 8];
     let is_png = file.read_exact(&mut head).is_ok() && &head == b"\x89PNG\r\n\x1a\n";
     file.rewind().map_err(io(path))?;
     if !is_png {
-        let m = imgcodecs::imread(path, imgcodecs::IMREAD_UNCHANGED).map_err(cv(path))?;
-        if m.empty() {
-            return Err(bad(path, "not an image OpenCV can read"));
-        }
-        if m.cols() != w as i32 || m.rows() != h as i32 {
-            return Err(bad(
-                path,
-                format!(
-                    "image is {}x{}, camera.yaml says {w}x{h}",
-                    m.cols(),
-                    m.rows()
-                ),
-            ));
-        }
-        return Ok(Decoded::OpenCv(m));
+        return Err(bad(
+            path,
+            "not a PNG image (a recorded sequence's frames are PNGs: docs/PERCEPTION.md)",
+        ));
     }
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::EXPAND);
@@ -354,10 +355,6 @@ fn read_color(path: &Path, w: u32, h: u32) -> Result<Vec<u8>, SequenceError> {
         Decoded::U16 { channels, .. } => {
             Err(bad(path, format!("{want} {}", describe(16, channels))))
         }
-        Decoded::OpenCv(m) => {
-            check_mat(path, &m, core::CV_8UC3, "an 8-bit 3-channel colour image")?;
-            Ok(m.data_bytes().map_err(cv(path))?.to_vec())
-        }
     }
 }
 
@@ -370,37 +367,7 @@ fn read_depth(path: &Path, w: u32, h: u32) -> Result<Vec<u16>, SequenceError> {
             Err(bad(path, format!("{want} {}", describe(16, channels))))
         }
         Decoded::U8 { channels, .. } => Err(bad(path, format!("{want} {}", describe(8, channels)))),
-        Decoded::OpenCv(m) => {
-            check_mat(path, &m, core::CV_16UC1, "a 16-bit 1-channel depth image")?;
-            Ok(m.data_typed::<u16>().map_err(cv(path))?.to_vec())
-        }
     }
-}
-
-/// Checks an image OpenCV decoded.
-fn check_mat(path: &Path, m: &Mat, typ: i32, what: &str) -> Result<(), SequenceError> {
-    if m.typ() != typ {
-        let bits = match m.depth() {
-            core::CV_8U => 8,
-            core::CV_16U => 16,
-            _ => 0,
-        };
-        return Err(bad(
-            path,
-            format!(
-                "expected {what}, found {}",
-                if bits == 0 {
-                    format!("an image with {} channel(s) of another type", m.channels())
-                } else {
-                    describe(bits, m.channels() as usize)
-                }
-            ),
-        ));
-    }
-    if !m.is_continuous() {
-        return Err(bad(path, "image data is not contiguous"));
-    }
-    Ok(())
 }
 
 /// Writes a sequence folder.
@@ -415,6 +382,7 @@ pub struct SequenceWriter {
 impl SequenceWriter {
     /// Creates `dir` (and `color/`, `depth/`) and writes `camera.yaml`.
     pub fn create(dir: &Path, camera: &CameraModel) -> Result<SequenceWriter, SequenceError> {
+        super::quiet_opencv();
         for sub in ["", "color", "depth"] {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(io(&d))?;

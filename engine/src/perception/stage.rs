@@ -26,6 +26,8 @@ use crate::runtime::SensorMsg;
 use crate::stats::LogHistogram;
 
 use super::BallDetector;
+use super::head::{FaceHead, choose_head};
+use super::people::Person;
 
 /// Requests to the perception stage.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,27 +71,30 @@ pub struct StageStats {
     pub search_us: LogHistogram,
 }
 
-/// The face detector as the stage (and `skyshow perceive`) runs it:
-/// inline, or on a thread of its own that takes at most one frame at a
-/// time; each detection's time is kept.
+/// The guest's head as the stage (and `skyshow perceive`) finds it:
+/// people in depth on every frame, and the face detector on its turns,
+/// inline or on a thread of its own that takes at most one frame at a time;
+/// each face search's time is kept.
 pub enum Faces {
     Inline {
         detector: Box<super::head::HeadDetector>,
         camera: Box<super::CameraModel>,
+        face: Option<FaceHead>,
         last: Option<Vector3<f64>>,
         detect_ms: LogHistogram,
     },
     Threaded {
-        /// Frames to the detector's thread (one at a time: a frame that
-        /// arrives while it is busy is skipped).
-        frames: Sender<Arc<RgbdFrame>>,
-        head: Arc<Mutex<Option<Vector3<f64>>>>,
+        /// Frames (with the people in them) to the detector's thread (one
+        /// at a time: a frame that arrives while it is busy is skipped).
+        frames: Sender<(Arc<RgbdFrame>, Vec<Person>)>,
+        face: Arc<Mutex<Option<FaceHead>>>,
+        last: Option<Vector3<f64>>,
         detect_ms: Arc<Mutex<LogHistogram>>,
     },
 }
 
 impl Faces {
-    /// Each detection's time so far, milliseconds.
+    /// Each face search's time so far, milliseconds.
     pub fn detect_ms(&self) -> LogHistogram {
         match self {
             Faces::Inline { detect_ms, .. } => detect_ms.clone(),
@@ -108,23 +113,24 @@ impl Faces {
             return Faces::Inline {
                 detector,
                 camera,
+                face: None,
                 last: None,
                 detect_ms: LogHistogram::new(),
             };
         }
-        let (frames, rx) = channel::bounded::<Arc<RgbdFrame>>(1);
-        let head = Arc::new(Mutex::new(None));
+        let (frames, rx) = channel::bounded::<(Arc<RgbdFrame>, Vec<Person>)>(1);
+        let face = Arc::new(Mutex::new(None));
         let detect_ms = Arc::new(Mutex::new(LogHistogram::new()));
-        let (slot, times) = (head.clone(), detect_ms.clone());
+        let (slot, times) = (face.clone(), detect_ms.clone());
         let mut detector = detector;
         let spawned = std::thread::Builder::new()
             .name("faces".into())
             .spawn(move || {
-                for frame in rx {
+                for (frame, people) in rx {
                     let start = Instant::now();
-                    // A frame the detector cannot read has no head; the
+                    // A frame the detector cannot read has no face; the
                     // ball search reports why.
-                    let found = detector.detect(&frame, &camera).ok().flatten();
+                    let found = detector.detect(&frame, &camera, &people).ok().flatten();
                     *slot.lock().unwrap_or_else(|p| p.into_inner()) = found;
                     times
                         .lock()
@@ -133,44 +139,59 @@ impl Faces {
                 }
             });
         if spawned.is_err() {
-            // No thread to be had: no head (the show assumes a distance).
+            // No thread to be had: heads from depth alone.
             let (dead, _) = channel::bounded(1);
             return Faces::Threaded {
                 frames: dead,
-                head,
+                face,
+                last: None,
                 detect_ms,
             };
         }
         Faces::Threaded {
             frames,
-            head,
+            face,
+            last: None,
             detect_ms,
         }
     }
 
-    /// Looks at `frame` if it is its turn; the head as last found.
-    pub fn head(&mut self, frame: &Arc<RgbdFrame>, look: bool) -> Option<Vector3<f64>> {
-        match self {
+    /// The guest's head in `frame`: from `people` (found in it, in depth),
+    /// confirmed by the latest face; the face detector looks at the frame
+    /// if `look`.
+    pub fn head(
+        &mut self,
+        frame: &Arc<RgbdFrame>,
+        people: &[Person],
+        look: bool,
+    ) -> Option<Vector3<f64>> {
+        let (face, last) = match self {
             Faces::Inline {
                 detector,
                 camera,
+                face,
                 last,
                 detect_ms,
             } => {
                 if look {
                     let start = Instant::now();
-                    *last = detector.detect(frame, camera).ok().flatten();
+                    *face = detector.detect(frame, camera, people).ok().flatten();
                     detect_ms.record(start.elapsed().as_secs_f64() * 1e3);
                 }
-                *last
+                (*face, last)
             }
-            Faces::Threaded { frames, head, .. } => {
+            Faces::Threaded {
+                frames, face, last, ..
+            } => {
                 if look {
-                    let _ = frames.try_send(frame.clone());
+                    let _ = frames.try_send((frame.clone(), people.to_vec()));
                 }
-                *head.lock().unwrap_or_else(|p| p.into_inner())
+                (*face.lock().unwrap_or_else(|p| p.into_inner()), last)
             }
-        }
+        };
+        let head = choose_head(people, face.as_ref(), *last);
+        *last = head;
+        head
     }
 }
 
@@ -252,10 +273,6 @@ pub fn spawn(
                                 PerceptionCmd::KeepFrames(k) => keep_frames = k,
                             }
                         }
-                        if let (Some(frame), Some(faces)) = (&o.frame, faces.as_mut()) {
-                            o.head_m = faces.head(frame, frame_k % every_frames == 0);
-                            frame_k = frame_k.wrapping_add(1);
-                        }
                         if let Some(frame) = o.frame.take() {
                             let start = Instant::now();
                             match detector.detect(&frame, &colors) {
@@ -264,6 +281,13 @@ pub fn spawn(
                                     stats.bad_frames += 1;
                                     o.frame_error = Some(e.to_string());
                                 }
+                            }
+                            // The head after the balls: the background has
+                            // taken this frame's depth.
+                            if let Some(faces) = faces.as_mut() {
+                                let people = detector.people(&frame);
+                                o.head_m = faces.head(&frame, &people, frame_k % every_frames == 0);
+                                frame_k = frame_k.wrapping_add(1);
                             }
                             // Once a second, the colours not looked for: a
                             // show looking for the wrong ones can be told.

@@ -61,7 +61,20 @@ pub struct Take {
 
 /// The longest record a take may hold (a camera frame is under 1 MB; the
 /// show's files are small): a forged length is refused, not allocated.
-const RECORD_MAX_BYTES: usize = 256 << 20;
+const RECORD_MAX_BYTES: usize = 64 << 20;
+/// The largest record replay keeps of a JSON channel or the log (a tick's
+/// record is a few hundred bytes, a frame's truth a few kilobytes).
+const KEPT_RECORD_MAX_BYTES: usize = 1 << 20;
+/// What replay keeps of a take's records in all: an eight-hour take holds
+/// about 300 MB. A take whose chunks unpack to more is refused (a few
+/// megabytes of zstd can hold gigabytes of JSON).
+const KEPT_MAX_BYTES: usize = 2 << 30;
+/// The most files a take may carry (a show has tens), and their bytes.
+const ATTACHMENTS_MAX: usize = 10_000;
+const ATTACHED_MAX_BYTES: usize = 256 << 20;
+/// The range of a believable `start_unix_ns`: the years 2000 to 2300.
+const START_UNIX_NS: std::ops::RangeInclusive<u64> =
+    946_684_800_000_000_000..=10_413_792_000_000_000_000;
 
 /// An attachment as read, classified once the run's start is known.
 struct Attached {
@@ -134,6 +147,10 @@ impl Take {
         let mut last_log_ns = 0u64;
         let mut records = 0usize;
         let mut ended_early: Option<String> = None;
+        let mut kept_bytes = 0usize;
+        let mut attached_bytes = 0usize;
+        let mut runs = 0usize;
+        let mut orphans = 0u64;
         while let Some(event) = reader.next_event() {
             let event = match event {
                 Ok(e) => e,
@@ -169,22 +186,50 @@ impl Take {
             match record {
                 Record::Header(h) => profile = Some(h.profile),
                 Record::Metadata(m) if m.name == RUN_METADATA => {
+                    runs += 1;
                     start_text = m.metadata.get("start_unix_ns").cloned();
                     take.run = m.metadata;
                 }
-                Record::Attachment { header, data, .. } => attached.push(Attached {
-                    log_time: header.log_time,
-                    name: header.name,
-                    data: data.into_owned(),
-                }),
+                Record::Attachment { header, data, .. } => {
+                    attached_bytes += data.len();
+                    if attached.len() >= ATTACHMENTS_MAX || attached_bytes > ATTACHED_MAX_BYTES {
+                        return Err(damaged(format!(
+                            "it carries more than {ATTACHMENTS_MAX} files or {} MiB of them (a show has tens of files)",
+                            ATTACHED_MAX_BYTES >> 20
+                        )));
+                    }
+                    attached.push(Attached {
+                        log_time: header.log_time,
+                        name: header.name,
+                        data: data.into_owned(),
+                    });
+                }
                 Record::Channel(c) => {
                     topics.insert(c.id, c.topic);
                 }
                 Record::Message { header, data } => {
                     last_log_ns = last_log_ns.max(header.log_time);
                     let Some(topic) = topics.get(&header.channel_id) else {
+                        // MCAP names a channel before its messages.
+                        orphans += 1;
                         continue;
                     };
+                    if kept_topic(topic) {
+                        if data.len() > KEPT_RECORD_MAX_BYTES {
+                            return Err(damaged(format!(
+                                "a message on {} of {} bytes, more than a record of it can be ({KEPT_RECORD_MAX_BYTES})",
+                                crate::diag::quote(topic),
+                                data.len()
+                            )));
+                        }
+                        kept_bytes += data.len();
+                        if kept_bytes > KEPT_MAX_BYTES {
+                            return Err(damaged(format!(
+                                "its records unpack to more than {} GiB (an eight-hour take holds about 0.3 GiB)",
+                                KEPT_MAX_BYTES >> 30
+                            )));
+                        }
+                    }
                     // Absolute for now: the run's start may come later.
                     take.message(topic, header.log_time, &data)
                         .map_err(|message| {
@@ -214,14 +259,32 @@ impl Take {
                 why: format!("it has no `{RUN_METADATA}` metadata"),
             });
         }
+        if runs > 1 {
+            return Err(damaged(format!(
+                "it has {runs} `{RUN_METADATA}` records, and a take is one run"
+            )));
+        }
+        if orphans > 0 {
+            return Err(damaged(format!(
+                "{orphans} of its messages name a channel it has not described before them"
+            )));
+        }
         let start_unix_ns: u64 = match &start_text {
-            None => 0,
-            Some(t) => t.trim().parse().map_err(|_| {
-                damaged(format!(
-                    "its `start_unix_ns` `{}` is not a time in nanoseconds",
-                    crate::diag::quote(t)
-                ))
-            })?,
+            None => {
+                return Err(damaged(format!(
+                    "its `{RUN_METADATA}` has no `start_unix_ns` (when the run started)"
+                )));
+            }
+            Some(t) => t
+                .parse()
+                .ok()
+                .filter(|v| START_UNIX_NS.contains(v))
+                .ok_or_else(|| {
+                    damaged(format!(
+                        "its `start_unix_ns` `{}` is not a time in nanoseconds between the years 2000 and 2300",
+                        crate::diag::quote(t)
+                    ))
+                })?,
         };
         for (t, _) in &mut take.logs {
             *t = t.saturating_sub(start_unix_ns);
@@ -303,6 +366,15 @@ impl Take {
             .map(|s| s.split(',').map(str::to_string).collect())
             .unwrap_or_default()
     }
+}
+
+/// Whether replay keeps a topic's messages (the camera's images are read
+/// past).
+fn kept_topic(topic: &str) -> bool {
+    matches!(
+        topic,
+        TICKS | OBSERVATIONS | TRANSITIONS | RELOADS | TRUTH | LOG | JOINTS_SAFE
+    )
 }
 
 /// Reads until `buf` is full or the source ends; how much was read.

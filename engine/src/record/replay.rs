@@ -401,11 +401,30 @@ fn inside(dir: &Path, name: &str) -> Result<PathBuf, String> {
 /// Whether the regular file at `path` holds `data` (a name in a take may
 /// point at a device or a FIFO: those are never read).
 fn same_bytes(path: &Path, data: &[u8]) -> std::io::Result<bool> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
+    // The kernel's files (`/proc/kmsg` says it is a regular file of no
+    // bytes, and blocks a read) are never a show's.
+    if ["/proc", "/sys", "/dev"]
+        .iter()
+        .any(|p| path.starts_with(p))
+    {
+        return Ok(false);
+    }
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() || meta.len() != data.len() as u64 {
         return Ok(false);
     }
-    Ok(std::fs::read(path)? == data)
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    if !file.metadata()?.is_file() {
+        return Ok(false);
+    }
+    let mut now = Vec::with_capacity(data.len());
+    file.take(data.len() as u64 + 1).read_to_end(&mut now)?;
+    Ok(now == data)
 }
 
 /// The take's files that differ from the files on disk at their paths

@@ -328,6 +328,21 @@ pub fn drive(
     .run()
 }
 
+/// Waits for a thread to end, for at most `wait`: a thread stuck in a
+/// system call (a FIFO that nobody writes, a driver) is left running
+/// rather than waited for forever. True if it ended.
+pub fn join_within(handle: std::thread::JoinHandle<()>, wait: std::time::Duration) -> bool {
+    let start = std::time::Instant::now();
+    while !handle.is_finished() {
+        if start.elapsed() >= wait {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = handle.join();
+    true
+}
+
 /// The text of a panic's payload.
 fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     payload

@@ -99,6 +99,9 @@ pub const LOCKSTEP_WAIT_MAX: Duration = Duration::from_secs(20);
 pub trait Pace: Send {
     /// Asks the source to advance to `t_ns`; false if it is gone.
     fn advance_to(&mut self, t_ns: u64) -> bool;
+    /// Real time: the loop's sensing began at `t_ns` on the clock (called
+    /// on every tick; a recorded take starts playing at the first).
+    fn start_at(&mut self, _t_ns: u64) {}
 }
 
 /// The loop's end of a source's channel (usually through the perception
@@ -130,6 +133,9 @@ impl SensorSource for ChannelSensors {
         stop: &StopFlag,
         out: &mut Vec<Observation>,
     ) -> Result<(), RuntimeError> {
+        if let (false, Some(pace)) = (lockstep, self.pace.as_mut()) {
+            pace.start_at(now_ns);
+        }
         if let (true, Some(pace)) = (lockstep, self.pace.as_mut()) {
             if !pace.advance_to(now_ns) {
                 return Err(RuntimeError::SensorsGone);
@@ -142,21 +148,24 @@ impl SensorSource for ChannelSensors {
                     Ok(SensorMsg::Barrier(_)) => {}
                     Ok(SensorMsg::Failed(why)) => return Err(RuntimeError::SensorsFailed(why)),
                     Err(RecvTimeoutError::Disconnected) => return Err(RuntimeError::SensorsGone),
-                    Err(RecvTimeoutError::Timeout) => {
-                        // Stopping does not wait for a slow camera.
-                        if stop.requested() {
-                            return Ok(());
-                        }
-                        if started.elapsed() > LOCKSTEP_WAIT_MAX {
-                            return Err(RuntimeError::SensorsStalled(
-                                started.elapsed().as_secs_f64(),
-                            ));
-                        }
-                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                }
+                // Looked at after every message too: a source that never
+                // stops sending (thousands of frames due at once) must not
+                // keep a stop or the stall limit waiting.
+                if stop.requested() {
+                    return Ok(());
+                }
+                if started.elapsed() > LOCKSTEP_WAIT_MAX {
+                    return Err(RuntimeError::SensorsStalled(
+                        started.elapsed().as_secs_f64(),
+                    ));
                 }
             }
         }
-        loop {
+        // What is waiting now, and no more: a source that keeps sending
+        // cannot keep the tick here.
+        for _ in 0..self.rx.len().max(1) {
             match self.rx.try_recv() {
                 Ok(SensorMsg::Observation(o)) => out.push(*o),
                 Ok(SensorMsg::Barrier(_)) => {}
@@ -165,6 +174,7 @@ impl SensorSource for ChannelSensors {
                 Err(TryRecvError::Disconnected) => return Err(RuntimeError::SensorsGone),
             }
         }
+        Ok(())
     }
 }
 
