@@ -515,7 +515,8 @@ fn crafted_takes_are_refused_before_they_cost_memory_or_time() {
         }
         take_of(&r)
     };
-    let with_run = |edit: &dyn Fn(&mut Vec<(String, String)>)| {
+    type Edit<'a> = &'a dyn Fn(&mut Vec<(String, String)>);
+    let with_run = |edit: Edit| {
         let mut r = records.clone();
         let mut m = map.clone();
         edit(&mut m);
