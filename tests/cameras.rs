@@ -364,7 +364,7 @@ fn perceive_reports_each_stage_s_time_per_frame() {
     let frames = String::from_utf8_lossy(&out.stdout).lines().count();
     let line = err
         .lines()
-        .find(|l| l.contains("median / p90 / max a frame"))
+        .find(|l| l.contains("mean / median / p95 / max a frame"))
         .unwrap_or_else(|| panic!("no timing line in {err}"));
     assert!(line.contains(&format!("{frames} frames")), "{line}");
     for stage in ["decode", "balls", "head", "total"] {

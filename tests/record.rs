@@ -215,11 +215,12 @@ fn a_take_from_a_recorded_camera_replays_bit_for_bit() {
 #[test]
 fn a_killed_run_leaves_a_take_that_reads_to_its_last_second() {
     let sandbox = Sandbox::new();
+    let console = std::fs::File::create(sandbox.path("console.txt")).unwrap();
     let mut child = skyshow(&sandbox.path(""))
         .args(["run", "shows/catch.yaml", "--no-reload", "--status-s", "0"])
         .args(["--record", "killed.mcap"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stdout(console.try_clone().unwrap())
+        .stderr(console)
         .spawn()
         .unwrap();
     // Wait until the take has data, then give it about 3 s of run.
@@ -230,7 +231,11 @@ fn a_killed_run_leaves_a_take_that_reads_to_its_last_second() {
     child.wait().unwrap();
 
     let s = python_summary(&take, true);
-    assert_ne!(s["ended"], "cleanly", "a killed take has no footer: {s}");
+    let said = std::fs::read_to_string(sandbox.path("console.txt")).unwrap_or_default();
+    assert_ne!(
+        s["ended"], "cleanly",
+        "a killed take has no footer; the run said:\n{said}"
+    );
     let ticks = s["topics"]["/skyshow/ticks"]["count"].as_u64().unwrap_or(0);
     // At least the first two flushed seconds (30 ticks each).
     assert!(ticks >= 60, "{ticks} ticks readable: {s}");

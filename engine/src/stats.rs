@@ -21,6 +21,8 @@ pub struct LogHistogram {
     counts: Vec<u64>,
     count: u64,
     max: f64,
+    /// The sum of the values recorded (NaN and negatives as 0), for the mean.
+    sum: f64,
 }
 
 impl Default for LogHistogram {
@@ -35,6 +37,7 @@ impl LogHistogram {
             counts: vec![0; BINS],
             count: 0,
             max: 0.0,
+            sum: 0.0,
         }
     }
 
@@ -60,6 +63,18 @@ impl LogHistogram {
         self.count += 1;
         if value > self.max {
             self.max = value;
+        }
+        if value > 0.0 && value.is_finite() {
+            self.sum += value;
+        }
+    }
+
+    /// The mean of the values recorded, exactly (NaN when empty).
+    pub fn mean(&self) -> f64 {
+        if self.count == 0 {
+            f64::NAN
+        } else {
+            self.sum / self.count as f64
         }
     }
 
@@ -96,6 +111,7 @@ impl LogHistogram {
 
     /// Adds another histogram's counts to this one.
     pub fn merge(&mut self, other: &LogHistogram) {
+        self.sum += other.sum;
         for (a, b) in self.counts.iter_mut().zip(&other.counts) {
             *a += b;
         }

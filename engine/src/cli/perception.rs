@@ -237,9 +237,10 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         .iter()
         .map(|(name, h)| {
             format!(
-                "{name} {:.1} / {:.1} / {:.1} ms",
+                "{name} {:.1} / {:.1} / {:.1} / {:.1} ms",
+                h.mean(),
                 h.quantile(0.5),
-                h.quantile(0.9),
+                h.quantile(0.95),
                 h.max()
             )
         })
@@ -250,7 +251,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         Some(f) => {
             let d = f.detect_ms();
             format!(
-                "; the face detector looked at {} frame{} (every {}{}): {:.1} / {:.1} / {:.1} ms a look",
+                "; the face detector looked at {} frame{} (every {}{}): {:.1} / {:.1} / {:.1} / {:.1} ms a look",
                 d.len(),
                 if d.len() == 1 { "" } else { "s" },
                 a.head_every,
@@ -259,14 +260,15 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
                 } else {
                     ", on its own thread"
                 },
+                d.mean(),
                 d.quantile(0.5),
-                d.quantile(0.9),
+                d.quantile(0.95),
                 d.max()
             )
         }
     };
     errln!(
-        "skyshow perceive: {frames} frame{}, median / p90 / max a frame: {}{faces}",
+        "skyshow perceive: {frames} frame{}, mean / median / p95 / max a frame: {}{faces}",
         if frames == 1 { "" } else { "s" },
         per_stage.join(", "),
     );

@@ -414,6 +414,7 @@ impl BallDetector {
         self.small_mask_depth = depth_mask;
         self.small_depth = depth;
         r?;
+        self.keep_only_new(ball_color)?;
         let n = imgproc::connected_components_with_stats(
             &self.opened,
             &mut self.labels,
@@ -447,6 +448,33 @@ impl BallDetector {
             .take(4)
             .map(|(_, u, v, r)| (u, v, r))
             .collect())
+    }
+
+    /// Clears from the half-resolution mask in `opened` the pixels the
+    /// room held all along (the background's depth there, and its colour
+    /// already the ball's): the search then looks only at what is new in
+    /// the room, and a room full of red things costs no more than an
+    /// empty one.
+    fn keep_only_new(&mut self, ball_color: &BallColor) -> Result<(), PerceptionError> {
+        let cols = self.opened.cols().max(0) as usize;
+        let depth = self.small_depth.data_typed::<u16>()?;
+        let mask = self.opened.data_bytes_mut()?;
+        for (i, m) in mask.iter_mut().enumerate() {
+            if *m == 0 {
+                continue;
+            }
+            let (x, y) = (2 * (i % cols), 2 * (i / cols));
+            let raw = depth.get(i).copied().unwrap_or(0);
+            let new_here = self.background.foreground_at(x, y, raw)
+                || self
+                    .background
+                    .color_at(x, y)
+                    .is_none_or(|bgr| !ball_color.contains(hsv_of(bgr)));
+            if !new_here {
+                *m = 0;
+            }
+        }
+        Ok(())
     }
 
     /// Steps 1-3 in a window: depth mask, HSV, then [`Self::select`].

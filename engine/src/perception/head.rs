@@ -10,9 +10,11 @@
 //! package `opencv-data`) on the grey image when it sees a face. The face
 //! search looks around the last face and around the heads found in depth,
 //! at full resolution and enlarged so that faces 4-5 m away (20 px) are
-//! found; the whole frame at half resolution only when there is nothing to
-//! go on, or every [`WHOLE_FRAME_EVERY`] looks (a guest who sat down before
-//! the camera started is part of the background: only a face finds them).
+//! found; the whole frame at half resolution, which costs ten times more,
+//! only every [`WHOLE_FRAME_WHEN_LOST_EVERY`] looks when there is nothing to
+//! go on, and every [`WHOLE_FRAME_EVERY`] looks otherwise (a guest who sat
+//! down before the camera started is part of the background: only a face
+//! finds them).
 //! A face is placed at the median depth of its central pixels.
 //! [`choose_head`] decides which head is the guest's. In the simulator the
 //! head comes from the world's ground truth instead (the rendered head is a
@@ -43,8 +45,13 @@ pub struct FaceHead {
 
 /// How often (in looks) the whole frame is searched even when people in
 /// depth give places to look: a guest who sat down before the camera
-/// started is part of the room's background, and only a face shows them.
-pub const WHOLE_FRAME_EVERY: u32 = 10;
+/// started is part of the room's background, and only a face shows them
+/// (every 30 looks: 6 s at a look every sixth frame).
+pub const WHOLE_FRAME_EVERY: u32 = 30;
+/// How often the whole frame is searched when nothing at all is known (no
+/// face, nobody in depth): a whole-frame search costs 50-60 ms, so at most
+/// once a second.
+pub const WHOLE_FRAME_WHEN_LOST_EVERY: u32 = 5;
 
 /// Finds a face and its depth.
 pub struct HeadDetector {
@@ -179,7 +186,11 @@ impl HeadDetector {
                 regions.push((r, (36.0 / (1.6 * half)).clamp(0.5, 2.0)));
             }
         }
-        let whole = regions.is_empty() || self.looks % WHOLE_FRAME_EVERY == 0;
+        let whole = if regions.is_empty() {
+            self.looks % WHOLE_FRAME_WHEN_LOST_EVERY == 1
+        } else {
+            self.looks % WHOLE_FRAME_EVERY == 0
+        };
         let mut face = None;
         for (k, (roi, scale)) in regions.iter().enumerate() {
             if k == 0 && self.last_face.is_some() {

@@ -7,7 +7,9 @@
 //! velocities the envelope let through. The watchdog looks every
 //! [`POLL`]. When the loop has not finished a tick for longer than its
 //! limit ([`DEFAULT_STALL`]: three ticks at 30 Hz; an ordinary missed tick
-//! is 67 ms and does not trip it), it trips:
+//! is 67 ms and does not trip it) and its thread is stuck in a call or busy
+//! on the CPU (a loop that waits for a core on an overloaded machine is
+//! given [`STARVED_STALL`]), it trips:
 //!
 //! 1. it takes every output over that can be driven from its thread
 //!    ([`crate::output::Standby`]: Art-Net, sACN, the setpoint log, the
@@ -166,6 +168,8 @@ struct State {
     stage_since_ns: u64,
     /// Time this tick spent collecting the sensors (lockstep excuses it).
     sensed_ns: u64,
+    /// The loop thread's CPU time when its last tick finished, ns.
+    cpu_at_finish_ns: u64,
     /// The last safe pose, velocities and engine time.
     pose: Pose,
     vel_rad_s: Vec<f64>,
@@ -176,6 +180,10 @@ struct State {
 struct Shared {
     epoch: Instant,
     lockstep: bool,
+    /// The loop's thread: its id (for its scheduler state in /proc) and
+    /// its CPU-time clock.
+    loop_tid: i32,
+    loop_cpu_clock: Option<libc::clockid_t>,
     state: Mutex<State>,
     tripped: AtomicBool,
     outcome: Mutex<Option<WatchdogTrip>>,
@@ -208,15 +216,25 @@ impl Progress {
         standby: Option<Box<dyn Standby>>,
     ) -> Progress {
         let epoch = Instant::now();
+        // SAFETY: gettid and pthread_getcpuclockid on the calling thread
+        // (the loop's), with a valid out-pointer.
+        let (loop_tid, loop_cpu_clock) = unsafe {
+            let mut clock: libc::clockid_t = 0;
+            let ok = libc::pthread_getcpuclockid(libc::pthread_self(), &mut clock) == 0;
+            (libc::gettid(), ok.then_some(clock))
+        };
         let shared = Arc::new(Shared {
             epoch,
             lockstep,
+            loop_tid,
+            loop_cpu_clock,
             state: Mutex::new(State {
                 tick: 0,
                 stage: Stage::Starting,
                 finished_ns: 0,
                 stage_since_ns: 0,
                 sensed_ns: 0,
+                cpu_at_finish_ns: cpu_ns(loop_cpu_clock),
                 pose: envelope.current().pose().clone(),
                 vel_rad_s: envelope.velocity().to_vec(),
                 t_ns: 0,
@@ -261,10 +279,12 @@ impl Progress {
     /// its velocities and figure.
     pub fn finished(&self, t_ns: u64, envelope: &Envelope) {
         let now = self.shared.now_ns();
+        let cpu = cpu_ns(self.shared.loop_cpu_clock);
         let mut s = self.shared.state();
         s.finished_ns = now;
         s.stage_since_ns = now;
         s.sensed_ns = 0;
+        s.cpu_at_finish_ns = cpu;
         s.t_ns = t_ns;
         let safe = envelope.current();
         s.pose.rad.copy_from_slice(&safe.pose().rad);
@@ -304,8 +324,20 @@ impl Drop for Progress {
     }
 }
 
+/// How long the loop may wait for a core before the watchdog takes it for
+/// lost: a machine so loaded that the loop gets no CPU for a second.
+pub const STARVED_STALL: Duration = Duration::from_secs(1);
+
 /// How long the loop has gone without progress that counts, and in which
 /// stage and tick; None while it is fine.
+///
+/// Past the limit the loop is tripped on when it is stuck (its thread
+/// blocked in a call, sleeping where no tick waits) or busy (its thread
+/// used at least half the time on the CPU: a loop that spins, a tick's
+/// work gone wild). A loop that was runnable but got no core (a machine
+/// overloaded, a debug build beside a compiler) is given
+/// [`STARVED_STALL`] before it counts as lost: that is the machine's
+/// trouble, not a defect, and no output can be served better from here.
 fn stalled(shared: &Shared, limit_ns: u64) -> Option<(u64, Stage, u64)> {
     let now = shared.now_ns();
     let s = shared.state();
@@ -322,7 +354,42 @@ fn stalled(shared: &Shared, limit_ns: u64) -> Option<(u64, Stage, u64)> {
         }
         gap = gap.saturating_sub(sensing);
     }
-    (gap > limit_ns).then_some((gap, s.stage, s.tick))
+    if gap <= limit_ns {
+        return None;
+    }
+    let (stage, tick, cpu_at_finish) = (s.stage, s.tick, s.cpu_at_finish_ns);
+    drop(s);
+    let busy_ns = cpu_ns(shared.loop_cpu_clock).saturating_sub(cpu_at_finish);
+    let blocked = matches!(thread_state(shared.loop_tid), Some('S' | 'D'));
+    // Without a CPU clock for the thread nothing says it was starved: the
+    // plain limit holds.
+    let starved = shared.loop_cpu_clock.is_some() && !blocked && busy_ns * 2 < gap;
+    if starved && gap <= STARVED_STALL.as_nanos() as u64 {
+        return None;
+    }
+    Some((gap, stage, tick))
+}
+
+/// A thread CPU clock's reading, ns (0 without one).
+fn cpu_ns(clock: Option<libc::clockid_t>) -> u64 {
+    let Some(clock) = clock else { return 0 };
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a clock id from pthread_getcpuclockid and a valid out-pointer.
+    if unsafe { libc::clock_gettime(clock, &mut t) } != 0 {
+        return 0;
+    }
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+/// A thread's scheduler state letter from /proc (`R` running, `S`
+/// sleeping, `D` in an uninterruptible call, ...).
+fn thread_state(tid: i32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/self/task/{tid}/stat")).ok()?;
+    // `pid (comm) S ...`: the state follows the last parenthesis.
+    stat.rsplit_once(')')?.1.trim_start().chars().next()
 }
 
 /// The watchdog's thread.
@@ -458,5 +525,39 @@ fn tell(config: &WatchdogConfig, text: String) {
         let _ = std::thread::Builder::new()
             .name("watchdog-says".into())
             .spawn(move || notify(&text));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_thread_s_state_and_cpu_time_are_read() {
+        // SAFETY: gettid on the calling thread.
+        let me = unsafe { libc::gettid() };
+        assert_eq!(thread_state(me), Some('R'));
+        let (tx, rx) = channel::bounded(1);
+        let sleeper = std::thread::spawn(move || {
+            // SAFETY: as above.
+            let _ = tx.send(unsafe { libc::gettid() });
+            std::thread::sleep(Duration::from_millis(300));
+        });
+        let tid = rx.recv().unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        assert_eq!(thread_state(tid), Some('S'));
+        sleeper.join().unwrap();
+        // This thread's CPU clock moves while it works.
+        // SAFETY: the calling thread, a valid out-pointer.
+        let clock = unsafe {
+            let mut c: libc::clockid_t = 0;
+            (libc::pthread_getcpuclockid(libc::pthread_self(), &mut c) == 0).then_some(c)
+        };
+        let before = cpu_ns(clock);
+        let mut x = 0u64;
+        for k in 0..5_000_000u64 {
+            x = x.wrapping_add(k * k);
+        }
+        assert!(x > 0 && cpu_ns(clock) > before);
     }
 }
