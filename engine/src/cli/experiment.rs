@@ -16,7 +16,30 @@ use super::args;
 use skyshow::prediction::EstimatorKind;
 use skyshow::sim::conditions::ConditionsName;
 use skyshow::sim::experiments::{arm_speed, catch, juggle, perception, prediction, reload};
+use skyshow::sim::scenes::SceneName;
 use skyshow::sim::thrower::Profile;
+
+/// `--scene NAME` or `--scene all`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scenes {
+    One(SceneName),
+    All,
+}
+
+impl std::str::FromStr for Scenes {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "all" {
+            return Ok(Scenes::All);
+        }
+        s.parse().map(Scenes::One).map_err(|_| {
+            format!(
+                "unknown scene `{s}` (known: {}, or all)",
+                SceneName::names()
+            )
+        })
+    }
+}
 
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
@@ -164,6 +187,11 @@ pub enum Which {
         /// in a red shirt).
         #[arg(long, default_value = "kind")]
         conditions: ConditionsName,
+        /// The room the camera films: studio, living_room, hall, workshop
+        /// (docs/SIMULATION.md), or all (one report for each, keyed by
+        /// name).
+        #[arg(long, default_value = "studio")]
+        scene: Scenes,
         #[arg(long, default_value = "shows/figures/sky.yaml")]
         figure: PathBuf,
         #[arg(long, default_value = "shows/perception.yaml")]
@@ -206,18 +234,29 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             seed,
             profile,
             conditions,
+            scene,
             figure,
             perception,
             camera,
-        } => print(&perception::run(&perception::PerceptionSetup {
-            figure,
-            perception,
-            camera,
-            throws,
-            seed,
-            profile,
-            conditions,
-        })?)?,
+        } => {
+            let mut setup = perception::PerceptionSetup {
+                figure,
+                perception,
+                camera,
+                throws,
+                seed,
+                profile,
+                conditions,
+                scene: SceneName::Studio,
+            };
+            match scene {
+                Scenes::One(s) => {
+                    setup.scene = s;
+                    print(&perception::run(&setup)?)?
+                }
+                Scenes::All => print(&perception::run_scenes(&setup, &SceneName::ALL)?)?,
+            }
+        }
         Which::Reload {
             show,
             edits,

@@ -1,7 +1,9 @@
 //! `skyshow record-sim` and `skyshow perceive`: recorded RGB-D sequences.
 //!
 //! `record-sim OUT` writes a sequence folder from the simulator (the figure
-//! holding its ready pose, a thrower throwing), with ground truth.
+//! holding its ready pose, a thrower throwing, in the room `--scene`
+//! names), with ground truth (the balls, the guest's head, the heads of the
+//! people walking through).
 //! `perceive DIR` (or `perceive openni2:FILE.oni`) runs the ball pipeline
 //! (and the face detector for the head) on every frame of a sequence and
 //! prints one JSON line per frame.
@@ -26,6 +28,7 @@ use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
 use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::conditions::{Conditions, ConditionsName};
+use skyshow::sim::scenes::SceneName;
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 use skyshow::stats::LogHistogram;
@@ -48,6 +51,10 @@ pub struct RecordArgs {
     /// measuring frame, motion blur, a thrower in a red shirt).
     #[arg(long, default_value = "kind")]
     pub conditions: ConditionsName,
+    /// The room the camera films: studio (the default), living_room, hall
+    /// or workshop (docs/SIMULATION.md, "Scenes").
+    #[arg(long, default_value = "studio")]
+    pub scene: SceneName,
     #[arg(long, default_value = "shows/figures/sky.yaml")]
     pub figure: PathBuf,
     /// The camera's intrinsics and pose (the simulator renders from it).
@@ -62,14 +69,14 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
     );
     let figure = Arc::new(Figure::load(&a.figure)?);
     let conditions = Conditions::named(a.conditions);
-    let mut config =
-        WorldConfig::new(&figure, a.seed, a.profile).with_conditions(conditions.clone());
+    let mut config = WorldConfig::new(&figure, a.seed, a.profile).with_conditions(conditions);
+    config.scene = a.scene;
     config.max_throws = Some(a.throws);
     config.throw_interval_s = a.interval_s;
     let mut world = World::new(figure.clone(), config);
     world.command(figure.pose("ready").unwrap_or(&figure.rest_pose()));
     let model = CameraModel::load(&a.camera).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut camera = SimCamera::new_in(model.clone(), &figure, world.guest(), a.seed, &conditions);
+    let mut camera = SimCamera::for_world(model.clone(), &world);
     let mut writer = SequenceWriter::create(&a.out, &model)?;
     let fps = model.fps.round() as u64;
     let limit_ns = ((a.throws as f64 * a.interval_s + 4.0) * 1e9) as u64;
@@ -88,6 +95,8 @@ pub fn record(a: RecordArgs) -> anyhow::Result<i32> {
             .map(|b| (b.color.clone(), b.pos_m))
             .collect();
         truth.push(("head".to_string(), snap.guest_head_m));
+        // The heads of the people walking through the room.
+        truth.extend(snap.people.iter().map(|p| ("person".to_string(), p.head_m)));
         writer.push(t_ns as f64 * 1e-9, &rendered.frame, &truth)?;
         k += 1;
     }

@@ -397,6 +397,14 @@ fn world(
                 .parse()
                 .map_err(|e| anyhow::anyhow!("{}: the take's conditions: {e}", a.take.display()))?,
         },
+        // Takes from before scenes were recorded were filmed in the studio.
+        scene: match take.run.get("scene") {
+            None => None,
+            Some(s) => Some(
+                s.parse()
+                    .map_err(|e| anyhow::anyhow!("{}: the take's scene: {e}", a.take.display()))?,
+            ),
+        },
         // However the edited show plays, no longer than the take and 10 s.
         max_s: Some(take.ticks.len() as f64 / take_rate(take) + 10.0),
         record: RecordArgs {

@@ -33,6 +33,7 @@ use skyshow::show::runtime::ShowRuntime;
 use skyshow::sim::conditions::{Conditions, ConditionsName};
 use skyshow::sim::report::{HandOutcome, ThrowLog};
 use skyshow::sim::rig::{Sensing, SimRig};
+use skyshow::sim::scenes::SceneName;
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 
@@ -65,6 +66,11 @@ pub struct RunArgs {
     /// docs/SIMULATION.md).
     #[arg(long, default_value = "kind")]
     pub conditions: ConditionsName,
+    /// The room the simulator's camera films: studio (the default),
+    /// living_room, hall or workshop (docs/SIMULATION.md, "Scenes"); with
+    /// `--camera sim` only.
+    #[arg(long)]
+    pub scene: Option<SceneName>,
     /// Seconds between the guest's throws.
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.6, 600.0, "s"))]
     pub interval_s: Option<f64>,
@@ -443,6 +449,10 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         (None, None) => Profile::Novice,
     };
     let interval_s = a.interval_s.or(partner.and_then(|p| p.interval_s));
+    anyhow::ensure!(
+        a.scene.is_none() || a.camera == CameraSpec::Sim,
+        "--scene chooses the room the simulator's camera films: it needs `--camera sim`"
+    );
     // The camera: the simulator's (which also simulates the world it
     // films and the figure behind `--output sim`), or a real source.
     let mut rig = None;
@@ -452,6 +462,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         CameraSpec::Sim => {
             let mut config = WorldConfig::new(&figure, a.seed, profile)
                 .with_conditions(Conditions::named(a.conditions));
+            config.scene = a.scene.unwrap_or_default();
             config.max_throws = a.throws;
             config.plane_z_m = show.calibration.plane_z_m;
             anyhow::ensure!(
@@ -563,6 +574,12 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     metadata.insert("profile".to_string(), format!("{profile:?}").to_lowercase());
     metadata.insert("guest_m".to_string(), a.guest_m.to_string());
     metadata.insert("conditions".to_string(), a.conditions.to_string());
+    if a.camera == CameraSpec::Sim {
+        metadata.insert(
+            "scene".to_string(),
+            a.scene.unwrap_or_default().to_string(),
+        );
+    }
     if let Some(s) = interval_s {
         metadata.insert("interval_s".to_string(), s.to_string());
     }

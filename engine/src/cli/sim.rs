@@ -41,6 +41,10 @@ pub struct SimArgs {
     /// motion blur, a thrower in a red shirt; docs/SIMULATION.md).
     #[arg(long, default_value = "kind")]
     pub conditions: skyshow::sim::conditions::ConditionsName,
+    /// The room the camera films: studio (the default), living_room, hall
+    /// or workshop (docs/SIMULATION.md, "Scenes").
+    #[arg(long, default_value = "studio")]
+    pub scene: skyshow::sim::scenes::SceneName,
     /// Run as fast as the CPU allows instead of in real time.
     #[arg(long)]
     pub fast: bool,
@@ -225,6 +229,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let figure = Arc::new(Figure::load(&a.figure)?);
     let mut config = WorldConfig::new(&figure, a.seed, a.profile)
         .with_conditions(skyshow::sim::conditions::Conditions::named(a.conditions));
+    config.scene = a.scene;
     config.max_throws = Some(a.throws);
     if let Some(s) = a.interval_s {
         anyhow::ensure!(
@@ -252,6 +257,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     let log = ThrowLog::new(config.plane_z_m);
     let config_plane_z = config.plane_z_m;
     let world = World::new(figure.clone(), config);
+    let scene = world.scene().clone();
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())
     } else {
@@ -291,6 +297,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
     metadata.insert("seed".to_string(), a.seed.to_string());
     metadata.insert("fast".to_string(), a.fast.to_string());
     metadata.insert("output".to_string(), a.output.clone());
+    metadata.insert("scene".to_string(), a.scene.to_string());
     let recorder = super::record::start_for(
         a.record.path(Path::new("sim"), false),
         a.record.live()?,
@@ -327,7 +334,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         ),
         predicted: Vec::new(),
         prediction_errors_m: Vec::new(),
-        score: PerceptionScore::new(camera.clone(), &PerceptionConfig::load(&a.perception)?),
+        score: PerceptionScore::in_scene(
+            camera.clone(),
+            &PerceptionConfig::load(&a.perception)?,
+            scene,
+        ),
     };
     let stop = StopFlag::new();
     stop.install_signal_handlers()?;

@@ -3,9 +3,11 @@
 //! Each 30 Hz frame is 640x480 8-bit BGR colour and 16-bit depth, ray-cast
 //! from the camera's pose (`perception::CameraModel`): the balls as shaded
 //! coloured spheres, the guest, the figure's body, arm, hand and fingers
-//! (which hide the ball), ball-sized and ball-coloured clutter, and walls with
-//! posters in the balls' colours. The depth channel has the sensor's faults
-//! (docs/SIMULATION.md):
+//! (which hide the ball), and the room of the world's [`Scene`]: its walls,
+//! floor and ceiling with what is painted on them, its furniture and
+//! objects (in the studio: ball-sized and ball-coloured clutter, and
+//! posters in the balls' colours), and the people walking through it. The
+//! depth channel has the sensor's faults (docs/SIMULATION.md):
 //!
 //! - axial noise `sigma_z = 0.0012 + 0.0019 (z - 0.4)^2` m (Nguyen, Izadi,
 //!   Lovell 2012), part per pixel and part shared by a whole object (real
@@ -21,8 +23,11 @@
 //! most), and the thrower can wear a shirt of a ball colour.
 //!
 //! The static background is ray-cast once; each frame copies it and draws
-//! the moving objects with a z-buffer. Noise comes from a seeded table read
-//! at a random offset per frame, so rendering stays cheap and deterministic.
+//! the moving objects (the walkers among them) with a z-buffer. Noise comes
+//! from a seeded table read at a random offset per frame, so rendering
+//! stays cheap and deterministic.
+
+use std::sync::Arc;
 
 use nalgebra::Vector3;
 
@@ -31,7 +36,8 @@ use crate::perception::{CameraModel, RgbdFrame};
 
 use super::conditions::Conditions;
 use super::guest::Guest;
-use super::world::WorldSnapshot;
+use super::scenes::{Paint, Part, Scene, Solid};
+use super::world::{World, WorldSnapshot};
 use crate::rng::RandomStream;
 
 /// Depth-sensor faults.
@@ -88,65 +94,67 @@ const SKIN: [f32; 3] = [140.0, 172.0, 224.0];
 const FIGURE_CLOTH: [f32; 3] = [120.0, 104.0, 92.0];
 const FIGURE_SKIN: [f32; 3] = [128.0, 146.0, 178.0];
 
+/// A shape in camera coordinates.
 #[derive(Debug, Clone, Copy)]
 enum Shape {
-    Sphere { c: [f32; 3], r: f32 },
-    Capsule { a: [f32; 3], b: [f32; 3], r: f32 },
+    Sphere {
+        c: [f32; 3],
+        r: f32,
+    },
+    Capsule {
+        a: [f32; 3],
+        b: [f32; 3],
+        r: f32,
+    },
+    /// Flat ends at `a` and `b`.
+    Cylinder {
+        a: [f32; 3],
+        b: [f32; 3],
+        r: f32,
+    },
+    /// `axes`: the box's unit axes; `half`: half its size along them.
+    Cuboid {
+        c: [f32; 3],
+        axes: [[f32; 3]; 3],
+        half: [f32; 3],
+    },
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Object {
     shape: Shape,
     albedo: [f32; 3],
+    /// Painted in bands: the other colour, and where the bands are.
+    bands: Option<Bands>,
 }
 
-/// A static thing in view that the pipeline must not take for a ball.
+/// Bands across `axis` (camera coordinates), `1 / inv_width_m` wide from
+/// `origin`: the even ones the object's albedo, the odd ones `other`.
 #[derive(Debug, Clone, Copy)]
-pub struct Clutter {
-    pub name: &'static str,
-    pub centre_m: [f64; 3],
-    pub radius_m: f64,
-    pub bgr: [f32; 3],
+struct Bands {
+    other: [f32; 3],
+    origin: [f32; 3],
+    axis: [f32; 3],
+    inv_width_m: f32,
 }
 
-/// Static clutter inside the depth range (world frame, radius, BGR albedo).
-pub const CLUTTER: [Clutter; 5] = [
-    // The right colour, far too big (Hough rejects it).
-    Clutter {
-        name: "red cushion",
-        centre_m: [2.1, 0.9, 0.85],
-        radius_m: 0.15,
-        bgr: [30.0, 30.0, 200.0],
-    },
-    // Ball-sized, hue between red and yellow.
-    Clutter {
-        name: "orange ball",
-        centre_m: [0.95, 0.95, 1.25],
-        radius_m: 0.035,
-        bgr: [20.0, 120.0, 230.0],
-    },
-    // Near green.
-    Clutter {
-        name: "teal ball",
-        centre_m: [1.8, -0.35, 1.05],
-        radius_m: 0.05,
-        bgr: [150.0, 160.0, 30.0],
-    },
-    // Near red the other way round the hue circle.
-    Clutter {
-        name: "magenta ball",
-        centre_m: [0.1, 0.85, 1.15],
-        radius_m: 0.04,
-        bgr: [180.0, 60.0, 220.0],
-    },
-    // Between red and yellow, desaturated.
-    Clutter {
-        name: "brown post",
-        centre_m: [2.2, 1.0, 0.7],
-        radius_m: 0.06,
-        bgr: [40.0, 70.0, 110.0],
-    },
-];
+impl Object {
+    /// The albedo where the ray `rd` meets the object at depth `z`.
+    fn albedo_at(&self, rd: &[f32; 3], z: f32) -> [f32; 3] {
+        match &self.bands {
+            None => self.albedo,
+            Some(b) => {
+                let p = scale(rd, z / rd[2]);
+                let band = (dot(&sub(&p, &b.origin), &b.axis) * b.inv_width_m).floor();
+                if (band as i64).rem_euclid(2) == 0 {
+                    self.albedo
+                } else {
+                    b.other
+                }
+            }
+        }
+    }
+}
 
 /// A rendered frame and its ground truth of visibility.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,6 +184,9 @@ pub struct SimCamera {
     shirt_bgr: [f32; 3],
     /// How long a frame integrates, seconds (0: sharp).
     exposure_s: f64,
+    /// The room: its planes and still parts are in the background; its
+    /// walkers are drawn every frame.
+    scene: Arc<Scene>,
 }
 
 /// The instants of an exposure a moving ball is drawn at.
@@ -198,18 +209,51 @@ fn scale(a: &[f32; 3], s: f32) -> [f32; 3] {
 impl SimCamera {
     /// A camera at `model`'s pose with noise seeded by `seed`, looking at
     /// `figure` and `guest` (whose still parts are drawn once, into the
-    /// background).
+    /// background) in the studio.
     pub fn new(model: CameraModel, figure: &Figure, guest: &Guest, seed: u64) -> SimCamera {
         SimCamera::new_in(model, figure, guest, seed, &Conditions::kind())
     }
 
-    /// The same camera under `conditions` (its exposure, the thrower's shirt).
+    /// The same camera under `conditions` (its exposure, the thrower's
+    /// shirt), in the studio.
     pub fn new_in(
         model: CameraModel,
         figure: &Figure,
         guest: &Guest,
         seed: u64,
         conditions: &Conditions,
+    ) -> SimCamera {
+        SimCamera::build(
+            model,
+            figure,
+            guest,
+            seed,
+            conditions,
+            Arc::new(Scene::studio()),
+        )
+    }
+
+    /// The camera at `model`'s pose filming `world`: its figure, guest,
+    /// conditions and scene, with noise seeded by the world's seed.
+    pub fn for_world(model: CameraModel, world: &World) -> SimCamera {
+        let config = world.config();
+        SimCamera::build(
+            model,
+            world.figure(),
+            world.guest(),
+            config.seed,
+            &config.conditions,
+            world.scene().clone(),
+        )
+    }
+
+    fn build(
+        model: CameraModel,
+        figure: &Figure,
+        guest: &Guest,
+        seed: u64,
+        conditions: &Conditions,
+        scene: Arc<Scene>,
     ) -> SimCamera {
         let mut rng = RandomStream::new(seed, "camera");
         let (w, h) = (model.width as usize, model.height as usize);
@@ -239,6 +283,7 @@ impl SimCamera {
             shirt_bgr: conditions.shirt_color.as_deref().map_or(SHIRT, ball_albedo),
             exposure_s: conditions.exposure_ms * 1e-3,
             model,
+            scene,
         };
         let still = cam.still_objects(figure, guest);
         cam.render_background(&still);
@@ -253,6 +298,7 @@ impl SimCamera {
                 r: r as f32,
             },
             albedo,
+            bands: None,
         }
     }
 
@@ -265,20 +311,80 @@ impl SimCamera {
                 r: r as f32,
             },
             albedo,
+            bands: None,
         }
     }
 
-    /// What never moves in view: clutter, the figure's body, head and
-    /// right arm, the guest's body and stool.
+    /// A direction given in world coordinates.
+    fn dir_to_cam(&self, v: &Vector3<f64>) -> [f32; 3] {
+        let c = self.model.camera_to_world.rotation.inverse_transform_vector(v);
+        [c.x as f32, c.y as f32, c.z as f32]
+    }
+
+    /// A scene's part in camera coordinates.
+    fn object(&self, part: &Part) -> Object {
+        let shape = match part.solid {
+            Solid::Sphere { centre_m, radius_m } => Shape::Sphere {
+                c: self.to_cam(&centre_m),
+                r: radius_m as f32,
+            },
+            Solid::Capsule { a_m, b_m, radius_m } => Shape::Capsule {
+                a: self.to_cam(&a_m),
+                b: self.to_cam(&b_m),
+                r: radius_m as f32,
+            },
+            Solid::Cylinder { a_m, b_m, radius_m } => Shape::Cylinder {
+                a: self.to_cam(&a_m),
+                b: self.to_cam(&b_m),
+                r: radius_m as f32,
+            },
+            Solid::Cuboid {
+                centre_m,
+                half_m,
+                rotation,
+            } => {
+                let m = rotation.matrix();
+                Shape::Cuboid {
+                    c: self.to_cam(&centre_m),
+                    axes: [0, 1, 2].map(|k| self.dir_to_cam(&m.column(k).into_owned())),
+                    half: [half_m.x as f32, half_m.y as f32, half_m.z as f32],
+                }
+            }
+        };
+        let (albedo, bands) = match part.paint {
+            Paint::Plain(bgr) => (bgr, None),
+            Paint::Bands {
+                a,
+                b,
+                origin_m,
+                axis,
+                width_m,
+            } => (
+                a,
+                Some(Bands {
+                    other: b,
+                    origin: self.to_cam(&origin_m),
+                    axis: self.dir_to_cam(&axis),
+                    inv_width_m: (1.0 / width_m.max(1e-3)) as f32,
+                }),
+            ),
+        };
+        Object {
+            shape,
+            albedo,
+            bands,
+        }
+    }
+
+    /// What never moves in view: the scene's still parts (the studio's
+    /// clutter), the figure's body, head and right arm, the guest's body
+    /// and stool.
     fn still_objects(&self, figure: &Figure, guest: &Guest) -> Vec<Object> {
         let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| self.sphere(p, r, albedo);
         let capsule = |a: &Vector3<f64>, b: &Vector3<f64>, r: f64, albedo: [f32; 3]| {
             self.capsule(a, b, r, albedo)
         };
-        let mut out: Vec<Object> = CLUTTER
-            .iter()
-            .map(|c| sphere(&Vector3::from(c.centre_m), c.radius_m, c.bgr))
-            .collect();
+        let mut out: Vec<Object> = self.scene.parts.iter().map(|p| self.object(p)).collect();
         let head = guest.rest_head_m();
         let chest = head - Vector3::new(0.0, 0.0, 0.30);
         let hip = head - Vector3::new(0.0, 0.0, 0.75);
@@ -322,12 +428,15 @@ impl SimCamera {
         [c.x as f32, c.y as f32, c.z as f32]
     }
 
-    /// Floor, walls, ceiling, posters and the still objects, ray-cast once;
-    /// depth in four noisy versions drawn in turn.
+    /// The scene's floor, walls and ceiling with what is painted on them,
+    /// and the still objects, ray-cast once; depth in four noisy versions
+    /// drawn in turn.
     fn render_background(&mut self, still: &[Object]) {
         let (w, h) = (self.model.width as usize, self.model.height as usize);
         let origin = self.model.camera_to_world.translation.vector;
         let rot = self.model.camera_to_world.rotation;
+        let scene = self.scene.clone();
+        let room = &scene.room;
         let mut z_true = vec![0f32; w * h];
         for (i, z_out) in z_true.iter_mut().enumerate() {
             let r = self.rays[i];
@@ -339,25 +448,34 @@ impl SimCamera {
                     best = Some((t, albedo, n));
                 }
             };
+            // Each plane: where the ray meets it, and its colour there.
+            let hit = |at_m: f64, o: f64, dk: f64| {
+                let t = (at_m - o) / dk;
+                (t, origin + d * t)
+            };
             if d.z < 0.0 {
-                consider(-origin.z / d.z, [105.0, 108.0, 112.0], Vector3::z());
+                let (t, p) = hit(room.floor.at_m, origin.z, d.z);
+                consider(t, room.floor.albedo(p.x, p.y), Vector3::z());
             }
             if d.z > 0.0 {
-                consider((3.3 - origin.z) / d.z, [200.0, 200.0, 200.0], -Vector3::z());
+                let (t, p) = hit(room.ceiling.at_m, origin.z, d.z);
+                consider(t, room.ceiling.albedo(p.x, p.y), -Vector3::z());
             }
             if d.y < 0.0 {
-                let t = (-1.6 - origin.y) / d.y;
-                let p = origin + d * t;
-                consider(t, poster_albedo(p.x, p.z), Vector3::y());
+                let (t, p) = hit(room.back.at_m, origin.y, d.y);
+                consider(t, room.back.albedo(p.x, p.z), Vector3::y());
             }
             if d.y > 0.0 {
-                consider((4.0 - origin.y) / d.y, [150.0, 165.0, 180.0], -Vector3::y());
+                let (t, p) = hit(room.front.at_m, origin.y, d.y);
+                consider(t, room.front.albedo(p.x, p.z), -Vector3::y());
             }
             if d.x < 0.0 {
-                consider((-1.6 - origin.x) / d.x, [160.0, 150.0, 140.0], Vector3::x());
+                let (t, p) = hit(room.left.at_m, origin.x, d.x);
+                consider(t, room.left.albedo(p.y, p.z), Vector3::x());
             }
             if d.x > 0.0 {
-                consider((4.6 - origin.x) / d.x, [140.0, 160.0, 150.0], -Vector3::x());
+                let (t, p) = hit(room.right.at_m, origin.x, d.x);
+                consider(t, room.right.albedo(p.y, p.z), -Vector3::x());
             }
             let (t, albedo, n) = best.unwrap_or((10.0, [0.0; 3], Vector3::z()));
             let n_cam = rot.inverse_transform_vector(&n);
@@ -385,7 +503,7 @@ impl SimCamera {
                 z_true[i] = z;
                 grazing[i] = -dot(&n, rd) < 0.3;
                 let shade = 0.35 + 0.65 * dot(&light, &n).max(0.0);
-                for (c, a) in obj.albedo.iter().enumerate() {
+                for (c, a) in obj.albedo_at(rd, z).iter().enumerate() {
                     let v = a * shade + 2.5 * noise[(i * 3 + c + 17) % NOISE_LEN];
                     bg_color[i * 3 + c] = v.clamp(0.0, 255.0) as u8;
                 }
@@ -485,7 +603,8 @@ impl SimCamera {
         }
     }
 
-    /// The moving objects, in camera coordinates (the balls last).
+    /// The moving objects, in camera coordinates (the walkers, then the
+    /// balls last).
     fn scene(&self, snap: &WorldSnapshot, figure: &Figure) -> Vec<Object> {
         let mut out = Vec::with_capacity(8 + snap.balls.len());
         let sphere = |p: &Vector3<f64>, r: f64, albedo: [f32; 3]| self.sphere(p, r, albedo);
@@ -546,6 +665,12 @@ impl SimCamera {
             + pose.normal * (0.015 + 0.05 * c)
             + length * 0.015;
         out.push(capsule(&thumb_base, &thumb_tip, 0.015, FIGURE_SKIN));
+        // The people walking through the room.
+        for p in &snap.people {
+            if let Some(walker) = self.scene.walkers.get(p.walker) {
+                out.extend(walker.body(p).iter().map(|part| self.object(part)));
+            }
+        }
         for b in &snap.balls {
             out.push(sphere(&b.pos_m, 0.035, ball_albedo(&b.color)));
         }
@@ -616,8 +741,9 @@ impl SimCamera {
             }
             self.zbuf[i] = z;
             let shade = 0.35 + 0.65 * dot(&self.light_cam, &n).max(0.0);
+            let albedo = obj.albedo_at(&self.rays[i], z);
             for c in 0..3 {
-                let noisy = obj.albedo[c] * shade
+                let noisy = albedo[c] * shade
                     + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
                 frame.color_bgr[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
             }
@@ -692,31 +818,19 @@ fn bounds(
     };
     let (a, b) = match shape {
         Shape::Sphere { c, r } => (project(c, *r)?, project(c, *r)?),
-        Shape::Capsule { a, b, r } => (project(a, *r)?, project(b, *r)?),
+        Shape::Capsule { a, b, r } | Shape::Cylinder { a, b, r } => {
+            (project(a, *r)?, project(b, *r)?)
+        }
+        Shape::Cuboid { c, half, .. } => {
+            let r = dot(half, half).sqrt();
+            (project(c, r)?, project(c, r)?)
+        }
     };
     let u0 = a.0.min(b.0).floor().max(0.0) as usize;
     let v0 = a.1.min(b.1).floor().max(0.0) as usize;
     let u1 = (a.2.max(b.2).ceil().max(0.0) as usize).min(w);
     let v1 = (a.3.max(b.3).ceil().max(0.0) as usize).min(h);
     (u0 < u1 && v0 < v1).then_some((u0, v0, u1, v1))
-}
-
-/// Where the back wall's posters are (beyond the depth mask's far limit):
-/// rectangles in the balls' own colours, and others.
-fn poster_albedo(x: f64, z: f64) -> [f32; 3] {
-    const POSTERS: [(f64, f64, f64, f64, [f32; 3]); 5] = [
-        (-0.8, -0.2, 1.2, 1.9, [30.0, 30.0, 200.0]),
-        (0.2, 0.7, 1.5, 2.2, [40.0, 170.0, 40.0]),
-        (1.0, 1.8, 0.9, 1.4, [30.0, 200.0, 220.0]),
-        (2.2, 2.9, 1.6, 2.4, [20.0, 120.0, 230.0]),
-        (3.2, 3.8, 1.0, 1.6, [150.0, 160.0, 30.0]),
-    ];
-    for (x0, x1, z0, z1, albedo) in POSTERS {
-        if (x0..x1).contains(&x) && (z0..z1).contains(&z) {
-            return albedo;
-        }
-    }
-    [150.0, 170.0, 190.0]
 }
 
 /// Ray (from the camera's origin, unit direction `rd`) against a shape:
@@ -772,6 +886,75 @@ fn intersect(shape: &Shape, rd: &[f32; 3]) -> Option<(f32, [f32; 3])> {
             let axis = [a[0] + ba[0] * k, a[1] + ba[1] * k, a[2] + ba[2] * k];
             Some((t, scale(&sub(&p, &axis), 1.0 / r)))
         }
+        Shape::Cylinder { a, b, r } => {
+            // Inigo Quilez's capped cylinder, the ray from the origin.
+            let ba = sub(&b, &a);
+            let oc = scale(&a, -1.0);
+            let baba = dot(&ba, &ba);
+            let bard = dot(&ba, rd);
+            let baoc = dot(&ba, &oc);
+            let k2 = baba - bard * bard;
+            if k2 < 1e-9 * baba {
+                // Along the axis: its ends only, seen edge-on at most.
+                return None;
+            }
+            let k1 = baba * dot(&oc, rd) - baoc * bard;
+            let k0 = baba * dot(&oc, &oc) - baoc * baoc - r * r * baba;
+            let h = k1 * k1 - k2 * k0;
+            if h < 0.0 {
+                return None;
+            }
+            let h = h.sqrt();
+            let t = (-k1 - h) / k2;
+            let y = baoc + t * bard;
+            if y > 0.0 && y < baba {
+                if t <= 0.0 {
+                    return None;
+                }
+                let p = scale(rd, t);
+                let axis = sub(&sub(&p, &a), &scale(&ba, y / baba));
+                return Some((t, scale(&axis, 1.0 / r)));
+            }
+            // One of the ends.
+            let t = (if y < 0.0 { 0.0 } else { baba } - baoc) / bard;
+            if t > 0.0 && (k1 + k2 * t).abs() < h {
+                let sign = if y < 0.0 { -1.0 } else { 1.0 };
+                return Some((t, scale(&ba, sign / baba.sqrt())));
+            }
+            None
+        }
+        Shape::Cuboid { c, axes, half } => {
+            // The slabs in the box's own frame.
+            let (mut near, mut far, mut side) = (f32::NEG_INFINITY, f32::INFINITY, 0);
+            for k in 0..3 {
+                let o = -dot(&axes[k], &c);
+                let d = dot(&axes[k], rd);
+                if d.abs() < 1e-9 {
+                    if o.abs() > half[k] {
+                        return None;
+                    }
+                    continue;
+                }
+                let (mut t0, mut t1) = ((-half[k] - o) / d, (half[k] - o) / d);
+                if t0 > t1 {
+                    std::mem::swap(&mut t0, &mut t1);
+                }
+                if t0 > near {
+                    near = t0;
+                    side = k;
+                }
+                far = far.min(t1);
+            }
+            if near > far || near <= 0.0 {
+                return None;
+            }
+            let sign = if dot(&axes[side], rd) > 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            Some((near, scale(&axes[side], sign)))
+        }
     }
 }
 
@@ -799,6 +982,37 @@ mod tests {
         let (t, _) = intersect(&cap, &rd).unwrap();
         assert!((t - 2.8).abs() < 1e-5, "{t}");
         assert!(intersect(&cap, &[0.0, 0.6f32.sin(), 0.6f32.cos()]).is_none());
+    }
+
+    #[test]
+    fn rays_hit_cylinders_and_boxes_on_their_sides_and_ends() {
+        let rd = [0.0, 0.0, 1.0];
+        // Across the view: the side, 2 m away less the radius.
+        let across = Shape::Cylinder {
+            a: [-0.5, 0.0, 2.0],
+            b: [0.5, 0.0, 2.0],
+            r: 0.1,
+        };
+        let (t, n) = intersect(&across, &rd).unwrap();
+        assert!((t - 1.9).abs() < 1e-5 && (n[2] + 1.0).abs() < 1e-4, "{t} {n:?}");
+        // Flat ends: no round cap beyond them.
+        assert!(intersect(&across, &[0.55f32.sin(), 0.0, 0.55f32.cos()]).is_none());
+        // Along the view, a little tilted: its near end.
+        let toward = Shape::Cylinder {
+            a: [0.0, 0.01, 2.0],
+            b: [0.0, -0.01, 3.0],
+            r: 0.1,
+        };
+        let (t, n) = intersect(&toward, &rd).unwrap();
+        assert!((t - 2.0).abs() < 1e-3 && n[2] < -0.99, "{t} {n:?}");
+        let cube = Shape::Cuboid {
+            c: [0.0, 0.0, 2.0],
+            axes: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            half: [0.2, 0.2, 0.3],
+        };
+        let (t, n) = intersect(&cube, &rd).unwrap();
+        assert!((t - 1.7).abs() < 1e-6 && n == [0.0, 0.0, -1.0], "{t} {n:?}");
+        assert!(intersect(&cube, &[0.2f32.sin(), 0.0, 0.2f32.cos()]).is_none());
     }
 
     #[test]

@@ -78,7 +78,7 @@ pub struct Truth {
 
 impl Truth {
     /// This frame's truth as JSON, for a take's `/sim/truth` (`t_ns`: the
-    /// capture in engine time).
+    /// capture in engine time), with the walkers' heads under `people`.
     pub fn to_json(&self, t_ns: u64) -> serde_json::Value {
         let t = self;
         let balls: Vec<serde_json::Value> = t
@@ -96,12 +96,28 @@ impl Truth {
                 })
             })
             .collect();
-        serde_json::json!({
+        let mut json = serde_json::json!({
             "capture_ns": t_ns,
             "balls": balls,
             "visible": t.ball_visible,
             "events": t.events.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>(),
-        })
+        });
+        // The people walking through the room (none in the studio, whose
+        // takes read as they always did).
+        if !t.snapshot.people.is_empty() {
+            json["people"] = t
+                .snapshot
+                .people
+                .iter()
+                .map(|p| {
+                    serde_json::json!({
+                        "name": p.name,
+                        "head_m": [p.head_m.x, p.head_m.y, p.head_m.z],
+                    })
+                })
+                .collect();
+        }
+        json
     }
 }
 

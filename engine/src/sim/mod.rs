@@ -4,8 +4,10 @@
 //! documented figures (docs/SIMULATION.md): the balls' flight ([`ball`]),
 //! the guest who throws them ([`guest`], [`thrower`]), the hydraulic figure
 //! ([`hydraulics`]) and its hand ([`hand`]), all stepped together at 1 kHz by
-//! [`world::World`]. The engine talks to it only through the same
-//! boundaries the real hardware uses: frames in, joint setpoints out.
+//! [`world::World`], in one of the rooms of [`scenes`] (furniture, objects,
+//! people walking through) that the simulated [`camera`] films. The engine
+//! talks to it only through the same boundaries the real hardware uses:
+//! frames in, joint setpoints out.
 //!
 //! Seeded ([`crate::rng`]) and stepped in integer nanoseconds: the same seed gives
 //! the same run, byte for byte.
@@ -28,6 +30,7 @@ pub mod hydraulics;
 pub mod observe;
 pub mod report;
 pub mod rig;
+pub mod scenes;
 pub mod soak;
 pub mod thrower;
 pub mod world;

@@ -77,13 +77,7 @@ pub fn observe_throws(
     let mut world = World::new(figure.clone(), wc);
     world.command(&figure.rest_pose());
     let timing = CameraTiming::default();
-    let mut sim_camera = SimCamera::new_in(
-        camera.clone(),
-        figure,
-        world.guest(),
-        session.seed,
-        &session.conditions,
-    );
+    let mut sim_camera = SimCamera::for_world(camera.clone(), &world);
     let mut sensor_rng = RandomStream::new(session.seed, "ray sensor");
     let mut detector = BallDetector::new(perception, camera)?;
     let colors = vec![match profile {

@@ -6,11 +6,13 @@
 //! the experiments score against.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use serde::Serialize;
 
 use super::ball::fly_to_height;
 use super::hand::ContactEvent;
+use super::scenes::Scene;
 use super::world::WorldEvent;
 
 /// A point on a horizontal plane, at a time.
@@ -231,34 +233,43 @@ pub struct PerceptionScore {
     pub first_frames: (u64, u64),
     /// Frames each ball has been out of the thrower's hand (by ball id).
     since_release: BTreeMap<usize, u32>,
+    /// The room, whose things (and walkers) false detections are put down
+    /// to.
+    scene: Arc<Scene>,
 }
 
 /// The frames after release that [`PerceptionScore::first_frames`] counts.
 pub const FIRST_FRAMES: u32 = 3;
 
-/// What a false detection at `pos_m` of `color` most likely saw: a piece of
-/// clutter whose surface is within 10 cm, a ball of another colour within
-/// 10 cm, its own ball on the same line of sight from the camera (within
-/// 5 cm of it: a wrong depth), its own ball 10-30 cm off, or something else
-/// in view.
+/// What a false detection at `pos_m` of `color` most likely saw in the
+/// studio ([`false_detection_source_in`]).
 pub fn false_detection_source(
     truth: &super::world::WorldSnapshot,
     camera_m: &nalgebra::Vector3<f64>,
     color: &str,
     pos_m: &nalgebra::Vector3<f64>,
 ) -> String {
-    let clutter = super::camera::CLUTTER
-        .iter()
-        .map(|c| {
-            (
-                (pos_m - nalgebra::Vector3::from(c.centre_m)).norm() - c.radius_m,
-                c.name,
-            )
-        })
+    false_detection_source_in(&Scene::studio(), truth, camera_m, color, pos_m)
+}
+
+/// What a false detection at `pos_m` of `color` most likely saw in
+/// `scene`: the named thing whose surface is nearest, if within 10 cm (a
+/// piece of furniture or clutter, a walker's body or what they carry, a
+/// patch of wall or floor), a ball of another colour within 10 cm, its own
+/// ball on the same line of sight from the camera (within 5 cm of it: a
+/// wrong depth), its own ball 10-30 cm off, or something else in view.
+pub fn false_detection_source_in(
+    scene: &Scene,
+    truth: &super::world::WorldSnapshot,
+    camera_m: &nalgebra::Vector3<f64>,
+    color: &str,
+    pos_m: &nalgebra::Vector3<f64>,
+) -> String {
+    if let Some((_, name)) = scene
+        .nearest_named(&truth.people, pos_m)
         .filter(|(d, _)| *d < MATCH_M)
-        .min_by(|a, b| a.0.total_cmp(&b.0));
-    if let Some((_, name)) = clutter {
-        return name.to_string();
+    {
+        return name;
     }
     let near = |b: &&super::world::BallTruth| (b.pos_m - pos_m).norm();
     if let Some(b) = truth
@@ -297,10 +308,21 @@ pub fn false_detection_source(
 const MATCH_M: f64 = 0.10;
 
 impl PerceptionScore {
-    /// Scores against `camera`'s view and the pipeline's depth window.
+    /// Scores against `camera`'s view and the pipeline's depth window, in
+    /// the studio.
     pub fn new(
         camera: crate::perception::CameraModel,
         config: &crate::perception::PerceptionConfig,
+    ) -> Self {
+        Self::in_scene(camera, config, Arc::new(Scene::studio()))
+    }
+
+    /// Scores in `scene`, whose things and walkers false detections are
+    /// put down to.
+    pub fn in_scene(
+        camera: crate::perception::CameraModel,
+        config: &crate::perception::PerceptionConfig,
+        scene: Arc<Scene>,
     ) -> Self {
         PerceptionScore {
             camera,
@@ -312,6 +334,7 @@ impl PerceptionScore {
             false_by_source: BTreeMap::new(),
             first_frames: (0, 0),
             since_release: BTreeMap::new(),
+            scene,
         }
     }
 
@@ -367,7 +390,8 @@ impl PerceptionScore {
         for d in &false_found {
             *self
                 .false_by_source
-                .entry(false_detection_source(
+                .entry(false_detection_source_in(
+                    &self.scene,
                     truth,
                     &self.camera.camera_to_world.translation.vector,
                     &d.color,

@@ -160,7 +160,6 @@ impl SimRig {
         sensing: Sensing,
         tap: Option<Sender<Truth>>,
     ) -> Result<SimRig, PerceptionError> {
-        let seed = world.config().seed;
         match sensing {
             Sensing::TruthOnly => Ok(SimRig {
                 sim: driver::spawn(world, clock, CameraTiming::default(), None, tap),
@@ -171,13 +170,7 @@ impl SimRig {
                 config,
                 colors,
             } => {
-                let camera = SimCamera::new_in(
-                    (*model).clone(),
-                    world.figure(),
-                    world.guest(),
-                    seed,
-                    &world.config().conditions,
-                );
+                let camera = SimCamera::for_world((*model).clone(), &world);
                 let detector = BallDetector::new(config, *model)?;
                 let sim = driver::spawn(world, clock, CameraTiming::default(), Some(camera), tap);
                 let perception =

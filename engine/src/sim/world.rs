@@ -4,7 +4,8 @@
 //! the hand's kinematics, the thrower's swing, every ball's flight, its
 //! contact with the hand and the floor, and the guest's catch. Joint
 //! setpoints come in through [`World::command`] at the control rate;
-//! [`World::snapshot`] gives the ground truth a camera would see, and
+//! [`World::snapshot`] gives the ground truth a camera would see (with the
+//! people walking through the room of [`WorldConfig::scene`]), and
 //! [`World::drain_events`] what happened (releases, catches, landings).
 //!
 //! Time is an integer count of nanoseconds, so the same seed gives the same
@@ -21,6 +22,7 @@ use super::conditions::Conditions;
 use super::guest::Guest;
 use super::hand::{self, ContactEvent, Grip, HandKinematics};
 use super::hydraulics::ServoBank;
+use super::scenes::{Scene, SceneName};
 use super::thrower::{AimArea, Profile, ThrowPlan, Thrower};
 
 /// The physics step: 1 ms (1 kHz), the valve loops' rate.
@@ -50,6 +52,8 @@ pub struct WorldConfig {
     pub expert_area: Option<AimArea>,
     /// Spin, the measuring frame's tilt, blur, the thrower's shirt.
     pub conditions: Conditions,
+    /// The room the camera films (`sim/scenes.rs`; the studio by default).
+    pub scene: SceneName,
 }
 
 impl WorldConfig {
@@ -80,6 +84,7 @@ impl WorldConfig {
             guest_distance_m: 2.5,
             expert_area: None,
             conditions: Conditions::kind(),
+            scene: SceneName::Studio,
         }
     }
 }
@@ -166,6 +171,21 @@ pub struct BallTruth {
     pub in_guest_hand: bool,
 }
 
+/// The ground truth of a person walking through the scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonTruth {
+    /// What they are called in reports ("walker in red").
+    pub name: String,
+    /// Which of the scene's walkers (`Scene::walkers`) this is.
+    pub walker: usize,
+    /// The centre of their head (the seated guest's is `guest_head_m`).
+    pub head_m: Vector3<f64>,
+    /// Their walking velocity (horizontal).
+    pub vel_mps: Vector3<f64>,
+    /// Their gait's phase: a full cycle (two steps) is 2 pi.
+    pub stride_rad: f64,
+}
+
 /// The ground truth at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldSnapshot {
@@ -176,6 +196,8 @@ pub struct WorldSnapshot {
     pub finger_closure: f64,
     pub joints: Pose,
     pub guest_head_m: Vector3<f64>,
+    /// The people walking through the room now (none in the studio).
+    pub people: Vec<PersonTruth>,
 }
 
 /// The whole simulated world.
@@ -187,6 +209,7 @@ pub struct World {
     servo: ServoBank,
     kin: HandKinematics,
     guest: Guest,
+    scene: Arc<Scene>,
     thrower: Thrower,
     balls: Vec<Ball>,
     next_ball_id: usize,
@@ -201,6 +224,7 @@ impl World {
         let start = figure.rest_pose();
         let servo = ServoBank::new(&figure, &start);
         let guest = Guest::new(config.seed, config.guest_distance_m);
+        let scene = Arc::new(Scene::build(config.scene, config.seed));
         let aim = aim_point(&figure, config.plane_z_m);
         let mut thrower = Thrower::new(config.profile, aim, config.seed);
         thrower.expert_area = config.expert_area.clone();
@@ -241,6 +265,7 @@ impl World {
             servo,
             kin,
             guest,
+            scene,
             thrower,
             next_ball_id: balls.len(),
             balls,
@@ -267,6 +292,11 @@ impl World {
 
     pub fn guest(&self) -> &Guest {
         &self.guest
+    }
+
+    /// The room and who walks through it.
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.scene
     }
 
     /// Throws started so far.
@@ -523,6 +553,7 @@ impl World {
             finger_closure: self.kin.closure,
             joints: self.servo.positions(),
             guest_head_m: self.guest.head_m(self.t_s()),
+            people: self.scene.people_at(self.t_s()),
         }
     }
 

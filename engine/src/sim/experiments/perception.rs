@@ -3,11 +3,13 @@
 //!
 //! [`run`] renders every camera frame of [`PerceptionSetup::throws`]
 //! simulated throws (the figure at rest, arm down, so every ball flies
-//! freely), runs the ball pipeline on each and scores it against the
-//! simulator's truth ([`PerceptionScore`]): the 3D error overall and of
-//! balls 2-3 m from the camera, the detection rate, the false detections
-//! and what they saw, and the pipeline's time per frame (wall clock),
-//! tracking and full-frame searches apart.
+//! freely) in the room [`PerceptionSetup::scene`] names, runs the ball
+//! pipeline on each and scores it against the simulator's truth
+//! ([`PerceptionScore`]): the 3D error overall and of balls 2-3 m from the
+//! camera, the detection rate, the false detections and what they saw
+//! (the room's things and walkers by name), and the pipeline's time per
+//! frame (wall clock), tracking and full-frame searches apart.
+//! [`run_scenes`] does it in several rooms, one report each.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -23,6 +25,7 @@ use crate::stats::LogHistogram;
 use super::super::camera::SimCamera;
 use super::super::conditions::{Conditions, ConditionsName};
 use super::super::report::{PerceptionScore, quantile};
+use super::super::scenes::SceneName;
 use super::super::thrower::{Profile, Thrower};
 use super::super::{World, WorldConfig};
 use super::{ExperimentError, Spread};
@@ -37,6 +40,7 @@ pub struct PerceptionSetup {
     pub seed: u64,
     pub profile: Profile,
     pub conditions: ConditionsName,
+    pub scene: SceneName,
 }
 
 /// How the ball pipeline did.
@@ -46,6 +50,10 @@ pub struct PerceptionReport {
     pub profile: String,
     pub seed: u64,
     pub conditions: ConditionsName,
+    /// The room (left out for the studio, so its report reads as it did
+    /// before there were scenes).
+    #[serde(skip_serializing_if = "is_studio")]
+    pub scene: SceneName,
     pub frames: u64,
     /// Sightings of a ball in flight, at least half visible, inside the
     /// depth window.
@@ -90,13 +98,49 @@ pub struct FrameTimes {
     pub search_frames: u64,
 }
 
+fn is_studio(scene: &SceneName) -> bool {
+    *scene == SceneName::Studio
+}
+
+/// One report per scene, in the order run: serialised as an object keyed
+/// by the scene's name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenesReport(pub Vec<PerceptionReport>);
+
+impl Serialize for ScenesReport {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for r in &self.0 {
+            map.serialize_entry(r.scene.as_str(), r)?;
+        }
+        map.end()
+    }
+}
+
+/// Runs the perception experiment of `setup` in each of `scenes`.
+pub fn run_scenes(
+    setup: &PerceptionSetup,
+    scenes: &[SceneName],
+) -> Result<ScenesReport, ExperimentError> {
+    let reports = scenes
+        .iter()
+        .map(|&scene| run(&PerceptionSetup {
+            scene,
+            ..setup.clone()
+        }))
+        .collect::<Result<_, _>>()?;
+    Ok(ScenesReport(reports))
+}
+
 /// Runs the perception experiment.
 pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError> {
     let (throws, seed, profile) = (setup.throws, setup.seed, setup.profile);
     let figure = Arc::new(Figure::load(&setup.figure)?);
     let config = PerceptionConfig::load(&setup.perception)?;
     let conditions = Conditions::named(setup.conditions);
-    let mut wc = WorldConfig::new(&figure, seed, profile).with_conditions(conditions.clone());
+    let mut wc = WorldConfig::new(&figure, seed, profile).with_conditions(conditions);
+    wc.scene = setup.scene;
     wc.max_throws = Some(throws);
     wc.throw_interval_s = if profile == Profile::Juggler {
         1.0
@@ -108,9 +152,9 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
     let mut world = World::new(figure.clone(), wc);
     world.command(&figure.rest_pose());
     let model = CameraModel::load(&setup.camera).map_err(ExperimentError::Camera)?;
-    let mut camera = SimCamera::new_in(model.clone(), &figure, world.guest(), seed, &conditions);
+    let mut camera = SimCamera::for_world(model.clone(), &world);
     let mut detector = BallDetector::new(config.clone(), model.clone())?;
-    let mut score = PerceptionScore::new(model.clone(), &config);
+    let mut score = PerceptionScore::in_scene(model.clone(), &config, world.scene().clone());
     let colors: Vec<String> = match profile {
         Profile::Juggler => Thrower::JUGGLING_COLORS
             .iter()
@@ -144,6 +188,7 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
         profile: profile.to_string(),
         seed,
         conditions: setup.conditions,
+        scene: setup.scene,
         frames: score.frames,
         sightings: n_all,
         detected: all.len(),
