@@ -20,6 +20,7 @@ mod perception;
 mod prediction;
 mod record;
 mod safety;
+mod scenes;
 mod show_format;
 mod shows;
 mod view;
