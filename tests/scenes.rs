@@ -143,10 +143,13 @@ fn walkers_come_into_view_and_leave_it() {
             );
             // The studio has no one walking.
             assert!(
-                World::new(figure.clone(), WorldConfig::new(&figure, seed, Profile::Novice))
-                    .snapshot()
-                    .people
-                    .is_empty()
+                World::new(
+                    figure.clone(),
+                    WorldConfig::new(&figure, seed, Profile::Novice)
+                )
+                .snapshot()
+                .people
+                .is_empty()
             );
         }
     }
@@ -184,7 +187,11 @@ fn a_walker_in_view_is_drawn_where_the_truth_has_their_head() {
             let radius_m = world.scene().walkers[p.walker].head_radius_m;
             // The head's front, or something in front of it (the figure,
             // the guest, another walker); never the room behind.
-            assert!(read_m < z + 0.1, "{}: read {read_m} m, head at {z} m", p.name);
+            assert!(
+                read_m < z + 0.1,
+                "{}: read {read_m} m, head at {z} m",
+                p.name
+            );
             drawn += usize::from((read_m - (z - radius_m)).abs() < 0.06);
         }
     }
@@ -208,7 +215,14 @@ fn text(out: &Output) -> String {
 #[test]
 fn the_perception_experiment_reports_every_scene_by_name() {
     let out = skyshow(&repo())
-        .args(["experiment", "perception", "--throws", "1", "--scene", "all"])
+        .args([
+            "experiment",
+            "perception",
+            "--throws",
+            "1",
+            "--scene",
+            "all",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
@@ -236,7 +250,12 @@ fn an_unknown_scene_is_refused_with_the_names_of_the_known_ones() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("seq");
     let commands: [Vec<&str>; 4] = [
-        vec!["record-sim", out_dir.to_str().unwrap(), "--scene", "kitchen"],
+        vec![
+            "record-sim",
+            out_dir.to_str().unwrap(),
+            "--scene",
+            "kitchen",
+        ],
         vec!["sim", "--fast", "--throws", "1", "--scene", "kitchen"],
         vec!["run", "shows/catch.yaml", "--fast", "--scene", "kitchen"],
         vec!["experiment", "perception", "--scene", "kitchen"],
@@ -253,7 +272,14 @@ fn an_unknown_scene_is_refused_with_the_names_of_the_known_ones() {
     assert!(!out_dir.exists());
     // A room is the simulator's: a recorded camera has its own.
     let out = skyshow(&repo())
-        .args(["run", "shows/catch.yaml", "--fast", "--no-record", "--scene", "hall"])
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--fast",
+            "--no-record",
+            "--scene",
+            "hall",
+        ])
         .args(["--camera", "recording:/nonexistent"])
         .output()
         .unwrap();
@@ -303,7 +329,14 @@ fn a_take_keeps_its_scene_and_replay_world_films_the_same_walkers() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
     let out = skyshow(&sandbox.path(""))
-        .args(["replay", "hall.mcap", "--world", "--fast", "--record", "world.mcap"])
+        .args([
+            "replay",
+            "hall.mcap",
+            "--world",
+            "--fast",
+            "--record",
+            "world.mcap",
+        ])
         .output()
         .unwrap();
     let said = text(&out);
@@ -319,6 +352,9 @@ fn a_take_keeps_its_scene_and_replay_world_films_the_same_walkers() {
     let (was, now) = (people(&take), people(&again));
     let n = was.len().min(now.len());
     assert!(n > 60, "{n} frames of truth");
-    assert!(was[..n].iter().any(|p| p.is_array()), "no walker in the take");
+    assert!(
+        was[..n].iter().any(|p| p.is_array()),
+        "no walker in the take"
+    );
     assert_eq!(was[..n], now[..n]);
 }

@@ -575,10 +575,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     metadata.insert("guest_m".to_string(), a.guest_m.to_string());
     metadata.insert("conditions".to_string(), a.conditions.to_string());
     if a.camera == CameraSpec::Sim {
-        metadata.insert(
-            "scene".to_string(),
-            a.scene.unwrap_or_default().to_string(),
-        );
+        metadata.insert("scene".to_string(), a.scene.unwrap_or_default().to_string());
     }
     if let Some(s) = interval_s {
         metadata.insert("interval_s".to_string(), s.to_string());

@@ -317,7 +317,11 @@ impl SimCamera {
 
     /// A direction given in world coordinates.
     fn dir_to_cam(&self, v: &Vector3<f64>) -> [f32; 3] {
-        let c = self.model.camera_to_world.rotation.inverse_transform_vector(v);
+        let c = self
+            .model
+            .camera_to_world
+            .rotation
+            .inverse_transform_vector(v);
         [c.x as f32, c.y as f32, c.z as f32]
     }
 
@@ -743,8 +747,8 @@ impl SimCamera {
             let shade = 0.35 + 0.65 * dot(&self.light_cam, &n).max(0.0);
             let albedo = obj.albedo_at(&self.rays[i], z);
             for c in 0..3 {
-                let noisy = albedo[c] * shade
-                    + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
+                let noisy =
+                    albedo[c] * shade + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
                 frame.color_bgr[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
             }
             frame.depth_raw[i] = self.object_depth(i, z, grazing, noise_offset, shared);
@@ -994,7 +998,10 @@ mod tests {
             r: 0.1,
         };
         let (t, n) = intersect(&across, &rd).unwrap();
-        assert!((t - 1.9).abs() < 1e-5 && (n[2] + 1.0).abs() < 1e-4, "{t} {n:?}");
+        assert!(
+            (t - 1.9).abs() < 1e-5 && (n[2] + 1.0).abs() < 1e-4,
+            "{t} {n:?}"
+        );
         // Flat ends: no round cap beyond them.
         assert!(intersect(&across, &[0.55f32.sin(), 0.0, 0.55f32.cos()]).is_none());
         // Along the view, a little tilted: its near end.

@@ -313,7 +313,8 @@ impl Room {
         let p = p_m;
         [
             self.floor.nearest_named(p.z - self.floor.at_m, p.x, p.y),
-            self.ceiling.nearest_named(p.z - self.ceiling.at_m, p.x, p.y),
+            self.ceiling
+                .nearest_named(p.z - self.ceiling.at_m, p.x, p.y),
             self.back.nearest_named(p.y - self.back.at_m, p.x, p.z),
             self.front.nearest_named(p.y - self.front.at_m, p.x, p.z),
             self.left.nearest_named(p.x - self.left.at_m, p.y, p.z),
@@ -619,8 +620,8 @@ impl Walker {
             } else {
                 -side * ARM_SWING * theta
             };
-            let hand =
-                shoulder + f * (arm_m * angle.sin()) - z * (arm_m * angle.cos()) + l * (0.02 * side);
+            let hand = shoulder + f * (arm_m * angle.sin()) - z * (arm_m * angle.cos())
+                + l * (0.02 * side);
             let down = (hand - shoulder).normalize();
             out.push(part(
                 Solid::Capsule {
@@ -963,7 +964,10 @@ fn living_room(seed: u64) -> Scene {
     let inner = (sofa_x0 + 0.14, sofa_x1 - 0.14);
     let w = (inner.1 - inner.0) / cushions as f64;
     for k in 0..cushions {
-        let (xa, xb) = (inner.0 + w * k as f64 + 0.01, inner.0 + w * (k + 1) as f64 - 0.01);
+        let (xa, xb) = (
+            inner.0 + w * k as f64 + 0.01,
+            inner.0 + w * (k + 1) as f64 - 0.01,
+        );
         let red = jitter(&mut rng, cushion_red, 6.0);
         parts.push(Part::new(
             "red sofa cushion",
@@ -1015,7 +1019,10 @@ fn living_room(seed: u64) -> Scene {
     let wood = jitter(&mut rng, [50.0, 90.0, 140.0], 10.0);
     parts.push(Part::new(
         "side table",
-        Solid::cuboid([table_x, y0 + 0.05, 0.5], [table_x + table_w, y0 + 0.45, 0.54]),
+        Solid::cuboid(
+            [table_x, y0 + 0.05, 0.5],
+            [table_x + table_w, y0 + 0.45, 0.54],
+        ),
         wood,
     ));
     parts.push(Part::new(
@@ -1274,10 +1281,16 @@ fn workshop(seed: u64) -> Scene {
         wood,
     ));
     for (x, y) in [(bx0, by0), (bx1, by0), (bx0, by1), (bx1, by1)] {
-        let (x, y) = (x.clamp(bx0 + 0.03, bx1 - 0.03), y.clamp(by0 + 0.03, by1 - 0.03));
+        let (x, y) = (
+            x.clamp(bx0 + 0.03, bx1 - 0.03),
+            y.clamp(by0 + 0.03, by1 - 0.03),
+        );
         parts.push(Part::new(
             "workbench",
-            Solid::cuboid([x - 0.025, y - 0.025, 0.0], [x + 0.025, y + 0.025, top_z - 0.04]),
+            Solid::cuboid(
+                [x - 0.025, y - 0.025, 0.0],
+                [x + 0.025, y + 0.025, top_z - 0.04],
+            ),
             wood,
         ));
     }
@@ -1439,7 +1452,10 @@ mod tests {
 
     #[test]
     fn scenes_vary_with_the_seed_and_the_studio_does_not() {
-        assert_eq!(Scene::build(SceneName::Studio, 1), Scene::build(SceneName::Studio, 2));
+        assert_eq!(
+            Scene::build(SceneName::Studio, 1),
+            Scene::build(SceneName::Studio, 2)
+        );
         for s in [SceneName::LivingRoom, SceneName::Hall, SceneName::Workshop] {
             assert_eq!(Scene::build(s, 3), Scene::build(s, 3));
             assert_ne!(Scene::build(s, 3), Scene::build(s, 4), "{s}");

@@ -125,10 +125,12 @@ pub fn run_scenes(
 ) -> Result<ScenesReport, ExperimentError> {
     let reports = scenes
         .iter()
-        .map(|&scene| run(&PerceptionSetup {
-            scene,
-            ..setup.clone()
-        }))
+        .map(|&scene| {
+            run(&PerceptionSetup {
+                scene,
+                ..setup.clone()
+            })
+        })
         .collect::<Result<_, _>>()?;
     Ok(ScenesReport(reports))
 }
