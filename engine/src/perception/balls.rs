@@ -19,7 +19,11 @@
 //!    not, and kept up to date), so furniture, lamps and bins of the ball's
 //!    colour that were there all along are never balls; a ball tracked into
 //!    its window moved there and may lie against the room (a palm, the
-//!    floor);
+//!    floor); and no sighting, new or tracked, is part of a person in
+//!    front of the room (`super::people`: a stripe of a walker's sweater,
+//!    a bag they carry; the half-resolution search skips those patches
+//!    too, so a striped sweater never crowds the ball out of its
+//!    candidates);
 //! 7. back-projection of the centroid at the mean depth plus two thirds of
 //!    the ball's radius (the visible cap's mean depth lies that far in front
 //!    of the centre), then the camera-to-world transform.
@@ -134,6 +138,9 @@ pub struct BallDetector {
     /// The room without its people: a ball stands in front of it.
     background: DepthBackground,
     people: PeopleFinder,
+    /// The people of the frame `people_frame` counted (found once a frame).
+    people_now: Vec<Person>,
+    people_frame: Option<u32>,
 }
 
 impl BallDetector {
@@ -185,6 +192,8 @@ impl BallDetector {
             rest_spots: RestSpots::default(),
             background: DepthBackground::new(camera.width, camera.height, camera.depth_unit_m),
             people: PeopleFinder::new(),
+            people_now: Vec::new(),
+            people_frame: None,
             camera,
         })
     }
@@ -192,7 +201,11 @@ impl BallDetector {
     /// The people in front of the room in `frame` (the frame last given
     /// to [`Self::detect`], whose depth the background has taken).
     pub fn people(&mut self, frame: &RgbdFrame) -> Vec<Person> {
-        self.people.find(frame, &self.background, &self.camera)
+        if self.people_frame != Some(self.frames) {
+            self.people_now = self.people.find(frame, &self.background, &self.camera);
+            self.people_frame = Some(self.frames);
+        }
+        self.people_now.clone()
     }
 
     /// The background model the pipeline keeps.
@@ -247,6 +260,7 @@ impl BallDetector {
         self.background.update(&frame.depth_raw, &frame.color_bgr);
         let mut found = Vec::new();
         let mut searched = false;
+        self.people(frame);
         for name in active {
             let Some(ti) = self.tracks.iter().position(|(n, _)| n == name) else {
                 continue;
@@ -284,6 +298,9 @@ impl BallDetector {
             if detection.is_none() || resting {
                 if !searched {
                     self.prepare_search(&color, &depth)?;
+                    // The people in front of the room: what they wear and
+                    // carry is never a new ball.
+                    self.people(frame);
                     searched = true;
                 }
                 self.last_full_searches += 1;
@@ -428,6 +445,8 @@ impl BallDetector {
         let r_near = self.radius_at(self.config.depth_near_m) / 2.0;
         let max_area = (std::f64::consts::PI * (1.6 * r_near).powi(2)) as i32;
         let mut out = Vec::new();
+        let cols = self.small_depth.cols().max(0) as usize;
+        let small_depth = self.small_depth.data_typed::<u16>()?;
         for i in 1..n {
             let area = *self.stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)?;
             if !(3..=max_area).contains(&area) {
@@ -435,6 +454,16 @@ impl BallDetector {
             }
             let cu = *self.centroids.at_2d::<f64>(i, 0)?;
             let cv = *self.centroids.at_2d::<f64>(i, 1)?;
+            // What a person walking past wears or carries is not searched:
+            // a striped sweater's many patches would crowd the ball out.
+            let raw = small_depth
+                .get(cv.round() as usize * cols + cu.round() as usize)
+                .copied()
+                .unwrap_or(0);
+            let z_m = f64::from(raw) * self.camera.depth_unit_m;
+            if raw != 0 && self.people.worn(2.0 * cu + 0.5, 2.0 * cv + 0.5, z_m) {
+                continue;
+            }
             out.push((
                 area,
                 2.0 * cu + 0.5,
@@ -730,6 +759,14 @@ impl BallDetector {
                 continue;
             }
             let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
+            let u = f64::from(win.x) + su / f64::from(n) - 0.5;
+            let v = f64::from(win.y) + sv / f64::from(n) - 0.5;
+            // Part of a person in front of the room (a stripe of a
+            // sweater, a red bag), new or tracked onto them: not a ball. A
+            // ball in flight stands apart from the people behind it.
+            if self.people.worn(u, v, z_surface) {
+                continue;
+            }
             let radius_m = 0.5 * self.config.ball_diameter_m;
             let z = z_surface + radius_m * 2.0 / 3.0;
             // The blob must be the size of a ball at that depth: between a
@@ -754,8 +791,6 @@ impl BallDetector {
             {
                 continue;
             }
-            let u = f64::from(win.x) + su / f64::from(n) - 0.5;
-            let v = f64::from(win.y) + sv / f64::from(n) - 0.5;
             let pos_m = self.camera.back_project(u, v, z);
             return Ok(Some(BallDetection {
                 color: ball_color.name.clone(),

@@ -4,13 +4,19 @@
 //! The foreground (what stands in front of the room) is sampled on a grid
 //! of one pixel in [`CELL_PX`] each way (160x120 at 640x480). Neighbouring
 //! foreground cells whose depths differ by less than [`JOIN_M`] are one
-//! blob. A blob is a person when it has a person's size at its depth: at
-//! least [`MIN_HEIGHT_M`] tall (a seated person's upper body), at most
-//! 2.3 m, between 0.2 and 1.6 m wide, and its top [`HEAD_BAND_M`] (the
-//! head) narrower than the rest of it and no wider than a head and neck.
-//! The head is the top band's centroid, at its median depth plus a head's
-//! radius (the camera sees the face, the centre lies behind it). A blob
-//! touching the image's top edge has its head out of view and gives none.
+//! blob. A blob is a person's body when it has a person's size at its
+//! depth: at least [`MIN_HEIGHT_M`] tall (a seated person's upper body),
+//! at most 2.3 m, between 0.2 and 1.6 m wide. It has a head when its top
+//! [`HEAD_BAND_M`] is narrower than the rest of it and no wider than a
+//! head and neck. The head is the top band's centroid, at its median depth
+//! plus a head's radius (the camera sees the face, the centre lies behind
+//! it). A body gives no head when the head may be out of view or hidden:
+//! its top at the image's top edge, its top band at a side edge (a
+//! shoulder), or its top row under something nearer (legs below a panel).
+//!
+//! Every body, head or not, is what the ball pipeline asks
+//! [`PeopleFinder::worn`] about: a ball-sized patch of a person's colour is
+//! their clothing.
 //!
 //! About 0.3 ms a frame at 640x480. Called by `BallDetector::people` with
 //! the same background the ball pipeline uses.
@@ -50,8 +56,15 @@ pub struct Person {
 pub struct PeopleFinder {
     /// Per cell: its depth in metres (0: not foreground) and its blob.
     depth: Vec<f32>,
+    /// Per cell: its depth in metres whatever it is (0: no reading).
+    seen: Vec<f32>,
     label: Vec<u32>,
     stack: Vec<usize>,
+    /// Per blob (by label, from 1; 0 unused): whether it is a person's
+    /// body (its head found or not).
+    is_person: Vec<bool>,
+    /// The grid's width of the last frame.
+    grid_w: usize,
 }
 
 impl PeopleFinder {
@@ -68,16 +81,23 @@ impl PeopleFinder {
     ) -> Vec<Person> {
         let (w, h) = (frame.width as usize, frame.height as usize);
         let (gw, gh) = (w / CELL_PX, h / CELL_PX);
+        self.is_person.clear();
+        self.is_person.push(false);
+        self.grid_w = gw;
         if gw < 4 || gh < 4 || frame.depth_raw.len() != w * h {
+            self.label.clear();
             return Vec::new();
         }
         let unit = camera.depth_unit_m;
         self.depth.clear();
         self.depth.resize(gw * gh, 0.0);
+        self.seen.clear();
+        self.seen.resize(gw * gh, 0.0);
         for gy in 0..gh {
             for gx in 0..gw {
                 let (x, y) = (gx * CELL_PX + CELL_PX / 2, gy * CELL_PX + CELL_PX / 2);
                 let raw = frame.depth_raw[y * w + x];
+                self.seen[gy * gw + gx] = (f64::from(raw) * unit) as f32;
                 if background.foreground_at(x, y, raw) {
                     self.depth[gy * gw + gx] = (f64::from(raw) * unit) as f32;
                 }
@@ -93,12 +113,40 @@ impl PeopleFinder {
             }
             next += 1;
             let blob = self.grow(start, next, gw, gh);
-            if let Some(p) = person(&blob, &self.depth, gw, camera) {
-                people.push(p);
+            match blob_kind(&blob, &self.depth, &self.seen, gw, camera) {
+                Blob::Other => self.is_person.push(false),
+                Blob::Body => self.is_person.push(true),
+                Blob::Person(p) => {
+                    self.is_person.push(true);
+                    people.push(p);
+                }
             }
         }
         people.sort_by(|a, b| a.depth_m.total_cmp(&b.depth_m));
         people
+    }
+
+    /// Whether the pixel `(u_px, v_px)` at `z_m` is part of a person
+    /// found in the last frame [`Self::find`] took: a cell of a person's
+    /// blob there or next to it, at that depth (within [`JOIN_M`]). A ball
+    /// in flight stands apart from the people behind it; a ball-sized patch
+    /// of a walker's clothing, or a thing a walker carries, is part of
+    /// them.
+    pub fn worn(&self, u_px: f64, v_px: f64, z_m: f64) -> bool {
+        let gw = self.grid_w;
+        if gw == 0 || self.label.is_empty() || !(u_px >= 0.0 && v_px >= 0.0) {
+            return false;
+        }
+        let gh = self.label.len() / gw;
+        let (gx, gy) = ((u_px as usize) / CELL_PX, (v_px as usize) / CELL_PX);
+        (gy.saturating_sub(1)..(gy + 2).min(gh))
+            .flat_map(|y| (gx.saturating_sub(1)..(gx + 2).min(gw)).map(move |x| y * gw + x))
+            .any(|c| {
+                let label = self.label[c] as usize;
+                label != 0
+                    && self.is_person.get(label).copied().unwrap_or(false)
+                    && (f64::from(self.depth[c]) - z_m).abs() <= JOIN_M
+            })
     }
 
     /// Labels the blob around `start` with `id`; its cells.
@@ -138,48 +186,145 @@ impl PeopleFinder {
     }
 }
 
-/// The person a blob is, if it is one.
-fn person(cells: &[usize], depth: &[f32], gw: usize, camera: &CameraModel) -> Option<Person> {
+/// What a blob is: nothing of a person's size, a body (a person's size
+/// and shape, its head perhaps out of view or hidden) or a person with
+/// their head.
+#[derive(Debug, Clone, PartialEq)]
+enum Blob {
+    Other,
+    Body,
+    Person(Person),
+}
+
+/// A blob's cells on the grid, its bounds and median depth.
+struct Extent<'a> {
+    cells: &'a [usize],
+    gw: usize,
+    top: usize,
+    z_m: f64,
+    height_m: f64,
+    width_m: f64,
+}
+
+impl Extent<'_> {
+    fn row(&self, c: usize) -> usize {
+        c / self.gw
+    }
+    fn col(&self, c: usize) -> usize {
+        c % self.gw
+    }
+    /// `cells` grid cells' size at the blob's depth, metres.
+    fn size_m(&self, cells: usize, focal_px: f64) -> f64 {
+        (cells * CELL_PX) as f64 * self.z_m / focal_px
+    }
+}
+
+/// What the blob of `cells` is.
+fn blob_kind(
+    cells: &[usize],
+    depth: &[f32],
+    seen: &[f32],
+    gw: usize,
+    camera: &CameraModel,
+) -> Blob {
+    let Some(blob) = extent(cells, depth, gw, camera) else {
+        return Blob::Other;
+    };
+    let body = (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m);
+    if !body {
+        return Blob::Other;
+    }
+    match head(&blob, depth, seen, camera) {
+        Some(p) => Blob::Person(p),
+        None => Blob::Body,
+    }
+}
+
+/// The blob's bounds and median depth (None for a speck, or a depth no
+/// person is seen at).
+fn extent<'a>(
+    cells: &'a [usize],
+    depth: &[f32],
+    gw: usize,
+    camera: &CameraModel,
+) -> Option<Extent<'a>> {
     if cells.len() < 12 {
         return None;
     }
     let mut zs: Vec<f32> = cells.iter().map(|&c| depth[c]).collect();
     let mid = zs.len() / 2;
-    let z = f64::from(*zs.select_nth_unstable_by(mid, f32::total_cmp).1);
-    if !(0.8..=6.5).contains(&z) {
+    let z_m = f64::from(*zs.select_nth_unstable_by(mid, f32::total_cmp).1);
+    if !(0.8..=6.5).contains(&z_m) {
         return None;
     }
-    let rows = |c: usize| c / gw;
-    let cols = |c: usize| c % gw;
-    let top = cells.iter().map(|&c| rows(c)).min()?;
-    let bottom = cells.iter().map(|&c| rows(c)).max()?;
-    let left = cells.iter().map(|&c| cols(c)).min()?;
-    let right = cells.iter().map(|&c| cols(c)).max()?;
-    let px_m = |cells: usize, f: f64| (cells * CELL_PX) as f64 * z / f;
-    let height_m = px_m(bottom - top + 1, camera.fy);
-    let width_m = px_m(right - left + 1, camera.fx);
-    if !(MIN_HEIGHT_M..=2.3).contains(&height_m) || !(0.2..=1.6).contains(&width_m) || top == 0 {
+    let top = cells.iter().map(|&c| c / gw).min()?;
+    let bottom = cells.iter().map(|&c| c / gw).max()?;
+    let left = cells.iter().map(|&c| c % gw).min()?;
+    let right = cells.iter().map(|&c| c % gw).max()?;
+    let mut e = Extent {
+        cells,
+        gw,
+        top,
+        z_m,
+        height_m: 0.0,
+        width_m: 0.0,
+    };
+    e.height_m = e.size_m(bottom - top + 1, camera.fy);
+    e.width_m = e.size_m(right - left + 1, camera.fx);
+    Some(e)
+}
+
+/// The head of a body: the top band's centroid, if the band is a head's
+/// and in view.
+fn head(blob: &Extent, depth: &[f32], seen: &[f32], camera: &CameraModel) -> Option<Person> {
+    let (top, gw, z) = (blob.top, blob.gw, blob.z_m);
+    // A blob touching the image's top has its head out of view.
+    if top == 0 {
         return None;
     }
     // The head band: the top HEAD_BAND_M of the blob.
     let band_rows = ((HEAD_BAND_M * camera.fy / z) / CELL_PX as f64).ceil() as usize;
-    let band: Vec<usize> = cells
+    let band: Vec<usize> = blob
+        .cells
         .iter()
         .copied()
-        .filter(|&c| rows(c) < top + band_rows.max(2))
+        .filter(|&c| blob.row(c) < top + band_rows.max(2))
         .collect();
-    let band_left = band.iter().map(|&c| cols(c)).min()?;
-    let band_right = band.iter().map(|&c| cols(c)).max()?;
-    let band_width_m = px_m(band_right - band_left + 1, camera.fx);
-    if !(0.08..=0.4).contains(&band_width_m) || band_width_m > 0.85 * width_m {
+    let band_left = band.iter().map(|&c| blob.col(c)).min()?;
+    let band_right = band.iter().map(|&c| blob.col(c)).max()?;
+    let band_width_m = blob.size_m(band_right - band_left + 1, camera.fx);
+    if !(0.08..=0.4).contains(&band_width_m) || band_width_m > 0.85 * blob.width_m {
+        return None;
+    }
+    // A band at the image's side may be a shoulder whose head is out of
+    // view.
+    if band_left == 0 || band_right + 1 >= gw {
+        return None;
+    }
+    // The top hidden behind something nearer (legs under a panel, a body
+    // behind a bench): its head is not the top of what shows.
+    let top_cells: Vec<usize> = blob
+        .cells
+        .iter()
+        .copied()
+        .filter(|&c| blob.row(c) == top)
+        .collect();
+    let hidden = top_cells
+        .iter()
+        .filter(|&&c| {
+            let above = seen[c - gw];
+            above > 0.0 && f64::from(above) < z - JOIN_M
+        })
+        .count();
+    if hidden * 2 > top_cells.len() {
         return None;
     }
     let mut bz: Vec<f32> = band.iter().map(|&c| depth[c]).collect();
     let bmid = bz.len() / 2;
     let face_z = f64::from(*bz.select_nth_unstable_by(bmid, f32::total_cmp).1);
     let n = band.len() as f64;
-    let u = band.iter().map(|&c| cols(c) as f64).sum::<f64>() / n;
-    let v = band.iter().map(|&c| rows(c) as f64).sum::<f64>() / n;
+    let u = band.iter().map(|&c| blob.col(c) as f64).sum::<f64>() / n;
+    let v = band.iter().map(|&c| blob.row(c) as f64).sum::<f64>() / n;
     let (u, v) = (
         u * CELL_PX as f64 + (CELL_PX / 2) as f64,
         v * CELL_PX as f64 + (CELL_PX / 2) as f64,
@@ -189,7 +334,7 @@ fn person(cells: &[usize], depth: &[f32], gw: usize, camera: &CameraModel) -> Op
         head_px: (u, v),
         head_half_px: 0.5 * band_width_m * camera.fx / face_z,
         depth_m: z,
-        height_m,
+        height_m: blob.height_m,
     })
 }
 
@@ -240,5 +385,68 @@ mod tests {
         assert!(finder.find(&crate_, &bg, &cam).is_empty());
         // Nothing in front of the room: nobody.
         assert!(finder.find(&frame_with(|_, _| None), &bg, &cam).is_empty());
+    }
+
+    #[test]
+    fn what_a_person_wears_is_theirs_and_a_ball_before_them_is_not() {
+        let cam = test_camera();
+        let mut bg = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
+        let room = frame_with(|_, _| None);
+        bg.update(&room.depth_raw, &room.color_bgr);
+        let px = |m: f64| (m * cam.fx / 2.5) as usize;
+        let (cx, top) = (320usize, 120usize);
+        // A person 2.5 m away, and a ball 1.8 m away before their chest.
+        let (bu, bv) = (cx + px(0.15), top + px(0.6));
+        let scene = frame_with(|x, y| {
+            if x.abs_diff(bu) <= 6 && y.abs_diff(bv) <= 6 {
+                return Some(1800);
+            }
+            let dy = y.checked_sub(top)?;
+            let half = if dy < px(0.25) { px(0.1) } else { px(0.25) };
+            (x.abs_diff(cx) <= half && dy < px(1.1)).then_some(2500)
+        });
+        let mut finder = PeopleFinder::new();
+        assert_eq!(finder.find(&scene, &bg, &cam).len(), 1);
+        // A patch of their sweater, at their depth.
+        assert!(finder.worn((cx - px(0.1)) as f64, (top + px(0.5)) as f64, 2.5));
+        // The ball in front of them, and the empty room beside them.
+        assert!(!finder.worn(bu as f64, bv as f64, 1.8));
+        assert!(!finder.worn(40.0, 400.0, 4.0));
+    }
+
+    #[test]
+    fn a_body_whose_head_may_be_out_of_view_or_hidden_has_none() {
+        let cam = test_camera();
+        let mut bg = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
+        let room = frame_with(|_, _| None);
+        bg.update(&room.depth_raw, &room.color_bgr);
+        let px = |m: f64| (m * cam.fx / 2.5) as usize;
+        let top = 120usize;
+        let shape = |cx: usize, x: usize, y: usize| {
+            let dy = y.checked_sub(top)?;
+            let half = if dy < px(0.25) { px(0.1) } else { px(0.25) };
+            (x.abs_diff(cx) <= half && dy < px(1.1)).then_some(2500)
+        };
+        let mut finder = PeopleFinder::new();
+        // At the image's left edge: the narrow top may be a shoulder.
+        let at_edge = frame_with(|x, y| shape(px(0.05), x, y));
+        assert!(finder.find(&at_edge, &bg, &cam).is_empty());
+        // Its body is still theirs.
+        assert!(finder.worn(4.0, (top + px(0.5)) as f64, 2.5));
+        // Under a panel 1.5 m away that hides the top of them, what shows
+        // has a person's shape: its narrow top is not their head.
+        let below = top + px(0.3);
+        let under = |panel: bool| {
+            frame_with(move |x, y| {
+                if panel && y < below && y + px(0.3) > below && x.abs_diff(320) <= px(0.5) {
+                    return Some(1500);
+                }
+                let dy = y.checked_sub(below)?;
+                let half = if dy < px(0.25) { px(0.1) } else { px(0.25) };
+                (x.abs_diff(320) <= half && dy < px(1.1)).then_some(2500)
+            })
+        };
+        assert_eq!(finder.find(&under(false), &bg, &cam).len(), 1);
+        assert!(finder.find(&under(true), &bg, &cam).is_empty());
     }
 }

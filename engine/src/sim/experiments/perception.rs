@@ -8,7 +8,10 @@
 //! ([`PerceptionScore`]): the 3D error overall and of balls 2-3 m from the
 //! camera, the detection rate, the false detections and what they saw
 //! (the room's things and walkers by name), and the pipeline's time per
-//! frame (wall clock), tracking and full-frame searches apart.
+//! frame (wall clock), tracking and full-frame searches apart. It scores
+//! the guest's head as a real camera finds it, from people in depth
+//! (`perception::people`, no face detector: the renderer draws no faces),
+//! against the truth's heads ([`HeadScore`]).
 //! [`run_scenes`] does it in several rooms, one report each.
 
 use std::collections::BTreeMap;
@@ -18,7 +21,10 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::figure::Figure;
-use crate::perception::{BallDetector, CameraModel, PerceptionConfig};
+use nalgebra::Vector3;
+
+use crate::perception::head::choose_head;
+use crate::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
 use crate::runtime::deadline_ns;
 use crate::stats::LogHistogram;
 
@@ -70,6 +76,129 @@ pub struct PerceptionReport {
     pub false_detection_frame_rate: f64,
     /// The pipeline's time per frame (wall clock).
     pub frame_us: FrameTimes,
+    /// The head found in depth, against the truth.
+    pub heads: HeadScore,
+}
+
+/// A reported head within this of a true one is right (issue 27's measure).
+pub const HEAD_RIGHT_M: f64 = 0.15;
+/// A reported head farther than this from every true head stands where
+/// nobody is.
+pub const HEAD_NOBODY_M: f64 = 0.5;
+
+/// The head the perception stage would report on each frame (people in
+/// depth, the one followed from frame to frame, no faces), against the
+/// true heads in view: the seated guest's and the walkers'.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HeadScore {
+    /// Frames on which a head was reported.
+    pub reported_frames: u64,
+    /// ...within [`HEAD_RIGHT_M`] of a true head.
+    pub right_frames: u64,
+    pub right_rate: f64,
+    /// The distance from a reported head to the nearest true one.
+    pub error_cm: Spread,
+    /// Frames with a head farther than [`HEAD_NOBODY_M`] from every true
+    /// head: a head where nobody is.
+    pub nobody_frames: u64,
+    /// Frames on which a walker's head was in view and in depth range, and
+    /// those on which a person was found within [`HEAD_RIGHT_M`] of it.
+    pub walker_frames: u64,
+    pub walker_found_frames: u64,
+    pub walker_found_rate: f64,
+    /// Frames on which the seated guest was found within
+    /// [`HEAD_RIGHT_M`] (a guest seated from the first frame is part of the
+    /// room until they move: docs/PERCEPTION.md).
+    pub guest_found_frames: u64,
+}
+
+/// Tallies [`HeadScore`] frame by frame.
+#[derive(Debug, Default)]
+struct HeadTally {
+    reported: u64,
+    right: u64,
+    errors_m: Vec<f64>,
+    nobody: u64,
+    walker: u64,
+    walker_found: u64,
+    guest_found: u64,
+}
+
+impl HeadTally {
+    /// One frame: the head reported, the people found, the true heads in
+    /// view (the guest's first, if in view).
+    fn observe(
+        &mut self,
+        reported: Option<Vector3<f64>>,
+        found: &[Vector3<f64>],
+        guest: Option<Vector3<f64>>,
+        walkers: &[Vector3<f64>],
+    ) {
+        let near = |truth: &Vector3<f64>| found.iter().any(|f| (f - truth).norm() <= HEAD_RIGHT_M);
+        if guest.as_ref().is_some_and(near) {
+            self.guest_found += 1;
+        }
+        for w in walkers {
+            self.walker += 1;
+            if near(w) {
+                self.walker_found += 1;
+            }
+        }
+        let Some(head) = reported else { return };
+        self.reported += 1;
+        let error_m = guest
+            .iter()
+            .chain(walkers)
+            .map(|t| (t - head).norm())
+            .fold(f64::INFINITY, f64::min);
+        if error_m <= HEAD_RIGHT_M {
+            self.right += 1;
+        }
+        if error_m > HEAD_NOBODY_M {
+            self.nobody += 1;
+        }
+        if error_m.is_finite() {
+            self.errors_m.push(error_m);
+        }
+    }
+
+    fn score(mut self) -> HeadScore {
+        self.errors_m.sort_by(f64::total_cmp);
+        HeadScore {
+            reported_frames: self.reported,
+            right_frames: self.right,
+            right_rate: self.right as f64 / self.reported.max(1) as f64,
+            error_cm: Spread {
+                median: quantile(&self.errors_m, 0.5) * 100.0,
+                p90: quantile(&self.errors_m, 0.9) * 100.0,
+            },
+            nobody_frames: self.nobody,
+            walker_frames: self.walker,
+            walker_found_frames: self.walker_found,
+            walker_found_rate: self.walker_found as f64 / self.walker.max(1) as f64,
+            guest_found_frames: self.guest_found,
+        }
+    }
+}
+
+/// A true head the camera can see and measure: in the image, inside the
+/// depth sensor's range, and not hidden (the frame's depth at its centre
+/// within a head's size of it).
+fn in_view(
+    camera: &CameraModel,
+    frame: &RgbdFrame,
+    head_m: &Vector3<f64>,
+    depth_max_m: f64,
+) -> bool {
+    let Some((u, v, z)) = camera.project(head_m) else {
+        return false;
+    };
+    if !(u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64) {
+        return false;
+    }
+    let raw = frame.depth_raw[v as usize * frame.width as usize + u as usize];
+    let seen_m = f64::from(raw) * camera.depth_unit_m;
+    z <= depth_max_m && raw != 0 && (seen_m - z).abs() <= 0.25
 }
 
 /// Sightings in the first frames after a release, and detections of them.
@@ -168,6 +297,9 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
     let mut k = 0;
     let mut tracking_us = LogHistogram::new();
     let mut search_us = LogHistogram::new();
+    let mut heads = HeadTally::default();
+    let mut last_head = None;
+    let depth_max_m = camera.depth.max_range_m;
     while !(world.finished() && k > 0) {
         world.advance_to(deadline_ns(k, fps));
         let snap = world.snapshot();
@@ -181,6 +313,19 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
             search_us.record(us)
         }
         score.observe(&snap, &rendered.ball_visible, &found);
+        let people = detector.people(&rendered.frame);
+        let head = choose_head(&people, None, last_head);
+        last_head = head;
+        let found_heads: Vec<_> = people.iter().map(|p| p.head_m).collect();
+        let guest =
+            Some(snap.guest_head_m).filter(|h| in_view(&model, &rendered.frame, h, depth_max_m));
+        let walkers: Vec<_> = snap
+            .people
+            .iter()
+            .map(|p| p.head_m)
+            .filter(|h| in_view(&model, &rendered.frame, h, depth_max_m))
+            .collect();
+        heads.observe(head, &found_heads, guest, &walkers);
         k += 1;
     }
     let (n_all, all) = score.in_range(0.0, f64::INFINITY);
@@ -220,5 +365,6 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
             search_median: search_us.quantile(0.5),
             search_frames: search_us.len(),
         },
+        heads: heads.score(),
     })
 }
