@@ -701,6 +701,105 @@ fn the_live_stream_speaks_foxglove_and_keeps_the_loop_rate() {
 }
 
 #[test]
+fn the_live_stream_lets_foxglove_in_and_keeps_foreign_pages_and_greedy_clients_out() {
+    use std::io::BufRead;
+    let sandbox = Sandbox::new();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    // Every interface, so the stream asks for its token; the probe
+    // reaches it through loopback only.
+    let mut run = skyshow(&sandbox.path(""))
+        .args([
+            "run",
+            "shows/catch.yaml",
+            "--no-reload",
+            "--status-s",
+            "0",
+            "--no-record",
+            "--max-s",
+            "120",
+            "--allow-origin",
+            "https://app.foxglove.dev",
+            "--foxglove",
+        ])
+        .arg(format!("0.0.0.0:{port}"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(run.stdout.take().unwrap());
+    let mut seen = String::new();
+    let line = loop {
+        let mut line = String::new();
+        assert!(out.read_line(&mut line).unwrap() > 0, "no stream in:\n{seen}");
+        seen += &line;
+        if line.contains("serving Foxglove on") {
+            break line;
+        }
+    };
+    std::thread::spawn(move || for _ in out.lines() {});
+    // The console says where, with the token, and whom it lets in.
+    let prefix = format!("ws://127.0.0.1:{port}/?token=");
+    let token: String = line
+        .split(&prefix)
+        .nth(1)
+        .unwrap_or_else(|| panic!("{line}"))
+        .chars()
+        .take_while(char::is_ascii_hexdigit)
+        .collect();
+    assert_eq!(token.len(), 32, "{line}");
+    assert!(
+        line.contains("no Origin") && line.contains("file://") && line.contains("https://app.foxglove.dev"),
+        "{line}"
+    );
+    let probe = Command::new("python3")
+        .arg(crate::util::repo().join("tests/python/live_probe.py"))
+        .args(["127.0.0.1", &port.to_string(), &token, "https://app.foxglove.dev"])
+        .output()
+        .expect("python3 with websockets (.ci/test installs it)");
+    let _ = run.kill();
+    let _ = run.wait();
+    assert!(probe.status.success(), "{}", text(&probe));
+    let r: serde_json::Value = serde_json::from_slice(&probe.stdout).unwrap();
+    // Foxglove's clients: the subprotocol is the crate's server's, and its
+    // first words come through.
+    for case in ["no_origin", "desktop_file_origin", "named_origin", "localhost_name"] {
+        assert_eq!(r[case]["open"], true, "{case}: {r}");
+        assert_eq!(r[case]["subprotocol"], "foxglove.sdk.v1", "{case}: {r}");
+        assert_eq!(r[case]["op"], "serverInfo", "{case}: {r}");
+    }
+    for (case, status) in [
+        ("foreign_origin", 403),
+        ("null_origin", 403),
+        ("rebound_host", 421),
+        ("rebound_host_and_origin", 421),
+        ("no_token", 401),
+        ("wrong_token", 401),
+    ] {
+        assert_eq!(r[case]["open"], false, "{case}: {r}");
+        assert_eq!(r[case]["status"], status, "{case}: {r}");
+    }
+    assert_eq!(r["refusal_text"]["status"], 421, "{r}");
+    assert_eq!(r["refusal_text"]["lines"], 1, "{r}");
+    assert_eq!(r["post"], 405, "{r}");
+    assert_eq!(r["no_subprotocol"], 400, "{r}");
+    assert_eq!(r["plain_get"], 400, "{r}");
+    assert_eq!(r["oversized"], 431, "{r}");
+    assert_eq!(r["slow"]["status"], 408, "{r}");
+    assert!(r["slow"]["after_s"].as_f64().unwrap() < 6.0, "{r}");
+    assert_eq!(r["oversized_message_closed"], true, "{r}");
+    assert_eq!(r["greedy_fifth"]["status"], 503, "{r}");
+    assert!(r["greedy_fifth"]["after_s"].as_f64().unwrap() < 2.0, "{r}");
+    assert_eq!(r["greedy_other_address"]["open"], true, "{r}");
+    assert_eq!(r["silent_full"]["status"], 503, "{r}");
+    assert_eq!(r["silent_then"]["open"], true, "{r}");
+    assert!(r["silent_then"]["after_s"].as_f64().unwrap() < 8.0, "{r}");
+}
+
+#[test]
 fn a_recorded_sequence_played_as_the_camera_gives_the_balls_perceive_finds() {
     let sandbox = Sandbox::new();
     let camera = record_camera_take(&sandbox);

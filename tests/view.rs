@@ -15,6 +15,8 @@ use crate::util::{Sandbox, repo};
 struct Run {
     child: Child,
     port: u16,
+    /// The token the console printed in the view's URL, if any.
+    token: Option<String>,
 }
 
 impl Run {
@@ -34,7 +36,7 @@ impl Run {
             .unwrap();
         let mut out = BufReader::new(child.stdout.take().unwrap());
         let mut seen = String::new();
-        let port = loop {
+        let (port, token) = loop {
             let mut line = String::new();
             assert!(
                 out.read_line(&mut line).unwrap() > 0,
@@ -42,25 +44,102 @@ impl Run {
             );
             seen += &line;
             if let Some(rest) = line.split("rehearsal view is at http://127.0.0.1:").nth(1) {
-                break rest.trim().trim_end_matches('/').parse().unwrap();
+                let (port, after) = rest.trim().split_once('/').unwrap();
+                let token = after.strip_prefix("?token=").map(str::to_string);
+                break (port.parse().unwrap(), token);
             }
         };
         // Keep reading, so the console never blocks the run.
         std::thread::spawn(move || for _ in out.lines() {});
-        Run { child, port }
+        Run { child, port, token }
+    }
+
+    /// `GET path` as a tool sends it (no Origin), with `headers` besides
+    /// the Host; the status line and the body.
+    fn get_with(&self, path: &str, headers: &str) -> (String, String) {
+        let host = format!("127.0.0.1:{}", self.port);
+        self.raw(&format!(
+            "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n{headers}\r\n"
+        ))
     }
 
     fn get(&self, path: &str) -> (String, String) {
-        let mut s = TcpStream::connect(("127.0.0.1", self.port)).unwrap();
-        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-        write!(s, "GET {path} HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
-        let mut text = String::new();
-        s.read_to_string(&mut text).unwrap();
-        let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
-        (
-            head.lines().next().unwrap_or("").to_string(),
-            body.to_string(),
-        )
+        self.get_with(path, "")
+    }
+
+    /// Sends `request` as it is; the status line and the body.
+    fn raw(&self, request: &str) -> (String, String) {
+        raw_request(self.port, request)
+    }
+}
+
+/// Sends `request` from 127.0.0.1; its status line and body.
+fn raw_request(port: u16, request: &str) -> (String, String) {
+    let (head, body) = raw_from(TcpStream::connect(("127.0.0.1", port)).unwrap(), request);
+    (head.lines().next().unwrap_or("").to_string(), body)
+}
+
+/// Sends `request` on `s`; the whole head and the body.
+fn raw_from(mut s: TcpStream, request: &str) -> (String, String) {
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(request.as_bytes()).unwrap();
+    let mut text = Vec::new();
+    let _ = s.read_to_end(&mut text);
+    let text = String::from_utf8_lossy(&text).into_owned();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    (head.to_string(), body.to_string())
+}
+
+/// A connection to 127.0.0.1:`port` from the loopback address `from`
+/// (127.0.0.0/8 is all this machine's), so a test can be several clients.
+pub fn connect_from(from: &str, port: u16) -> TcpStream {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_io()
+        .build()
+        .unwrap();
+    let s = rt
+        .block_on(async {
+            let s = tokio::net::TcpSocket::new_v4()?;
+            s.bind(format!("{from}:0").parse().unwrap())?;
+            s.connect(([127, 0, 0, 1], port).into()).await
+        })
+        .unwrap()
+        .into_std()
+        .unwrap();
+    s.set_nonblocking(false).unwrap();
+    s
+}
+
+/// A WebSocket upgrade request for `path` as a browser sends it, with
+/// `host` and `origin`.
+fn upgrade_request(path: &str, host: &str, origin: Option<&str>) -> String {
+    let origin = origin.map(|o| format!("Origin: {o}\r\n")).unwrap_or_default();
+    format!(
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\n{origin}Connection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n"
+    )
+}
+
+/// The view's WebSocket with `origin`, or the status it was refused with.
+fn ws_with_origin(port: u16, path: &str, origin: &str) -> Result<Socket, u16> {
+    use tungstenite::client::IntoClientRequest;
+    let mut req = format!("ws://127.0.0.1:{port}{path}")
+        .into_client_request()
+        .unwrap();
+    req.headers_mut()
+        .insert("origin", origin.parse().unwrap());
+    match tungstenite::connect(req) {
+        Ok((ws, _)) => Ok(ws),
+        Err(tungstenite::Error::Http(r)) => Err(r.status().as_u16()),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// A refusal: one line, nothing of the run in it.
+fn assert_refusal(status: &str, body: &str, code: &str) {
+    assert!(status.contains(code), "{status}: {body}");
+    assert_eq!(body.trim_end().lines().count(), 1, "{body}");
+    for secret in ["catch", "\"tick\"", "yaml"] {
+        assert!(!body.contains(secret), "{body}");
     }
 }
 
@@ -122,11 +201,7 @@ fn the_view_serves_its_page_and_streams_the_run_with_reasons_and_reloads() {
     );
     assert!(run.get("/style.css").0.contains("200"));
     assert!(run.get("/nothing-here").0.contains("404"));
-    let mut raw = TcpStream::connect(("127.0.0.1", run.port)).unwrap();
-    raw.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    raw.write_all(b"HELLO\r\n\r\n").unwrap();
-    let mut answer = String::new();
-    let _ = raw.read_to_string(&mut answer);
+    let (answer, _) = run.raw("HELLO\r\n\r\n");
     assert!(answer.starts_with("HTTP/1.1 400"), "{answer}");
 
     // The snapshot: the show's graph, edges and figure.
@@ -432,10 +507,10 @@ fn a_slow_a_greedy_or_a_wrong_client_is_answered_and_let_go() {
     // Too large a request, another method.
     let (status, _) = run.get(&format!("/{}", "x".repeat(20_000)));
     assert!(status.contains("431"), "{status}");
-    let mut post = TcpStream::connect(("127.0.0.1", run.port)).unwrap();
-    post.write_all(b"POST / HTTP/1.1\r\n\r\n").unwrap();
-    let mut text = String::new();
-    post.read_to_string(&mut text).unwrap();
+    let (text, _) = run.raw(&format!(
+        "POST / HTTP/1.1\r\nHost: 127.0.0.1:{}\r\nContent-Length: 0\r\n\r\n",
+        run.port
+    ));
     assert!(text.starts_with("HTTP/1.1 405"), "{text}");
     // A page that sends a large message is closed, and the view goes on.
     let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{}/ws", run.port)).unwrap();
@@ -466,4 +541,215 @@ fn the_view_address_is_checked_and_said_whole() {
             "{bad}: {err}"
         );
     }
+}
+
+#[test]
+fn foreign_pages_and_rebound_names_are_refused_and_tools_are_served() {
+    let sandbox = Sandbox::new();
+    let run = Run::start(
+        &sandbox.show(),
+        &["--max-s", "60", "--allow-origin", "http://tablet.example:9000"],
+    );
+    let p = run.port;
+    // A tool (no Origin) that names the server: served, by any of its
+    // loopback names.
+    for host in [
+        format!("127.0.0.1:{p}"),
+        format!("localhost:{p}"),
+        format!("[::1]:{p}"),
+    ] {
+        let (status, body) = run.raw(&format!(
+            "GET /api/state HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+        ));
+        assert!(status.contains("200"), "{host}: {status}");
+        assert!(body.contains("\"show\""), "{host}");
+    }
+    // The page's own origin, and one --allow-origin names.
+    for origin in [format!("http://127.0.0.1:{p}"), "http://tablet.example:9000".into()] {
+        let (status, _) = run.get_with("/api/state", &format!("Origin: {origin}\r\n"));
+        assert!(status.contains("200"), "{origin}: {status}");
+    }
+    // A page of another site (or a sandboxed frame, `null`), or the view's
+    // own address on another port: 403 and one line.
+    for origin in [
+        "http://evil.example".to_string(),
+        "null".into(),
+        format!("http://127.0.0.1:{}", p + 1),
+        format!("https://127.0.0.1:{p}"),
+    ] {
+        let (status, body) = run.get_with("/api/state", &format!("Origin: {origin}\r\n"));
+        assert_refusal(&status, &body, "403");
+        let (status, body) = run.raw(&upgrade_request(
+            "/ws",
+            &format!("127.0.0.1:{p}"),
+            Some(&origin),
+        ));
+        assert_refusal(&status, &body, "403");
+    }
+    // DNS rebinding: a foreign name that resolved to this machine, with
+    // or without its page's origin: 421, for the snapshot, the page and
+    // the stream.
+    let rebound = format!("evil.example:{p}");
+    for origin in [None, Some(format!("http://{rebound}"))] {
+        for path in ["/api/state", "/"] {
+            let origin_line = origin
+                .as_ref()
+                .map(|o| format!("Origin: {o}\r\n"))
+                .unwrap_or_default();
+            let (status, body) = run.raw(&format!(
+                "GET {path} HTTP/1.1\r\nHost: {rebound}\r\n{origin_line}Connection: close\r\n\r\n"
+            ));
+            assert_refusal(&status, &body, "421");
+        }
+        let (status, body) = run.raw(&upgrade_request("/ws", &rebound, origin.as_deref()));
+        assert_refusal(&status, &body, "421");
+    }
+    // No Host at all, or two.
+    let (status, _) = run.raw("GET /api/state HTTP/1.1\r\nConnection: close\r\n\r\n");
+    assert!(status.contains("400"), "{status}");
+    let (status, _) = run.raw(&format!(
+        "GET /api/state HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nHost: evil.example\r\nConnection: close\r\n\r\n"
+    ));
+    assert!(status.contains("400"), "{status}");
+    // The stream, through a real WebSocket client: the page's own origin
+    // and a named one get the hello; a foreign one is refused.
+    for origin in [format!("http://localhost:{p}"), "http://tablet.example:9000".into()] {
+        let mut ws = ws_with_origin(p, "/ws", &origin).expect("the page's own origin");
+        assert_eq!(next(&mut ws, Duration::from_secs(10)).unwrap()["type"], "hello");
+    }
+    assert_eq!(
+        ws_with_origin(p, "/ws", "http://evil.example").err(),
+        Some(403)
+    );
+}
+
+#[test]
+fn idle_and_greedy_clients_never_lock_the_page_out_for_long() {
+    let sandbox = Sandbox::new();
+    let run = Run::start(&sandbox.show(), &["--max-s", "120"]);
+    let p = run.port;
+    let get_from = |from: &str| {
+        let (head, body) = raw_from(
+            connect_from(from, p),
+            &format!("GET / HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nConnection: close\r\n\r\n"),
+        );
+        (head.lines().next().unwrap_or("").to_string(), body)
+    };
+    // Waits for the page from `from`, for at most `limit`; how long it took.
+    let page_within = |from: &str, limit: Duration| {
+        let start = Instant::now();
+        loop {
+            let (status, _) = get_from(from);
+            if status.contains("200") {
+                return start.elapsed();
+            }
+            assert!(status.contains("503"), "{status}");
+            assert!(
+                start.elapsed() < limit,
+                "no page for {from} within {limit:?}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    };
+    // 16 connections that never send a byte, 4 from each of 4 addresses:
+    // every place is taken. A fifth address is told so at once (503), not
+    // left waiting.
+    let idle: Vec<TcpStream> = (1..=4)
+        .flat_map(|a| (0..4).map(move |_| connect_from(&format!("127.0.0.{a}"), p)))
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let start = Instant::now();
+    let (status, body) = get_from("127.0.0.5");
+    assert_refusal(&status, &body, "503");
+    assert!(start.elapsed() < Duration::from_secs(2));
+    // They are let go at the request limit (3 s): the page comes within a
+    // few seconds, while they are still open.
+    let waited = page_within("127.0.0.5", Duration::from_secs(6));
+    assert!(waited < Duration::from_secs(6), "{waited:?}");
+    drop(idle);
+
+    // A greedy address gets 4 places; its fifth connection is refused,
+    // another address is served meanwhile.
+    page_within("127.0.0.1", Duration::from_secs(6));
+    let greedy: Vec<TcpStream> = (0..4).map(|_| connect_from("127.0.0.1", p)).collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let (status, _) = get_from("127.0.0.1");
+    assert!(status.contains("503"), "{status}");
+    let (status, _) = get_from("127.0.0.2");
+    assert!(status.contains("200"), "{status}");
+    drop(greedy);
+
+    // Pages that open the stream and never read (a laptop lid closed):
+    // let go once silent for a few seconds; a new page gets in meanwhile.
+    page_within("127.0.0.1", Duration::from_secs(6));
+    let silent: Vec<Socket> = (0..4)
+        .map(|_| {
+            tungstenite::connect(format!("ws://127.0.0.1:{p}/ws"))
+                .expect("a stream")
+                .0
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let (status, _) = get_from("127.0.0.1");
+    assert!(status.contains("503"), "{status}");
+    let waited = page_within("127.0.0.1", Duration::from_secs(10));
+    assert!(waited < Duration::from_secs(10), "{waited:?}");
+    drop(silent);
+    // A page that reads is kept: still streaming after the silent ones
+    // were let go.
+    let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{p}/ws")).unwrap();
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+    }
+    let start = Instant::now();
+    let mut ticks = 0;
+    while start.elapsed() < Duration::from_secs(8) {
+        if next(&mut ws, Duration::from_secs(2)).is_some_and(|m| m["type"] == "tick") {
+            ticks += 1;
+        }
+    }
+    assert!(ticks > 150, "{ticks} ticks in 8 s");
+}
+
+#[test]
+fn a_view_beyond_loopback_asks_for_the_token_it_printed() {
+    let sandbox = Sandbox::new();
+    // Every interface: not loopback, so a token (reached here through
+    // loopback, the only address a test may use).
+    let run = Run::start_at(&sandbox.show(), "0.0.0.0:0", &["--max-s", "60"]);
+    let token = run.token.clone().expect("the printed URL has a token");
+    assert_eq!(token.len(), 32, "{token}");
+    let p = run.port;
+    // Without it, or with another: 401 and one line.
+    for path in ["/", "/api/state", "/app.js", "/?token=0123456789abcdef0123456789abcdef"] {
+        let (status, body) = run.get(path);
+        assert_refusal(&status, &body, "401");
+    }
+    let (status, body) = run.raw(&upgrade_request("/ws", &format!("127.0.0.1:{p}"), None));
+    assert_refusal(&status, &body, "401");
+    // The printed URL opens the page and sets the cookie the page's other
+    // requests carry.
+    let (head, body) = raw_from(
+        TcpStream::connect(("127.0.0.1", p)).unwrap(),
+        &format!("GET /?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nConnection: close\r\n\r\n"),
+    );
+    assert!(head.starts_with("HTTP/1.1 200"), "{head}");
+    assert!(body.contains("<script src=\"/app.js\">"));
+    let cookie = format!("skyshow_token_{p}={token}");
+    assert!(head.contains(&cookie) && head.contains("HttpOnly"), "{head}");
+    let (status, _) = run.get_with("/app.js", &format!("Cookie: {cookie}\r\n"));
+    assert!(status.contains("200"), "{status}");
+    // A tool: the header.
+    let (status, body) = run.get_with("/api/state", &format!("Authorization: Bearer {token}\r\n"));
+    assert!(status.contains("200") && body.contains("\"show\""), "{status}");
+    // The stream, as the page opens it (the token in its URL).
+    let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{p}/ws?token={token}")).unwrap();
+    assert_eq!(next(&mut ws, Duration::from_secs(10)).unwrap()["type"], "hello");
+    // The token never excuses a foreign page.
+    let (status, body) = run.get_with(
+        &format!("/api/state?token={token}"),
+        "Origin: http://evil.example\r\n",
+    );
+    assert_refusal(&status, &body, "403");
 }

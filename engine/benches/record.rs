@@ -28,6 +28,7 @@ fn recorder(figure: &Arc<Figure>, path: &Path) -> Recorder {
     Recorder::start(RecordConfig {
         path: Some(path.to_path_buf()),
         live: None,
+        allow_origins: Vec::new(),
         figure: figure.clone(),
         camera_to_world: nalgebra::Isometry3::identity(),
         metadata: [("seed".to_string(), "1".to_string())].into(),

@@ -10,7 +10,8 @@
 //!
 //! with [`sim`] standing in for the camera's world and the figure, and
 //! [`runtime`] holding the one 30 Hz loop that calls the stages in order;
-//! [`record`] and [`view`] take what the loop does to a take and to a browser.
+//! [`record`] and [`view`] take what the loop does to a take and to a browser
+//! ([`web`] is what their servers share: hyper, the access rules, the limits).
 
 pub mod animation;
 pub mod camera;
@@ -30,3 +31,4 @@ pub mod sim;
 pub mod stamps;
 pub mod stats;
 pub mod view;
+pub mod web;

@@ -1,6 +1,6 @@
-//! `--record FILE`, `--no-record` and `--foxglove [ADDR]`: starting a
-//! take's recorder for `run` and `replay`, with the files, the command line
-//! and the seed it carries.
+//! `--record FILE`, `--no-record`, `--foxglove [ADDR]` and
+//! `--allow-origin ORIGIN`: starting a take's recorder for `run` and
+//! `replay`, with the files, the command line and the seed it carries.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -31,6 +31,12 @@ pub struct RecordArgs {
     /// 127.0.0.1:8765). Open it in Foxglove with "Open connection".
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = FOXGLOVE_DEFAULT)]
     pub foxglove: Option<String>,
+    /// Let pages of this origin (scheme://host[:port]) read the live
+    /// stream and the rehearsal view too, besides their own address's
+    /// (repeat it, or separate origins with commas; for Foxglove's web
+    /// app: https://app.foxglove.dev). docs/SAFETY.md.
+    #[arg(long, value_name = "ORIGIN", value_delimiter = ',', value_parser = origin)]
+    pub allow_origin: Vec<String>,
     /// Record the camera's images too: colour as JPEG, depth raw (about
     /// 185 MB a minute of the simulator's 640x480; docs/RECORDING.md).
     #[arg(long, conflicts_with = "no_record")]
@@ -85,6 +91,27 @@ impl RecordArgs {
     }
 }
 
+/// An origin as a browser sends it: `scheme://host[:port]` with no path
+/// (`file://` and `null` as they are).
+fn origin(text: &str) -> Result<String, String> {
+    let t = text.trim().trim_end_matches('/');
+    let bad = || {
+        format!("{text}: expected an origin, scheme://host[:port] with no path (for example https://app.foxglove.dev)")
+    };
+    if t == "file:" || t == "null" {
+        return Ok(if t == "null" { "null".into() } else { "file://".into() });
+    }
+    let (scheme, rest) = t.split_once("://").ok_or_else(bad)?;
+    let scheme_ok = !scheme.is_empty()
+        && scheme
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c));
+    if !scheme_ok || rest.is_empty() || rest.contains(['/', '?', '#', '@', ' ']) {
+        return Err(bad());
+    }
+    Ok(t.to_ascii_lowercase())
+}
+
 /// The current UTC time as `YYYYMMDD-HHMMSS`.
 fn utc_stamp() -> String {
     let s = std::time::SystemTime::now()
@@ -117,12 +144,14 @@ pub fn start(
     show: &Show,
     metadata: BTreeMap<String, String>,
     frames: bool,
+    allow_origins: &[String],
 ) -> anyhow::Result<Option<Recorder>> {
     if path.is_none() && live.is_none() {
         return Ok(None);
     }
     let mut config = RecordConfig::for_show(path, live, show, metadata);
     config.frames = frames;
+    config.allow_origins = allow_origins.to_vec();
     start_with(config, &show.sources)
 }
 
@@ -136,14 +165,14 @@ pub fn start_for(
     camera_to_world: nalgebra::Isometry3<f64>,
     sources: &[PathBuf],
     metadata: BTreeMap<String, String>,
+    allow_origins: &[String],
 ) -> anyhow::Result<Option<Recorder>> {
     if path.is_none() && live.is_none() {
         return Ok(None);
     }
-    start_with(
-        RecordConfig::new(path, live, figure, camera_to_world, sources, metadata),
-        sources,
-    )
+    let mut config = RecordConfig::new(path, live, figure, camera_to_world, sources, metadata);
+    config.allow_origins = allow_origins.to_vec();
+    start_with(config, sources)
 }
 
 /// Starts a recorder. A take that cannot be created is said and the run
@@ -162,6 +191,7 @@ fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Optio
     let fallback = RecordConfig {
         path: None,
         live: live.clone(),
+        allow_origins: config.allow_origins.clone(),
         figure: config.figure.clone(),
         camera_to_world: config.camera_to_world,
         metadata: config.metadata.clone(),
@@ -174,14 +204,7 @@ fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Optio
                 outln!("skyshow: recording to {}", p.display());
             }
             if let (Some((host, _)), Some(port)) = (&live, r.live_port()) {
-                let host = if host.contains(':') {
-                    format!("[{host}]")
-                } else {
-                    host.clone()
-                };
-                outln!(
-                    "skyshow: serving Foxglove on ws://{host}:{port} (layout: docs/foxglove/rehearsal.json)"
-                );
+                outln!("{}", live_line(host, port, r.live_token(), &r.live_origins()));
             }
             Ok(Some(r))
         }
@@ -195,6 +218,24 @@ fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Optio
             Ok(None)
         }
     }
+}
+
+/// The console's line for the live stream: its URL (with the token it
+/// asks for beyond loopback) and whom it lets in.
+fn live_line(host: &str, port: u16, token: Option<&str>, origins: &[&str]) -> String {
+    let shown = match host {
+        "0.0.0.0" | "" => "127.0.0.1".to_string(),
+        "::" => "[::1]".to_string(),
+        h if h.contains(':') => format!("[{h}]"),
+        h => h.to_string(),
+    };
+    let query = token.map(|t| format!("?token={t}")).unwrap_or_default();
+    let mut whom = vec!["clients that send no Origin (Foxglove's desktop app, tools)".to_string()];
+    whom.extend(origins.iter().map(|o| o.to_string()));
+    format!(
+        "skyshow: serving Foxglove on ws://{shown}:{port}/{query} (it lets in {}; layout: docs/foxglove/rehearsal.json)",
+        whom.join(", ")
+    )
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {

@@ -178,6 +178,7 @@ fn replay_with(
         &show,
         metadata,
         false,
+        &a.record.allow_origin,
     )?;
     let clock: Arc<dyn Clock> = if a.fast {
         Arc::new(SimClock::new())
@@ -403,6 +404,7 @@ fn world(
             record: Some(world_take.clone()),
             no_record: false,
             foxglove: a.record.foxglove.clone(),
+            allow_origin: a.record.allow_origin.clone(),
             record_frames: false,
         },
     };

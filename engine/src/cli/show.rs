@@ -101,6 +101,8 @@ pub struct RunArgs {
     /// Serve the rehearsal view (a page for a browser: the state graph,
     /// why transitions wait, the plane, the joints, the reload status) on
     /// this address (default 127.0.0.1:8080; port 0 picks a free one).
+    /// Beyond loopback it asks for the token the console prints in its URL
+    /// (docs/VIEW.md).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = skyshow::view::DEFAULT_ADDR)]
     pub view: Option<String>,
 }
@@ -582,6 +584,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         &show,
         metadata,
         a.record.record_frames,
+        &a.record.allow_origin,
     )?;
     if let Some(r) = &recorder {
         outputs.0.push(Box::new(r.output()));
@@ -593,8 +596,17 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
                 addr,
                 skyshow::view::ShowInfo::of(&show, 0, 0.0),
                 figure.clone(),
+                &a.record.allow_origin,
             )?;
             outln!("skyshow run: the rehearsal view is at {}", v.url());
+            for url in v.network_urls() {
+                outln!("skyshow run: from the hall's network: {url}");
+            }
+            if v.token().is_some() {
+                outln!(
+                    "skyshow run: the view listens beyond loopback and asks for the token in these addresses (docs/VIEW.md)"
+                );
+            }
             Some(v)
         }
     };

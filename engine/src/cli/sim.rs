@@ -298,6 +298,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         camera.camera_to_world,
         &protected,
         metadata,
+        &a.record.allow_origin,
     )?;
     if let Some(r) = &recorder {
         outputs.0.push(Box::new(r.output()));

@@ -18,6 +18,7 @@
 //! a show does otherwise; [`tap::Tap`] records a controller that is not a
 //! show.
 
+pub mod live;
 pub mod read;
 pub mod replay;
 pub mod tap;

@@ -69,6 +69,9 @@ pub struct RecordConfig {
     pub path: Option<PathBuf>,
     /// Serve the channels live to Foxglove at this host and port.
     pub live: Option<(String, u16)>,
+    /// Origins whose pages may read the live stream besides its own and
+    /// Foxglove's desktop app (`--allow-origin`; `record/live.rs`).
+    pub allow_origins: Vec<String>,
     pub figure: Arc<Figure>,
     pub camera_to_world: Isometry3<f64>,
     /// The run's metadata (`skyshow.run`): command line, seed, version...
@@ -115,6 +118,7 @@ impl RecordConfig {
         RecordConfig {
             path,
             live,
+            allow_origins: Vec::new(),
             figure: figure.clone(),
             camera_to_world,
             metadata,
@@ -208,7 +212,7 @@ pub struct Recorder {
     problem: Arc<Mutex<Option<String>>>,
     problem_said: bool,
     thread: Option<JoinHandle<RecordSummary>>,
-    live: Option<foxglove::WebSocketServerHandle>,
+    live: Option<super::live::Live>,
     last_tick: Option<u64>,
     frames: bool,
 }
@@ -287,14 +291,17 @@ impl Recorder {
         let live = match &config.live {
             None => None,
             Some((host, port)) => Some(
-                ctx.websocket_server()
-                    .name(format!("skyshow {}", config.figure.name))
-                    .bind(host.clone(), *port)
-                    .start_blocking()
-                    .map_err(|e| RecordError::Live {
-                        addr: format!("{host}:{port}"),
-                        message: e.to_string(),
-                    })?,
+                super::live::Live::start(
+                    &ctx,
+                    format!("skyshow {}", config.figure.name),
+                    host,
+                    *port,
+                    &config.allow_origins,
+                )
+                .map_err(|message| RecordError::Live {
+                    addr: format!("{host}:{port}"),
+                    message,
+                })?,
             ),
         };
         let (tx, rx) = crossbeam::channel::bounded(QUEUE);
@@ -339,6 +346,16 @@ impl Recorder {
     /// The port the live server listens on, if there is one.
     pub fn live_port(&self) -> Option<u16> {
         self.live.as_ref().map(|l| l.port())
+    }
+
+    /// The token the live server asks for, if it listens beyond loopback.
+    pub fn live_token(&self) -> Option<&str> {
+        self.live.as_ref().and_then(|l| l.token())
+    }
+
+    /// The origins the live server lets in besides its address's own.
+    pub fn live_origins(&self) -> Vec<&str> {
+        self.live.as_ref().map(|l| l.origins()).unwrap_or_default()
     }
 
     fn send(&self, event: Event) {
@@ -467,7 +484,7 @@ impl Recorder {
             if t.is_finished() { t.join().ok() } else { None }
         });
         if let Some(l) = self.live.take() {
-            drop(l.stop());
+            l.stop();
         }
         let mut s = summary.unwrap_or_else(|| RecordSummary {
             stopped: Some(format!(

@@ -9,8 +9,9 @@
 //! (`server.rs`) keeps what a page that joins late needs (the show's graph
 //! and figure, the last tick, the history, the log, the reload status) and
 //! serves the page, whose every asset is inside the binary (`page/`), and
-//! a WebSocket that streams the messages. A page that stops reading is let
-//! go; nothing a browser does reaches the loop.
+//! a WebSocket that streams the messages, through `web/` (hyper; the Host,
+//! Origin and token rules and the limits). A page that stops reading is
+//! let go; nothing a browser does reaches the loop.
 //!
 //! The messages (`type` says which): `hello` (the show: its graph as SVG,
 //! its edges, its figure's joints and limits, the catching plane and its
@@ -280,14 +281,22 @@ pub struct View {
     dropped: Arc<AtomicU64>,
     local: std::net::SocketAddr,
     thread: Option<JoinHandle<()>>,
+    server: Option<crate::web::Server>,
     last_tick: Option<u64>,
     missed_ticks: u64,
 }
 
 impl View {
     /// Listens on `addr` (`HOST:PORT`; port 0 picks a free one) and starts
-    /// the view's thread with the show's picture.
-    pub fn start(addr: &str, info: ShowInfo, figure: Arc<Figure>) -> Result<View, ViewError> {
+    /// the view's thread with the show's picture. Pages of the origins in
+    /// `allow_origins` may read it too (`--allow-origin`; the rules are
+    /// `web::access`'s).
+    pub fn start(
+        addr: &str,
+        info: ShowInfo,
+        figure: Arc<Figure>,
+        allow_origins: &[String],
+    ) -> Result<View, ViewError> {
         use std::net::ToSocketAddrs;
         // `:8080` is loopback's port 8080.
         let full = if addr.starts_with(':') {
@@ -311,13 +320,23 @@ impl View {
             addr: addr.to_string(),
             error,
         })?;
+        let access = crate::web::Access::for_listener(local, allow_origins, &[])
+            .map_err(ViewError::Thread)?;
+        let cookie = access
+            .token()
+            .map(|t| format!("{}={t}", access.cookie_name()));
         let (tx, rx) = bounded(QUEUE);
-        let thread = server::start(listener, rx, info, figure).map_err(ViewError::Thread)?;
+        let (hub, thread) = server::start_hub(rx, info, figure).map_err(ViewError::Thread)?;
+        let runtime = crate::web::runtime("skyshow-view-net").map_err(ViewError::Thread)?;
+        let handler = Arc::new(server::ViewHandler { hub, cookie });
+        let server = crate::web::Server::start(runtime, listener, access, handler)
+            .map_err(ViewError::Thread)?;
         Ok(View {
             tx,
             dropped: Arc::new(AtomicU64::new(0)),
             local,
             thread: Some(thread),
+            server: Some(server),
             last_tick: None,
             missed_ticks: 0,
         })
@@ -328,19 +347,47 @@ impl View {
         self.local.port()
     }
 
+    /// The token the view asks for (when it listens beyond loopback).
+    pub fn token(&self) -> Option<&str> {
+        self.server.as_ref().and_then(|s| s.access().token())
+    }
+
     /// The page's address for a browser on this machine (an address that
-    /// listens on every interface is reached through loopback).
+    /// listens on every interface is reached through loopback), with its
+    /// token if it has one.
     pub fn url(&self) -> String {
         let ip = self.local.ip();
-        match ip {
-            std::net::IpAddr::V4(v4) if v4.is_unspecified() => {
-                format!("http://127.0.0.1:{}/", self.port())
-            }
-            std::net::IpAddr::V6(v6) if v6.is_unspecified() => {
-                format!("http://[::1]:{}/", self.port())
-            }
-            std::net::IpAddr::V6(_) => format!("http://[{ip}]:{}/", self.port()),
-            std::net::IpAddr::V4(_) => format!("http://{ip}:{}/", self.port()),
+        let host = match ip {
+            std::net::IpAddr::V4(v4) if v4.is_unspecified() => "127.0.0.1".to_string(),
+            std::net::IpAddr::V6(v6) if v6.is_unspecified() => "[::1]".to_string(),
+            std::net::IpAddr::V6(_) => format!("[{ip}]"),
+            std::net::IpAddr::V4(_) => ip.to_string(),
+        };
+        self.url_at(&host)
+    }
+
+    /// The page's addresses for other machines: one per address of this
+    /// machine's interfaces beyond loopback, when the view listens on all
+    /// of them (empty otherwise).
+    pub fn network_urls(&self) -> Vec<String> {
+        if !self.local.ip().is_unspecified() {
+            return Vec::new();
+        }
+        let v6 = self.local.is_ipv6();
+        crate::web::access::interface_addresses()
+            .into_iter()
+            .filter(|a| !a.is_loopback() && (v6 || a.is_ipv4()))
+            .map(|a| match a {
+                std::net::IpAddr::V4(v4) => self.url_at(&v4.to_string()),
+                std::net::IpAddr::V6(v6) => self.url_at(&format!("[{v6}]")),
+            })
+            .collect()
+    }
+
+    fn url_at(&self, host: &str) -> String {
+        match self.token() {
+            Some(t) => format!("http://{host}:{}/?token={t}", self.port()),
+            None => format!("http://{host}:{}/", self.port()),
         }
     }
 
@@ -436,6 +483,9 @@ impl View {
             if t.is_finished() {
                 let _ = t.join();
             }
+        }
+        if let Some(mut s) = self.server.take() {
+            s.stop(wait);
         }
     }
 }

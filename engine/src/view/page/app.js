@@ -31,7 +31,11 @@ function el(tag, cls, content) {
 }
 
 function connect() {
-  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+  // A view served beyond loopback asks for its token (the page's URL has
+  // it; the cookie it set carries it too).
+  const token = new URLSearchParams(location.search).get("token");
+  const query = token ? "?token=" + encodeURIComponent(token) : "";
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws" + query);
   ws.onopen = () => { view.connected = true; text($("link"), "live"); $("link").classList.remove("down"); };
   ws.onclose = () => {
     view.connected = false;
