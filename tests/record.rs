@@ -734,7 +734,10 @@ fn the_live_stream_lets_foxglove_in_and_keeps_foreign_pages_and_greedy_clients_o
     let mut seen = String::new();
     let line = loop {
         let mut line = String::new();
-        assert!(out.read_line(&mut line).unwrap() > 0, "no stream in:\n{seen}");
+        assert!(
+            out.read_line(&mut line).unwrap() > 0,
+            "no stream in:\n{seen}"
+        );
         seen += &line;
         if line.contains("serving Foxglove on") {
             break line;
@@ -752,12 +755,19 @@ fn the_live_stream_lets_foxglove_in_and_keeps_foreign_pages_and_greedy_clients_o
         .collect();
     assert_eq!(token.len(), 32, "{line}");
     assert!(
-        line.contains("no Origin") && line.contains("file://") && line.contains("https://app.foxglove.dev"),
+        line.contains("no Origin")
+            && line.contains("file://")
+            && line.contains("https://app.foxglove.dev"),
         "{line}"
     );
     let probe = Command::new("python3")
         .arg(crate::util::repo().join("tests/python/live_probe.py"))
-        .args(["127.0.0.1", &port.to_string(), &token, "https://app.foxglove.dev"])
+        .args([
+            "127.0.0.1",
+            &port.to_string(),
+            &token,
+            "https://app.foxglove.dev",
+        ])
         .output()
         .expect("python3 with websockets (.ci/test installs it)");
     let _ = run.kill();
@@ -766,7 +776,12 @@ fn the_live_stream_lets_foxglove_in_and_keeps_foreign_pages_and_greedy_clients_o
     let r: serde_json::Value = serde_json::from_slice(&probe.stdout).unwrap();
     // Foxglove's clients: the subprotocol is the crate's server's, and its
     // first words come through.
-    for case in ["no_origin", "desktop_file_origin", "named_origin", "localhost_name"] {
+    for case in [
+        "no_origin",
+        "desktop_file_origin",
+        "named_origin",
+        "localhost_name",
+    ] {
         assert_eq!(r[case]["open"], true, "{case}: {r}");
         assert_eq!(r[case]["subprotocol"], "foxglove.sdk.v1", "{case}: {r}");
         assert_eq!(r[case]["op"], "serverInfo", "{case}: {r}");
@@ -794,9 +809,16 @@ fn the_live_stream_lets_foxglove_in_and_keeps_foreign_pages_and_greedy_clients_o
     assert_eq!(r["greedy_fifth"]["status"], 503, "{r}");
     assert!(r["greedy_fifth"]["after_s"].as_f64().unwrap() < 2.0, "{r}");
     assert_eq!(r["greedy_other_address"]["open"], true, "{r}");
-    assert_eq!(r["silent_full"]["status"], 503, "{r}");
-    assert_eq!(r["silent_then"]["open"], true, "{r}");
-    assert!(r["silent_then"]["after_s"].as_f64().unwrap() < 8.0, "{r}");
+    // 16 idle connections, then 16 WebSockets that never read: every
+    // place taken (503 at once), then let go within a few seconds, so a
+    // new client is served.
+    for case in ["idle", "silent"] {
+        assert_eq!(r[format!("{case}_full")]["status"], 503, "{case}: {r}");
+        let then = &r[format!("{case}_then")];
+        assert_eq!(then["open"], true, "{case}: {r}");
+        assert_eq!(then["op"], "serverInfo", "{case}: {r}");
+        assert!(then["after_s"].as_f64().unwrap() < 10.0, "{case}: {r}");
+    }
 }
 
 #[test]

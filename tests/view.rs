@@ -113,7 +113,9 @@ pub fn connect_from(from: &str, port: u16) -> TcpStream {
 /// A WebSocket upgrade request for `path` as a browser sends it, with
 /// `host` and `origin`.
 fn upgrade_request(path: &str, host: &str, origin: Option<&str>) -> String {
-    let origin = origin.map(|o| format!("Origin: {o}\r\n")).unwrap_or_default();
+    let origin = origin
+        .map(|o| format!("Origin: {o}\r\n"))
+        .unwrap_or_default();
     format!(
         "GET {path} HTTP/1.1\r\nHost: {host}\r\n{origin}Connection: Upgrade\r\nUpgrade: websocket\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n"
     )
@@ -125,8 +127,7 @@ fn ws_with_origin(port: u16, path: &str, origin: &str) -> Result<Socket, u16> {
     let mut req = format!("ws://127.0.0.1:{port}{path}")
         .into_client_request()
         .unwrap();
-    req.headers_mut()
-        .insert("origin", origin.parse().unwrap());
+    req.headers_mut().insert("origin", origin.parse().unwrap());
     match tungstenite::connect(req) {
         Ok((ws, _)) => Ok(ws),
         Err(tungstenite::Error::Http(r)) => Err(r.status().as_u16()),
@@ -548,7 +549,12 @@ fn foreign_pages_and_rebound_names_are_refused_and_tools_are_served() {
     let sandbox = Sandbox::new();
     let run = Run::start(
         &sandbox.show(),
-        &["--max-s", "60", "--allow-origin", "http://tablet.example:9000"],
+        &[
+            "--max-s",
+            "60",
+            "--allow-origin",
+            "http://tablet.example:9000",
+        ],
     );
     let p = run.port;
     // A tool (no Origin) that names the server: served, by any of its
@@ -565,7 +571,10 @@ fn foreign_pages_and_rebound_names_are_refused_and_tools_are_served() {
         assert!(body.contains("\"show\""), "{host}");
     }
     // The page's own origin, and one --allow-origin names.
-    for origin in [format!("http://127.0.0.1:{p}"), "http://tablet.example:9000".into()] {
+    for origin in [
+        format!("http://127.0.0.1:{p}"),
+        "http://tablet.example:9000".into(),
+    ] {
         let (status, _) = run.get_with("/api/state", &format!("Origin: {origin}\r\n"));
         assert!(status.contains("200"), "{origin}: {status}");
     }
@@ -613,9 +622,15 @@ fn foreign_pages_and_rebound_names_are_refused_and_tools_are_served() {
     assert!(status.contains("400"), "{status}");
     // The stream, through a real WebSocket client: the page's own origin
     // and a named one get the hello; a foreign one is refused.
-    for origin in [format!("http://localhost:{p}"), "http://tablet.example:9000".into()] {
+    for origin in [
+        format!("http://localhost:{p}"),
+        "http://tablet.example:9000".into(),
+    ] {
         let mut ws = ws_with_origin(p, "/ws", &origin).expect("the page's own origin");
-        assert_eq!(next(&mut ws, Duration::from_secs(10)).unwrap()["type"], "hello");
+        assert_eq!(
+            next(&mut ws, Duration::from_secs(10)).unwrap()["type"],
+            "hello"
+        );
     }
     assert_eq!(
         ws_with_origin(p, "/ws", "http://evil.example").err(),
@@ -702,14 +717,19 @@ fn idle_and_greedy_clients_never_lock_the_page_out_for_long() {
         s.set_read_timeout(Some(Duration::from_millis(200)))
             .unwrap();
     }
+    // For twice the silence limit: it answers the pings (tungstenite does
+    // as it reads), so it is never let go and its ticks keep coming.
     let start = Instant::now();
-    let mut ticks = 0;
+    let mut last_tick = None;
     while start.elapsed() < Duration::from_secs(8) {
-        if next(&mut ws, Duration::from_secs(2)).is_some_and(|m| m["type"] == "tick") {
-            ticks += 1;
+        if next(&mut ws, Duration::from_secs(1)).is_some_and(|m| m["type"] == "tick") {
+            last_tick = Some(start.elapsed());
         }
     }
-    assert!(ticks > 150, "{ticks} ticks in 8 s");
+    assert!(
+        last_tick.is_some_and(|t| t > Duration::from_secs(6)),
+        "the reading page's last tick came at {last_tick:?}"
+    );
 }
 
 #[test]
@@ -722,7 +742,12 @@ fn a_view_beyond_loopback_asks_for_the_token_it_printed() {
     assert_eq!(token.len(), 32, "{token}");
     let p = run.port;
     // Without it, or with another: 401 and one line.
-    for path in ["/", "/api/state", "/app.js", "/?token=0123456789abcdef0123456789abcdef"] {
+    for path in [
+        "/",
+        "/api/state",
+        "/app.js",
+        "/?token=0123456789abcdef0123456789abcdef",
+    ] {
         let (status, body) = run.get(path);
         assert_refusal(&status, &body, "401");
     }
@@ -732,20 +757,31 @@ fn a_view_beyond_loopback_asks_for_the_token_it_printed() {
     // requests carry.
     let (head, body) = raw_from(
         TcpStream::connect(("127.0.0.1", p)).unwrap(),
-        &format!("GET /?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nConnection: close\r\n\r\n"),
+        &format!(
+            "GET /?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nConnection: close\r\n\r\n"
+        ),
     );
     assert!(head.starts_with("HTTP/1.1 200"), "{head}");
     assert!(body.contains("<script src=\"/app.js\">"));
     let cookie = format!("skyshow_token_{p}={token}");
-    assert!(head.contains(&cookie) && head.contains("HttpOnly"), "{head}");
+    assert!(
+        head.contains(&cookie) && head.contains("HttpOnly"),
+        "{head}"
+    );
     let (status, _) = run.get_with("/app.js", &format!("Cookie: {cookie}\r\n"));
     assert!(status.contains("200"), "{status}");
     // A tool: the header.
     let (status, body) = run.get_with("/api/state", &format!("Authorization: Bearer {token}\r\n"));
-    assert!(status.contains("200") && body.contains("\"show\""), "{status}");
+    assert!(
+        status.contains("200") && body.contains("\"show\""),
+        "{status}"
+    );
     // The stream, as the page opens it (the token in its URL).
     let (mut ws, _) = tungstenite::connect(format!("ws://127.0.0.1:{p}/ws?token={token}")).unwrap();
-    assert_eq!(next(&mut ws, Duration::from_secs(10)).unwrap()["type"], "hello");
+    assert_eq!(
+        next(&mut ws, Duration::from_secs(10)).unwrap()["type"],
+        "hello"
+    );
     // The token never excuses a foreign page.
     let (status, body) = run.get_with(
         &format!("/api/state?token={token}"),

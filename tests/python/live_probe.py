@@ -72,6 +72,8 @@ async def foxglove_client(url, origin=None, host_header=None, source="127.0.0.1"
             return {"open": True, "subprotocol": ws.subprotocol, "op": first.get("op")}
     except websockets.exceptions.InvalidStatus as e:
         return {"open": False, "status": e.response.status_code}
+    except (OSError, asyncio.TimeoutError, websockets.exceptions.WebSocketException) as e:
+        return {"open": False, "error": type(e).__name__}
 
 
 async def main(host, port, token, allowed):
@@ -149,28 +151,32 @@ async def main(host, port, token, allowed):
     out["greedy_other_address"] = await foxglove_client(url, source="127.0.0.2")
     for g in greedy:
         g.close()
-    # Silent clients: 16 connections from 4 addresses, half of them a
-    # finished WebSocket handshake that never reads. A new client gets in
-    # within a few seconds.
-    silent = []
-    for a in range(3, 7):
-        for k in range(4):
-            c = socket.create_connection((host, port), source_address=(f"127.0.0.{a}", 0))
-            if k % 2 == 0:
-                c.sendall(upgrade(q, me).encode())
-            silent.append(c)
-    await asyncio.sleep(0.3)
-    start = time.monotonic()
-    full = await foxglove_client(url, source="127.0.0.7")
-    while True:
-        r = await foxglove_client(url, source="127.0.0.7")
-        if r.get("open") or time.monotonic() - start > 20:
-            break
-        await asyncio.sleep(0.2)
-    out["silent_full"] = full
-    out["silent_then"] = {**r, "after_s": round(time.monotonic() - start, 2)}
-    for c in silent:
-        c.close()
+    # Idle clients: 16 connections from 4 addresses that never send a
+    # byte, then 16 finished WebSocket handshakes that never read (nor
+    # answer a ping). Each time every place is taken; a new client is told
+    # so at once, and gets in once they are let go.
+    for case, handshake in (("idle", False), ("silent", True)):
+        held = []
+        for a in range(3, 7):
+            for _ in range(4):
+                c = socket.create_connection((host, port), source_address=(f"127.0.0.{a}", 0))
+                if handshake:
+                    c.sendall(upgrade(q, me).encode())
+                held.append(c)
+        await asyncio.sleep(0.5)
+        start = time.monotonic()
+        full = await foxglove_client(url, source="127.0.0.7")
+        while True:
+            r = await foxglove_client(url, source="127.0.0.7")
+            if r.get("open") or time.monotonic() - start > 20:
+                break
+            await asyncio.sleep(0.2)
+        waited = round(time.monotonic() - start, 2)
+        out[f"{case}_full"] = full
+        out[f"{case}_then"] = {**r, "after_s": waited}
+        for c in held:
+            c.close()
+        await asyncio.sleep(0.5)
     print(json.dumps(out))
 
 

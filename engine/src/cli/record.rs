@@ -96,10 +96,16 @@ impl RecordArgs {
 fn origin(text: &str) -> Result<String, String> {
     let t = text.trim().trim_end_matches('/');
     let bad = || {
-        format!("{text}: expected an origin, scheme://host[:port] with no path (for example https://app.foxglove.dev)")
+        format!(
+            "{text}: expected an origin, scheme://host[:port] with no path (for example https://app.foxglove.dev)"
+        )
     };
     if t == "file:" || t == "null" {
-        return Ok(if t == "null" { "null".into() } else { "file://".into() });
+        return Ok(if t == "null" {
+            "null".into()
+        } else {
+            "file://".into()
+        });
     }
     let (scheme, rest) = t.split_once("://").ok_or_else(bad)?;
     let scheme_ok = !scheme.is_empty()
@@ -204,7 +210,10 @@ fn start_with(config: RecordConfig, sources: &[PathBuf]) -> anyhow::Result<Optio
                 outln!("skyshow: recording to {}", p.display());
             }
             if let (Some((host, _)), Some(port)) = (&live, r.live_port()) {
-                outln!("{}", live_line(host, port, r.live_token(), &r.live_origins()));
+                outln!(
+                    "{}",
+                    live_line(host, port, r.live_token(), &r.live_origins())
+                );
             }
             Ok(Some(r))
         }

@@ -12,14 +12,14 @@
 //! `Origin`, or `file://`); its web app only when `--allow-origin` names
 //! `https://app.foxglove.dev`.
 
-use std::net::SocketAddr;
+use std::net::{Ipv4Addr, SocketAddr};
 use std::sync::Arc;
 use std::time::Duration;
 
 use futures_util::StreamExt;
+use hyper::Request;
 use hyper::body::Incoming;
 use hyper::header::{HeaderValue, SEC_WEBSOCKET_PROTOCOL};
-use hyper::Request;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::protocol::WebSocketConfig;
@@ -36,41 +36,67 @@ const SERVER_MESSAGE_BYTES: usize = 64 << 20;
 /// How long the private server may take to take a client.
 const BACKEND_LIMIT: Duration = Duration::from_secs(3);
 
+/// Why the stream could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    #[error("cannot listen: {0}")]
+    Listen(std::io::Error),
+    #[error("cannot start its server: {0}")]
+    Foxglove(foxglove::FoxgloveError),
+    #[error("cannot start its front: {0}")]
+    Front(std::io::Error),
+}
+
 /// The running stream: the crate's server and the front.
 pub struct Live {
     foxglove: Option<foxglove::WebSocketServerHandle>,
     front: web::Server,
+    backend: SocketAddr,
 }
 
 impl Live {
-    /// Serves `ctx`'s channels on `host:port` (the crate's server on
-    /// `127.0.0.1:0` behind it), to clients the rules let in, with
-    /// `allow_origins` besides.
+    /// Serves `ctx`'s channels on `host:port` (the crate's server on a
+    /// private loopback address behind it), to clients the rules let in,
+    /// with `allow_origins` besides.
     pub fn start(
         ctx: &Arc<foxglove::Context>,
         name: String,
         host: &str,
         port: u16,
         allow_origins: &[String],
-    ) -> Result<Live, String> {
-        let listener = std::net::TcpListener::bind((host, port)).map_err(|e| e.to_string())?;
-        let local = listener.local_addr().map_err(|e| e.to_string())?;
+    ) -> Result<Live, LiveError> {
+        let listener = std::net::TcpListener::bind((host, port)).map_err(LiveError::Listen)?;
+        let local = listener.local_addr().map_err(LiveError::Listen)?;
         let access = web::Access::for_listener(local, allow_origins, FOXGLOVE_DESKTOP_ORIGINS)
-            .map_err(|e| e.to_string())?;
-        let foxglove = ctx
-            .websocket_server()
-            .name(name)
-            .bind("127.0.0.1", 0)
-            .start_blocking()
-            .map_err(|e| e.to_string())?;
-        let backend = SocketAddr::from(([127, 0, 0, 1], foxglove.port()));
-        let runtime = web::runtime("skyshow-foxglove-front").map_err(|e| e.to_string())?;
+            .map_err(LiveError::Front)?;
+        let start = |ip: Ipv4Addr| {
+            ctx.websocket_server()
+                .name(name.clone())
+                .bind(ip.to_string(), 0)
+                .start_blocking()
+                .map(|handle| (handle, ip))
+        };
+        // A random address of 127.0.0.0/8 where the system has them all
+        // (Linux), else 127.0.0.1.
+        let (foxglove, ip) = match private_address().map(start) {
+            Some(Ok(started)) => started,
+            _ => start(Ipv4Addr::LOCALHOST).map_err(LiveError::Foxglove)?,
+        };
+        let backend = SocketAddr::from((ip, foxglove.port()));
+        let runtime = web::runtime("skyshow-foxglove-front").map_err(LiveError::Front)?;
         let front = web::Server::start(runtime, listener, access, Arc::new(Relay { backend }))
-            .map_err(|e| e.to_string())?;
+            .map_err(LiveError::Front)?;
         Ok(Live {
             foxglove: Some(foxglove),
             front,
+            backend,
         })
+    }
+
+    /// Where the crate's server listens (a loopback address no client is
+    /// told of).
+    pub fn backend(&self) -> SocketAddr {
+        self.backend
     }
 
     /// The port the front listens on.
@@ -209,4 +235,50 @@ async fn relay<B>(
     }
     let _ = tokio::time::timeout(Duration::from_secs(1), client.close(None)).await;
     let _ = tokio::time::timeout(Duration::from_secs(1), backend.close(None)).await;
+}
+
+/// A random address of 127.0.0.0/8 other than 127.0.0.1, for the crate's
+/// server: a web page that looks for it by trying loopback ports would
+/// have some 10^12 address and port pairs to try rather than 28 000.
+/// This hides the port; it does not check who connects (docs/SAFETY.md
+/// §6b says what stays unchecked).
+fn private_address() -> Option<Ipv4Addr> {
+    let token = web::access::new_token().ok()?;
+    let bytes = u32::from_str_radix(token.get(..8)?, 16).ok()?.to_be_bytes();
+    // 127.1.0.1 to 127.254.255.254: never the usual 127.0.0.1, never a
+    // network or broadcast look-alike.
+    let a = bytes[0].clamp(1, 254);
+    let c = bytes[2].clamp(1, 254);
+    Some(Ipv4Addr::new(127, a, bytes[1], c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_private_address_is_loopback_and_not_the_usual_one() {
+        for _ in 0..100 {
+            let ip = private_address().expect("/dev/urandom");
+            assert!(ip.is_loopback(), "{ip}");
+            assert_ne!(ip, Ipv4Addr::LOCALHOST);
+            let [_, a, _, c] = ip.octets();
+            assert!((1..=254).contains(&a) && (1..=254).contains(&c), "{ip}");
+        }
+    }
+
+    #[test]
+    fn the_crates_server_listens_where_no_client_is_told() {
+        let ctx = foxglove::Context::new();
+        let live = Live::start(&ctx, "test".into(), "127.0.0.1", 0, &[]).expect("a stream");
+        let backend = live.backend();
+        assert!(backend.ip().is_loopback());
+        assert_ne!(backend.port(), live.port());
+        // Linux has all of 127.0.0.0/8.
+        #[cfg(target_os = "linux")]
+        assert_ne!(backend.ip(), std::net::IpAddr::V4(Ipv4Addr::LOCALHOST));
+        assert_eq!(live.token(), None);
+        assert_eq!(live.origins(), vec!["file://"]);
+        live.stop();
+    }
 }

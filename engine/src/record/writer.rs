@@ -298,9 +298,9 @@ impl Recorder {
                     *port,
                     &config.allow_origins,
                 )
-                .map_err(|message| RecordError::Live {
+                .map_err(|e| RecordError::Live {
                     addr: format!("{host}:{port}"),
-                    message,
+                    message: e.to_string(),
                 })?,
             ),
         };

@@ -221,7 +221,8 @@ impl Handler for ViewHandler {
                         Err(line) => return web::text(400, line),
                     };
                     let upgrade = hyper::upgrade::on(&mut req);
-                    conn.upgraded.store(true, std::sync::atomic::Ordering::SeqCst);
+                    conn.upgraded
+                        .store(true, std::sync::atomic::Ordering::SeqCst);
                     let hub = self.hub.clone();
                     tokio::spawn(async move {
                         if let Ok(upgraded) = upgrade.await {

@@ -240,8 +240,14 @@ pub fn query_value<'a>(query: &'a str, key: &str) -> Option<&'a str> {
         .map(|(_, v)| v)
 }
 
+/// An origin as compared: lowercase, without a trailing `/` (but
+/// `file://` whole: a scheme's `//` is not a path).
 fn normal_origin(o: &str) -> String {
-    o.trim().trim_end_matches('/').to_ascii_lowercase()
+    let o = o.trim().to_ascii_lowercase();
+    if o.ends_with("://") {
+        return o;
+    }
+    o.trim_end_matches('/').to_string()
 }
 
 /// An address as a `Host` header names it.
@@ -352,7 +358,12 @@ mod tests {
     #[test]
     fn loopback_names_with_the_port_pass_and_others_are_refused() {
         let a = loopback();
-        for h in ["127.0.0.1:8080", "localhost:8080", "LOCALHOST:8080", "[::1]:8080"] {
+        for h in [
+            "127.0.0.1:8080",
+            "localhost:8080",
+            "LOCALHOST:8080",
+            "[::1]:8080",
+        ] {
             assert_eq!(a.check_parts(h, None), Ok(()), "{h}");
         }
         for h in [
@@ -442,11 +453,17 @@ mod tests {
         let uri = |s: &str| s.parse::<hyper::Uri>().unwrap();
         assert_eq!(a.check(&uri("/"), &headers(&host)), Err(Refusal::Token));
         assert_eq!(
-            a.check(&uri("/?token=00112233445566778899aabbccddeeff"), &headers(&host)),
+            a.check(
+                &uri("/?token=00112233445566778899aabbccddeeff"),
+                &headers(&host)
+            ),
             Ok(())
         );
         assert_eq!(
-            a.check(&uri("/?token=00112233445566778899aabbccddeefe"), &headers(&host)),
+            a.check(
+                &uri("/?token=00112233445566778899aabbccddeefe"),
+                &headers(&host)
+            ),
             Err(Refusal::Token)
         );
         assert_eq!(
@@ -469,7 +486,10 @@ mod tests {
         // Another port's cookie is not this server's.
         let other = [
             host[0],
-            ("cookie", "skyshow_token_8081=00112233445566778899aabbccddeeff"),
+            (
+                "cookie",
+                "skyshow_token_8081=00112233445566778899aabbccddeeff",
+            ),
         ];
         assert_eq!(a.check(&uri("/ws"), &headers(&other)), Err(Refusal::Token));
         // The token never excuses a foreign host or origin.
@@ -487,10 +507,7 @@ mod tests {
     fn headers_twice_or_missing_and_absolute_targets_are_checked() {
         let a = loopback();
         let uri = |s: &str| s.parse::<hyper::Uri>().unwrap();
-        assert_eq!(
-            a.check(&uri("/"), &headers(&[])),
-            Err(Refusal::Malformed)
-        );
+        assert_eq!(a.check(&uri("/"), &headers(&[])), Err(Refusal::Malformed));
         assert_eq!(
             a.check(
                 &uri("/"),

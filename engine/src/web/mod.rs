@@ -56,6 +56,8 @@ pub const REQUEST_LIMIT: Duration = Duration::from_secs(3);
 pub const STALL_LIMIT: Duration = Duration::from_secs(4);
 /// How long one WebSocket message may take to go out.
 pub const WRITE_LIMIT: Duration = Duration::from_secs(3);
+/// How long a refused or late client is given to take its one line.
+const TELL_LIMIT: Duration = Duration::from_millis(500);
 /// How often a WebSocket is pinged.
 pub const PING_EVERY: Duration = Duration::from_secs(1);
 /// How long a WebSocket may stay silent (no pong, no frame) before it is
@@ -250,19 +252,20 @@ async fn accept(listener: tokio::net::TcpListener, shared: Arc<Shared>) {
     }
 }
 
-/// Every slot (or this address's share) is taken: 503 at once. What the
-/// client sent so far is read first, so it gets the answer rather than a
-/// reset.
-async fn busy(stream: TcpStream) {
+/// Every slot (or this address's share) is taken: 503 at once, then
+/// closed gently (what the client still sends is read, so it gets the
+/// answer rather than a reset).
+async fn busy(mut stream: TcpStream) {
     const BUSY: &[u8] = b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nContent-Length: 56\r\nCache-Control: no-store\r\nConnection: close\r\n\r\nskyshow is serving as many clients as it can; try again\n";
-    let mut sink = [0u8; 4096];
-    for _ in 0..4 {
-        if !matches!(stream.try_read(&mut sink), Ok(n) if n > 0) {
-            break;
-        }
-    }
-    let _ = stream.try_write(BUSY);
+    tell(&mut stream, BUSY).await;
     linger(stream).await;
+}
+
+/// Writes `bytes` within [`TELL_LIMIT`]: a client that does not take them
+/// is not waited for.
+async fn tell(stream: &mut TcpStream, bytes: &[u8]) {
+    use tokio::io::AsyncWriteExt;
+    let _ = tokio::time::timeout(TELL_LIMIT, stream.write_all(bytes)).await;
 }
 
 /// Closes the way that lets a client read what it was told: our side
@@ -347,12 +350,12 @@ async fn connection(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
         drop(backup);
         return;
     }
-    let Ok(backup) = TcpStream::from_std(backup) else {
+    let Ok(mut backup) = TcpStream::from_std(backup) else {
         return;
     };
     if late {
         const LATE: &[u8] = b"HTTP/1.1 408 Request Timeout\r\nContent-Type: text/plain\r\nContent-Length: 26\r\nCache-Control: no-store\r\nConnection: close\r\n\r\nthe request took too long\n";
-        let _ = backup.try_write(LATE);
+        tell(&mut backup, LATE).await;
     }
     linger(backup).await;
 }

@@ -49,11 +49,19 @@ pub fn offered_protocols<B>(req: &Request<B>) -> Vec<String> {
 
 /// The `101 Switching Protocols` answer to a WebSocket request (with the
 /// subprotocol chosen, if any), or why there is none.
-pub fn switching<B>(req: &Request<B>, protocol: Option<&str>) -> Result<Response<Body>, &'static str> {
+pub fn switching<B>(
+    req: &Request<B>,
+    protocol: Option<&str>,
+) -> Result<Response<Body>, &'static str> {
     if req.method() != hyper::Method::GET {
         return Err("a WebSocket is opened with GET\n");
     }
-    if req.headers().get(SEC_WEBSOCKET_VERSION).map(|v| v.as_bytes()) != Some(b"13") {
+    if req
+        .headers()
+        .get(SEC_WEBSOCKET_VERSION)
+        .map(|v| v.as_bytes())
+        != Some(b"13")
+    {
         return Err("skyshow speaks WebSocket version 13\n");
     }
     let Some(key) = req.headers().get(SEC_WEBSOCKET_KEY) else {
