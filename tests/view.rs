@@ -789,3 +789,33 @@ fn a_view_beyond_loopback_asks_for_the_token_it_printed() {
     );
     assert_refusal(&status, &body, "403");
 }
+
+#[test]
+fn an_allowed_origin_must_be_an_origin() {
+    let sandbox = Sandbox::new();
+    for bad in [
+        "evil.example",
+        "http://evil.example/path",
+        "http://user@evil.example",
+        "http://",
+        "://x",
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .arg("run")
+            .arg(sandbox.show())
+            .args([
+                "--fast",
+                "--throws",
+                "1",
+                "--no-record",
+                "--view",
+                "127.0.0.1:0",
+            ])
+            .args(["--allow-origin", bad])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("expected an origin"), "{bad}: {err}");
+    }
+}

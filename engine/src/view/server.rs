@@ -199,6 +199,8 @@ fn file(kind: &'static str, body: impl Into<Bytes>) -> Response<Body> {
         "x-content-type-options",
         HeaderValue::from_static("nosniff"),
     );
+    // The token in the page's URL goes to no other site.
+    h.insert("referrer-policy", HeaderValue::from_static("no-referrer"));
     // No other site may frame the page.
     h.insert(
         "content-security-policy",
