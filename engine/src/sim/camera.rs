@@ -746,9 +746,8 @@ impl SimCamera {
             self.zbuf[i] = z;
             let shade = 0.35 + 0.65 * dot(&self.light_cam, &n).max(0.0);
             let albedo = obj.albedo_at(&self.rays[i], z);
-            for c in 0..3 {
-                let noisy =
-                    albedo[c] * shade + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
+            for (c, a) in albedo.iter().enumerate() {
+                let noisy = a * shade + 2.5 * self.noise[(noise_offset + i * 3 + c) % NOISE_LEN];
                 frame.color_bgr[i * 3 + c] = noisy.clamp(0.0, 255.0) as u8;
             }
             frame.depth_raw[i] = self.object_depth(i, z, grazing, noise_offset, shared);
