@@ -367,7 +367,7 @@ fn perceive_reports_each_stage_s_time_per_frame() {
         .find(|l| l.contains("mean / median / p95 / max a frame"))
         .unwrap_or_else(|| panic!("no timing line in {err}"));
     assert!(line.contains(&format!("{frames} frames")), "{line}");
-    for stage in ["decode", "balls", "head", "total"] {
+    for stage in ["decode", "balls", "head", "balls and head", "total"] {
         assert!(line.contains(&format!("{stage} ")), "{line}");
     }
     // The face detector looks at every 6th frame, on its own thread unless

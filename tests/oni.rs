@@ -114,6 +114,15 @@ fn an_oni_recording_and_its_converted_folder_give_the_same_frames() {
     let from_folder = perceive(dir.display().to_string());
     assert_eq!(from_file.lines().count(), 12);
     assert_eq!(from_file, from_folder, "the same detections and heads");
+    // A real living room with red things in it, and no ball: none is found
+    // (11 of its 12 frames held a false red ball before the background
+    // model, docs/PERCEPTION.md).
+    for line in from_file.lines() {
+        assert!(
+            line.contains("\"balls\":[]"),
+            "a ball in a room with none: {line}"
+        );
+    }
 }
 
 #[test]

@@ -187,11 +187,13 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
     let mut out = stdout.lock();
     // Per-stage times on the frames' thread: decoding the images, the ball
     // pipeline, handing the frame to the face detector (or, inline, running
-    // it on its turn), in all (docs/BENCHMARKS.md).
-    let mut stage_ms: [(&str, LogHistogram); 4] = [
+    // it on its turn), the perception stage's share (balls and head, not
+    // decoding), in all (docs/BENCHMARKS.md).
+    let mut stage_ms: [(&str, LogHistogram); 5] = [
         ("decode", LogHistogram::new()),
         ("balls", LogHistogram::new()),
         ("head", LogHistogram::new()),
+        ("balls and head", LogHistogram::new()),
         ("total", LogHistogram::new()),
     ];
     let mut frames = 0usize;
@@ -220,7 +222,7 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         };
         let t3 = Instant::now();
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-        for (k, v) in [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t0, t3)]
+        for (k, v) in [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t1, t3), ms(t0, t3)]
             .into_iter()
             .enumerate()
         {

@@ -97,6 +97,13 @@ const MAX_SAME_SURFACE_RING: f64 = 0.35;
 /// of its colour beside it.
 const MAX_IN_FRONT_RING: f64 = 0.35;
 const MIN_SAME_SURFACE_RING: f64 = 0.02;
+/// A new sighting with more than this share of the ring around it at its
+/// depth, of any colour, is flush with a surface: a patch of a cardboard
+/// box whose noisy colour strays into the ball's, a stripe or a print on
+/// clothing. A ball flies free: the ring around it lies behind it (the
+/// room, the thrower's body), except where the hand that has just let it
+/// go still touches it.
+const MAX_LEVEL_RING: f64 = 0.6;
 
 /// The pipeline's state: settings, camera, tracks and reusable buffers.
 pub struct BallDetector {
@@ -782,9 +789,14 @@ impl BallDetector {
             // larger surface of its colour (the ring around it of that
             // colour at that depth), nor, touching such a surface, a piece
             // of it seen past something in front or less than half a disc.
-            let Ring { same, nearer } = cont;
+            let Ring {
+                same,
+                nearer,
+                level,
+            } = cont;
             let radius_fits = (0.5..=1.5).contains(&(r / expected_px));
             if !radius_fits
+                || (room == Room::InFront && level > MAX_LEVEL_RING)
                 || same > MAX_SAME_SURFACE_RING
                 || (same > MIN_SAME_SURFACE_RING
                     && (same + nearer > MAX_IN_FRONT_RING || ratio < 0.5))
@@ -825,6 +837,9 @@ struct Ring {
     same: f64,
     /// Nearer the camera than the blob: what hides part of it.
     nearer: f64,
+    /// At the blob's depth, of any colour: high for a patch flush with a
+    /// surface, low for a ball in flight.
+    level: f64,
 }
 
 impl BallDetector {
@@ -856,7 +871,7 @@ impl BallDetector {
             let (wx, wy) = (x - i64::from(win.x), y - i64::from(win.y));
             (0..i64::from(win.width)).contains(&wx) && (0..i64::from(win.height)).contains(&wy)
         };
-        let (mut ring, mut same, mut nearer) = (0u32, 0u32, 0u32);
+        let (mut ring, mut same, mut nearer, mut level) = (0u32, 0u32, 0u32, 0u32);
         for y in y0..y1 {
             for x in x0..x1 {
                 let (dx, dy) = (x as f64 + 0.5 - fcx, y as f64 + 0.5 - fcy);
@@ -873,6 +888,7 @@ impl BallDetector {
                 if z < z_surface_m - DEPTH_EDGE_M {
                     nearer += 1;
                 } else if (z - z_surface_m).abs() < DEPTH_EDGE_M {
+                    level += 1;
                     // Inside the window the mask says; beyond it, the colour.
                     let of_color = if in_window(x, y) {
                         mask[(y - i64::from(win.y)) as usize * ww + (x - i64::from(win.x)) as usize]
@@ -896,6 +912,7 @@ impl BallDetector {
         Ring {
             same: f64::from(same) / ring,
             nearer: f64::from(nearer) / ring,
+            level: f64::from(level) / ring,
         }
     }
 }

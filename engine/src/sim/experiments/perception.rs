@@ -182,8 +182,8 @@ impl HeadTally {
 }
 
 /// A true head the camera can see and measure: in the image, inside the
-/// depth sensor's range, and not hidden (the frame's depth at its centre
-/// within a head's size of it).
+/// depth sensor's range, and not hidden (a depth reading within a head's
+/// size of it around its centre: a head's silhouette loses readings).
 fn in_view(
     camera: &CameraModel,
     frame: &RgbdFrame,
@@ -196,9 +196,13 @@ fn in_view(
     if !(u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64) {
         return false;
     }
-    let raw = frame.depth_raw[v as usize * frame.width as usize + u as usize];
-    let seen_m = f64::from(raw) * camera.depth_unit_m;
-    z <= depth_max_m && raw != 0 && (seen_m - z).abs() <= 0.25
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let (u, v) = (u as usize, v as usize);
+    let seen = (v.saturating_sub(3)..(v + 4).min(h))
+        .flat_map(|y| (u.saturating_sub(3)..(u + 4).min(w)).map(move |x| y * w + x))
+        .map(|i| frame.depth_raw[i])
+        .any(|raw| raw != 0 && (f64::from(raw) * camera.depth_unit_m - z).abs() <= 0.25);
+    z <= depth_max_m && seen
 }
 
 /// Sightings in the first frames after a release, and detections of them.
