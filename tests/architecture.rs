@@ -1,10 +1,14 @@
-//! The dependency rule (docs/ARCHITECTURE.md): nothing in the engine uses
-//! the simulator. The simulator (`engine/src/sim/`) stands behind the
-//! engine's own doors, the sensor source, the figure output and the clock,
-//! like a real camera and a real figure; only the simulator itself and the
-//! command line (which assembles simulated runs) may name it. This test
-//! reads every engine source file and fails on any use of `sim`; another
-//! checks that the loop is assembled in one place, `runtime::drive`.
+//! The dependency rules (docs/ARCHITECTURE.md): nothing in the engine uses
+//! the simulator, and the simulator knows nothing of shows. The simulator
+//! (`engine/src/sim/`) stands behind the engine's own doors, the sensor
+//! source, the figure output and the clock, like a real camera and a real
+//! figure; only the simulator itself, the lab (`engine/src/lab/`: the
+//! experiments, the soak, the calibration session, the behaviour test
+//! runner) and the command line may name it. The simulator names neither
+//! the show nor the lab, and only the command line names the lab. These
+//! tests read every engine source file and fail on any use that breaks a
+//! rule; another checks that the loop is assembled in one place,
+//! `runtime::drive`.
 
 use std::path::{Path, PathBuf};
 
@@ -33,33 +37,79 @@ fn code(line: &str) -> &str {
     }
 }
 
-#[test]
-fn nothing_outside_the_simulator_uses_it() {
+/// Every line of code (comments left out) in the engine's files that
+/// `may` does not allow and that names one of `modules`, as `file:line:
+/// text`.
+fn uses_of(modules: &[&str], may: impl Fn(&Path) -> bool) -> Vec<String> {
     let src = repo().join("engine/src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     assert!(files.len() > 40, "{} files", files.len());
-    let allowed = |p: &Path| {
-        p.starts_with(src.join("sim")) || p.starts_with(src.join("cli")) || p == src.join("main.rs")
-    };
     let mut offenders = Vec::new();
-    for f in files.iter().filter(|f| !allowed(f)) {
+    for f in files.iter().filter(|f| !may(f)) {
         let text = std::fs::read_to_string(f).unwrap();
         for (i, line) in text.lines().enumerate() {
             let c = code(line);
-            let uses = ["crate::sim", "super::sim", "skyshow::sim", "sim::"]
+            let uses = modules.iter().any(|m| {
+                [
+                    format!("crate::{m}"),
+                    format!("super::{m}"),
+                    format!("skyshow::{m}"),
+                    format!("{m}::"),
+                ]
                 .iter()
-                .any(|pat| c.contains(pat));
-            // lib.rs declares the module; that is all it may do.
-            let declaration = c.trim() == "pub mod sim;";
+                .any(|pat| c.contains(pat.as_str()))
+            });
+            // lib.rs declares the modules; that is all it may do.
+            let declaration = modules.iter().any(|m| c.trim() == format!("pub mod {m};"));
             if uses && !declaration {
                 offenders.push(format!("{}:{}: {}", f.display(), i + 1, line.trim()));
             }
         }
     }
+    offenders
+}
+
+fn src(dir: &str) -> PathBuf {
+    repo().join("engine/src").join(dir)
+}
+
+#[test]
+fn nothing_outside_the_simulator_the_lab_and_the_command_line_uses_the_simulator() {
+    let offenders = uses_of(&["sim"], |p| {
+        p.starts_with(src("sim"))
+            || p.starts_with(src("lab"))
+            || p.starts_with(src("cli"))
+            || p == src("main.rs")
+    });
     assert!(
         offenders.is_empty(),
-        "the engine uses the simulator (docs/ARCHITECTURE.md, the dependency rule):\n{}",
+        "the engine uses the simulator (docs/ARCHITECTURE.md, the dependency rules):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
+fn the_simulator_knows_nothing_of_shows_nor_of_the_lab() {
+    let in_sim = |p: &Path| p.starts_with(src("sim"));
+    let offenders = uses_of(&["show", "lab", "ik", "envelope", "animation"], |p| {
+        !in_sim(p)
+    });
+    assert!(
+        offenders.is_empty(),
+        "the simulator names the show's side (docs/ARCHITECTURE.md, the dependency rules):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
+fn only_the_command_line_uses_the_lab() {
+    let offenders = uses_of(&["lab"], |p| {
+        p.starts_with(src("lab")) || p.starts_with(src("cli")) || p == src("main.rs")
+    });
+    assert!(
+        offenders.is_empty(),
+        "the engine uses the lab (docs/ARCHITECTURE.md, the dependency rules):\n{}",
         offenders.join("\n")
     );
 }

@@ -88,7 +88,7 @@ fn run_case(s: &Sandbox, case: &Case) -> (String, Option<i32>) {
             Ok(_) => "loaded".to_string(),
             Err(d) => d.to_string(),
         },
-        "scenario" => match skyshow::show::scenario::run(&path) {
+        "scenario" => match skyshow::lab::scenario::run(&path) {
             Ok(o) => format!("ran: {}", o.failures),
             Err(d) => d.to_string(),
         },

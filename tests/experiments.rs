@@ -1,9 +1,9 @@
-//! The experiments as library calls (`skyshow::sim::experiments`): the
+//! The experiments as library calls (`skyshow::lab::experiments`): the
 //! catch experiment takes the show's verdicts from its state tags, not its
 //! state names; the reports serialise with today's keys.
 
-use skyshow::sim::experiments::catch::{self, CatchSetup, Verdict};
-use skyshow::sim::experiments::{arm_speed, catch::CatchOutcome};
+use skyshow::lab::experiments::catch::{self, CatchSetup, Verdict};
+use skyshow::lab::experiments::{arm_speed, catch::CatchOutcome};
 
 use crate::util::{Sandbox, repo};
 
@@ -103,7 +103,7 @@ fn a_report_serialises_with_its_keys_in_order() {
 
 #[test]
 fn every_save_style_reloads_even_with_the_cores_busy() {
-    use skyshow::sim::experiments::reload::{ReloadSetup, SaveStyle, run};
+    use skyshow::lab::experiments::reload::{ReloadSetup, SaveStyle, run};
     for style in [
         SaveStyle::Rename,
         SaveStyle::InPlace,

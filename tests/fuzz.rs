@@ -285,7 +285,7 @@ proptest! {
         let rel = "shows/scenarios/catch_miss.yaml";
         std::fs::write(s.path(rel), apply(&shipped(rel), &muts)).unwrap();
         let p = s.path(rel);
-        let r = bounded("scenario", move || skyshow::show::scenario::run(&p).map(|_| ()).map_err(|d| d.to_string()));
+        let r = bounded("scenario", move || skyshow::lab::scenario::run(&p).map(|_| ()).map_err(|d| d.to_string()));
         if let Err(e) = r {
             prop_assert!(located(&e, Path::new(rel)).is_ok(), "{e}");
         }

@@ -9,8 +9,8 @@ use nalgebra::Vector3;
 use skyshow::figure::Figure;
 use skyshow::ik::procedure::CalibrationRun;
 use skyshow::ik::{Calibration, IkKind};
+use skyshow::lab::rig::{Sensing, run_in_sim};
 use skyshow::sim::WorldConfig;
-use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 
 use crate::util::{repo, sky};

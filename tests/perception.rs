@@ -170,7 +170,7 @@ fn a_ball_lying_in_view_does_not_hide_a_thrown_one_of_its_colour() {
 
 #[test]
 fn false_detections_are_put_down_to_what_lay_there() {
-    use skyshow::sim::report::false_detection_source;
+    use skyshow::lab::report::false_detection_source;
     let f = sky();
     let red = Vector3::new(2.5, 0.2, 0.7);
     let green = Vector3::new(1.5, 0.3, 1.6);

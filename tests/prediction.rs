@@ -652,8 +652,8 @@ fn predict_says_why_it_found_no_throw_and_takes_the_figure_s_direction() {
 /// the plain filter told gravity.
 #[test]
 fn the_estimator_learns_a_tilted_frame_and_the_noise_without_being_told() {
+    use skyshow::lab::experiments::prediction::{PredictionSetup, SensorKind, run};
     use skyshow::sim::conditions::ConditionsName;
-    use skyshow::sim::experiments::prediction::{PredictionSetup, SensorKind, run};
     let repo = crate::util::repo();
     let setup = PredictionSetup {
         figure: repo.join("shows/figures/sky.yaml"),
@@ -707,8 +707,8 @@ fn the_estimator_learns_a_tilted_frame_and_the_noise_without_being_told() {
 /// the same throws, measurements and predictions.
 #[test]
 fn the_hard_conditions_give_the_same_run_for_the_same_seed() {
+    use skyshow::lab::experiments::prediction::{PredictionSetup, SensorKind, run};
     use skyshow::sim::conditions::ConditionsName;
-    use skyshow::sim::experiments::prediction::{PredictionSetup, SensorKind, run};
     let repo = crate::util::repo();
     let setup = |seed| PredictionSetup {
         figure: repo.join("shows/figures/sky.yaml"),

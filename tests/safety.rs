@@ -1251,11 +1251,11 @@ mod scripts {
 #[test]
 fn a_short_soak_with_faults_and_reloads_misses_no_tick() {
     let mut config =
-        skyshow::sim::soak::SoakConfig::new(&crate::util::repo().join("shows/catch.yaml"), 0.05, 3);
+        skyshow::lab::soak::SoakConfig::new(&crate::util::repo().join("shows/catch.yaml"), 0.05, 3);
     config.reload_every_s = 40.0;
     config.sample_every_s = 30.0;
     config.faults.episode_every_s = 20.0;
-    let r = skyshow::sim::soak::run(config).expect("the soak runs");
+    let r = skyshow::lab::soak::run(config).expect("the soak runs");
     // 5400 ticks, then the ease to rest.
     assert!(r.ticks >= 5400 && r.ticks < 5400 + 90, "{}", r.ticks);
     assert_eq!(r.missed_ticks, 0);

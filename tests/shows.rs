@@ -222,9 +222,9 @@ fn the_check_command_prints_compiler_style_lines_and_exits_1() {
 
 mod runtime {
     use super::*;
+    use skyshow::lab::rig::{Sensing, run_in_sim};
     use skyshow::show::runtime::ShowRuntime;
     use skyshow::sim::WorldConfig;
-    use skyshow::sim::rig::{Sensing, run_in_sim};
     use skyshow::sim::thrower::Profile;
 
     fn run(show: Show, throws: usize, ticks: u64) -> ShowRuntime {
@@ -274,7 +274,7 @@ mod runtime {
     /// The show, and the simulator's truth about the figure's throws.
     struct Logged {
         rt: ShowRuntime,
-        log: skyshow::sim::report::ThrowLog,
+        log: skyshow::lab::report::ThrowLog,
         truth: skyshow::sim::driver::TruthQueue,
     }
 
@@ -298,7 +298,7 @@ mod runtime {
         config.plane_z_m = show.calibration.plane_z_m;
         let (tap, truth) = crossbeam::channel::unbounded();
         let mut c = Logged {
-            log: skyshow::sim::report::ThrowLog::new(config.plane_z_m),
+            log: skyshow::lab::report::ThrowLog::new(config.plane_z_m),
             rt: ShowRuntime::new(show, 1),
             truth: skyshow::sim::driver::TruthQueue::new(truth),
         };
@@ -308,11 +308,11 @@ mod runtime {
             vec!["red".into()],
         )
         .unwrap();
-        skyshow::sim::rig::run_tapped(
+        skyshow::lab::rig::run_tapped(
             &figure,
             config,
             sensing,
-            skyshow::sim::rig::SimRun {
+            skyshow::lab::rig::SimRun {
                 controller: &mut c,
                 truth: Some(tap),
             },
@@ -717,7 +717,7 @@ mod scenarios {
     fn the_shipped_scenarios_pass() {
         for name in ["catch_and_throw", "catch_miss"] {
             let o =
-                skyshow::show::scenario::run(&repo().join(format!("shows/scenarios/{name}.yaml")))
+                skyshow::lab::scenario::run(&repo().join(format!("shows/scenarios/{name}.yaml")))
                     .unwrap();
             assert!(o.failures.is_empty(), "{name}: {}", o.failures);
             assert!(o.checks >= 5);
@@ -738,7 +738,7 @@ mod scenarios {
             "{at_s: 1.9, expect: to_throw}",
         );
         let path = s.path("shows/scenarios/catch_miss.yaml");
-        let o = skyshow::show::scenario::run(&path).unwrap();
+        let o = skyshow::lab::scenario::run(&path).unwrap();
         let line = line_of(&s, "shows/scenarios/catch_miss.yaml", "expect: to_throw");
         let text = o.failures.to_string();
         assert!(

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use skyshow::figure::{Figure, Pose};
+use skyshow::lab::rig::{Sensing, run_in_sim};
 use skyshow::output::{FigureOutput, LogOutput};
 use skyshow::runtime::{Controller, RunReport, StopFlag, TickInput, TickOutput};
-use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 

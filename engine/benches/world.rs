@@ -12,8 +12,8 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use skyshow::figure::Figure;
+use skyshow::lab::rig::{Sensing, run_in_sim};
 use skyshow::runtime::{HoldPose, StopFlag};
-use skyshow::sim::rig::{Sensing, run_in_sim};
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
 

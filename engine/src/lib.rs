@@ -8,8 +8,10 @@
 //! camera frames → perception → prediction → ik → show → animation →
 //! [`envelope`] → [`output`] → the figure,
 //!
-//! with [`sim`] standing in for the camera's world and the figure, and
-//! [`runtime`] holding the one 30 Hz loop that calls the stages in order;
+//! with [`sim`] standing in for the camera's world and the figure, [`lab`]
+//! running shows and stages in it (experiments, soak, calibration, the
+//! behaviour tests), and [`runtime`] holding the one 30 Hz loop that calls
+//! the stages in order;
 //! [`record`] and [`view`] take what the loop does to a take and to a browser
 //! ([`web`] is what their servers share: hyper, the access rules, the limits).
 
@@ -20,6 +22,7 @@ pub mod diag;
 pub mod envelope;
 pub mod figure;
 pub mod ik;
+pub mod lab;
 pub mod output;
 pub mod perception;
 pub mod prediction;

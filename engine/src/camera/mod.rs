@@ -5,7 +5,7 @@
 //! the guest's face) in them, and the loop collects the observations
 //! through [`crate::runtime::ChannelSensors`]. `--camera` names one:
 //!
-//! - `sim`: the simulator's camera (`sim::rig`, which also simulates the
+//! - `sim`: the simulator's camera (`lab::rig`, which also simulates the
 //!   world it films);
 //! - `recording:DIR`: a recorded sequence ([`recording`], the folder format
 //!   of `perception::sequence`), played at its own pace in real time, or in

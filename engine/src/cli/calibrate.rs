@@ -1,7 +1,7 @@
 //! `skyshow calibrate`: the data-driven IK's calibration run, its error
 //! maps, and the catching plane with the most coverage (paper II-E-1).
 //!
-//! The session itself is library code (`skyshow::sim::calibrate`: the
+//! The session itself is library code (`skyshow::lab::calibrate`: the
 //! postures, the fit, the plane search, the error maps, gravity); this file
 //! turns the flags into its setup, writes the calibration file and (with
 //! `--map`) the PNG, and prints the JSON summary.
@@ -15,7 +15,7 @@ use serde::Serialize;
 use super::args;
 
 use skyshow::ik::DEFAULT_LAMBDA;
-use skyshow::sim::calibrate::{self, CalibrateSetup, CalibrationReport};
+use skyshow::lab::calibrate::{self, CalibrateSetup, CalibrationReport};
 
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {

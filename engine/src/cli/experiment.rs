@@ -2,7 +2,7 @@
 //! docs/BENCHMARKS.md.
 //!
 //! The experiments, their scoring and their reports are library code
-//! (`skyshow::sim::experiments`, and `skyshow::sim::soak`); this file only
+//! (`skyshow::lab::experiments`, and `skyshow::lab::soak`); this file only
 //! turns the flags into each experiment's setup, runs it and prints its
 //! report as JSON (and, for `catch`, writes the per-throw records and the
 //! success-rate map; for `prediction`, the measurements' CSV).
@@ -13,9 +13,9 @@ use clap::{Args, Subcommand};
 
 use super::args;
 
+use skyshow::lab::experiments::{arm_speed, catch, juggle, perception, prediction, reload};
 use skyshow::prediction::EstimatorKind;
 use skyshow::sim::conditions::ConditionsName;
-use skyshow::sim::experiments::{arm_speed, catch, juggle, perception, prediction, reload};
 use skyshow::sim::scenes::SceneName;
 use skyshow::sim::thrower::Profile;
 
@@ -61,7 +61,7 @@ pub enum Which {
         show: PathBuf,
         /// A session ends after this many throws if the figure has not
         /// missed.
-        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = skyshow::sim::experiments::juggle::MAX_THROWS)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::count::<10_000>, default_value_t = skyshow::lab::experiments::juggle::MAX_THROWS)]
         max_throws: usize,
         /// Seconds between the juggler's throws.
         #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.5, 600.0, "s"), default_value_t = 1.6)]
@@ -276,11 +276,11 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<i32> {
             fault_every_s,
             sample_every_s,
         } => {
-            let mut config = skyshow::sim::soak::SoakConfig::new(&show, hours, seed);
+            let mut config = skyshow::lab::soak::SoakConfig::new(&show, hours, seed);
             config.reload_every_s = reload_every_s;
             config.sample_every_s = sample_every_s;
             config.faults.episode_every_s = fault_every_s;
-            let report = skyshow::sim::soak::run(config)?;
+            let report = skyshow::lab::soak::run(config)?;
             print(&report)?;
             return Ok(i32::from(report.estop.is_some() || report.missed_ticks > 0));
         }

@@ -33,7 +33,7 @@ pub fn run(a: SchemaArgs) -> anyhow::Result<i32> {
         Kind::Perception => schemars::schema_for!(skyshow::perception::PerceptionFile),
         Kind::Show => schemars::schema_for!(skyshow::show::ShowFile),
         Kind::Animation => schemars::schema_for!(skyshow::animation::ClipFile),
-        Kind::Scenario => schemars::schema_for!(skyshow::show::scenario::ScenarioFile),
+        Kind::Scenario => schemars::schema_for!(skyshow::lab::scenario::ScenarioFile),
         Kind::Camera => schemars::schema_for!(skyshow::perception::camera::CameraFile),
         Kind::Patch => schemars::schema_for!(skyshow::output::patch::PatchFile),
     };

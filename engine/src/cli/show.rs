@@ -19,6 +19,8 @@ use super::args;
 
 use skyshow::camera::CameraSpec;
 use skyshow::camera::recording::{self, Recording};
+use skyshow::lab::report::{HandOutcome, ThrowLog};
+use skyshow::lab::rig::{Sensing, SimRig};
 use skyshow::output::{self, OutputSpec};
 use skyshow::perception::BallDetector;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
@@ -31,8 +33,6 @@ use skyshow::show::Show;
 use skyshow::show::reload::Reloader;
 use skyshow::show::runtime::ShowRuntime;
 use skyshow::sim::conditions::{Conditions, ConditionsName};
-use skyshow::sim::report::{HandOutcome, ThrowLog};
-use skyshow::sim::rig::{Sensing, SimRig};
 use skyshow::sim::scenes::SceneName;
 use skyshow::sim::thrower::Profile;
 use skyshow::sim::{World, WorldConfig};
@@ -1004,7 +1004,7 @@ pub struct TestArgs {
 pub fn test(a: TestArgs) -> anyhow::Result<i32> {
     let mut failed = false;
     for path in &a.scenarios {
-        match skyshow::show::scenario::run(path) {
+        match skyshow::lab::scenario::run(path) {
             Ok(o) if o.failures.is_empty() => {
                 outln!("{}: ok: {} checks", path.display(), o.checks)
             }

@@ -15,14 +15,14 @@ use super::args;
 
 use skyshow::figure::Figure;
 use skyshow::figure::Pose;
+use skyshow::lab::report::{PerceptionScore, ThrowLog};
+use skyshow::lab::rig::{Sensing, SimRig};
 use skyshow::output::{self, OutputSpec};
 use skyshow::perception::{CameraModel, PerceptionConfig};
 use skyshow::prediction::{BallisticConfig, CatchPrediction, EstimatorKind, Predictor, ThrowEvent};
 use skyshow::runtime::{
     Clock, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput, TickOutput,
 };
-use skyshow::sim::report::{PerceptionScore, ThrowLog};
-use skyshow::sim::rig::{Sensing, SimRig};
 use skyshow::sim::thrower::{Profile, Thrower};
 use skyshow::sim::{World, WorldConfig};
 
@@ -123,7 +123,7 @@ struct Standby {
 impl Standby {
     /// Prints each record with what the running prediction stage said
     /// about its throw.
-    fn print(&mut self, records: Vec<skyshow::sim::report::ThrowRecord>) {
+    fn print(&mut self, records: Vec<skyshow::lab::report::ThrowRecord>) {
         for r in records {
             let mut row = serde_json::to_value(&r).unwrap_or_default();
             let end = r.plane.map_or(f64::INFINITY, |p| p.t_s);
@@ -369,7 +369,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<i32> {
         "skyshow sim: prediction ({}): {} throws predicted, median catch-point error of the last prediction {:.1} cm",
         a.estimator,
         errors.len(),
-        skyshow::sim::report::quantile(errors, 0.5) * 100.0
+        skyshow::lab::report::quantile(errors, 0.5) * 100.0
     );
     if let Some(stats) = stats {
         errln!(

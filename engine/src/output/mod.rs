@@ -4,7 +4,7 @@
 //! backend implements [`FigureOutput`] and accepts only a [`SafePose`], so a
 //! setpoint cannot skip the safety envelope. Backends:
 //!
-//! - `sim`: to the simulated figure's valve loops (`sim::rig::SimOutput`,
+//! - `sim`: to the simulated figure's valve loops (`lab::rig::SimOutput`,
 //!   handed to [`build`] by whoever started the simulator).
 //! - `log:FILE` ([`LogOutput`]): one JSON line per tick,
 //!   `{"t_s": ..., "setpoints_rad": {"l_shoulder_flex": ..., ...}}`.

@@ -305,7 +305,7 @@ pub struct ControlLoop<'a> {
 /// pose, `output` out, until the controller is done, `stop` is requested or
 /// `config.max_ticks` pass. `skyshow run` (any camera, any outputs), `sim`,
 /// `calibrate`, the experiments and the tests all come through here; the
-/// simulator only provides a source and an output (`sim::rig`).
+/// simulator only provides a source and an output (`lab::rig`).
 pub fn drive(
     sensors: &mut dyn SensorSource,
     clock: Arc<dyn Clock>,

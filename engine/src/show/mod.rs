@@ -28,7 +28,6 @@ pub mod layout;
 mod load;
 pub mod reload;
 pub mod runtime;
-pub mod scenario;
 pub mod script;
 mod unused;
 

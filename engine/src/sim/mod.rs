@@ -12,26 +12,20 @@
 //! Seeded ([`crate::rng`]) and stepped in integer nanoseconds: the same seed gives
 //! the same run, byte for byte.
 //!
-//! Beside the world, the sessions run in it: the experiments behind
-//! docs/BENCHMARKS.md ([`experiments`], and the [`soak`]) and the IK's
-//! calibration session ([`calibrate`]), each a setup, a `run` and a typed
-//! report that the command line prints.
+//! The world knows nothing of shows: the sessions run in it (the
+//! experiments, the soak, the IK's calibration, the behaviour test runner)
+//! are in `crate::lab`, which is where the simulated world and the show
+//! meet (with the command line).
 
 pub mod ball;
-pub mod calibrate;
 pub mod camera;
 pub mod conditions;
 pub mod driver;
-pub mod experiments;
 pub mod faults;
 pub mod guest;
 pub mod hand;
 pub mod hydraulics;
-pub mod observe;
-pub mod report;
-pub mod rig;
 pub mod scenes;
-pub mod soak;
 pub mod thrower;
 pub mod world;
 

@@ -15,12 +15,12 @@ use serde::Serialize;
 
 use crate::show::Show;
 
-use super::super::WorldConfig;
 use super::super::report::HandOutcome;
-use super::super::thrower::{Profile, Thrower};
 use super::ExperimentError;
 use super::catch_run::CatchRun;
 use super::throw_back::ThrowBackSummary;
+use crate::sim::WorldConfig;
+use crate::sim::thrower::{Profile, Thrower};
 
 /// Where the juggling report measures the throws back from: the juggler
 /// stands where the world puts a guest by default.

@@ -35,10 +35,10 @@ use crate::perception::{CameraModel, PerceptionConfig};
 use crate::prediction::calibrate::estimate_gravity;
 use crate::runtime::StopFlag;
 
-use super::WorldConfig;
 use super::observe::{Session, observe_throws, segment_flights};
 use super::rig::{RigError, Sensing, run_in_sim};
-use super::thrower::Profile;
+use crate::sim::WorldConfig;
+use crate::sim::thrower::Profile;
 
 /// The ball on the palm, and the colour the pipeline looks for.
 const BALL: &str = "red";

@@ -10,10 +10,10 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use super::ball::fly_to_height;
-use super::hand::ContactEvent;
-use super::scenes::Scene;
-use super::world::WorldEvent;
+use crate::sim::ball::fly_to_height;
+use crate::sim::hand::ContactEvent;
+use crate::sim::scenes::Scene;
+use crate::sim::world::WorldEvent;
 
 /// A point on a horizontal plane, at a time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -244,7 +244,7 @@ pub const FIRST_FRAMES: u32 = 3;
 /// What a false detection at `pos_m` of `color` most likely saw in the
 /// studio ([`false_detection_source_in`]).
 pub fn false_detection_source(
-    truth: &super::world::WorldSnapshot,
+    truth: &crate::sim::world::WorldSnapshot,
     camera_m: &nalgebra::Vector3<f64>,
     color: &str,
     pos_m: &nalgebra::Vector3<f64>,
@@ -260,7 +260,7 @@ pub fn false_detection_source(
 /// wrong depth), its own ball 10-30 cm off, or something else in view.
 pub fn false_detection_source_in(
     scene: &Scene,
-    truth: &super::world::WorldSnapshot,
+    truth: &crate::sim::world::WorldSnapshot,
     camera_m: &nalgebra::Vector3<f64>,
     color: &str,
     pos_m: &nalgebra::Vector3<f64>,
@@ -271,7 +271,7 @@ pub fn false_detection_source_in(
     {
         return name;
     }
-    let near = |b: &&super::world::BallTruth| (b.pos_m - pos_m).norm();
+    let near = |b: &&crate::sim::world::BallTruth| (b.pos_m - pos_m).norm();
     if let Some(b) = truth
         .balls
         .iter()
@@ -283,7 +283,7 @@ pub fn false_detection_source_in(
     // Its own ball on the same line of sight: the right pixels, a wrong
     // depth (mixed with what lies behind or in front of it).
     let ray = (pos_m - camera_m).normalize();
-    let off_ray = |b: &super::world::BallTruth| {
+    let off_ray = |b: &crate::sim::world::BallTruth| {
         let v = b.pos_m - camera_m;
         (v - ray * v.dot(&ray)).norm()
     };
@@ -342,7 +342,7 @@ impl PerceptionScore {
     /// ball of `truth`, the fraction the camera could see).
     pub fn observe(
         &mut self,
-        truth: &super::world::WorldSnapshot,
+        truth: &crate::sim::world::WorldSnapshot,
         visible: &[f64],
         found: &[crate::perception::BallDetection],
     ) {

@@ -23,12 +23,12 @@ use crate::prediction::{
     BallisticConfig, EstimatorKind, Stamp, ThrowEvent, ThrowTracker, TrackerConfig,
 };
 
-use super::super::conditions::{Conditions, ConditionsName, RaySensor};
-use super::super::driver::CameraTiming;
 use super::super::observe::{Measurement, Session, observe_throws};
 use super::super::report::{ThrowRecord, quantile};
-use super::super::thrower::Profile;
 use super::{ExperimentError, Spread};
+use crate::sim::conditions::{Conditions, ConditionsName, RaySensor};
+use crate::sim::driver::CameraTiming;
+use crate::sim::thrower::Profile;
 
 /// The files and throws to measure with.
 #[derive(Debug, Clone, PartialEq)]

@@ -28,13 +28,13 @@ use crate::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
 use crate::runtime::deadline_ns;
 use crate::stats::LogHistogram;
 
-use super::super::camera::SimCamera;
-use super::super::conditions::{Conditions, ConditionsName};
 use super::super::report::{PerceptionScore, quantile};
-use super::super::scenes::SceneName;
-use super::super::thrower::{Profile, Thrower};
-use super::super::{World, WorldConfig};
 use super::{ExperimentError, Spread};
+use crate::sim::camera::SimCamera;
+use crate::sim::conditions::{Conditions, ConditionsName};
+use crate::sim::scenes::SceneName;
+use crate::sim::thrower::{Profile, Thrower};
+use crate::sim::{World, WorldConfig};
 
 /// The files and throws to measure with.
 #[derive(Debug, Clone, PartialEq)]

@@ -18,11 +18,11 @@ use crate::runtime::{Controller, StopFlag, TickInput, TickOutput};
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
 
-use super::super::WorldConfig;
-use super::super::driver::TruthQueue;
 use super::super::report::{HandOutcome, ThrowLog, ThrowRecord};
 use super::super::rig::{self, Sensing, SimRun};
 use super::ExperimentError;
+use crate::sim::WorldConfig;
+use crate::sim::driver::TruthQueue;
 
 /// The catch show plus the simulator's per-throw truth.
 pub(crate) struct CatchRun {

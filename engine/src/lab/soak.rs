@@ -6,7 +6,7 @@
 //! lockstep, for [`SoakConfig::hours`] of simulated time. Every
 //! [`SoakConfig::reload_every_s`] the show's files are loaded, checked and
 //! swapped in as a hot reload would (the envelope re-adopts the figure's
-//! limits); the sensors go through [`super::faults::FaultySensors`]. Every
+//! limits); the sensors go through [`crate::sim::faults::FaultySensors`]. Every
 //! [`SoakConfig::sample_every_s`] the process's resident memory is read.
 //! The [`SoakReport`] gives the memory over time and its slope over the
 //! second half, the ticks and missed ticks, and the catch rate hour by hour.
@@ -22,11 +22,11 @@ use crate::runtime::{Clock, Controller, LoopConfig, SimClock, StopFlag, TickInpu
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
 
-use super::faults::{FaultPlan, FaultStats, FaultySensors};
 use super::report::{HandOutcome, ThrowLog};
 use super::rig::{Sensing, SimRig};
-use super::thrower::Profile;
-use super::{World, WorldConfig};
+use crate::sim::faults::{FaultPlan, FaultStats, FaultySensors};
+use crate::sim::thrower::Profile;
+use crate::sim::{World, WorldConfig};
 
 /// What to soak, and how.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -143,7 +143,7 @@ fn slope(points: &[(f64, f64)]) -> Option<f64> {
 /// The show, reloaded on schedule, scored by the world's truth.
 struct SoakRun {
     rt: ShowRuntime,
-    truth: super::driver::TruthQueue,
+    truth: crate::sim::driver::TruthQueue,
     running: Arc<Figure>,
     log: ThrowLog,
     config: SoakConfig,
@@ -220,7 +220,7 @@ pub fn run(config: SoakConfig) -> Result<SoakReport, SoakError> {
         sensing,
     )?;
     let mut run = SoakRun {
-        truth: super::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
+        truth: crate::sim::driver::TruthQueue::new(rig.truth().expect("the rig's own tap")),
         log: ThrowLog::new(wc.plane_z_m),
         rt: ShowRuntime::new(show, config.seed),
         running: figure.clone(),

@@ -27,13 +27,13 @@ use crate::ik::map::Region;
 use crate::prediction::{CatchPrediction, EstimatorKind};
 use crate::show::Show;
 
-use super::super::WorldConfig;
-use super::super::conditions::{Conditions, ConditionsName};
 use super::super::report::{HandOutcome, ThrowRecord};
-use super::super::thrower::{AimArea, Profile};
 use super::ExperimentError;
 use super::catch_run::CatchRun;
 use super::throw_back::ThrowBackSummary;
+use crate::sim::WorldConfig;
+use crate::sim::conditions::{Conditions, ConditionsName};
+use crate::sim::thrower::{AimArea, Profile};
 
 /// The tag of the states that mean "the figure missed the ball".
 pub const MISS_TAG: &str = "miss";

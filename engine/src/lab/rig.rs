@@ -21,9 +21,9 @@ use crate::perception::stage::{self, HeadSource, PerceptionStage, StageStats};
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
 use crate::runtime::{ChannelSensors, Clock, Pace};
 
-use super::camera::SimCamera;
-use super::driver::{self, CameraTiming, SimHandle, Truth, WorldCmd};
-use super::world::World;
+use crate::sim::camera::SimCamera;
+use crate::sim::driver::{self, CameraTiming, SimHandle, Truth, WorldCmd};
+use crate::sim::world::World;
 
 /// Sends setpoints to the simulated figure's thread: the `sim` output.
 pub struct SimOutput {
@@ -270,7 +270,7 @@ pub struct SimRun<'a> {
 /// setpoints also go to `extra_output` if given.
 pub fn run_in_sim(
     figure: &Arc<crate::figure::Figure>,
-    config: super::WorldConfig,
+    config: crate::sim::WorldConfig,
     sensing: Sensing,
     controller: &mut dyn crate::runtime::Controller,
     max_ticks: u64,
@@ -294,7 +294,7 @@ pub fn run_in_sim(
 /// [`run_in_sim`] with the ground truth tapped for the controller.
 pub fn run_tapped(
     figure: &Arc<crate::figure::Figure>,
-    config: super::WorldConfig,
+    config: crate::sim::WorldConfig,
     sensing: Sensing,
     run: SimRun,
     max_ticks: u64,

@@ -28,8 +28,8 @@ use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
 use crate::runtime::{Controller, TickInput};
 use crate::yaml_path;
 
-use super::Show;
-use super::runtime::ShowRuntime;
+use crate::show::Show;
+use crate::show::runtime::ShowRuntime;
 
 /// A scenario's size caps: steps, and the latest a step may be (an hour
 /// of show time takes about a second to run).

@@ -16,12 +16,12 @@ use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionE
 use crate::rng::RandomStream;
 use crate::runtime::deadline_ns;
 
-use super::camera::SimCamera;
-use super::conditions::{Conditions, RaySensor};
-use super::driver::CameraTiming;
 use super::report::{ThrowLog, ThrowRecord};
-use super::thrower::Profile;
-use super::{World, WorldConfig};
+use crate::sim::camera::SimCamera;
+use crate::sim::conditions::{Conditions, RaySensor};
+use crate::sim::driver::CameraTiming;
+use crate::sim::thrower::Profile;
+use crate::sim::{World, WorldConfig};
 
 /// One camera frame's detection of the active ball.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,7 +81,7 @@ pub fn observe_throws(
     let mut sensor_rng = RandomStream::new(session.seed, "ray sensor");
     let mut detector = BallDetector::new(perception, camera)?;
     let colors = vec![match profile {
-        Profile::Juggler => super::thrower::Thrower::JUGGLING_COLORS[0].to_string(),
+        Profile::Juggler => crate::sim::thrower::Thrower::JUGGLING_COLORS[0].to_string(),
         _ => "red".to_string(),
     }];
     let mut out = Vec::new();
@@ -94,7 +94,7 @@ pub fn observe_throws(
         records.extend(log.take_done());
         let snap = world.snapshot();
         // Frames with nothing in the air are not worth rendering.
-        let in_air = |b: &&super::world::BallTruth| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3;
+        let in_air = |b: &&crate::sim::world::BallTruth| b.pos_m.z > 0.2 && b.vel_mps.norm() > 0.3;
         let z_m = match &session.sensor {
             Some(sensor) => snap
                 .balls
