@@ -103,6 +103,18 @@ fn the_simulator_knows_nothing_of_shows_nor_of_the_lab() {
 }
 
 #[test]
+fn the_figure_names_nothing_of_the_ik_that_reads_it() {
+    // The figure file says which IK and which calibration grid; the IK
+    // reads them from `figure/`, never the other way round.
+    let offenders = uses_of(&["ik"], |p| !p.starts_with(src("figure")));
+    assert!(
+        offenders.is_empty(),
+        "figure/ names the IK (docs/ARCHITECTURE.md, the dependency rules):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
 fn only_the_command_line_uses_the_lab() {
     let offenders = uses_of(&["lab"], |p| {
         p.starts_with(src("lab")) || p.starts_with(src("cli")) || p == src("main.rs")

@@ -15,10 +15,10 @@ use std::path::{Path, PathBuf};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use super::calibration::IkKind;
 use super::validate::build;
 use super::{Actuator, Figure, FigureError, JointGroup};
 use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
-use crate::ik::IkKind;
 use crate::yaml_path;
 
 impl Figure {

@@ -13,9 +13,11 @@
 //! Files: [`model`] (the validated [`Figure`] and its parts), [`file`] (the
 //! YAML format and loading), [`validate`] (the checks that build a
 //! [`Figure`] from a file), [`ranges`] (the physical ranges numbers must lie
-//! in), [`kinematics`] (the left arm's forward kinematics and Jacobian). The
-//! IK's choice of model and the calibration grid live in [`crate::ik`].
+//! in), [`kinematics`] (the left arm's forward kinematics and Jacobian),
+//! [`calibration`] (what the file says of the IK: the choice of model and
+//! the calibration grid, which `crate::ik` reads from here).
 
+pub mod calibration;
 pub mod file;
 pub mod kinematics;
 pub mod model;
@@ -34,10 +36,9 @@ pub use model::{
 };
 pub use validate::valid_name;
 
-/// The IK's choice of model, named in the figure file (`ik:`); it lives in
-/// [`crate::ik`]. Re-exported for the show format (`show/file.rs`), which
-/// names it here.
-pub use crate::ik::IkKind;
+/// The IK's choice of model, named in the figure file (`ik:`) and in a
+/// show (`show/file.rs`).
+pub use calibration::{CalibrationAxis, CalibrationPlan, IkKind};
 
 /// Errors from loading a figure file.
 #[derive(Debug, thiserror::Error)]

@@ -14,8 +14,8 @@ use nalgebra::Vector3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use super::calibration::{CalibrationPlan, IkKind};
 use super::kinematics::ArmChain;
-use crate::ik::{CalibrationPlan, IkKind};
 
 /// Index of a joint in the figure's joint list.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -14,11 +14,11 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
+use super::calibration::{CalibrationAxis, CalibrationPlan};
 use super::file::{CalibrationFile, FigureFile};
 use super::kinematics::{self, ArmChain};
 use super::{Figure, HandGeometry, HeadGeometry, Joint, JointId, Pose, ServoParams};
 use crate::diag::{Checks, Diagnostics, YamlLocator};
-use crate::ik::{CalibrationAxis, CalibrationPlan};
 use crate::yaml_path;
 
 /// A name people give a joint, state or show: letters, digits and `_`,

@@ -19,32 +19,19 @@
 pub mod fit;
 pub mod local;
 pub mod map;
-pub mod plan;
 pub mod procedure;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use nalgebra::{DMatrix, Vector3};
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
 use crate::figure::{Figure, JointId, Pose};
 use crate::yaml_path;
 
-pub use plan::{CalibrationAxis, CalibrationPlan};
-
-/// Which inverse kinematics the engine uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum IkKind {
-    /// The paper's single linear model per joint.
-    Linear,
-    /// Locally weighted linear models.
-    #[default]
-    Local,
-}
+pub use crate::figure::calibration::{CalibrationAxis, CalibrationPlan, IkKind};
 
 /// Errors from calibration files and fitting.
 #[derive(Debug, thiserror::Error)]

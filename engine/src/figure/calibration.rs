@@ -1,5 +1,7 @@
-//! The calibration plan: the predetermined grid of arm postures the
-//! calibration run ([`super::procedure::CalibrationRun`]) steps through.
+//! The calibration plan: the predetermined grid of arm postures the IK's
+//! calibration run (`crate::ik::procedure::CalibrationRun`) steps through,
+//! and the choice of IK model: what a figure file says of its IK. The IK
+//! reads them from here (the dependency runs from `ik/` to `figure/`).
 //!
 //! The figure file's `calibration:` section names a base pose and up to
 //! eight axes, each adding joint offsets (rad per unit of the axis) over its
@@ -7,7 +9,21 @@
 //! [`CalibrationPlan`] from it and checks every posture against the joint
 //! limits. Times in seconds, angles in radians.
 
-use crate::figure::{JointId, Pose};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use super::{JointId, Pose};
+
+/// Which inverse kinematics the engine uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum IkKind {
+    /// The paper's single linear model per joint.
+    Linear,
+    /// Locally weighted linear models.
+    #[default]
+    Local,
+}
 
 /// One axis of the calibration grid.
 #[derive(Debug, Clone, PartialEq)]
