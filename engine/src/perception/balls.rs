@@ -208,11 +208,16 @@ impl BallDetector {
     /// The people in front of the room in `frame` (the frame last given
     /// to [`Self::detect`], whose depth the background has taken).
     pub fn people(&mut self, frame: &RgbdFrame) -> Vec<Person> {
+        self.find_people(frame);
+        self.people_now.clone()
+    }
+
+    /// Finds the people of `frame` once (the frame `detect` took last).
+    fn find_people(&mut self, frame: &RgbdFrame) {
         if self.people_frame != Some(self.frames) {
             self.people_now = self.people.find(frame, &self.background, &self.camera);
             self.people_frame = Some(self.frames);
         }
-        self.people_now.clone()
     }
 
     /// The background model the pipeline keeps.
@@ -267,7 +272,9 @@ impl BallDetector {
         self.background.update(&frame.depth_raw, &frame.color_bgr);
         let mut found = Vec::new();
         let mut searched = false;
-        self.people(frame);
+        // The people in front of the room, once a frame: what they wear and
+        // carry is never a ball.
+        self.find_people(frame);
         for name in active {
             let Some(ti) = self.tracks.iter().position(|(n, _)| n == name) else {
                 continue;
@@ -305,9 +312,6 @@ impl BallDetector {
             if detection.is_none() || resting {
                 if !searched {
                     self.prepare_search(&color, &depth)?;
-                    // The people in front of the room: what they wear and
-                    // carry is never a new ball.
-                    self.people(frame);
                     searched = true;
                 }
                 self.last_full_searches += 1;
