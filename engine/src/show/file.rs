@@ -4,7 +4,7 @@
 //! format's vocabulary and limits: the engine's events, the units a
 //! parameter's name may end with and their ranges, the size caps.
 //!
-//! Pure data, no checks: `load.rs` parses a file into these types and
+//! Pure data, no checks: `load/` parses a file into these types and
 //! validates them into a [`super::Show`]. Used also by the runtime (the
 //! events) and the script host (the colour cap).
 

@@ -18,7 +18,7 @@
 //! runs a loaded show as the loop's controller.
 //!
 //! The files: `file.rs` the format as written (and its JSON schema),
-//! `load.rs` loading and validation, `graph.rs` the dot and Mermaid export,
+//! `load/` loading and validation, `graph.rs` the dot and Mermaid export,
 //! `layout.rs` the laid-out graph as SVG (the rehearsal view draws it);
 //! this file the validated types.
 

@@ -5,7 +5,7 @@
 //! with painted patches), still things made of simple solids ([`Part`]:
 //! spheres, capsules, flat-ended cylinders and boxes, plain or painted in
 //! bands) and people walking across it ([`Walker`]). The seated thrower
-//! and the figure are in every scene; the camera (`sim/camera.rs`) draws
+//! and the figure are in every scene; the camera (`sim/camera/`) draws
 //! the rest from here.
 //!
 //! [`SceneName::Studio`] is the simulator's one scene as it always was (the
