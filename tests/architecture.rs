@@ -5,7 +5,8 @@
 //! figure; only the simulator itself, the lab (`engine/src/lab/`: the
 //! experiments, the soak, the calibration session, the behaviour test
 //! runner) and the command line may name it. The simulator names neither
-//! the show nor the lab, and only the command line names the lab. These
+//! the show nor the lab, only the command line names the lab, and the
+//! loop's doors (cameras, perception, outputs) never name the loop. These
 //! tests read every engine source file and fail on any use that breaks a
 //! rule; another checks that the loop is assembled in one place,
 //! `runtime::drive`.
@@ -122,6 +123,30 @@ fn only_the_command_line_uses_the_lab() {
     assert!(
         offenders.is_empty(),
         "the engine uses the lab (docs/ARCHITECTURE.md, the dependency rules):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
+fn the_boundary_lies_below_the_loop() {
+    // Cameras, perception and outputs are the loop's doors: the loop
+    // (`runtime/`) names them, never the other way round. The messages
+    // through the doors (`perception/observation.rs`) and the clock
+    // (`clock.rs`) lie below the loop.
+    let below = [
+        "camera",
+        "perception",
+        "output",
+        "figure",
+        "envelope",
+        "prediction",
+    ];
+    let offenders = uses_of(&["runtime"], |p| {
+        !(below.iter().any(|d| p.starts_with(src(d))) || p == src("clock.rs"))
+    });
+    assert!(
+        offenders.is_empty(),
+        "a door of the loop names the loop (docs/ARCHITECTURE.md, the dependency rules):\n{}",
         offenders.join("\n")
     );
 }

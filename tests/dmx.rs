@@ -626,8 +626,9 @@ impl skyshow::runtime::Controller for Staller {
 /// Runs `Staller` in real time through an sACN output to a loopback port:
 /// the report and every packet received.
 fn stalled_run(stall: Duration) -> (skyshow::runtime::RunReport, Vec<Vec<u8>>, Vec<String>, u16) {
+    use skyshow::clock::RealClock;
     use skyshow::output::{DmxOutput, DmxTarget, FigureOutput};
-    use skyshow::runtime::{LoopConfig, NoSensors, RealClock, StopFlag, WatchdogConfig};
+    use skyshow::runtime::{LoopConfig, NoSensors, StopFlag, WatchdogConfig};
     let figure = sky();
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let port = socket.local_addr().unwrap().port();

@@ -556,7 +556,7 @@ proptest! {
             let mut rt = skyshow::show::runtime::ShowRuntime::new(show, 1);
             let mut env = Envelope::new(f.clone(), &f.rest_pose());
             for k in 0..45u64 {
-                let t_ns = skyshow::runtime::deadline_ns(k, 30);
+                let t_ns = skyshow::clock::deadline_ns(k, 30);
                 if k % 15 == 3 {
                     rt.inject_throw(t_ns as f64 * 1e-9 + 0.4, 0.45, 0.28);
                 }

@@ -7,13 +7,14 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
+use skyshow::clock::{RealClock, SimClock};
 use skyshow::envelope::{Envelope, SafePose};
 use skyshow::figure::{Figure, Pose};
 use skyshow::output::{FigureOutput, LogOutput, OutputError, Tee};
-use skyshow::runtime::Observation;
+use skyshow::perception::observation::Observation;
 use skyshow::runtime::{
-    ControlLoop, Controller, LoopConfig, RealClock, RuntimeError, SensorSource, SimClock, StopFlag,
-    StopReason, TickInput, TickOutput,
+    ControlLoop, Controller, LoopConfig, RuntimeError, SensorSource, StopFlag, StopReason,
+    TickInput, TickOutput,
 };
 
 use crate::util::{Sandbox, sky};
@@ -914,7 +915,7 @@ mod scripts {
         let f = rt.show.figure.clone();
         let mut env = Envelope::new(f.clone(), &f.rest_pose());
         for k in 0..ticks {
-            let t_ns = skyshow::runtime::deadline_ns(k, 30);
+            let t_ns = skyshow::clock::deadline_ns(k, 30);
             if k == 3 {
                 rt.inject_throw(t_ns as f64 * 1e-9 + 0.5, 0.45, 0.28);
             }

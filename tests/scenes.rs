@@ -86,7 +86,7 @@ fn studio_frames(new_camera: bool) -> Vec<RgbdFrame> {
     };
     (0..40u64)
         .filter_map(|k| {
-            world.advance_to(skyshow::runtime::deadline_ns(k, 30));
+            world.advance_to(skyshow::clock::deadline_ns(k, 30));
             let frame = cam.render(&world.snapshot(), &figure).frame;
             (k >= 24).then_some(frame)
         })

@@ -16,8 +16,9 @@ use skyshow::envelope::Envelope;
 use skyshow::figure::Figure;
 use skyshow::output::FigureOutput;
 use skyshow::perception::BallDetection;
+use skyshow::perception::observation::Observation;
 use skyshow::record::{RecordConfig, Recorder};
-use skyshow::runtime::{Observation, TickInput};
+use skyshow::runtime::TickInput;
 use skyshow::show::runtime::ShowView;
 
 fn figure() -> Arc<Figure> {

@@ -17,6 +17,7 @@
 
 pub mod animation;
 pub mod camera;
+pub mod clock;
 pub mod csv;
 pub mod diag;
 pub mod envelope;

@@ -1,6 +1,6 @@
 //! Camera sources: where the engine's RGB-D frames come from.
 //!
-//! A source turns frames into [`crate::runtime::SensorMsg`]s on a thread of
+//! A source turns frames into [`crate::perception::observation::SensorMsg`]s on a thread of
 //! its own; the perception stage finds the balls (and, for a real camera,
 //! the guest's face) in them, and the loop collects the observations
 //! through [`crate::runtime::ChannelSensors`]. `--camera` names one:

@@ -29,9 +29,10 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
+use crate::clock::Clock;
+use crate::perception::observation::{Observation, Pace, SensorMsg};
 use crate::perception::sequence::{Sequence, SequenceError};
 use crate::perception::{CameraModel, RgbdFrame};
-use crate::runtime::{Clock, Observation, Pace, SensorMsg};
 
 /// A USB RGB-D camera's usual delay from exposure to the frame in memory.
 pub const DEFAULT_LATENCY_NS: u64 = 50_000_000;
@@ -217,7 +218,7 @@ impl Drop for Recording {
         // than waited for.
         self.stop.store(true, Ordering::Relaxed);
         if let Some(j) = self.join.take() {
-            crate::runtime::join_within(j, Duration::from_secs(3));
+            crate::clock::join_within(j, Duration::from_secs(3));
         }
     }
 }

@@ -20,12 +20,12 @@ use serde_json::json;
 
 use skyshow::camera::openni2::OniFile;
 use skyshow::camera::recording::{FrameSupply, SequenceFrames};
+use skyshow::clock::deadline_ns;
 use skyshow::figure::Figure;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
 use skyshow::perception::sequence::{Sequence, SequenceWriter};
 use skyshow::perception::stage::Faces;
 use skyshow::perception::{BallDetector, CameraModel, PerceptionConfig};
-use skyshow::runtime::deadline_ns;
 use skyshow::sim::camera::SimCamera;
 use skyshow::sim::conditions::{Conditions, ConditionsName};
 use skyshow::sim::scenes::SceneName;

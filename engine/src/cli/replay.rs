@@ -9,9 +9,9 @@ use std::sync::Arc;
 
 use clap::Args;
 
+use skyshow::clock::{Clock, PacedClock, SimClock};
 use skyshow::record::replay::{self, first_divergence};
 use skyshow::record::{Take, topics::TransitionRecord};
-use skyshow::runtime::{Clock, PacedClock, SimClock};
 use skyshow::show::Show;
 use skyshow::show::runtime::ShowRuntime;
 

@@ -13,6 +13,7 @@ use clap::Args;
 
 use super::args;
 
+use skyshow::clock::{Clock, RealClock, SimClock};
 use skyshow::figure::Figure;
 use skyshow::figure::Pose;
 use skyshow::lab::report::{PerceptionScore, ThrowLog};
@@ -20,9 +21,7 @@ use skyshow::lab::rig::{Sensing, SimRig};
 use skyshow::output::{self, OutputSpec};
 use skyshow::perception::{CameraModel, PerceptionConfig};
 use skyshow::prediction::{BallisticConfig, CatchPrediction, EstimatorKind, Predictor, ThrowEvent};
-use skyshow::runtime::{
-    Clock, Controller, LoopConfig, RealClock, SimClock, StopFlag, TickInput, TickOutput,
-};
+use skyshow::runtime::{Controller, LoopConfig, StopFlag, TickInput, TickOutput};
 use skyshow::sim::thrower::{Profile, Thrower};
 use skyshow::sim::{World, WorldConfig};
 

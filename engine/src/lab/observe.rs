@@ -11,10 +11,10 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
+use crate::clock::deadline_ns;
 use crate::figure::Figure;
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
 use crate::rng::RandomStream;
-use crate::runtime::deadline_ns;
 
 use super::report::{ThrowLog, ThrowRecord};
 use crate::sim::camera::SimCamera;

@@ -15,11 +15,13 @@ use std::sync::{Arc, Mutex};
 
 use crossbeam::channel::Sender;
 
+use crate::clock::Clock;
 use crate::envelope::SafePose;
 use crate::output::{FigureOutput, OutputError, Standby};
+use crate::perception::observation::Pace;
 use crate::perception::stage::{self, HeadSource, PerceptionStage, StageStats};
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, PerceptionError};
-use crate::runtime::{ChannelSensors, Clock, Pace};
+use crate::runtime::ChannelSensors;
 
 use crate::sim::camera::SimCamera;
 use crate::sim::driver::{self, CameraTiming, SimHandle, Truth, WorldCmd};
@@ -301,8 +303,9 @@ pub fn run_tapped(
     extra_output: Option<Box<dyn crate::output::FigureOutput>>,
     stop: crate::runtime::StopFlag,
 ) -> Result<(crate::runtime::RunReport, World), RigError> {
+    use crate::clock::SimClock;
     use crate::output::Tee;
-    use crate::runtime::{LoopConfig, SimClock};
+    use crate::runtime::LoopConfig;
 
     let controller = run.controller;
     let world = World::new(figure.clone(), config);

@@ -169,7 +169,7 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
     // camera and the setpoints discarded after the envelope.
     let report = crate::runtime::drive(
         &mut crate::runtime::NoSensors,
-        Arc::new(crate::runtime::SimClock::new()),
+        Arc::new(crate::clock::SimClock::new()),
         &figure,
         &mut play,
         &mut crate::output::Discard,

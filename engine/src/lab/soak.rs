@@ -16,9 +16,10 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
+use crate::clock::{Clock, SimClock};
 use crate::figure::Figure;
 use crate::output::Tee;
-use crate::runtime::{Clock, Controller, LoopConfig, SimClock, StopFlag, TickInput, TickOutput};
+use crate::runtime::{Controller, LoopConfig, StopFlag, TickInput, TickOutput};
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;
 

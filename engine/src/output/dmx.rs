@@ -749,7 +749,7 @@ mod tests {
         };
         let mut out = DmxOutput::open(target, patch, &figure).unwrap();
         let pose = crate::envelope::Envelope::new(figure.clone(), &figure.rest_pose()).current();
-        let t = |k| crate::runtime::deadline_ns(k, 30);
+        let t = |k| crate::clock::deadline_ns(k, 30);
         for k in 0..30 {
             assert!(out.send(t(k), &pose).is_ok(), "tick {k}: within the second");
             assert!(out.alive());

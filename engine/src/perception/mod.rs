@@ -21,6 +21,7 @@ pub mod balls;
 pub mod camera;
 pub mod frame;
 pub mod head;
+pub mod observation;
 pub mod people;
 pub mod register;
 pub mod sequence;

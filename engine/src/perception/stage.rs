@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Vector3;
 
 use super::RgbdFrame;
-use crate::runtime::SensorMsg;
+use crate::perception::observation::SensorMsg;
 use crate::stats::LogHistogram;
 
 use super::BallDetector;

@@ -3,7 +3,7 @@
 //!
 //! The observations are handed to the show on exactly the ticks that got
 //! them in the take ([`ReplaySensors`]), the loop runs in lockstep
-//! ([`crate::runtime::SimClock`], or [`crate::runtime::PacedClock`] to
+//! ([`crate::clock::SimClock`], or [`crate::clock::PacedClock`] to
 //! watch it in real time), and the show's random stream starts from the
 //! take's seed. A take replayed against its own files therefore makes the
 //! same transitions and sends the same setpoints, bit for bit;
@@ -20,11 +20,12 @@ use std::sync::Arc;
 use super::Recorder;
 use super::read::Take;
 use super::topics::TransitionRecord;
+use crate::clock::Clock;
 use crate::envelope::SafePose;
 use crate::output::{FigureOutput, OutputError, Tee};
+use crate::perception::observation::Observation;
 use crate::runtime::{
-    Clock, Controller, LoopConfig, Observation, RunReport, RuntimeError, SensorSource, StopFlag,
-    TickInput, TickOutput,
+    Controller, LoopConfig, RunReport, RuntimeError, SensorSource, StopFlag, TickInput, TickOutput,
 };
 use crate::show::Show;
 use crate::show::runtime::ShowRuntime;

@@ -13,7 +13,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::perception::BallDetection;
-use crate::runtime::Observation;
+use crate::perception::observation::Observation;
 use crate::show::runtime::LastTransition;
 
 /// The desired pose each tick (what the show asked for).

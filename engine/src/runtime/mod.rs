@@ -16,7 +16,6 @@
 //! allows (within a second for Sky), then flushes every output and returns;
 //! the report says why, and whether the figure reached rest.
 
-pub mod clock;
 pub mod realtime;
 pub mod sensors;
 pub mod watchdog;
@@ -25,15 +24,14 @@ use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use crate::clock::{Clock, deadline_ns};
 use crate::envelope::{ClampCounts, Envelope, LimitChange, SafePose};
 use crate::figure::{Figure, Pose};
 use crate::output::{FigureOutput, OutputError};
+use crate::perception::observation::Observation;
 use crate::stats::LogHistogram;
 
-pub use clock::{Clock, PacedClock, RealClock, SimClock, deadline_ns};
-pub use sensors::{
-    ChannelSensors, LOCKSTEP_WAIT_MAX, NoSensors, Observation, Pace, SensorMsg, SensorSource,
-};
+pub use sensors::{ChannelSensors, LOCKSTEP_WAIT_MAX, NoSensors, SensorSource};
 pub use watchdog::{Stage, WatchdogConfig, WatchdogTrip};
 
 /// Errors that end a run.
@@ -326,21 +324,6 @@ pub fn drive(
         config,
     }
     .run()
-}
-
-/// Waits for a thread to end, for at most `wait`: a thread stuck in a
-/// system call (a FIFO that nobody writes, a driver) is left running
-/// rather than waited for forever. True if it ended.
-pub fn join_within(handle: std::thread::JoinHandle<()>, wait: std::time::Duration) -> bool {
-    let start = std::time::Instant::now();
-    while !handle.is_finished() {
-        if start.elapsed() >= wait {
-            return false;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    let _ = handle.join();
-    true
 }
 
 /// The text of a panic's payload.

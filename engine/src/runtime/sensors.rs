@@ -1,75 +1,20 @@
-//! The camera boundary: what a sensor source hands the loop.
+//! The camera boundary, the loop's side: where observations come from.
 //!
-//! An [`Observation`] is one camera frame as the engine sees it: when it was
-//! captured and when it became available (capture plus the source's
-//! latency), the RGB-D images until the perception stage has used them, the
-//! balls and the guest's head found in it, and why it could not be used, if
-//! it could not. Nothing in it comes from a simulator: ground truth, where
-//! there is any, travels on the simulator's own tap (`sim::driver::Truth`).
-//!
-//! Sources run on their own threads and send [`SensorMsg`]s through a
-//! channel: observations, and in lockstep [`SensorMsg::Barrier`]s saying
-//! that everything up to a time has been sent. [`ChannelSensors`] is the
-//! loop's end of such a channel for any source (the simulated camera, a
-//! recorded sequence, a live camera), through the perception stage; a
-//! source that can be paced (simulated, or a recording played in lockstep)
-//! gives a [`Pace`], which the loop tells to advance to each deadline.
+//! A [`SensorSource`] hands the loop every observation received by a tick's
+//! time. [`ChannelSensors`] is the loop's end of a source's channel for any
+//! source (the simulated camera, a recorded sequence, a live camera),
+//! through the perception stage; the messages themselves
+//! ([`Observation`], [`SensorMsg`], [`Pace`]) are perception's
+//! (`perception/observation.rs`).
 
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crossbeam::channel::{Receiver, RecvTimeoutError, Sender, TryRecvError};
-use nalgebra::Vector3;
 
+use crate::perception::observation::{Observation, Pace, SensorMsg};
 use crate::perception::stage::PerceptionCmd;
-use crate::perception::{BallDetection, RgbdFrame};
 
 use super::{RuntimeError, StopFlag};
-
-/// One camera frame, as the engine sees it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
-    pub capture_ns: u64,
-    pub available_ns: u64,
-    /// The image pair (dropped by the perception stage once used).
-    pub frame: Option<Arc<RgbdFrame>>,
-    /// Balls found by the perception stage, world frame.
-    pub balls: Vec<BallDetection>,
-    /// The guest's head, world frame, if known.
-    pub head_m: Option<Vector3<f64>>,
-    /// Why the frame could not be used, if it could not.
-    pub frame_error: Option<String>,
-    /// Colours of balls in view that perception was not looking for
-    /// (looked for once a second; empty between).
-    pub other_colors: Vec<String>,
-}
-
-impl Observation {
-    /// An observation with nothing found yet.
-    pub fn new(capture_ns: u64, available_ns: u64, frame: Option<Arc<RgbdFrame>>) -> Self {
-        Observation {
-            capture_ns,
-            available_ns,
-            frame,
-            balls: Vec::new(),
-            head_m: None,
-            frame_error: None,
-            other_colors: Vec::new(),
-        }
-    }
-}
-
-/// From a sensor source (through the perception stage) to the loop.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SensorMsg {
-    Observation(Box<Observation>),
-    /// Lockstep: everything up to this time has been sent.
-    Barrier(u64),
-    /// The source cannot go on, and why (a frame time that breaks the
-    /// rule, a camera reader that crashed): the loop ends the run through
-    /// the e-stop with this reason.
-    Failed(String),
-}
 
 /// Where observations come from.
 pub trait SensorSource: Send {
@@ -93,16 +38,6 @@ pub trait SensorSource: Send {
 /// The longest a lockstep tick waits for the sensors before the run is
 /// declared stalled (wall time).
 pub const LOCKSTEP_WAIT_MAX: Duration = Duration::from_secs(20);
-
-/// A source that can be told to advance (lockstep): it then sends what it
-/// captured up to that time, and a barrier.
-pub trait Pace: Send {
-    /// Asks the source to advance to `t_ns`; false if it is gone.
-    fn advance_to(&mut self, t_ns: u64) -> bool;
-    /// Real time: the loop's sensing began at `t_ns` on the clock (called
-    /// on every tick; a recorded take starts playing at the first).
-    fn start_at(&mut self, _t_ns: u64) {}
-}
 
 /// The loop's end of a source's channel (usually through the perception
 /// stage), with the source's [`Pace`] if it has one.

@@ -27,9 +27,9 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
+use crate::clock::Clock;
 use crate::figure::Pose;
-use crate::runtime::clock::Clock;
-use crate::runtime::{Observation, SensorMsg};
+use crate::perception::observation::{Observation, SensorMsg};
 
 use super::camera::SimCamera;
 use super::world::{World, WorldEvent, WorldSnapshot};
@@ -59,7 +59,7 @@ impl Default for CameraTiming {
 
 impl CameraTiming {
     fn frame_time_ns(&self, k: u64) -> u64 {
-        self.phase_ns + crate::runtime::clock::deadline_ns(k, self.rate_hz)
+        self.phase_ns + crate::clock::deadline_ns(k, self.rate_hz)
     }
 }
 

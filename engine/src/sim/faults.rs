@@ -15,8 +15,9 @@
 use nalgebra::Vector3;
 
 use crate::perception::BallDetection;
+use crate::perception::observation::Observation;
 use crate::rng::RandomStream;
-use crate::runtime::{Observation, RuntimeError, SensorSource, StopFlag};
+use crate::runtime::{RuntimeError, SensorSource, StopFlag};
 
 /// The kinds of fault episode, in the order they come.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]

@@ -42,9 +42,10 @@ use std::time::Duration;
 
 use crossbeam::channel::{self, Receiver, Sender};
 
+use crate::clock::Clock;
+use crate::perception::observation::{Observation, SensorMsg};
 use crate::perception::register::register_depth;
 use crate::perception::{CameraModel, RgbdFrame};
-use crate::runtime::{Clock, Observation, SensorMsg};
 use crate::stamps::FrameTimes;
 
 use super::recording::{FrameSupply, SuppliedFrame};

@@ -7,10 +7,11 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use skyshow::camera::recording::{self, Recording};
+use skyshow::clock::Clock;
 use skyshow::perception::BallDetector;
 use skyshow::perception::head::{DEFAULT_CASCADE, HeadDetector};
 use skyshow::perception::stage::{self, HeadSource};
-use skyshow::runtime::{ChannelSensors, Clock};
+use skyshow::runtime::ChannelSensors;
 use skyshow::show::Show;
 
 /// A real camera source and the perception stage reading it.
@@ -115,7 +116,7 @@ impl Live {
 
     pub(super) fn start(
         source: LiveSource,
-        frames: crossbeam::channel::Receiver<skyshow::runtime::SensorMsg>,
+        frames: crossbeam::channel::Receiver<skyshow::perception::observation::SensorMsg>,
         camera: skyshow::perception::CameraModel,
         clock: &Arc<dyn Clock>,
         show: &Show,

@@ -27,10 +27,11 @@ use clap::Args;
 use super::args;
 
 use skyshow::camera::CameraSpec;
+use skyshow::clock::{Clock, RealClock, SimClock};
 use skyshow::lab::report::ThrowLog;
 use skyshow::lab::rig::{Sensing, SimRig};
 use skyshow::output::{self, OutputSpec};
-use skyshow::runtime::{Clock, LoopConfig, RealClock, SensorSource, SimClock, StopFlag};
+use skyshow::runtime::{LoopConfig, SensorSource, StopFlag};
 use skyshow::show::Show;
 use skyshow::show::reload::Reloader;
 use skyshow::show::runtime::ShowRuntime;

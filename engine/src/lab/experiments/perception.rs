@@ -23,9 +23,9 @@ use serde::Serialize;
 use crate::figure::Figure;
 use nalgebra::Vector3;
 
+use crate::clock::deadline_ns;
 use crate::perception::head::choose_head;
 use crate::perception::{BallDetector, CameraModel, PerceptionConfig, RgbdFrame};
-use crate::runtime::deadline_ns;
 use crate::stats::LogHistogram;
 
 use super::super::report::{PerceptionScore, quantile};

@@ -28,7 +28,7 @@ impl Budget {
         let len = length.as_nanos() as u64;
         self.length_ns.store(len, Relaxed);
         self.deadline_ns
-            .store(crate::runtime::clock::thread_cpu_ns() + len, Relaxed);
+            .store(crate::clock::thread_cpu_ns() + len, Relaxed);
         self.exhausted.store(false, Relaxed);
     }
 
@@ -39,7 +39,7 @@ impl Budget {
             return true;
         }
         let d = self.deadline_ns.load(Relaxed);
-        if d != 0 && crate::runtime::clock::thread_cpu_ns() > d {
+        if d != 0 && crate::clock::thread_cpu_ns() > d {
             self.exhausted.store(true, Relaxed);
             return true;
         }

@@ -4,7 +4,8 @@
 //! sleep on it. [`RealClock`] follows the monotonic system clock;
 //! [`SimClock`] jumps straight to each deadline, so a simulated run goes as
 //! fast as the CPU allows and the same seed gives the same run. Times are
-//! nanoseconds since the clock started.
+//! nanoseconds since the clock started. [`join_within`] waits for a thread
+//! on the wall clock, for a bounded time.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -155,6 +156,21 @@ pub fn thread_cpu_ns() -> u64 {
 /// would lose 1 ns every three ticks).
 pub fn deadline_ns(k: u64, rate_hz: u64) -> u64 {
     (u128::from(k) * 1_000_000_000u128 / u128::from(rate_hz)) as u64
+}
+
+/// Waits for a thread to end, for at most `wait`: a thread stuck in a
+/// system call (a FIFO that nobody writes, a driver) is left running
+/// rather than waited for forever. True if it ended.
+pub fn join_within(handle: std::thread::JoinHandle<()>, wait: std::time::Duration) -> bool {
+    let start = std::time::Instant::now();
+    while !handle.is_finished() {
+        if start.elapsed() >= wait {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = handle.join();
+    true
 }
 
 #[cfg(test)]
