@@ -29,6 +29,7 @@ pub mod perception;
 pub mod prediction;
 pub mod record;
 pub mod rng;
+pub mod ros2;
 pub mod runtime;
 pub mod show;
 pub mod sim;

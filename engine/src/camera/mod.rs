@@ -12,13 +12,18 @@
 //!   lockstep with the loop's simulated clock;
 //! - `openni2[:URI]`: a PrimeSense/Xtion camera through OpenNI2, or a `.oni`
 //!   recording played through OpenNI2's file driver ([`openni2`],
-//!   docs/HARDWARE.md).
+//!   docs/HARDWARE.md);
+//! - `ros2[:NAMESPACE]`: a ROS 2 camera driver's colour, aligned depth and
+//!   camera_info topics over DDS ([`ros2`], docs/ROS2.md);
+//! - `ros2-observations`: another host's perception (`skyshow perceive
+//!   --publish ros2`): balls and the head, no images.
 
 use std::path::PathBuf;
 use std::str::FromStr;
 
 pub mod openni2;
 pub mod recording;
+pub mod ros2;
 
 /// The `--camera` flag.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -27,6 +32,10 @@ pub enum CameraSpec {
     Recording(PathBuf),
     /// A device URI (the first camera found if `None`), or a `.oni` file.
     OpenNi2(Option<String>),
+    /// A ROS 2 camera's topics below a namespace (realsense-ros's if None).
+    Ros2(Option<String>),
+    /// Observations another host's perception publishes.
+    Ros2Observations,
 }
 
 impl CameraSpec {
@@ -48,7 +57,7 @@ impl CameraSpec {
 /// A `--camera` value that names no source.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown camera `{0}` (expected `sim`, `recording:DIR`, `openni2[:URI]` or `openni2:FILE.oni`)"
+    "unknown camera `{0}` (expected `sim`, `recording:DIR`, `openni2[:URI]`, `openni2:FILE.oni`, `ros2[:NAMESPACE]` or `ros2-observations`)"
 )]
 pub struct UnknownCamera(pub String);
 
@@ -58,11 +67,15 @@ impl FromStr for CameraSpec {
         match s {
             "sim" => Ok(CameraSpec::Sim),
             "openni2" => Ok(CameraSpec::OpenNi2(None)),
+            "ros2" => Ok(CameraSpec::Ros2(None)),
+            "ros2-observations" => Ok(CameraSpec::Ros2Observations),
             _ => {
                 if let Some(dir) = s.strip_prefix("recording:").filter(|d| !d.is_empty()) {
                     Ok(CameraSpec::Recording(PathBuf::from(dir)))
                 } else if let Some(uri) = s.strip_prefix("openni2:").filter(|u| !u.is_empty()) {
                     Ok(CameraSpec::OpenNi2(Some(uri.to_string())))
+                } else if let Some(ns) = s.strip_prefix("ros2:").filter(|n| !n.is_empty()) {
+                    Ok(CameraSpec::Ros2(Some(ns.to_string())))
                 } else {
                     Err(UnknownCamera(s.to_string()))
                 }
@@ -89,5 +102,15 @@ mod tests {
         );
         assert!("recording:".parse::<CameraSpec>().is_err());
         assert!("usb".parse::<CameraSpec>().is_err());
+        assert_eq!("ros2".parse(), Ok(CameraSpec::Ros2(None)));
+        assert_eq!(
+            "ros2:/camera/camera".parse(),
+            Ok(CameraSpec::Ros2(Some("/camera/camera".into())))
+        );
+        assert_eq!(
+            "ros2-observations".parse(),
+            Ok(CameraSpec::Ros2Observations)
+        );
+        assert!("ros2:".parse::<CameraSpec>().is_err());
     }
 }

@@ -47,6 +47,7 @@ mod replay;
 mod schema;
 mod show;
 mod sim;
+mod urdf;
 
 use clap::{Parser, Subcommand};
 
@@ -93,6 +94,9 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Write a `.oni` recording (OpenNI2) as a recorded sequence folder.
     Convert(openni2::ConvertArgs),
+    /// Write the figure as a URDF (for RViz and robot_state_publisher with
+    /// `--output ros2`; docs/ROS2.md).
+    Urdf(urdf::UrdfArgs),
     /// The OpenNI2 reader process skyshow starts for itself.
     #[command(hide = true)]
     Openni2Reader(openni2::ReaderArgs),
@@ -133,6 +137,7 @@ fn exit_code(report: &skyshow::runtime::RunReport) -> i32 {
             e.reason,
             StopReason::Requested
                 | StopReason::Signal(_)
+                | StopReason::Remote
                 | StopReason::Finished
                 | StopReason::OutOfTicks
         )),
@@ -184,6 +189,7 @@ pub fn run() -> anyhow::Result<i32> {
         Command::Predict(a) => predict::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Convert(a) => openni2::convert(a),
+        Command::Urdf(a) => urdf::run(a),
         Command::Openni2Reader(a) => openni2::reader(a),
     }
 }

@@ -135,6 +135,59 @@ pub struct PerceiveArgs {
     /// each frame's head is the same every run).
     #[arg(long)]
     pub head_inline: bool,
+    /// `ros2`: publish each frame's observation (balls and head, stamped
+    /// with the capture time) on /skyshow/observations, for `skyshow run
+    /// --camera ros2-observations` on another host; a recording is then
+    /// played in real time (docs/ROS2.md).
+    #[arg(long, value_name = "ros2")]
+    pub publish: Option<PublishTo>,
+}
+
+/// Where `perceive` publishes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PublishTo {
+    Ros2,
+}
+
+/// A ROS 2 camera's frames as a supply of frames (`perceive ros2[:NS]`).
+struct Ros2Frames {
+    cam: skyshow::camera::ros2::Ros2Camera,
+}
+
+impl FrameSupply for Ros2Frames {
+    fn next_frame(&mut self) -> Result<Option<skyshow::camera::recording::SuppliedFrame>, String> {
+        use skyshow::perception::observation::SensorMsg;
+        loop {
+            for n in std::mem::take(&mut *self.cam.notes.lock().unwrap_or_else(|e| e.into_inner()))
+            {
+                errln!("skyshow perceive: {n}");
+            }
+            match self
+                .cam
+                .frames
+                .recv_timeout(std::time::Duration::from_millis(200))
+            {
+                Ok(SensorMsg::Observation(o)) => {
+                    // On the clock that started with the command.
+                    let offset_ns = o.capture_ns;
+                    let frame = match (o.frame, o.frame_error) {
+                        (Some(f), _) => Ok(Arc::try_unwrap(f).unwrap_or_else(|a| (*a).clone())),
+                        (None, Some(e)) => Err(e),
+                        (None, None) => continue,
+                    };
+                    return Ok(Some(skyshow::camera::recording::SuppliedFrame {
+                        offset_ns,
+                        t_s: o.capture_ns as f64 * 1e-9,
+                        frame,
+                    }));
+                }
+                Ok(SensorMsg::Barrier(_)) => continue,
+                Ok(SensorMsg::Failed(why)) => return Err(why),
+                Err(crossbeam::channel::RecvTimeoutError::Timeout) => continue,
+                Err(crossbeam::channel::RecvTimeoutError::Disconnected) => return Ok(None),
+            }
+        }
+    }
 }
 
 pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
@@ -151,9 +204,29 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             config.color_names().join(", ")
         );
     }
-    // A folder, or a `.oni` file through OpenNI2's file driver.
+    // A folder, a `.oni` file through OpenNI2's file driver, or a ROS 2
+    // camera's topics.
+    let unix_at_start_ns = skyshow::ros2::stamps::unix_now_ns();
+    let started = Arc::new(skyshow::clock::RealClock::new());
+    let ros2_ns = match a.source.as_str() {
+        "ros2" => Some(None),
+        s => s.strip_prefix("ros2:").map(Some),
+    };
     let (mut supply, camera): (Box<dyn FrameSupply>, CameraModel) =
         match a.source.strip_prefix("openni2:") {
+            _ if ros2_ns.is_some() => {
+                let stand_in = CameraModel::load(&a.camera).map_err(anyhow::Error::msg)?;
+                let config = skyshow::ros2::Ros2Config::from_env()?;
+                let cam = skyshow::camera::ros2::Ros2Camera::open(
+                    &config,
+                    skyshow::camera::ros2::Ros2Topics::new(ros2_ns.flatten(), None, None, None),
+                    &stand_in,
+                    started.clone(),
+                    std::time::Duration::from_secs(10),
+                )?;
+                let camera = cam.camera.clone();
+                (Box::new(Ros2Frames { cam }), camera)
+            }
             Some(file) => {
                 let stand_in = CameraModel::load(&a.camera).map_err(anyhow::Error::msg)?;
                 let exe = std::env::current_exe()?;
@@ -183,6 +256,22 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
             None
         }
     };
+    let mut publisher = match a.publish {
+        Some(PublishTo::Ros2) => {
+            let config = skyshow::ros2::Ros2Config::from_env()?;
+            let p = skyshow::ros2::observations::ObservationPublisher::open(&config)?;
+            errln!(
+                "skyshow perceive: publishing observations on {} (ROS_DOMAIN_ID {})",
+                skyshow::camera::ros2::OBSERVATIONS_TOPIC,
+                config.domain_id
+            );
+            Some(p)
+        }
+        None => None,
+    };
+    // A recording is played in real time when published (a live camera is
+    // real time already).
+    let pace_from = (publisher.is_some() && ros2_ns.is_none()).then(Instant::now);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     // Per-stage times on the frames' thread: decoding the images, the ball
@@ -202,9 +291,21 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         let Some(supplied) = supply.next_frame().map_err(anyhow::Error::msg)? else {
             break;
         };
-        let frame = supplied
-            .frame
-            .map_err(|e| anyhow::anyhow!("frame {frames}: {e}"))?;
+        if let Some(start) = pace_from {
+            let due = std::time::Duration::from_nanos(supplied.offset_ns);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let frame = match supplied.frame {
+            Ok(f) => f,
+            // A live camera's unusable frame is said and skipped.
+            Err(e) if ros2_ns.is_some() => {
+                errln!("skyshow perceive: a frame is unusable: {e}");
+                continue;
+            }
+            Err(e) => anyhow::bail!("frame {frames}: {e}"),
+        };
         let i = frames;
         frames += 1;
         let t1 = Instant::now();
@@ -216,11 +317,20 @@ pub fn perceive(a: PerceiveArgs) -> anyhow::Result<i32> {
         let head = match heads.as_mut() {
             Some(h) => {
                 let people = detector.people(&frame);
-                h.head(&frame, &people, i % a.head_every as usize == 0)
+                h.head(&frame, &people, i.is_multiple_of(a.head_every as usize))
             }
             None => None,
         };
         let t3 = Instant::now();
+        if let Some(p) = publisher.as_mut() {
+            // Capture times from the command's start: a live camera's on
+            // its clock, a recording's as it is played.
+            p.publish(
+                unix_at_start_ns.saturating_add(supplied.offset_ns),
+                &balls,
+                head,
+            );
+        }
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         for (k, v) in [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t1, t3), ms(t0, t3)]
             .into_iter()

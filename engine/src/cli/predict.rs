@@ -125,13 +125,13 @@ impl Seen {
             self.from_figure_m.0,
             self.from_figure_m.1
         );
-        if let Some(dir) = self.direction() {
-            if dir.dot(toward) < 0.7 {
-                why += &format!(
-                    "; the balls moved mostly toward {:.2},{:.2}: if that is toward the figure, try --toward-figure {:.2},{:.2}",
-                    dir.x, dir.y, dir.x, dir.y
-                );
-            }
+        if let Some(dir) = self.direction()
+            && dir.dot(toward) < 0.7
+        {
+            why += &format!(
+                "; the balls moved mostly toward {:.2},{:.2}: if that is toward the figure, try --toward-figure {:.2},{:.2}",
+                dir.x, dir.y, dir.x, dir.y
+            );
         }
         if self.from_figure_m.1 < a.thrower_from_m {
             why += &format!(

@@ -363,6 +363,9 @@ fn world(
         show: show_path.to_path_buf(),
         fast: a.fast,
         camera: skyshow::camera::CameraSpec::Sim,
+        ros2_color: None,
+        ros2_depth: None,
+        ros2_info: None,
         // A take cut short (a killed run) is thrown again as far as it went.
         throws: if take.truncated.is_some() {
             Some(recorded.len().max(1))

@@ -22,6 +22,7 @@ pub mod file;
 pub mod kinematics;
 pub mod model;
 pub mod ranges;
+pub mod urdf;
 pub mod validate;
 
 use crate::diag::Diagnostics;

@@ -30,9 +30,11 @@ use crate::figure::{Figure, Pose};
 
 pub mod dmx;
 pub mod patch;
+pub mod ros2;
 
 pub use dmx::{DmxOutput, DmxTarget};
 pub use patch::Patch;
+pub use ros2::{Ros2Output, Ros2Target};
 
 /// Errors from an output backend.
 #[derive(Debug, thiserror::Error)]
@@ -45,7 +47,7 @@ pub enum OutputError {
     #[error("the simulated figure is gone (its thread ended)")]
     SimGone,
     #[error(
-        "unknown output `{0}` (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`)"
+        "unknown output `{0}` (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, `ros2[:TOPIC]`, `ros2-trajectory:TOPIC`)"
     )]
     UnknownSpec(String),
     #[error(
@@ -53,7 +55,7 @@ pub enum OutputError {
     )]
     PortZero(String),
     #[error(
-        "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas)"
+        "no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, `ros2[:TOPIC]`, `ros2-trajectory:TOPIC`, several joined by commas)"
     )]
     NoOutput,
     #[error("{target}: {message}")]
@@ -62,6 +64,8 @@ pub enum OutputError {
     NoPatch(String),
     #[error("{0}")]
     Patch(crate::diag::Diagnostics),
+    #[error("the output {target} cannot publish: {message}")]
+    Ros2 { target: String, message: String },
     #[error("the output `{0}` is given twice")]
     Duplicate(String),
     #[error("the log {0} would overwrite one of the show's own files: choose another name")]
@@ -131,6 +135,7 @@ pub enum OutputSpec {
     Sim,
     Log(PathBuf),
     Dmx(DmxTarget),
+    Ros2(Ros2Target),
 }
 
 impl std::fmt::Display for OutputSpec {
@@ -139,6 +144,7 @@ impl std::fmt::Display for OutputSpec {
             OutputSpec::Sim => f.write_str("sim"),
             OutputSpec::Log(p) => write!(f, "log:{}", p.display()),
             OutputSpec::Dmx(t) => f.write_str(&t.spec()),
+            OutputSpec::Ros2(t) => f.write_str(&t.spec()),
         }
     }
 }
@@ -155,6 +161,9 @@ impl FromStr for OutputSpec {
         };
         if s == "sim" {
             return Ok(OutputSpec::Sim);
+        }
+        if let Some(t) = Ros2Target::parse(s) {
+            return Ok(OutputSpec::Ros2(t));
         }
         if s == "sacn" {
             return Ok(OutputSpec::Dmx(DmxTarget::Sacn {
@@ -624,6 +633,14 @@ pub fn build(
                     patch.clone(),
                     figure,
                 )?))
+            }
+            OutputSpec::Ros2(target) => {
+                let config =
+                    crate::ros2::Ros2Config::from_env().map_err(|e| OutputError::Ros2 {
+                        target: target.spec(),
+                        message: e.to_string(),
+                    })?;
+                outs.push(Box::new(Ros2Output::open(target.clone(), &config, figure)?))
             }
         }
     }

@@ -189,7 +189,7 @@ impl HeadDetector {
         let whole = if regions.is_empty() {
             self.looks % WHOLE_FRAME_WHEN_LOST_EVERY == 1
         } else {
-            self.looks % WHOLE_FRAME_EVERY == 0
+            self.looks.is_multiple_of(WHOLE_FRAME_EVERY)
         };
         let mut face = None;
         for (k, (roi, scale)) in regions.iter().enumerate() {

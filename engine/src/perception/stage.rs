@@ -286,12 +286,17 @@ pub fn spawn(
                             // taken this frame's depth.
                             if let Some(faces) = faces.as_mut() {
                                 let people = detector.people(&frame);
-                                o.head_m = faces.head(&frame, &people, frame_k % every_frames == 0);
+                                o.head_m = faces.head(
+                                    &frame,
+                                    &people,
+                                    frame_k.is_multiple_of(every_frames),
+                                );
                                 frame_k = frame_k.wrapping_add(1);
                             }
                             // Once a second, the colours not looked for: a
                             // show looking for the wrong ones can be told.
-                            if o.frame_error.is_none() && frame_n % OTHER_COLORS_EVERY == 0 {
+                            if o.frame_error.is_none() && frame_n.is_multiple_of(OTHER_COLORS_EVERY)
+                            {
                                 o.other_colors = other_colors(&mut detector, &frame, &colors);
                             }
                             frame_n = frame_n.wrapping_add(1);

@@ -120,6 +120,8 @@ pub enum StopReason {
     /// A signal: SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal closed),
     /// SIGQUIT.
     Signal(&'static str),
+    /// An e-stop asked for over the network (ROS 2's `/skyshow/estop`).
+    Remote,
     /// An output failed (the others carry the easing).
     OutputFailed(String),
     /// The sensors stopped or stalled.
@@ -140,6 +142,7 @@ impl std::fmt::Display for StopReason {
             StopReason::OutOfTicks => write!(f, "the run's time is up"),
             StopReason::Requested => write!(f, "stop requested"),
             StopReason::Signal(s) => write!(f, "{s}"),
+            StopReason::Remote => write!(f, "an e-stop message on /skyshow/estop (ROS 2)"),
             StopReason::OutputFailed(e) => write!(f, "an output failed: {e}"),
             StopReason::SensorsFailed(e) => write!(f, "the sensors failed: {e}"),
             StopReason::ControllerPanicked(e) => {
@@ -176,6 +179,12 @@ impl StopFlag {
             .0
             .compare_exchange(0, 1, Ordering::SeqCst, Ordering::SeqCst);
     }
+    /// An e-stop from the network (ROS 2's e-stop topic).
+    pub fn request_remote(&self) {
+        let _ = self
+            .0
+            .compare_exchange(0, REMOTE, Ordering::SeqCst, Ordering::SeqCst);
+    }
     pub fn requested(&self) -> bool {
         self.0.load(Ordering::SeqCst) != 0
     }
@@ -184,6 +193,7 @@ impl StopFlag {
         match self.0.load(Ordering::SeqCst) {
             0 => None,
             1 => Some(StopReason::Requested),
+            REMOTE => Some(StopReason::Remote),
             code => Some(StopReason::Signal(
                 SIGNALS
                     .iter()
@@ -203,6 +213,9 @@ impl StopFlag {
         Ok(())
     }
 }
+
+/// The flag's code for [`StopFlag::request_remote`].
+const REMOTE: usize = 6;
 
 /// How long to run.
 #[derive(Debug, Clone)]
@@ -392,18 +405,17 @@ impl ControlLoop<'_> {
             // 1. Sense: what the camera has delivered by now (in lockstep
             // the sensors also move the simulated world, e-stop or not).
             stage(k, Stage::Sensing);
-            if sensors_ok {
-                if let Err(e) = self
+            if sensors_ok
+                && let Err(e) = self
                     .sensors
                     .collect(deadline, lockstep, &self.stop, &mut pending)
-                {
-                    sensors_ok = false;
-                    self.begin_estop(
-                        &mut estop,
-                        deadline,
-                        StopReason::SensorsFailed(e.to_string()),
-                    );
-                }
+            {
+                sensors_ok = false;
+                self.begin_estop(
+                    &mut estop,
+                    deadline,
+                    StopReason::SensorsFailed(e.to_string()),
+                );
             }
             ready.clear();
             pending.retain(|o| {

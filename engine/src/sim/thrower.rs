@@ -153,7 +153,7 @@ impl Thrower {
         release_m: Vector3<f64>,
     ) -> ThrowPlan {
         let profile = match self.profile {
-            Profile::Mixed if self.count % 3 == 0 => Profile::Novice,
+            Profile::Mixed if self.count.is_multiple_of(3) => Profile::Novice,
             Profile::Mixed => Profile::Expert,
             p => p,
         };

@@ -239,12 +239,12 @@ impl Handler for ViewHandler {
                     let mut r = file("text/html; charset=utf-8", INDEX_HTML);
                     // Opened with its token: the page's other requests
                     // carry it as a cookie.
-                    if let (Some(c), true) = (&self.cookie, req.uri().query().is_some()) {
-                        if let Ok(v) = HeaderValue::from_str(&format!(
+                    if let (Some(c), true) = (&self.cookie, req.uri().query().is_some())
+                        && let Ok(v) = HeaderValue::from_str(&format!(
                             "{c}; Path=/; HttpOnly; SameSite=Strict"
-                        )) {
-                            r.headers_mut().insert(SET_COOKIE, v);
-                        }
+                        ))
+                    {
+                        r.headers_mut().insert(SET_COOKIE, v);
                     }
                     r
                 }

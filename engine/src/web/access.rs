@@ -167,10 +167,10 @@ impl Access {
             return Err(Refusal::Malformed);
         }
         let h = h.to_str().map_err(|_| Refusal::ForeignHost)?;
-        if let Some(a) = uri.authority() {
-            if !self.host_allowed(a.as_str()) {
-                return Err(Refusal::ForeignHost);
-            }
+        if let Some(a) = uri.authority()
+            && !self.host_allowed(a.as_str())
+        {
+            return Err(Refusal::ForeignHost);
         }
         let o = match o {
             None => None,
@@ -220,10 +220,10 @@ impl Access {
         let name = self.cookie_name();
         for v in headers.get_all(COOKIE) {
             for pair in v.to_str().unwrap_or("").split(';') {
-                if let Some((k, v)) = pair.trim().split_once('=') {
-                    if k == name {
-                        out.push(v);
-                    }
+                if let Some((k, v)) = pair.trim().split_once('=')
+                    && k == name
+                {
+                    out.push(v);
                 }
             }
         }

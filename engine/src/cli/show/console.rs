@@ -54,6 +54,12 @@ pub(super) struct Console {
     pub(super) colors_seen: ColorsSeen,
     /// Counts the accepted reloads.
     pub(super) version: u64,
+    /// The show's telemetry over ROS 2, when the run uses ROS 2.
+    pub(super) telemetry: Option<skyshow::ros2::telemetry::Telemetry>,
+    /// Lines a ROS 2 source's thread found (its clock, its outages).
+    pub(super) source_notes: Option<skyshow::camera::ros2::Notes>,
+    /// Our UNIX time at engine time 0 (the telemetry's stamps).
+    pub(super) unix_at_zero_ns: u64,
 }
 
 /// The least time between two lines about unusable frames.
@@ -270,6 +276,23 @@ impl Controller for Console {
             }
             v.tick(input, &self.rt.view(), &out.pose, self.rt.explained.take());
         }
+        if let Some(tm) = &mut self.telemetry {
+            publish_telemetry(
+                tm,
+                self.unix_at_zero_ns,
+                input.t_ns,
+                &history,
+                self.rt.view(),
+            );
+        }
+        if let Some(notes) = &self.source_notes {
+            let lines = std::mem::take(&mut *notes.lock().unwrap_or_else(|e| e.into_inner()));
+            for text in lines {
+                self.rt
+                    .messages
+                    .push(skyshow::show::runtime::ShowMessage { t_s: now_s, text });
+            }
+        }
         if self.status_s > 0.0 && now_s >= self.next_status_s {
             self.next_status_s = now_s + self.status_s;
             let last = self
@@ -307,4 +330,36 @@ impl Controller for Console {
                 .source_ended_s
                 .is_some_and(|t| self.now_s - t >= AFTER_TAKE_S)
     }
+}
+
+/// One tick of the show's telemetry, and its transitions, to ROS 2.
+fn publish_telemetry(
+    tm: &mut skyshow::ros2::telemetry::Telemetry,
+    unix_at_zero_ns: u64,
+    t_ns: u64,
+    history: &[skyshow::show::runtime::LastTransition],
+    view: skyshow::show::runtime::ShowView,
+) {
+    let unix_ns = unix_at_zero_ns.saturating_add(t_ns);
+    for t in history {
+        tm.transition(
+            unix_ns,
+            format!("{} -> {} ({}) at {:.2} s", t.from, t.to, t.why, t.t_s),
+        );
+    }
+    let catch = view.catch.and_then(|c| {
+        (c.t_catch_s.is_finite() && c.t_catch_s >= 0.0).then(|| {
+            (
+                unix_at_zero_ns.saturating_add((c.t_catch_s * 1e9) as u64),
+                nalgebra::Vector3::new(c.x_m, c.y_m, view.plane_z_m),
+            )
+        })
+    });
+    tm.tick(skyshow::ros2::telemetry::Sample::Tick {
+        unix_ns,
+        ball_m: view.ball_m,
+        catch,
+        hand_target_m: view.hand_target_m,
+        state: view.state,
+    });
 }

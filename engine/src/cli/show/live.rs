@@ -1,7 +1,8 @@
-//! A live run's camera ([`Live`]): a recorded take or an OpenNI2 device,
-//! played through the show's ball pipeline and the face detector on the
-//! perception stage's thread. Built by [`super::run_show`] for any camera
-//! but the simulator's.
+//! A live run's camera ([`Live`]): a recorded take, an OpenNI2 device or a
+//! ROS 2 camera, played through the show's ball pipeline and the face
+//! detector on the perception stage's thread; or another host's
+//! observations over ROS 2, which need no stage. Built by
+//! [`super::run_show`] for any camera but the simulator's.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -17,7 +18,8 @@ use skyshow::show::Show;
 /// A real camera source and the perception stage reading it.
 pub(super) struct Live {
     pub(super) source: LiveSource,
-    pub(super) stage: stage::PerceptionStage,
+    /// None for observations perceived on another host.
+    pub(super) stage: Option<stage::PerceptionStage>,
 }
 
 /// Where a live run's frames come from.
@@ -28,6 +30,8 @@ pub(super) enum LiveSource {
         what: String,
     },
     OpenNi2(skyshow::camera::openni2::OpenNi2Live),
+    Ros2(skyshow::camera::ros2::Ros2Camera),
+    Observations(skyshow::camera::ros2::Ros2Observations),
 }
 
 impl Live {
@@ -114,6 +118,49 @@ impl Live {
         )
     }
 
+    /// Subscribes to a ROS 2 camera's topics (its intrinsics from their
+    /// camera_info, its pose from the show's camera.yaml).
+    pub(super) fn ros2(
+        topics: skyshow::camera::ros2::Ros2Topics,
+        clock: Arc<dyn Clock>,
+        show: &Show,
+    ) -> anyhow::Result<Live> {
+        let config = skyshow::ros2::Ros2Config::from_env()?;
+        let cam = skyshow::camera::ros2::Ros2Camera::open(
+            &config,
+            topics,
+            &show.camera,
+            clock.clone(),
+            std::time::Duration::from_secs(10),
+        )?;
+        let frames = cam.frames.clone();
+        let camera = cam.camera.clone();
+        Self::start(LiveSource::Ros2(cam), frames, camera, &clock, show)
+    }
+
+    /// Takes the observations another host's perception publishes.
+    pub(super) fn observations(clock: Arc<dyn Clock>) -> anyhow::Result<Live> {
+        let config = skyshow::ros2::Ros2Config::from_env()?;
+        let obs = skyshow::camera::ros2::Ros2Observations::open(
+            &config,
+            clock,
+            skyshow::camera::ros2::STALE_AFTER_NS,
+        )?;
+        Ok(Live {
+            source: LiveSource::Observations(obs),
+            stage: None,
+        })
+    }
+
+    /// Lines the source's thread found worth printing, since last asked.
+    pub(super) fn notes(&self) -> Option<skyshow::camera::ros2::Notes> {
+        match &self.source {
+            LiveSource::Ros2(c) => Some(c.notes.clone()),
+            LiveSource::Observations(o) => Some(o.notes.clone()),
+            _ => None,
+        }
+    }
+
     pub(super) fn start(
         source: LiveSource,
         frames: crossbeam::channel::Receiver<skyshow::perception::observation::SensorMsg>,
@@ -137,17 +184,34 @@ impl Live {
             }
         };
         let stage = stage::spawn(detector, head, frames, show.colors.clone());
-        Ok(Live { source, stage })
+        Ok(Live {
+            source,
+            stage: Some(stage),
+        })
     }
 
     pub(super) fn sensors(&self) -> ChannelSensors {
-        ChannelSensors {
-            rx: self.stage.rx.clone(),
-            pace: match &self.source {
-                LiveSource::Take { recording, .. } => recording.pace(),
-                LiveSource::OpenNi2(_) => None,
+        let pace = match &self.source {
+            LiveSource::Take { recording, .. } => recording.pace(),
+            _ => None,
+        };
+        match (&self.stage, &self.source) {
+            (Some(stage), _) => ChannelSensors {
+                rx: stage.rx.clone(),
+                pace,
+                perception: Some(stage.cmds.clone()),
             },
-            perception: Some(self.stage.cmds.clone()),
+            (None, LiveSource::Observations(o)) => ChannelSensors {
+                rx: o.frames.clone(),
+                pace: None,
+                perception: None,
+            },
+            // A camera without its stage sends nothing: an outage.
+            (None, _) => ChannelSensors {
+                rx: crossbeam::channel::never(),
+                pace: None,
+                perception: None,
+            },
         }
     }
 
@@ -155,7 +219,7 @@ impl Live {
     pub(super) fn finished(&self) -> Option<Arc<AtomicBool>> {
         match &self.source {
             LiveSource::Take { recording, .. } => Some(recording.finished()),
-            LiveSource::OpenNi2(_) => None,
+            _ => None,
         }
     }
 
@@ -173,12 +237,27 @@ impl Live {
                 cam.info.registration,
                 skyshow::camera::openni2::EXPOSURE_TO_HOST_NS as f64 * 1e-6,
             ),
+            LiveSource::Ros2(cam) => format!(
+                "a ROS 2 camera ({}, {} and {}: {}x{}, fx {:.1} px; each frame captured at its header stamp)",
+                cam.topics.color,
+                cam.topics.depth,
+                cam.topics.info,
+                cam.camera.width,
+                cam.camera.height,
+                cam.camera.fx
+            ),
+            LiveSource::Observations(_) => format!(
+                "another host's perception over ROS 2 ({}: balls and the head, no images)",
+                skyshow::camera::ros2::OBSERVATIONS_TOPIC
+            ),
         }
     }
 
     /// Stops the source, then the stage.
     pub(super) fn stop(self) {
         drop(self.source);
-        let _ = self.stage.join();
+        if let Some(stage) = self.stage {
+            let _ = stage.join();
+        }
     }
 }

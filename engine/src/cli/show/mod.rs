@@ -54,10 +54,24 @@ pub struct RunArgs {
     pub fast: bool,
     /// Where frames come from: `sim` (the simulator's camera, filming the
     /// world it simulates), `recording:DIR` (a recorded take, at its own
-    /// pace) or `openni2[:URI]` (a PrimeSense/Xtion camera; see
-    /// docs/HARDWARE.md).
+    /// pace), `openni2[:URI]` (a PrimeSense/Xtion camera; see
+    /// docs/HARDWARE.md), `ros2[:NAMESPACE]` (a ROS 2 camera driver's
+    /// topics, realsense-ros's `/camera/camera` by default) or
+    /// `ros2-observations` (another host's perception; docs/ROS2.md).
     #[arg(long, default_value = "sim")]
     pub camera: CameraSpec,
+    /// `--camera ros2`: the colour image's topic, below the namespace or
+    /// absolute (openni2_camera: `rgb/image_raw`).
+    #[arg(long, value_name = "TOPIC")]
+    pub ros2_color: Option<String>,
+    /// `--camera ros2`: the depth image aligned to colour (openni2_camera:
+    /// `depth_registered/image_raw`).
+    #[arg(long, value_name = "TOPIC")]
+    pub ros2_depth: Option<String>,
+    /// `--camera ros2`: the colour camera's camera_info (openni2_camera:
+    /// `rgb/camera_info`).
+    #[arg(long, value_name = "TOPIC")]
+    pub ros2_info: Option<String>,
     /// Stop after this many throws (default: run until Ctrl-C; the
     /// simulator's throws only).
     #[arg(long, allow_negative_numbers = true, value_parser = args::count::<100_000>)]
@@ -227,6 +241,32 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             live = Some(source);
             sensors
         }
+        CameraSpec::Ros2(_) | CameraSpec::Ros2Observations => {
+            anyhow::ensure!(
+                !specs.contains(&OutputSpec::Sim),
+                "`--output sim` drives the simulated figure, which runs only with `--camera sim`: use ros2, log:FILE, artnet:HOST or sacn with a ROS 2 camera"
+            );
+            anyhow::ensure!(
+                !a.fast,
+                "--fast runs on simulated time, which a live ROS 2 topic cannot follow"
+            );
+            let source = match &a.camera {
+                CameraSpec::Ros2(ns) => Live::ros2(
+                    skyshow::camera::ros2::Ros2Topics::new(
+                        ns.as_deref(),
+                        a.ros2_color.as_deref(),
+                        a.ros2_depth.as_deref(),
+                        a.ros2_info.as_deref(),
+                    ),
+                    clock.clone(),
+                    &show,
+                )?,
+                _ => Live::observations(clock.clone())?,
+            };
+            let sensors = Box::new(source.sensors());
+            live = Some(source);
+            sensors
+        }
     };
     let mut outputs = output::build(
         &specs,
@@ -334,9 +374,29 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
             Some(v)
         }
     };
+    // A run that uses ROS 2 publishes what the show sees and takes an
+    // e-stop from it.
+    let stop = StopFlag::new();
+    let uses_ros2 = matches!(a.camera, CameraSpec::Ros2(_) | CameraSpec::Ros2Observations)
+        || specs.iter().any(|s| matches!(s, OutputSpec::Ros2(_)));
+    let (telemetry, _estop) = if uses_ros2 {
+        let config = skyshow::ros2::Ros2Config::from_env()?;
+        let tm = skyshow::ros2::telemetry::Telemetry::start(config.node("skyshow_telemetry")?)?;
+        let flag = stop.clone();
+        let estop =
+            skyshow::ros2::telemetry::EstopListener::start(&config, move || flag.request_remote())?;
+        outln!(
+            "skyshow run: ROS 2 on domain {}: telemetry on /skyshow/..., an e-stop on {}",
+            config.domain_id,
+            skyshow::ros2::telemetry::ESTOP_TOPIC
+        );
+        (Some(tm), Some(estop))
+    } else {
+        (None, None)
+    };
     let mut rt = ShowRuntime::new(show, a.seed);
     // Drained every tick into the take and the view.
-    rt.keep_history = recorder.is_some() || view.is_some();
+    rt.keep_history = recorder.is_some() || view.is_some() || telemetry.is_some();
     rt.explain = view.is_some();
     let mut console = Console {
         verdicts: Vec::new(),
@@ -362,12 +422,14 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         frame_errors: 0,
         frame_error_said_s: None,
         term: super::console::Terminal::stdout(),
+        telemetry,
+        source_notes: live.as_ref().and_then(Live::notes),
+        unix_at_zero_ns: skyshow::ros2::stamps::unix_now_ns(),
     };
     console.print();
     if let Some(rt) = super::realtime(a.fast, a.no_realtime) {
         console.term.line(format!("skyshow run: {}", rt.describe()));
     }
-    let stop = StopFlag::new();
     stop.install_signal_handlers()?;
     let report = skyshow::runtime::drive(
         sensors.as_mut(),
@@ -401,6 +463,16 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     }
     if let Some(v) = console.view.take() {
         v.finish(std::time::Duration::from_secs(1));
+    }
+    if let Some(tm) = console.telemetry.take() {
+        let (dropped, lost, failure) = tm.counts();
+        if dropped + lost > 0 || failure.is_some() {
+            console.term.line(format!(
+                "skyshow run: ROS 2 telemetry: {dropped} samples dropped (queue full), {lost} lost (a slow reader){}",
+                failure.map(|f| format!("; it stopped: {f}")).unwrap_or_default()
+            ));
+        }
+        tm.finish(std::time::Duration::from_secs(1));
     }
     let summary = format!(
         "skyshow run: {} ticks, {} missed ({} overruns); throws {}, caught {}, missed {}; {} transitions, {} script errors{}",

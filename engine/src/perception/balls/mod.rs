@@ -318,7 +318,7 @@ impl BallDetector {
                 (Some(d), Some(t)) if t.still >= STILL_FRAMES => {
                     self.rest_spots
                         .note(name, d.u_px, d.v_px, d.radius_px, frames);
-                    frames % STILL_SEARCH_EVERY == 0
+                    frames.is_multiple_of(STILL_SEARCH_EVERY)
                 }
                 _ => false,
             };
