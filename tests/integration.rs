@@ -19,6 +19,7 @@ mod oni;
 mod perception;
 mod prediction;
 mod record;
+mod ros2;
 mod safety;
 mod scenes;
 mod show_format;

@@ -284,6 +284,14 @@ def camera(folder, namespace, seconds):
     info = CameraInfo(Header(Time(0, 0), "camera_color_optical_frame"), h, w, "plumb_bob",
                       [0.0] * 5, [fx, 0, cx, 0, fy, cy, 0, 0, 1], [1, 0, 0, 0, 1, 0, 0, 0, 1],
                       [fx, 0, cx, 0, 0, fy, cy, 0, 0, 0, 1, 0], 0, 0, RegionOfInterest(0, 0, 0, 0, False))
+    # Decoded up front (at most 400 frames), so the topics keep the
+    # recording's 30 Hz.
+    rows = rows[:400]
+    frames = []
+    for row in rows:
+        color = cv2.imread(os.path.join(folder, row["color"]), cv2.IMREAD_COLOR)
+        depth = cv2.imread(os.path.join(folder, row["depth"]), cv2.IMREAD_UNCHANGED)
+        frames.append((color.tobytes(), depth.astype(np.uint16).tobytes()))
     # camera_info first, until skyshow has it and its image readers match.
     end = time.monotonic() + 20
     while time.monotonic() < end and not (wait_matched(wc, 0.05) and wait_matched(wd, 0.05)):
@@ -300,15 +308,14 @@ def camera(folder, namespace, seconds):
         wait = due - time.monotonic()
         if wait > 0:
             time.sleep(wait)
-        color = cv2.imread(os.path.join(folder, row["color"]), cv2.IMREAD_COLOR)
-        depth = cv2.imread(os.path.join(folder, row["depth"]), cv2.IMREAD_UNCHANGED)
+        color, depth = frames[(k - 1) % len(rows)]
         now = time.time_ns()
         stamp = Time(now // 10**9, now % 10**9)
         hdr = Header(stamp, "camera_color_optical_frame")
         info.header = hdr
         wi.write(info)
-        wc.write(Image(hdr, h, w, "bgr8", 0, w * 3, color.tobytes()))
-        wd.write(Image(hdr, h, w, "16UC1", 0, w * 2, depth.astype(np.uint16).tobytes()))
+        wc.write(Image(hdr, h, w, "bgr8", 0, w * 3, color))
+        wd.write(Image(hdr, h, w, "16UC1", 0, w * 2, depth))
         sent += 1
     print(json.dumps({"frames_sent": sent}))
 

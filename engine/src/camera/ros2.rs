@@ -566,11 +566,19 @@ pub fn describe_note(n: &ClockNote, whose: &str) -> String {
                 )
             } else {
                 format!(
-                    "ros2: {whose}'s stamps are {:.3} s off this clock{again} (a replayed bag, or hosts not kept in step by chrony or PTP): moved by that much",
-                    *offset_ns as f64 * 1e-9
+                    "ros2: {whose}'s stamps run {:.3} s {} this clock{again} (a replayed bag, or hosts not kept in step by chrony or PTP): moved by that much; the fastest came {:.1} ms after its stamp",
+                    offset_ns.unsigned_abs() as f64 * 1e-9,
+                    if *offset_ns < 0 { "ahead of" } else { "behind" },
+                    *latency_ns as f64 * 1e-6
                 )
             }
         }
+        ClockNote::Refined { offset_ns, by_ns } => format!(
+            "ros2: {whose}'s messages came {:.0} ms faster than the first ones: its stamps are now taken to run {:.3} s {} this clock",
+            *by_ns as f64 * 1e-6,
+            offset_ns.unsigned_abs() as f64 * 1e-9,
+            if *offset_ns < 0 { "ahead of" } else { "behind" }
+        ),
     }
 }
 
@@ -690,6 +698,8 @@ fn stream_observations(
     let mut said = 0;
     let mut last = Instant::now();
     let mut out = false;
+    let mut newest_capture_ns = 0u64;
+    let mut out_of_order = 0u64;
     let unusable = |why: String| {
         let now = clock.now_ns();
         let mut o = Observation::new(now, now, None);
@@ -738,7 +748,16 @@ fn stream_observations(
                 match v {
                     Verdict::Fresh {
                         capture_unix_ns, ..
+                    } if capture_unix_ns <= newest_capture_ns => {
+                        out_of_order += 1;
+                        unusable(format!(
+                            "an observation out of order (captured before one already taken), dropped ({out_of_order} so far)"
+                        ))
+                    }
+                    Verdict::Fresh {
+                        capture_unix_ns, ..
                     } => {
+                        newest_capture_ns = capture_unix_ns;
                         let now = clock.now_ns();
                         let capture = capture_unix_ns.saturating_sub(unix_at_zero).min(now);
                         let mut o = Observation::new(capture, now, None);

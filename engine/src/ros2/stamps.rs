@@ -7,7 +7,10 @@
 //! the stamps of the day it was recorded, and an unsynchronised host's
 //! clock can be seconds away: then the offset between the two clocks is
 //! learnt from the first messages (the fastest of them is taken to have
-//! come at once) and every stamp is moved by it. [`StampWatch`] does that
+//! come at once) and every stamp is moved by it; clocks in step whose
+//! peer's stamps run ahead of ours (by less than a second) are moved back
+//! just as far. A message faster than any before moves the offset (by up
+//! to a second: the first ones may have waited on discovery). [`StampWatch`] does that
 //! and keeps watching: a message older than its tolerance (stale) or
 //! ahead of our clock (from the future) is dropped and counted, and a
 //! run of them means the peer's clock jumped (the bag looped, the camera's
@@ -44,6 +47,8 @@ pub enum ClockNote {
         in_step: bool,
         again: bool,
     },
+    /// A message came faster than any before it: the offset moved.
+    Refined { offset_ns: i64, by_ns: i64 },
 }
 
 /// Watches one peer's stamps.
@@ -94,7 +99,9 @@ impl StampWatch {
                 self.learning.push(d);
                 let fastest = *self.learning.iter().min().unwrap_or(&d);
                 let in_step = self.learning.iter().all(|x| x.abs() < IN_STEP_NS);
-                let offset = if in_step { 0 } else { fastest };
+                // In step, a positive difference is latency and stays; a
+                // peer whose stamps run ahead of ours is moved back.
+                let offset = if in_step { fastest.min(0) } else { fastest };
                 if self.learning.len() >= LEARN_MESSAGES {
                     self.offset_ns = Some(offset);
                     self.notes.push(ClockNote::Learnt {
@@ -108,7 +115,20 @@ impl StampWatch {
                 offset
             }
         };
-        let lag = d - offset;
+        let mut lag = d - offset;
+        if lag < 0 && -lag <= IN_STEP_NS && self.offset_ns.is_some() {
+            // Faster than any message before: the first ones were held up
+            // (discovery, a queue), so the offset follows this one.
+            self.offset_ns = Some(d);
+            if -lag > self.future_by_ns {
+                self.notes.push(ClockNote::Refined {
+                    offset_ns: d,
+                    by_ns: -lag,
+                });
+            }
+            lag = 0;
+        }
+        let offset = self.offset_ns.unwrap_or(offset);
         let verdict = if lag > self.stale_after_ns {
             self.stale += 1;
             Verdict::Stale { age_ns: lag }
@@ -176,6 +196,40 @@ mod tests {
     }
 
     #[test]
+    fn a_peer_slightly_ahead_is_moved_back_not_dropped() {
+        let mut w = StampWatch::new(200 * MS, 50 * MS);
+        for k in 0..30u64 {
+            let now = NOW + k * 33 * MS;
+            // Its clock runs 150 ms ahead of ours; 5 ms of latency.
+            let v = w.judge(now + 150 * MS - 5 * MS, now);
+            assert!(k < 5 || matches!(v, Verdict::Fresh { .. }), "{k}: {v:?}");
+        }
+        assert_eq!(w.offset_ns(), Some(-145 * MS as i64));
+        assert_eq!(w.jumps, 0);
+    }
+
+    #[test]
+    fn held_up_first_messages_do_not_set_the_offset_for_good() {
+        let mut w = StampWatch::new(200 * MS, 50 * MS);
+        let ahead = 2_000 * MS; // the peer's clock, unsynchronised
+        // The first five waited 130 ms on discovery; then 10 ms each.
+        for k in 0..5u64 {
+            let now = NOW + k * 33 * MS;
+            w.judge(now + ahead - 130 * MS, now);
+        }
+        for k in 5..40u64 {
+            let now = NOW + k * 33 * MS;
+            let v = w.judge(now + ahead - 10 * MS, now);
+            assert!(matches!(v, Verdict::Fresh { .. }), "{k}: {v:?}");
+        }
+        assert_eq!(w.offset_ns(), Some(-(ahead as i64) + 10 * MS as i64));
+        assert!(matches!(
+            w.notes[..],
+            [ClockNote::Learnt { .. }, ClockNote::Refined { .. }]
+        ));
+    }
+
+    #[test]
     fn a_replayed_bag_s_old_stamps_are_moved_to_our_clock() {
         let mut w = StampWatch::new(200 * MS, 50 * MS);
         let old = NOW - 86_400 * 1_000 * MS; // recorded a day ago
@@ -209,7 +263,7 @@ mod tests {
             Verdict::Stale { .. }
         ));
         assert!(matches!(
-            w.judge(NOW + 600 * MS, NOW + 200 * MS),
+            w.judge(NOW + 1_600 * MS, NOW + 200 * MS),
             Verdict::Future { .. }
         ));
         assert_eq!((w.stale, w.future), (1, 1));
