@@ -488,3 +488,51 @@ echo "perceive exit $?"
         "{console}"
     );
 }
+
+#[test]
+fn a_forged_fragment_size_costs_memory_but_not_the_show() {
+    // RustDDS allocates a fragmented sample at the size its first fragment
+    // claims, before anything checks it (docs/ROS2.md, "Trust"): one
+    // forged 1 KB packet claiming 256 MiB. The run must go on ticking and
+    // end at rest; what it costs in memory is printed and bounded by the
+    // claim.
+    let dir = tempfile::tempdir().unwrap();
+    let script = format!(
+        r#""$SKYSHOW" run shows/catch.yaml --output sim,ros2 --max-s 8 --no-reload --no-record --no-realtime > {dir}/run.out 2>&1 &
+P=$!
+echo "pid $P"
+sleep 3
+echo "before $(grep VmRSS /proc/$P/status | tr -s ' ' | cut -d' ' -f2)"
+python3 {forge} datafrag 268435456 1 > /dev/null
+sleep 1.5
+echo "after $(grep VmRSS /proc/$P/status | tr -s ' ' | cut -d' ' -f2)"
+wait $P
+echo "skyshow exit $?"
+"#,
+        dir = dir.path().display(),
+        forge = repo().join("tests/python/ros2_forge.py").display(),
+    );
+    let out = in_private_network(&script);
+    let console = text(&out.stdout);
+    let run = std::fs::read_to_string(dir.path().join("run.out")).unwrap_or_default();
+    let kb = |what: &str| -> u64 {
+        console
+            .lines()
+            .find_map(|l| l.strip_prefix(what))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{what}: {console}"))
+    };
+    let (before, after) = (kb("before "), kb("after "));
+    eprintln!("a forged 256 MiB fragment: skyshow's memory {before} kB -> {after} kB");
+    assert!(console.contains("skyshow exit 0"), "{console}\n{run}");
+    assert!(run.contains("at rest after"), "{run}");
+    // The loop kept its rate through it.
+    let missed: u64 = run
+        .split(" ticks, ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(u64::MAX);
+    assert!(missed <= 3, "{run}");
+    assert!(after < before + 2 * 262_144, "{before} -> {after} kB");
+}

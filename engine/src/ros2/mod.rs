@@ -96,8 +96,32 @@ impl Ros2Config {
         })
     }
 
-    /// Joins the domain as the node `/skyshow/NAME`.
+    /// Joins the domain as the node `/skyshow/NAME`. Every node of the
+    /// process shares one DDS participant (one set of sockets, one
+    /// discovery) per configuration.
     pub fn node(&self, name: &str) -> Result<Node, Ros2Error> {
+        let start = |message: String| Ros2Error::Start {
+            domain: self.domain_id,
+            message,
+        };
+        let context = self.context()?;
+        let node_name = NodeName::new("/skyshow", name).map_err(|e| Ros2Error::Name {
+            name: name.to_string(),
+            message: format!("{e:?}"),
+        })?;
+        context
+            .new_node(node_name, NodeOptions::new().enable_rosout(false))
+            .map_err(|e| start(format!("{e:?}")))
+    }
+
+    /// The process's DDS participant for this configuration.
+    fn context(&self) -> Result<Context, Ros2Error> {
+        static SHARED: std::sync::Mutex<Vec<(Ros2Config, Context)>> =
+            std::sync::Mutex::new(Vec::new());
+        let mut shared = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, c)) = shared.iter().find(|(k, _)| k == self) {
+            return Ok(c.clone());
+        }
         let start = |message: String| Ros2Error::Start {
             domain: self.domain_id,
             message,
@@ -109,13 +133,8 @@ impl Ros2Config {
         let participant = builder.build().map_err(|e| start(e.to_string()))?;
         let context =
             Context::from_domain_participant(participant).map_err(|e| start(format!("{e:?}")))?;
-        let node_name = NodeName::new("/skyshow", name).map_err(|e| Ros2Error::Name {
-            name: name.to_string(),
-            message: format!("{e:?}"),
-        })?;
-        context
-            .new_node(node_name, NodeOptions::new().enable_rosout(false))
-            .map_err(|e| start(format!("{e:?}")))
+        shared.push((self.clone(), context.clone()));
+        Ok(context)
     }
 }
 
