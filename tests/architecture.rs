@@ -152,6 +152,21 @@ fn the_boundary_lies_below_the_loop() {
 }
 
 #[test]
+fn ros_2_lies_below_the_doors_that_use_it() {
+    // The middleware knows nothing of the loop, the show, the simulator,
+    // nor the camera source and output built on it.
+    let offenders = uses_of(
+        &["runtime", "show", "sim", "lab", "camera", "output", "cli"],
+        |p| !p.starts_with(src("ros2")),
+    );
+    assert!(
+        offenders.is_empty(),
+        "ros2/ names what it lies below (docs/ARCHITECTURE.md, the dependency rules):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
 fn the_rule_is_checked_by_what_it_reads() {
     // The check itself: a use of the simulator is found, a comment is not.
     assert!(code("use crate::sim::rng; // x").contains("crate::sim"));

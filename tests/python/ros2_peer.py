@@ -96,6 +96,15 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
 
 
 @dataclass
+class FastImage(Image, typename="sensor_msgs::msg::dds_::Image_"):
+    """The same type, its `data` encoded as one block: Cyclone's Python
+    serializer takes a sequence of uint8 element by element (50 ms a
+    colour image), `bytes` at once (1 ms), with the same bytes on the wire.
+    Only the topic's own class carries the type's description."""
+    data: bytes
+
+
+@dataclass
 class RegionOfInterest(IdlStruct, typename="sensor_msgs::msg::dds_::RegionOfInterest_"):
     x_offset: t.uint32
     y_offset: t.uint32
@@ -213,13 +222,20 @@ def joints(n, timeout_s):
     dp = participant()
     reader = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=QOS_READ)
     matched = wait_matched(reader, timeout_s)
-    got, end = [], time.monotonic() + timeout_s
+    got, arrived, end = [], [], time.monotonic() + timeout_s
     while len(got) < n and time.monotonic() < end:
         for s in reader.take(N=100):
             if isinstance(s, JointState):
                 got.append(s)
-        time.sleep(0.005)
+                arrived.append(time.time_ns())
+        time.sleep(0.001)
     out = {"matched": matched, "count": len(got)}
+    if got:
+        # From the tick's stamp to this reader (polled every millisecond).
+        lat = sorted((a - (s.header.stamp.sec * 10**9 + s.header.stamp.nanosec)) / 1e6
+                     for s, a in zip(got, arrived))
+        out["latency_ms_p50"] = lat[len(lat) // 2]
+        out["latency_ms_p99"] = lat[min(len(lat) - 1, int(len(lat) * 0.99))]
     if got:
         last = got[-1]
         out["names"] = list(last.name)
@@ -314,8 +330,8 @@ def camera(folder, namespace, seconds):
         hdr = Header(stamp, "camera_color_optical_frame")
         info.header = hdr
         wi.write(info)
-        wc.write(Image(hdr, h, w, "bgr8", 0, w * 3, color))
-        wd.write(Image(hdr, h, w, "16UC1", 0, w * 2, depth))
+        wc.write(FastImage(hdr, h, w, "bgr8", 0, w * 3, color))
+        wd.write(FastImage(hdr, h, w, "16UC1", 0, w * 2, depth))
         sent += 1
     print(json.dumps({"frames_sent": sent}))
 

@@ -19,7 +19,7 @@
 //! `/skyshow/observations`): balls and the head, no images.
 
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -101,9 +101,49 @@ impl Ros2Topics {
 /// outages), taken by the console.
 pub type Notes = Arc<Mutex<Vec<String>>>;
 
+/// What a ROS 2 camera's thread took, and what it cost.
+#[derive(Debug, Default)]
+pub struct CameraCounts {
+    pub color_images: AtomicU64,
+    pub depth_images: AtomicU64,
+    /// Pairs handed to perception.
+    pub frames: AtomicU64,
+    /// Images refused (size, encoding, rows, stamp).
+    pub refused: AtomicU64,
+    pub stale: AtomicU64,
+    pub future: AtomicU64,
+    /// The thread's CPU time, nanoseconds (converting and pairing; the
+    /// DDS library's own receiving threads are not in it).
+    pub cpu_ns: AtomicU64,
+}
+
+impl CameraCounts {
+    /// One line for the end of a run.
+    pub fn line(&self, topics: &Ros2Topics) -> String {
+        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let (c, d, f) = (
+            g(&self.color_images),
+            g(&self.depth_images),
+            g(&self.frames),
+        );
+        format!(
+            "ros2 camera: {c} colour and {d} depth images on {} and {}, {f} frames paired ({} colour and {} depth left unpaired), {} refused, {} stale, {} from the future; the camera thread used {:.1} ms of CPU a frame",
+            topics.color,
+            topics.depth,
+            c.saturating_sub(f),
+            d.saturating_sub(f),
+            g(&self.refused),
+            g(&self.stale),
+            g(&self.future),
+            g(&self.cpu_ns) as f64 * 1e-6 / (f.max(1)) as f64
+        )
+    }
+}
+
 /// A ROS 2 camera, streaming.
 pub struct Ros2Camera {
     pub frames: Receiver<SensorMsg>,
+    pub counts: Arc<CameraCounts>,
     /// The intrinsics from camera_info, the pose from the show's camera.
     pub camera: CameraModel,
     pub topics: Ros2Topics,
@@ -333,7 +373,9 @@ impl Ros2Camera {
         let (tx, frames) = channel::bounded::<SensorMsg>(8);
         let stop = Arc::new(AtomicBool::new(false));
         let notes: Notes = Arc::new(Mutex::new(Vec::new()));
+        let counts = Arc::new(CameraCounts::default());
         let stream = CameraStream {
+            counts: counts.clone(),
             camera: camera.clone(),
             topics: topics.clone(),
             clock,
@@ -351,6 +393,7 @@ impl Ros2Camera {
             .map_err(Ros2CameraError::Thread)?;
         Ok(Ros2Camera {
             frames,
+            counts,
             camera,
             topics,
             notes,
@@ -371,6 +414,7 @@ impl Drop for Ros2Camera {
 
 /// The camera thread's state.
 struct CameraStream {
+    counts: Arc<CameraCounts>,
     camera: CameraModel,
     topics: Ros2Topics,
     clock: Arc<dyn Clock>,
@@ -414,12 +458,22 @@ impl CameraStream {
         let mut last_frame = Instant::now();
         let mut out = false;
         let mut said_notes = 0;
-        let (mut frames, mut dropped_stale) = (0u64, 0u64);
+        let cpu_at_start = crate::clock::thread_cpu_ns();
         while !stop.load(Ordering::Relaxed) {
+            self.counts.cpu_ns.store(
+                crate::clock::thread_cpu_ns().saturating_sub(cpu_at_start),
+                Ordering::Relaxed,
+            );
             let mut got = false;
             for (is_color, sub) in [(true, color), (false, depth)] {
                 while let Ok(Some((img, _))) = sub.take() {
                     got = true;
+                    let n = if is_color {
+                        &self.counts.color_images
+                    } else {
+                        &self.counts.depth_images
+                    };
+                    n.fetch_add(1, Ordering::Relaxed);
                     let Some(stamp) = img.header.stamp.to_unix_ns() else {
                         let m = self.unusable(
                             self.clock.now_ns(),
@@ -449,6 +503,7 @@ impl CameraStream {
                         })
                     };
                     if let Err(why) = converted {
+                        self.counts.refused.fetch_add(1, Ordering::Relaxed);
                         let m = self.unusable(
                             self.clock.now_ns(),
                             format!("{} sent {why}", self.which(is_color)),
@@ -477,7 +532,7 @@ impl CameraStream {
                     Verdict::Fresh {
                         capture_unix_ns, ..
                     } => {
-                        frames += 1;
+                        self.counts.frames.fetch_add(1, Ordering::Relaxed);
                         let capture_ns = capture_unix_ns.saturating_sub(self.unix_at_zero_ns);
                         let now = self.clock.now_ns();
                         let mut o = Observation::new(capture_ns.min(now), now, None);
@@ -490,7 +545,7 @@ impl CameraStream {
                         SensorMsg::Observation(Box::new(o))
                     }
                     Verdict::Stale { age_ns } => {
-                        dropped_stale += 1;
+                        self.counts.stale.fetch_add(1, Ordering::Relaxed);
                         self.unusable(
                             self.clock.now_ns(),
                             format!(
@@ -501,15 +556,18 @@ impl CameraStream {
                             ),
                         )
                     }
-                    Verdict::Future { ahead_ns } => self.unusable(
-                        self.clock.now_ns(),
-                        format!(
-                            "stamped {:.0} ms ahead of this clock, dropped ({} stale, {} from the future so far)",
-                            ahead_ns as f64 * 1e-6,
-                            watch.stale,
-                            watch.future
-                        ),
-                    ),
+                    Verdict::Future { ahead_ns } => {
+                        self.counts.future.fetch_add(1, Ordering::Relaxed);
+                        self.unusable(
+                            self.clock.now_ns(),
+                            format!(
+                                "stamped {:.0} ms ahead of this clock, dropped ({} stale, {} from the future so far)",
+                                ahead_ns as f64 * 1e-6,
+                                watch.stale,
+                                watch.future
+                            ),
+                        )
+                    }
                 };
                 if !self.send(m) {
                     return;
@@ -533,7 +591,6 @@ impl CameraStream {
                 std::thread::sleep(Duration::from_millis(2));
             }
         }
-        let _ = (frames, dropped_stale);
     }
 
     fn which(&self, is_color: bool) -> &str {

@@ -13,7 +13,7 @@
 //! eases the figure to rest through the other outputs).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use crossbeam::channel::Sender;
@@ -89,8 +89,9 @@ struct Tick {
 pub struct Ros2Output {
     target: Ros2Target,
     outbox: Outbox<Tick>,
-    /// Our UNIX time at engine time 0.
-    unix_at_zero_ns: u64,
+    /// Our UNIX time at the loop's time 0, set at the first tick (0 until
+    /// then); shared with the watchdog's hold.
+    unix_at_zero_ns: Arc<AtomicU64>,
     failed: bool,
     taken_over: Arc<AtomicBool>,
 }
@@ -152,7 +153,7 @@ impl Ros2Output {
         Ok(Ros2Output {
             target,
             outbox,
-            unix_at_zero_ns: crate::ros2::stamps::unix_now_ns(),
+            unix_at_zero_ns: Arc::new(AtomicU64::new(0)),
             failed: false,
             taken_over: Arc::new(AtomicBool::new(false)),
         })
@@ -160,7 +161,7 @@ impl Ros2Output {
 
     fn tick(&self, t_ns: u64, pose: &SafePose) -> Tick {
         Tick {
-            unix_ns: self.unix_at_zero_ns.saturating_add(t_ns),
+            unix_ns: unix_at(&self.unix_at_zero_ns, t_ns),
             positions_rad: pose.pose().rad.clone(),
         }
     }
@@ -210,17 +211,28 @@ impl FigureOutput for Ros2Output {
         Some(Box::new(Ros2Standby {
             tx: self.outbox.sender()?,
             taken_over: self.taken_over.clone(),
-            unix_at_zero_ns: self.unix_at_zero_ns,
+            unix_at_zero_ns: self.unix_at_zero_ns.clone(),
             name: self.target.spec(),
         }))
     }
+}
+
+/// The UNIX time of the loop's `t_ns`: the first call fixes the loop's
+/// time 0 on our clock.
+fn unix_at(zero: &AtomicU64, t_ns: u64) -> u64 {
+    let mut z = zero.load(Ordering::Relaxed);
+    if z == 0 {
+        z = crate::ros2::stamps::unix_now_ns().saturating_sub(t_ns);
+        zero.store(z, Ordering::Relaxed);
+    }
+    z.saturating_add(t_ns)
 }
 
 /// The watchdog's hold on the ROS 2 output.
 struct Ros2Standby {
     tx: Sender<Tick>,
     taken_over: Arc<AtomicBool>,
-    unix_at_zero_ns: u64,
+    unix_at_zero_ns: Arc<AtomicU64>,
     name: String,
 }
 
@@ -230,7 +242,7 @@ impl Standby for Ros2Standby {
     }
     fn send(&mut self, t_ns: u64, pose: &SafePose) {
         let _ = self.tx.try_send(Tick {
-            unix_ns: self.unix_at_zero_ns.saturating_add(t_ns),
+            unix_ns: unix_at(&self.unix_at_zero_ns, t_ns),
             positions_rad: pose.pose().rad.clone(),
         });
     }

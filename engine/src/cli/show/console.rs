@@ -58,7 +58,8 @@ pub(super) struct Console {
     pub(super) telemetry: Option<skyshow::ros2::telemetry::Telemetry>,
     /// Lines a ROS 2 source's thread found (its clock, its outages).
     pub(super) source_notes: Option<skyshow::camera::ros2::Notes>,
-    /// Our UNIX time at engine time 0 (the telemetry's stamps).
+    /// Our UNIX time at the loop's time 0 (the telemetry's stamps; 0 until
+    /// the first tick).
     pub(super) unix_at_zero_ns: u64,
 }
 
@@ -277,6 +278,11 @@ impl Controller for Console {
             v.tick(input, &self.rt.view(), &out.pose, self.rt.explained.take());
         }
         if let Some(tm) = &mut self.telemetry {
+            if self.unix_at_zero_ns == 0 {
+                // The loop's time 0 on our clock, from its first tick.
+                self.unix_at_zero_ns =
+                    skyshow::ros2::stamps::unix_now_ns().saturating_sub(input.t_ns);
+            }
             publish_telemetry(
                 tm,
                 self.unix_at_zero_ns,

@@ -253,6 +253,14 @@ impl Live {
         }
     }
 
+    /// What the source took, for the end of the run (a ROS 2 camera's).
+    pub(super) fn end_line(&self) -> Option<String> {
+        match &self.source {
+            LiveSource::Ros2(cam) => Some(cam.counts.line(&cam.topics)),
+            _ => None,
+        }
+    }
+
     /// Stops the source, then the stage.
     pub(super) fn stop(self) {
         drop(self.source);

@@ -424,7 +424,7 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         term: super::console::Terminal::stdout(),
         telemetry,
         source_notes: live.as_ref().and_then(Live::notes),
-        unix_at_zero_ns: skyshow::ros2::stamps::unix_now_ns(),
+        unix_at_zero_ns: 0,
     };
     console.print();
     if let Some(rt) = super::realtime(a.fast, a.no_realtime) {
@@ -449,10 +449,14 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
     if let Some(r) = rig {
         r.stop();
     }
+    let live_line = live.as_ref().and_then(Live::end_line);
     if let Some(l) = live {
         l.stop();
     }
     let report = report?;
+    if let Some(line) = live_line {
+        console.term.line(line);
+    }
     console.print();
     console.term.line(timing_line(&report));
     if let Some(line) = console.rt.learned().and_then(|l| learned_line(&l)) {
