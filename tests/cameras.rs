@@ -309,7 +309,7 @@ fn camera_mistakes_are_explained() {
     for (args, words) in [
         (
             vec!["--camera", "usb0"],
-            "unknown camera `usb0` (expected `sim`, `recording:DIR`, `openni2[:URI]` or `openni2:FILE.oni`)",
+            "unknown camera `usb0` (expected `sim`, `recording:DIR`, `openni2[:URI]`, `openni2:FILE.oni`, `ros2[:NAMESPACE]` or `ros2-observations`)",
         ),
         (
             vec!["--camera", "recording:no/such/take"],

@@ -8,5 +8,5 @@ command:
 - --output
 - ''
 expect:
-  message: 'no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, several joined by commas)'
+  message: 'no output given (expected `sim`, `log:FILE`, `artnet:HOST[:PORT]`, `sacn[:UNIVERSE][@HOST[:PORT]]`, `ros2[:TOPIC]`, `ros2-trajectory:TOPIC`, several joined by commas)'
   exit: 2
