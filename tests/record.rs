@@ -1028,6 +1028,18 @@ fn replay_world_throws_the_takes_throws_at_the_edited_show() {
         .find(|l| l.starts_with("skyshow replay --world: caught "))
         .unwrap_or_else(|| panic!("{said}"));
     assert!(summary.contains("of 3 recorded"), "{summary}");
+    // Without --quiet the run's own lines are said (its transitions)...
+    assert!(said.contains("wait -> catch"), "{said}");
+    // ...with it, only replay's (issue 31).
+    let quiet = world(&["--show", "shows/catch.yaml", "--quiet"]);
+    assert!(!quiet.contains(" -> "), "{quiet}");
+    assert!(!quiet.contains("skyshow run:"), "{quiet}");
+    assert!(
+        quiet
+            .lines()
+            .any(|l| l.starts_with("skyshow replay --world: caught ")),
+        "{quiet}"
+    );
 }
 
 #[test]

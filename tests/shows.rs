@@ -58,11 +58,10 @@ fn a_transition_to_an_unknown_state() {
         e.contains("error: transition to an unknown state `thorw`"),
         "{e}"
     );
-    // And `throw` is then unreachable.
-    assert!(
-        e.contains("state `throw` is unreachable: no transition leads to it"),
-        "{e}"
-    );
+    // The cause only: `throw` and `back` behind it are unreachable, but
+    // that is its effect, not said while the cause stands.
+    assert!(!e.contains("unreachable"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
 }
 
 #[test]
@@ -551,6 +550,7 @@ mod runtime {
             guard: guard.map(str::to_string),
             cues,
             to_tags: Vec::new(),
+            vars: Vec::new(),
         };
         assert_eq!(
             reason_text(&t("guard", Some("ball_z() < 1.0"), vec![])),
@@ -560,9 +560,27 @@ mod runtime {
             reason_text(&t("ball_incoming", Some("reachable()"), vec![])),
             "ball_incoming, guard `reachable()`"
         );
+        // A cue the guard read decided the transition and is said...
+        assert_eq!(
+            reason_text(&t(
+                "after 0.3 s",
+                Some("miss_when_lost && ball_lost()"),
+                vec!["ball_lost"]
+            )),
+            "after 0.3 s, guard `miss_when_lost && ball_lost()`; cue ball_lost"
+        );
+        // ...one set but read by nobody did not, and is not (issue 31).
         assert_eq!(
             reason_text(&t("after 0.3 s", None, vec!["ball_lost"])),
-            "after 0.3 s; cue ball_lost"
+            "after 0.3 s"
+        );
+        assert_eq!(
+            reason_text(&t(
+                "animation_done",
+                Some("ball_lost_ok()"),
+                vec!["ball_lost", "ball_behind"]
+            )),
+            "animation_done, guard `ball_lost_ok()`"
         );
         // The cue that was the trigger is not said twice.
         assert_eq!(

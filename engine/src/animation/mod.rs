@@ -165,7 +165,8 @@ fn track_joints(key: &str, figure: &Figure) -> Result<Vec<JointId>, String> {
                 Some(_) => return Err(format!("names `{name}` twice in `{key}`")),
                 None => {
                     return Err(format!(
-                        "names `{name}` in `{key}`, which is not a joint of the figure"
+                        "names `{name}` in `{key}`, which is not a joint of the figure{}",
+                        crate::diag::did_you_mean(name, figure.joints.iter().map(|j| &j.name))
                     ));
                 }
             }
@@ -173,7 +174,8 @@ fn track_joints(key: &str, figure: &Figure) -> Result<Vec<JointId>, String> {
         return Ok(out);
     }
     Err(format!(
-        "moves an unknown joint `{key}` (a joint, a joint group such as `left_fingers`, or joints separated by commas)"
+        "moves an unknown joint `{key}` (a joint, a joint group such as `left_fingers`, or joints separated by commas){}",
+        crate::diag::did_you_mean(key, figure.joints.iter().map(|j| &j.name))
     ))
 }
 

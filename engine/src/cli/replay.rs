@@ -384,6 +384,7 @@ fn world(
         patch: None,
         no_reload: true,
         no_realtime: false,
+        quiet: a.quiet,
         view: None,
         status_s: 0.0,
         variant: a

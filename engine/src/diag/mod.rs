@@ -22,11 +22,13 @@
 //! [`Diagnostics`]); `text` quoting and escaping what a file says; `read`
 //! reading files people write under their size caps ([`caps`]); `yaml` the
 //! guarded YAML parse and its non-finite numbers; `checks` the range checks;
-//! `locate` finding a key path's line and column ([`YamlLocator`]).
+//! `locate` finding a key path's line and column ([`YamlLocator`]);
+//! `suggest` the known name closest to a misspelled one ("did you mean").
 
 mod checks;
 mod locate;
 mod read;
+mod suggest;
 mod text;
 mod yaml;
 
@@ -37,6 +39,7 @@ pub use checks::Checks;
 pub use locate::{PathSeg, YamlLocator};
 use locate::{content_start, key_of};
 pub use read::{ReadError, caps, join_clean, open_capped, read_text};
+pub use suggest::{closest, did_you_mean};
 pub use text::{QUOTE_CHARS, num, printable, printable_lines, quote, quote_n, quote_path};
 pub use yaml::{MAX_FLOW_DEPTH, MAX_INDENT_COLS, non_finite_numbers, parse_yaml, path_text};
 
@@ -191,6 +194,30 @@ impl Diagnostics {
     }
     pub fn len(&self) -> usize {
         self.0.len()
+    }
+
+    /// The diagnostics in the order a reader meets them: each file's in line
+    /// and column order, the files in the order they were first reported
+    /// (a show file before the animation it names), and the same message at
+    /// the same place said once (a transition copied by `use:` is one
+    /// mistake).
+    pub fn in_place_order(mut self) -> Self {
+        let mut files: Vec<PathBuf> = Vec::new();
+        for d in &self.0 {
+            if !files.contains(&d.loc.file) {
+                files.push(d.loc.file.clone());
+            }
+        }
+        let rank = |f: &PathBuf| files.iter().position(|x| x == f).unwrap_or(usize::MAX);
+        self.0
+            .sort_by_key(|d| (rank(&d.loc.file), d.loc.line, d.loc.col));
+        let mut out: Vec<Diagnostic> = Vec::with_capacity(self.0.len());
+        for d in self.0 {
+            if !out.contains(&d) {
+                out.push(d);
+            }
+        }
+        Diagnostics(out)
     }
 }
 

@@ -122,7 +122,9 @@ mod tests {
             + 1;
         assert_eq!(
             err,
-            format!("sky.yaml:{line}:5: error: pose `ready` names an unknown joint `l_elbo_flex`")
+            format!(
+                "sky.yaml:{line}:5: error: pose `ready` names an unknown joint `l_elbo_flex`; did you mean `l_elbow_flex`?"
+            )
         );
     }
 

@@ -192,7 +192,10 @@ pub(super) fn build(
             match by_name.get(joint_name) {
                 None => c.fail(
                     yaml_path!["poses", pose_name, joint_name],
-                    format!("pose `{pose_name}` names an unknown joint `{joint_name}`"),
+                    format!(
+                        "pose `{pose_name}` names an unknown joint `{joint_name}`{}",
+                        crate::diag::did_you_mean(joint_name, joints.iter().map(|j| &j.name))
+                    ),
                 ),
                 Some(&id) => {
                     let j = &joints[id.0];

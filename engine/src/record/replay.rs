@@ -329,6 +329,9 @@ fn same_decision(a: &TransitionRecord, b: &TransitionRecord) -> bool {
         && a.why == b.why
         && a.guard == b.guard
         && a.cues == b.cues
+        // The vars after it, where both have them (a take from before
+        // vars, or a show without them, compares the rest).
+        && (a.vars == b.vars || a.vars.is_empty() || b.vars.is_empty())
 }
 
 fn bitwise_eq(a: &[f64], b: &[f64]) -> bool {

@@ -10,6 +10,8 @@
 //! the wall-clock start of the take plus engine time.
 
 use schemars::JsonSchema;
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::perception::BallDetection;
@@ -178,6 +180,10 @@ pub struct TransitionRecord {
     /// The tags of the state it went to (takes before issue 16 have none).
     #[serde(default)]
     pub to_tags: Vec<String>,
+    /// The show's vars once it fired (its `set:` blocks applied), as the
+    /// console writes them (takes before issue 31 have none).
+    #[serde(default)]
+    pub vars: BTreeMap<String, String>,
 }
 
 impl From<&LastTransition> for TransitionRecord {
@@ -192,6 +198,7 @@ impl From<&LastTransition> for TransitionRecord {
             guard: t.guard.clone(),
             cues: t.cues.iter().map(|c| c.to_string()).collect(),
             to_tags: t.to_tags.clone(),
+            vars: t.vars.iter().cloned().collect(),
         }
     }
 }

@@ -73,6 +73,10 @@ pub mod caps {
     /// Tags on one state.
     pub const TAGS_PER_STATE: usize = 16;
     pub const GROUPS: usize = 100;
+    /// Vars a show may have.
+    pub const VARS: usize = 100;
+    /// Vars one `set:` may set.
+    pub const SETS: usize = 32;
     /// Words a choice parameter may take.
     pub const CHOICES: usize = 32;
 }
@@ -112,6 +116,13 @@ pub struct ShowFile {
     /// `false` (no unit); or a word from a list, `{choice: W, of: [...]}`.
     #[serde(default)]
     pub params: BTreeMap<String, ParamValue>,
+    /// The show's memory: values that change while it runs (`set:` on
+    /// transitions, `set_on_enter:` and `set_on_exit:` on states, or
+    /// `set_var` in the script), written like parameters: a number (its unit
+    /// at the end of its name sets its range), `true` or `false`, or one
+    /// word of a list. The value given is the initial value.
+    #[serde(default)]
+    pub vars: BTreeMap<String, ParamValue>,
     /// Animation name to file, relative to the show file.
     #[serde(default)]
     pub animations: BTreeMap<String, String>,
@@ -325,6 +336,43 @@ pub struct StateFile {
     /// a `caught` state as "caught"); the engine does not act on them.
     #[serde(default)]
     pub tags: Vec<String>,
+    /// Vars set on entering the state (after the transition's `set:`,
+    /// before `enter()`): var name to a value or an expression.
+    #[serde(default)]
+    pub set_on_enter: BTreeMap<String, SetValue>,
+    /// Vars set on leaving the state (after `exit()`, before the
+    /// transition's `set:`).
+    #[serde(default)]
+    pub set_on_exit: BTreeMap<String, SetValue>,
+}
+
+/// A var's new value as written: a number, `true` or `false`, or a Rhai
+/// expression over vars, parameters and the readers
+/// (`"misses_in_row_count + 1"`; a choice's word is a string: `"'cross'"`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum SetValue {
+    Number(f64),
+    Flag(bool),
+    Expr(String),
+}
+
+impl SetValue {
+    /// The value as an expression's text.
+    pub fn expression(&self) -> String {
+        match self {
+            SetValue::Number(x) => {
+                let t = format!("{x}");
+                if t.contains(['.', 'e', 'E', 'i', 'N']) {
+                    t
+                } else {
+                    format!("{t}.0")
+                }
+            }
+            SetValue::Flag(b) => b.to_string(),
+            SetValue::Expr(e) => e.clone(),
+        }
+    }
 }
 
 /// A number, or the name of a parameter.
@@ -375,4 +423,8 @@ pub struct TransitionFile {
     /// A Rhai expression that must be true.
     pub guard: Option<String>,
     pub to: Targets,
+    /// Vars set when it fires (after the state left's `set_on_exit:`,
+    /// before the state entered's `set_on_enter:`).
+    #[serde(default)]
+    pub set: BTreeMap<String, SetValue>,
 }

@@ -17,8 +17,12 @@
 //! every problem as `file:line:col: error: ...`. [`runtime::ShowRuntime`]
 //! runs a loaded show as the loop's controller.
 //!
+//! `vars:` are the show's memory: values set on transitions and on
+//! entering or leaving states (`vars.rs`).
+//!
 //! The files: `file.rs` the format as written (and its JSON schema),
-//! `load/` loading and validation, `graph.rs` the dot and Mermaid export,
+//! `load/` loading and validation, `vars.rs` the vars, their values and
+//! sets, `graph.rs` the dot and Mermaid export,
 //! `layout.rs` the laid-out graph as SVG (the rehearsal view draws it);
 //! this file the validated types.
 
@@ -30,6 +34,7 @@ pub mod reload;
 pub mod runtime;
 pub mod script;
 mod unused;
+pub mod vars;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -44,8 +49,8 @@ use crate::prediction::EstimatorKind;
 use script::ScriptHost;
 
 pub use file::{
-    EVENTS, Number, PARAM_UNITS, PartnerFile, PartnerProfile, ShowFile, StateFile, Targets,
-    TransitionFile, VariantFile, caps,
+    EVENTS, Number, PARAM_UNITS, PartnerFile, PartnerProfile, SetValue, ShowFile, StateFile,
+    Targets, TransitionFile, VariantFile, caps,
 };
 
 /// What fires a transition.
@@ -84,6 +89,8 @@ pub struct Transition {
     /// The group whose transition it is, if it is a group's (written once,
     /// in `groups:`, for every member).
     pub group: Option<String>,
+    /// The vars it sets when it fires (`set:`).
+    pub set: Vec<vars::VarSet>,
 }
 
 /// A group of states that share transitions (`groups:`). A member's
@@ -113,6 +120,9 @@ pub struct State {
     pub tags: Vec<String>,
     /// The group it is in directly, if any.
     pub group: Option<String>,
+    /// The vars set on entering it and on leaving it.
+    pub set_on_enter: Vec<vars::VarSet>,
+    pub set_on_exit: Vec<vars::VarSet>,
 }
 
 /// A loaded, validated show.
@@ -137,6 +147,8 @@ pub struct Show {
     /// The yes/no parameters and the choices (script constants too).
     pub flags: Vec<(String, bool)>,
     pub choices: Vec<(String, String)>,
+    /// The show's vars, in name order.
+    pub vars: Vec<vars::VarDef>,
     /// The variant it was loaded as, if any.
     pub variant: Option<String>,
     /// The variants the show file defines.
@@ -151,6 +163,10 @@ pub struct Show {
     pub script: ScriptHost,
     /// Every file the show was built from (for hot reload).
     pub sources: Vec<PathBuf>,
+    /// For a show built by a hot reload: its files whose contents differ
+    /// from the version it replaces (new files included), in `sources`
+    /// order. Empty for a show loaded at the start.
+    pub changed: Vec<PathBuf>,
     /// What the show declares and never uses (`skyshow check` says).
     pub warnings: crate::diag::Diagnostics,
 }

@@ -227,6 +227,13 @@ fn rebuild_loop(
     let mut stamps: Vec<Stamp> = files.iter().map(|f| stamp(f)).collect();
     // What the last result (or the running show) was built from.
     let mut last_built = fingerprint(&files);
+    // What the running version was built from, file by file: a new
+    // version names the files that changed since it.
+    let mut running_files: Vec<(PathBuf, Option<u64>)> = files
+        .iter()
+        .cloned()
+        .zip(last_built.iter().copied())
+        .collect();
     loop {
         let (mut first_seen, mut path) = match changes.recv_timeout(POLL) {
             Ok(change) => change,
@@ -255,12 +262,20 @@ fn rebuild_loop(
             let load =
                 std::panic::catch_unwind(|| Show::load_for_run(show, variant, Some(running)));
             match load {
-                Ok(Ok(s)) => {
+                Ok(Ok(mut s)) => {
                     // A reload may bring files (a new animation, a module).
                     if s.sources != files {
                         files = s.sources.clone();
                         stamps = files.iter().map(|f| stamp(f)).collect();
                     }
+                    let now: Vec<(PathBuf, Option<u64>)> =
+                        files.iter().cloned().zip(fingerprint(&files)).collect();
+                    s.changed = now
+                        .iter()
+                        .filter(|f| !running_files.contains(f))
+                        .map(|(p, _)| p.clone())
+                        .collect();
+                    running_files = now;
                     break Ok(Box::new(s));
                 }
                 Ok(Err(d)) => match changes.recv_timeout(REFUSE_AFTER) {

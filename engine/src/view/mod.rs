@@ -194,6 +194,8 @@ pub struct TickMsg {
     pub safe_rad: Vec<f64>,
     /// Why each of the current state's transitions has not fired.
     pub waiting: Option<Explained>,
+    /// The show's vars and their values, by name.
+    pub vars: Vec<(String, String)>,
     /// Messages the view's queue dropped so far.
     pub dropped: u64,
 }
@@ -405,6 +407,7 @@ impl View {
         view: &ShowView,
         desired: &Pose,
         explained: Option<Explained>,
+        vars: Vec<(String, String)>,
     ) {
         if let Some(k) = self.last_tick {
             self.missed_ticks += input.tick.saturating_sub(k + 1);
@@ -432,6 +435,7 @@ impl View {
             desired_rad: desired.rad.clone(),
             safe_rad: safe.rad.clone(),
             waiting: explained,
+            vars,
             dropped: self.dropped.load(Ordering::Relaxed),
         };
         self.send(Update::Tick(Box::new(msg)));

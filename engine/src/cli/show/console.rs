@@ -153,7 +153,9 @@ impl Controller for Console {
                     Ok(_) => {
                         self.running_since_s = now_s;
                         self.disk_broken = None;
-                        self.version += 1;
+                        // The version the swap below brings (the page and
+                        // the console's reload line show the same number).
+                        self.version = self.rt.version + 1;
                     }
                     Err(text) => {
                         let first = text.lines().next().unwrap_or_default().to_string();
@@ -268,7 +270,13 @@ impl Controller for Console {
             for t in &history {
                 v.transition(t);
             }
-            v.tick(input, &self.rt.view(), &out.pose, self.rt.explained.take());
+            v.tick(
+                input,
+                &self.rt.view(),
+                &out.pose,
+                self.rt.explained.take(),
+                self.rt.var_texts(),
+            );
         }
         if self.status_s > 0.0 && now_s >= self.next_status_s {
             self.next_status_s = now_s + self.status_s;

@@ -105,6 +105,10 @@ pub struct RunArgs {
     /// (by default a real-time run asks for both; docs/HARDWARE.md).
     #[arg(long)]
     pub no_realtime: bool,
+    /// Print no line of the run itself (its transitions, script lines and
+    /// status): `replay --world --quiet`. Not a flag of `run`.
+    #[arg(skip)]
+    pub quiet: bool,
     /// Stop after this many seconds of the run (default: when the throws
     /// or the take are done, or Ctrl-C).
     #[arg(long, allow_negative_numbers = true, value_parser = args::number(0.1, 1e6, "s"))]
@@ -243,40 +247,42 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         Some(Reloader::watch(&show)?)
     };
     let plane_z_m = show.calibration.plane_z_m;
-    outln!(
-        "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
-        show.name,
-        show.states.len(),
-        if a.fast {
-            "as fast as the CPU allows"
-        } else {
-            "in real time"
-        },
-        show.ik,
-        show.estimator,
-        match &live {
-            Some(l) => l.describe(),
-            None => {
-                let t = skyshow::sim::driver::CameraTiming::default();
-                format!(
-                    "the simulator's ({} Hz, each frame available {:.0} ms after its capture), the simulated guest throwing as `{profile}` ({})",
-                    t.rate_hz,
-                    t.latency_ns as f64 * 1e-6,
-                    match (a.profile, partner) {
-                        (Some(_), _) => "--profile",
-                        (None, Some(_)) => "the show's `partner:`",
-                        (None, None) =>
-                            "the default; a show's `partner:` or --profile chooses another",
-                    }
-                )
+    if !a.quiet {
+        outln!(
+            "skyshow run: `{}` ({} states), {}, ik {:?}, estimator {}, camera {}; Ctrl-C stops{}",
+            show.name,
+            show.states.len(),
+            if a.fast {
+                "as fast as the CPU allows"
+            } else {
+                "in real time"
+            },
+            show.ik,
+            show.estimator,
+            match &live {
+                Some(l) => l.describe(),
+                None => {
+                    let t = skyshow::sim::driver::CameraTiming::default();
+                    format!(
+                        "the simulator's ({} Hz, each frame available {:.0} ms after its capture), the simulated guest throwing as `{profile}` ({})",
+                        t.rate_hz,
+                        t.latency_ns as f64 * 1e-6,
+                        match (a.profile, partner) {
+                            (Some(_), _) => "--profile",
+                            (None, Some(_)) => "the show's `partner:`",
+                            (None, None) =>
+                                "the default; a show's `partner:` or --profile chooses another",
+                        }
+                    )
+                }
+            },
+            if reloader.is_some() {
+                "; edit the show's files to reload them"
+            } else {
+                ""
             }
-        },
-        if reloader.is_some() {
-            "; edit the show's files to reload them"
-        } else {
-            ""
-        }
-    );
+        );
+    }
     let mut metadata = std::collections::BTreeMap::new();
     metadata.insert("seed".to_string(), a.seed.to_string());
     metadata.insert("camera".to_string(), format!("{:?}", a.camera));
@@ -361,7 +367,11 @@ pub fn run_show(a: RunArgs) -> anyhow::Result<RunOutcome> {
         now_s: 0.0,
         frame_errors: 0,
         frame_error_said_s: None,
-        term: super::console::Terminal::stdout(),
+        term: if a.quiet {
+            super::console::Terminal::closed()
+        } else {
+            super::console::Terminal::stdout()
+        },
     };
     console.print();
     if let Some(rt) = super::realtime(a.fast, a.no_realtime) {

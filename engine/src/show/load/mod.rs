@@ -13,18 +13,19 @@
 //! of the load; `checks` the show file's sizes, names and parameters,
 //! checked before anything else; `states` the states built, their script
 //! hooks checked; `transitions` the transitions, their guards compiled and
-//! tried.
+//! tried; `vars` the vars and the `set:` blocks that change them.
 
 mod checks;
 mod states;
 mod transitions;
+mod vars;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::sync::Arc;
 
 use crate::animation::Clip;
-use crate::diag::{Diagnostic, Diagnostics, YamlLocator};
+use crate::diag::{Diagnostic, Diagnostics, YamlLocator, did_you_mean};
 use crate::figure::Figure;
 use crate::ik::Calibration;
 use crate::prediction::EstimatorKind;
@@ -56,6 +57,15 @@ impl Show {
         variant: Option<&str>,
         running: Option<&Figure>,
     ) -> Result<Show, Diagnostics> {
+        // Errors in the order the files are read, each file's in line order.
+        Self::load_unsorted(path, variant, running).map_err(Diagnostics::in_place_order)
+    }
+
+    fn load_unsorted(
+        path: &Path,
+        variant: Option<&str>,
+        running: Option<&Figure>,
+    ) -> Result<Show, Diagnostics> {
         let text = crate::diag::read_text(path, crate::diag::caps::YAML_BYTES).map_err(|e| {
             Diagnostics(vec![Diagnostic::file_error(
                 path,
@@ -74,7 +84,10 @@ impl Show {
                 if !file.params.contains_key(k) {
                     d.push(loc.error(
                         yaml_path!["variants", vname, "params", k],
-                        format!("variant `{vname}` sets `{k}`, which is not in the show's params"),
+                        format!(
+                            "variant `{vname}` sets `{k}`, which is not in the show's params{}",
+                            did_you_mean(k, file.params.keys())
+                        ),
                     ));
                 }
             }
@@ -88,12 +101,13 @@ impl Show {
                 d.push(Diagnostic::file_error(
                     path,
                     format!(
-                        "the show has no variant `{name}` (it has: {})",
+                        "the show has no variant `{name}` (it has: {}){}",
                         if known.is_empty() {
                             "none".to_string()
                         } else {
                             known.join(", ")
-                        }
+                        },
+                        did_you_mean(name, &known)
                     ),
                 ));
                 return Err(d);
@@ -193,6 +207,9 @@ impl Show {
             }
         }
 
+        // Vars: the show's memory, written like parameters.
+        let var_defs = vars::build_vars(&file, &loc, &mut d);
+
         // Animations.
         let mut clips = BTreeMap::new();
         for (name, rel) in &file.animations {
@@ -280,6 +297,7 @@ impl Show {
                 colors: known_colors,
                 clips: file.animations.keys().cloned().collect(),
                 joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
+                vars: var_defs.clone(),
             },
         ) {
             Ok(h) => {
@@ -309,33 +327,24 @@ impl Show {
             }
         };
 
-        let states = build_states(&file, &loc, &text, &mut script, &clips, &params, &mut d);
+        let states = build_states(
+            &file,
+            &loc,
+            &text,
+            &mut script,
+            &clips,
+            &params,
+            &var_defs,
+            &mut d,
+        );
         for (key, name) in [("initial", &file.initial), ("fallback", &file.fallback)] {
             if !file.states.contains_key(name) {
                 d.push(loc.error(
                     yaml_path![key],
-                    format!("{key} state `{name}` is not defined"),
-                ));
-            }
-        }
-        // Every state must be reachable from the initial or fallback state.
-        let mut reached: BTreeSet<&str> = BTreeSet::new();
-        let mut todo = vec![file.initial.as_str(), file.fallback.as_str()];
-        while let Some(s) = todo.pop() {
-            if !reached.insert(s) {
-                continue;
-            }
-            if let Some(st) = states.get(s) {
-                for t in &st.on {
-                    todo.extend(t.to.iter().map(String::as_str));
-                }
-            }
-        }
-        for name in file.states.keys() {
-            if !reached.contains(name.as_str()) {
-                d.push(loc.error(
-                    yaml_path!["states", name],
-                    format!("state `{name}` is unreachable: no transition leads to it"),
+                    format!(
+                        "{key} state `{name}` is not defined{}",
+                        did_you_mean(name, file.states.keys())
+                    ),
                 ));
             }
         }
@@ -348,6 +357,12 @@ impl Show {
             if let Ok(t) = crate::diag::read_text(p, crate::diag::caps::SCRIPT_BYTES) {
                 scripts.push((p.as_path(), t));
             }
+        }
+        // Every state must be reachable from the initial or fallback state;
+        // said only when nothing else is wrong, since a misspelled target
+        // (the cause) leaves the states behind it unreachable (its effect).
+        if !d.has_errors() {
+            check_reachable(&file, &states, &loc, &mut d);
         }
         let warnings = super::unused::warnings(&file, &loc, &scripts, &script.function_names());
         if !d.is_empty() {
@@ -369,6 +384,7 @@ impl Show {
             params,
             flags,
             choices,
+            vars: var_defs,
             variant: variant.map(str::to_string),
             variant_names: file.variants.keys().cloned().collect(),
             clips,
@@ -387,7 +403,38 @@ impl Show {
             partner: file.partner.clone(),
             script,
             sources,
+            changed: Vec::new(),
             warnings,
         })
+    }
+}
+
+/// States no transition leads to from the initial or fallback state, each
+/// an error at its name.
+fn check_reachable(
+    file: &ShowFile,
+    states: &BTreeMap<String, Arc<super::State>>,
+    loc: &YamlLocator,
+    d: &mut Diagnostics,
+) {
+    let mut reached: BTreeSet<&str> = BTreeSet::new();
+    let mut todo = vec![file.initial.as_str(), file.fallback.as_str()];
+    while let Some(s) = todo.pop() {
+        if !reached.insert(s) {
+            continue;
+        }
+        if let Some(st) = states.get(s) {
+            for t in &st.on {
+                todo.extend(t.to.iter().map(String::as_str));
+            }
+        }
+    }
+    for name in file.states.keys() {
+        if !reached.contains(name.as_str()) {
+            d.push(loc.error(
+                yaml_path!["states", name],
+                format!("state `{name}` is unreachable: no transition leads to it"),
+            ));
+        }
     }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use crate::animation::Clip;
 use crate::animation::gaze::GazeTarget;
-use crate::diag::{Diagnostics, YamlLocator};
+use crate::diag::{Diagnostics, YamlLocator, did_you_mean};
 use crate::yaml_path;
 
 use crate::show::file::{ShowFile, caps};
@@ -16,6 +16,7 @@ use crate::show::script::ScriptHost;
 use crate::show::{State, Transition};
 
 use super::transitions::build_transitions;
+use super::vars::build_sets;
 
 #[allow(clippy::too_many_arguments)]
 pub(super) fn build_states(
@@ -25,6 +26,7 @@ pub(super) fn build_states(
     script: &mut ScriptHost,
     clips: &BTreeMap<String, Clip>,
     params: &[(String, f64)],
+    vars: &[crate::show::vars::VarDef],
     d: &mut Diagnostics,
 ) -> BTreeMap<String, Arc<State>> {
     let mut out = BTreeMap::new();
@@ -54,7 +56,10 @@ pub(super) fn build_states(
             if !file.states.contains_key(m) && !file.groups.contains_key(m) {
                 d.push(loc.error(
                     yaml_path!["groups", g, "states", i],
-                    format!("group `{g}` names an unknown state `{m}` (nor is it a group)"),
+                    format!(
+                        "group `{g}` names an unknown state `{m}` (nor is it a group){}",
+                        did_you_mean(m, file.states.keys().chain(file.groups.keys()))
+                    ),
                 ));
             } else if m == g {
                 d.push(loc.error(
@@ -98,6 +103,7 @@ pub(super) fn build_states(
             text,
             script,
             params,
+            vars,
             d,
         );
         group_on.insert(g.as_str(), on);
@@ -128,7 +134,10 @@ pub(super) fn build_states(
                 }
                 None => d.push(loc.error(
                     yaml_path!["states", name, "use"],
-                    format!("state `{name}` uses `{base}`, which is not defined"),
+                    format!(
+                        "state `{name}` uses `{base}`, which is not defined{}",
+                        did_you_mean(base, file.states.keys())
+                    ),
                 )),
             }
         }
@@ -139,8 +148,9 @@ pub(super) fn build_states(
                 d.push(loc.error(
                     yaml_path!["states", name, key],
                     format!(
-                        "state `{name}`: the script {} has no function `{f}()`",
-                        script.path.display()
+                        "state `{name}`: the script {} has no function `{f}()`{}",
+                        script.path.display(),
+                        did_you_mean(f, &script.function_names())
                     ),
                 ));
             }
@@ -151,7 +161,8 @@ pub(super) fn build_states(
                     d.push(loc.error(
                         yaml_path!["states", name, key, i],
                         format!(
-                            "state `{name}` plays an unknown animation `{a}` (not in `animations`)"
+                            "state `{name}` plays an unknown animation `{a}` (not in `animations`){}",
+                            did_you_mean(a, file.animations.keys())
                         ),
                     ));
                 }
@@ -166,6 +177,24 @@ pub(super) fn build_states(
             text,
             script,
             params,
+            vars,
+            d,
+        );
+        // (`use:` copies no sets: they are the state's own.)
+        let set_on_enter = build_sets(
+            &raw.set_on_enter,
+            yaml_path!["states", name, "set_on_enter"],
+            vars,
+            loc,
+            script,
+            d,
+        );
+        let set_on_exit = build_sets(
+            &raw.set_on_exit,
+            yaml_path!["states", name, "set_on_exit"],
+            vars,
+            loc,
+            script,
             d,
         );
         // The groups it is in, innermost first; their transitions go
@@ -218,6 +247,8 @@ pub(super) fn build_states(
                 on,
                 tags,
                 group,
+                set_on_enter,
+                set_on_exit,
             }),
         );
     }

@@ -2,7 +2,7 @@
 //! trigger's event or guard checked, compiled and dry-run, and its target
 //! state known. Called by `states` for every state and group.
 
-use crate::diag::{Diagnostic, Diagnostics, PathSeg, YamlLocator};
+use crate::diag::{Diagnostic, Diagnostics, PathSeg, YamlLocator, did_you_mean};
 
 use crate::show::file::{EVENTS, Number, ShowFile, Targets};
 use crate::show::script::ScriptHost;
@@ -20,6 +20,7 @@ pub(super) fn build_transitions(
     text: &str,
     script: &mut ScriptHost,
     params: &[(String, f64)],
+    vars: &[crate::show::vars::VarDef],
     d: &mut Diagnostics,
 ) -> Vec<Transition> {
     let events: Vec<&str> = EVENTS.iter().map(|e| e.0).collect();
@@ -36,7 +37,13 @@ pub(super) fn build_transitions(
                     None => {
                         let mut path = at.clone();
                         path.push(PathSeg::Key(key.into()));
-                        d.push(loc.error(path, format!("unknown parameter `{p}`")));
+                        d.push(loc.error(
+                            path,
+                            format!(
+                                "unknown parameter `{p}`{}",
+                                did_you_mean(p, params.iter().map(|(n, _)| n))
+                            ),
+                        ));
                         0.0
                     }
                 },
@@ -49,7 +56,11 @@ pub(super) fn build_transitions(
                 path.push(PathSeg::Key("event".into()));
                 d.push(loc.error(
                     path,
-                    format!("unknown event `{e}` (known: {})", events.join(", ")),
+                    format!(
+                        "unknown event `{e}` (known: {}){}",
+                        events.join(", "),
+                        did_you_mean(e, &events)
+                    ),
                 ));
             }
             triggers.push(Trigger::Event(e.clone()));
@@ -145,15 +156,25 @@ pub(super) fn build_transitions(
                 if to.len() > 1 {
                     path.push(PathSeg::Index(k));
                 }
-                d.push(loc.error(path, format!("transition to an unknown state `{s}`")));
+                d.push(loc.error(
+                    path,
+                    format!(
+                        "transition to an unknown state `{s}`{}",
+                        did_you_mean(s, file.states.keys())
+                    ),
+                ));
             }
         }
+        let mut set_at = at.clone();
+        set_at.push(PathSeg::Key("set".into()));
+        let set = super::vars::build_sets(&t.set, set_at, vars, loc, script, d);
         on.push(Transition {
             trigger,
             guard,
             to,
             at: loc.locate(&at).to_string(),
             group: group.map(str::to_string),
+            set,
         });
     }
     on

@@ -157,6 +157,11 @@ impl ShowRuntime {
         for l in logs {
             self.say(now_s, format!("script: {l}"));
         }
+        let problems = std::mem::take(&mut self.show.script.ctx().var_problems);
+        for p in problems {
+            let text = format!("script: warning: {p}; the var keeps its value (said once)");
+            self.say_var_problem(now_s, p, text);
+        }
         let dropped = std::mem::take(&mut self.show.script.ctx().logs_dropped);
         if dropped > 0 {
             self.say(

@@ -70,6 +70,9 @@ pub struct LastTransition {
     pub cues: Vec<&'static str>,
     /// The tags of the state it went to (`miss`, `caught`, ...).
     pub to_tags: Vec<String>,
+    /// The show's vars once it fired (every `set:` of it applied), by
+    /// name, as written for a person.
+    pub vars: Vec<(String, String)>,
 }
 
 /// What the show is looking at and aiming for this tick, for recordings
@@ -146,6 +149,9 @@ pub struct ShowRuntime {
     pub throws_tracked: u64,
     pub script_errors: u64,
     pub transitions: u64,
+    /// The show's version: 0 as started, one more for each accepted
+    /// reload (the number the rehearsal view shows).
+    pub version: u64,
     /// Events injected by a scenario, raised on the next tick.
     injected: Vec<&'static str>,
     /// Procedural animation: joints a script holds at a value.
@@ -157,6 +163,10 @@ pub struct ShowRuntime {
     repeated: Option<Repeated>,
     /// After a script error the show stays in its fallback until then.
     fallback_hold_until_s: f64,
+    /// The `set:` of the transition being fired (taken by `switch`).
+    firing_set: Vec<crate::show::vars::VarSet>,
+    /// Refused var values already said (each is said once).
+    var_said: std::collections::BTreeSet<String>,
 }
 
 impl ShowRuntime {
@@ -213,11 +223,14 @@ impl ShowRuntime {
             explained: None,
             script_errors: 0,
             transitions: 0,
+            version: 0,
             injected: Vec::new(),
             procedural: Default::default(),
             figure_changed: None,
             repeated: None,
             fallback_hold_until_s: f64::NEG_INFINITY,
+            firing_set: Vec::new(),
+            var_said: Default::default(),
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -273,13 +286,22 @@ impl ShowRuntime {
         self.predictor.tracker.estimator().learned()
     }
 
-    pub fn swap(&mut self, show: Show, now_s: f64) {
+    pub fn swap(&mut self, mut show: Show, now_s: f64) {
         let keep = show.states.contains_key(&self.state);
+        self.version += 1;
+        let what = reload_what(self.version, &show.changed);
+        // The vars go on by name (docs/SHOWS.md, "Vars across a reload").
+        let (values, carried) =
+            crate::show::vars::carry_over(&self.show.script.var_values(), &show.vars);
+        show.script.set_var_values(values);
+        let vars = carried
+            .describe()
+            .map_or_else(String::new, |v| format!("; {v}"));
         let note = if keep {
-            format!("show reloaded; staying in `{}`", self.state)
+            format!("show reloaded ({what}); staying in `{}`{vars}", self.state)
         } else {
             format!(
-                "show reloaded; state `{}` is gone, going to the fallback `{}`",
+                "show reloaded ({what}); state `{}` is gone, going to the fallback `{}`{vars}",
                 self.state, show.fallback
             )
         };
@@ -314,6 +336,24 @@ impl ShowRuntime {
     fn say(&mut self, t_s: f64, text: String) {
         self.messages.push(ShowMessage { t_s, text });
     }
+}
+
+/// "version 2: shows/catch.yaml changed": the version a reload brings (the
+/// number the rehearsal view shows) and the files that changed for it.
+fn reload_what(version: u64, changed: &[std::path::PathBuf]) -> String {
+    if changed.is_empty() {
+        return format!("version {version}");
+    }
+    let names: Vec<String> = changed
+        .iter()
+        .take(6)
+        .map(|p| crate::diag::quote_path(p))
+        .collect();
+    let more = match changed.len().saturating_sub(6) {
+        0 => String::new(),
+        n => format!(" and {n} more"),
+    };
+    format!("version {version}: {}{more} changed", names.join(", "))
 }
 
 impl Controller for ShowRuntime {

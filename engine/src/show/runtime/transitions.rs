@@ -18,15 +18,27 @@ use crate::show::Trigger;
 use super::{LastTransition, ShowRuntime};
 
 /// A transition's reason for the console: the trigger, the guard's text
-/// if it had one, and the miss cues set when it fired (other than the one
-/// that was its trigger).
+/// if it had one, and the miss cues that decided it: those its guard read
+/// (`ball_lost()`) other than the one that was its trigger. A cue set but
+/// not read (`ball_lost` while a juggled ball flies on after a normal
+/// throw) did not decide anything and is not said.
 pub fn reason_text(t: &LastTransition) -> String {
     let mut reason = match &t.guard {
         Some(g) if t.why == "guard" => format!("guard `{g}`"),
         Some(g) => format!("{}, guard `{g}`", t.why),
         None => t.why.clone(),
     };
-    let cues: Vec<&str> = t.cues.iter().copied().filter(|c| *c != t.why).collect();
+    let read = |c: &str| {
+        t.guard
+            .as_deref()
+            .is_some_and(|g| crate::show::script::calls(g, c))
+    };
+    let cues: Vec<&str> = t
+        .cues
+        .iter()
+        .copied()
+        .filter(|c| *c != t.why && read(c))
+        .collect();
     if !cues.is_empty() {
         reason += &format!("; cue {}", cues.join(", "));
     }
@@ -204,8 +216,10 @@ impl ShowRuntime {
                 because: "an earlier transition fired".into(),
             });
             self.firing = Some((t.at.clone(), t.guard.as_ref().map(|g| g.0.clone())));
+            self.firing_set = t.set.clone();
             self.switch(&to, now_s, &why, current, true);
             self.firing = None;
+            self.firing_set.clear();
         }
         if explained.is_some() {
             self.explained = explained;
@@ -253,19 +267,28 @@ impl ShowRuntime {
         current: &Pose,
         run_exit: bool,
     ) {
+        // The vars change in this order: the state left's `set_on_exit:`
+        // (after its `exit()`), the transition's `set:`, the state
+        // entered's `set_on_enter:` (before its `enter()`); each block sees
+        // the values the one before it gave.
         if run_exit {
-            let exit = self
-                .show
-                .states
-                .get(&self.state)
-                .and_then(|s| s.exit.clone());
+            let leaving = self.show.states.get(&self.state).cloned();
+            let exit = leaving.as_ref().and_then(|s| s.exit.clone());
             if !self.call(exit, now_s, current) {
                 return;
             }
+            if let Some(st) = leaving {
+                self.apply_sets(&st.set_on_exit, now_s);
+            }
         }
+        let set = std::mem::take(&mut self.firing_set);
+        self.apply_sets(&set, now_s);
         let from = std::mem::replace(&mut self.state, to.to_string());
         self.state_since_s = now_s;
         self.transitions += 1;
+        if let Some(st) = self.show.states.get(to).cloned() {
+            self.apply_sets(&st.set_on_enter, now_s);
+        }
         let (at, guard) = match self.firing.take() {
             Some((at, guard)) => (Some(at), guard),
             None => (None, None),
@@ -284,6 +307,7 @@ impl ShowRuntime {
                 .get(to)
                 .map(|s| s.tags.clone())
                 .unwrap_or_default(),
+            vars: self.var_texts(),
         };
         let reason = reason_text(&t);
         if self.keep_history {
@@ -311,5 +335,61 @@ impl ShowRuntime {
         }
         self.say(now_s, format!("{from} -> {to} ({reason})"));
         self.call(st.enter.clone(), now_s, current);
+    }
+}
+
+impl ShowRuntime {
+    /// The vars' values now, by name, as written for a person.
+    pub fn var_texts(&self) -> Vec<(String, String)> {
+        self.show
+            .script
+            .var_values()
+            .into_iter()
+            .map(|(n, v)| (n, v.to_string()))
+            .collect()
+    }
+
+    /// Applies a `set:` block: every value is computed from the vars as
+    /// they were before the block (the inputs of this moment primed), then
+    /// those that fit their var are set. One that does not (NaN, out of
+    /// range, another kind, an error) leaves its var as it was, and is
+    /// said once.
+    pub(super) fn apply_sets(&mut self, sets: &[crate::show::vars::VarSet], now_s: f64) {
+        if sets.is_empty() {
+            return;
+        }
+        self.prime(now_s);
+        let results: Vec<Result<rhai::Dynamic, String>> = sets
+            .iter()
+            .map(|s| self.show.script.eval_value(&s.ast))
+            .collect();
+        let mut values = self.show.script.var_values();
+        for (set, r) in sets.iter().zip(results) {
+            let Some(def) = self.show.vars.iter().find(|d| d.name == set.var) else {
+                continue;
+            };
+            let checked = r.and_then(|v| def.check(&v));
+            let Some(slot) = values.iter_mut().find(|(n, _)| *n == set.var) else {
+                continue;
+            };
+            match checked {
+                Ok(v) => slot.1 = v,
+                Err(msg) => {
+                    let text = format!(
+                        "{}: warning: set `{}` to `{}`: {msg}; `{}` keeps {} (said once)",
+                        set.at, set.var, set.text, set.var, slot.1
+                    );
+                    self.say_var_problem(now_s, set.at.clone(), text);
+                }
+            }
+        }
+        self.show.script.set_var_values(values);
+    }
+
+    /// Says a refused var value the first time it happens at `key`.
+    pub(super) fn say_var_problem(&mut self, now_s: f64, key: String, text: String) {
+        if self.var_said.insert(key) {
+            self.say(now_s, text);
+        }
     }
 }

@@ -35,8 +35,9 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\"): the show has no animation `{name}` (it has: {})",
-            list_or_none(&self.clips)
+            "{call}(\"{name}\"): the show has no animation `{name}` (it has: {}){}",
+            list_or_none(&self.clips),
+            crate::diag::did_you_mean(name, &self.clips)
         ))
     }
 
@@ -45,9 +46,17 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {})",
-            list_or_none(&self.colors)
+            "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {}){}",
+            list_or_none(&self.colors),
+            crate::diag::did_you_mean(name, &self.colors)
         ))
+    }
+
+    pub(super) fn unknown_var(&self, name: &str, call: &str) -> String {
+        format!(
+            "{call}(\"{name}\"): the show has no var `{name}`{} (vars are declared under `vars:`)",
+            crate::diag::did_you_mean(name, self.vars.iter().map(|v| &v.name))
+        )
     }
 
     pub(super) fn joint(&self, name: &str, call: &str) -> Result<(), String> {
@@ -55,7 +64,8 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\", ...): the figure has no such joint"
+            "{call}(\"{name}\", ...): the figure has no such joint{}",
+            crate::diag::did_you_mean(name, &self.joints)
         ))
     }
 }
@@ -168,6 +178,46 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
                     .find(|(n, _)| n.as_str() == name.as_str())
                     .map(|(_, v)| *v)
                     .ok_or_else(|| format!("unknown parameter `{name}`").into())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "get_var",
+            move |name: ImmutableString| -> Result<Dynamic, Box<EvalAltResult>> {
+                let c = lock(&ctx);
+                c.vars
+                    .iter()
+                    .find(|(n, _)| n.as_str() == name.as_str())
+                    .map(|(_, v)| v.to_dynamic())
+                    .ok_or_else(|| c.known.unknown_var(&name, "get_var").into())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "set_var",
+            move |name: ImmutableString, value: Dynamic| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                let Some(def) = c.known.vars.iter().find(|v| v.name == name.as_str()) else {
+                    return Err(c.known.unknown_var(&name, "set_var").into());
+                };
+                // A value that does not fit is refused (the var keeps its
+                // value) and said by the runtime, not a script error.
+                match def.check(&value) {
+                    Ok(v) => {
+                        if let Some(slot) = c.vars.iter_mut().find(|(n, _)| n == name.as_str()) {
+                            slot.1 = v;
+                        }
+                    }
+                    Err(msg) => {
+                        let text = format!("set_var(\"{name}\", ...): {msg}");
+                        c.var_problems.push(text);
+                    }
+                }
+                Ok(())
             },
         );
     }
@@ -474,7 +524,8 @@ pub(super) fn show_value(v: &Dynamic) -> String {
     v.to_string()
 }
 
-pub(super) const COMMANDS: [&str; 16] = [
+pub(super) const COMMANDS: [&str; 17] = [
+    "set_var",
     "hand_to",
     "hand_to_catch",
     "hand_rest",

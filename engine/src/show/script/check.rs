@@ -98,9 +98,16 @@ pub(super) fn check_call(
         "set_joint" | "release_joint" => text(0).map_or(Ok(()), |n| known.joint(&n, name)),
         "allow_twist" => number(0).map_or(Ok(()), |(v, why)| twist_problem(v).map_err(|e| e + why.as_str())),
         "gaze" => text(0).map_or(Ok(()), |t| gaze_target(&t).map(|_| ())),
+        "get_var" | "set_var" => match text(0) {
+            Some(v) if !known.vars.iter().any(|d| d.name == v) => Err(known.unknown_var(&v, name)),
+            _ => Ok(()),
+        },
         "param" => match text(0) {
             Some(p) if !params.iter().any(|(n, _)| *n == p) => {
-                Err(format!("param(\"{p}\"): the show has no parameter `{p}`"))
+                Err(format!(
+                    "param(\"{p}\"): the show has no parameter `{p}`{}",
+                    crate::diag::did_you_mean(&p, params.iter().map(|(n, _)| n))
+                ))
             }
             _ => Ok(()),
         },

@@ -51,8 +51,19 @@ impl ScriptHost {
         for (name, v) in &known.choices {
             scope.push_constant(name.clone(), ImmutableString::from(v.as_str()));
         }
+        // Vars are variables of the scope (guards and `set:` read them by
+        // name), kept in step with the context's values.
+        for v in &known.vars {
+            scope.push_dynamic(v.name.clone(), v.initial.to_dynamic());
+        }
+        let vars = known
+            .vars
+            .iter()
+            .map(|v| (v.name.clone(), v.initial.clone()))
+            .collect();
         let ctx = Arc::new(Mutex::new(ScriptCtx {
             known,
+            vars,
             ..ScriptCtx::default()
         }));
         let folder = path.parent().unwrap_or(Path::new("."));
@@ -200,6 +211,7 @@ impl ScriptHost {
 
     /// Evaluates a guard. Whatever it asks for is dropped: a guard reads.
     pub fn eval_guard(&mut self, guard: &AST) -> Result<bool, GuardError> {
+        self.sync_vars();
         let r = self
             .engine
             .eval_ast_with_scope::<bool>(&mut self.scope, guard);
@@ -218,6 +230,7 @@ impl ScriptHost {
     /// the rehearsal view's "why has it not fired". At most
     /// [`GUARD_READS`] of them, in the order written.
     pub fn guard_reads(&mut self, guard_text: &str) -> Vec<(String, String)> {
+        self.sync_vars();
         if !self.read_terms.contains_key(guard_text) {
             let terms = self.terms_of(guard_text);
             for term in &terms {
@@ -307,32 +320,134 @@ impl ScriptHost {
     /// away would fail every time it is tried, so it is refused now. Other
     /// failures may depend on the moment and are left to the run.
     pub fn dry_run_guard(&mut self, guard: &AST) -> Result<(), String> {
+        match self.dry_run_value(guard)? {
+            Some(v) if !v.is_bool() => Err(format!(
+                "a guard must be true or false, this one gives {} ({v})",
+                v.type_name()
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// Evaluates an expression (a guard, a `set:` value) once at load time
+    /// in the neutral moment: its value, `None` if it failed in a way that
+    /// may depend on the moment, or the error that it would give every time
+    /// (an unknown function or name, a runaway).
+    pub fn dry_run_value(&mut self, expr: &AST) -> Result<Option<Dynamic>, String> {
+        self.sync_vars();
         self.budget.start(LOAD_BUDGET);
         let r = self
             .engine
-            .eval_ast_with_scope::<Dynamic>(&mut self.scope, guard);
+            .eval_ast_with_scope::<Dynamic>(&mut self.scope, expr);
         self.budget
             .deadline_ns
             .store(0, std::sync::atomic::Ordering::Relaxed);
         self.ctx().clear_requests();
         match r {
-            Ok(v) if v.is_bool() => Ok(()),
-            Ok(v) => Err(format!(
-                "a guard must be true or false, this one gives {} ({v})",
-                v.type_name()
-            )),
+            Ok(v) => Ok(Some(v)),
             Err(e) => match innermost(&e) {
-                EvalAltResult::ErrorFunctionNotFound(sig, _) => Err(format!(
-                    "calls `{sig}`, which neither the script nor the show API defines"
-                )),
-                EvalAltResult::ErrorVariableNotFound(name, _) => Err(format!(
-                    "`{name}` is not a parameter or a name the guard can use"
-                )),
+                EvalAltResult::ErrorFunctionNotFound(sig, _) => {
+                    let called = sig.split([' ', '(']).next().unwrap_or("");
+                    let mut known = self.function_names();
+                    known.extend(READERS.iter().map(|r| r.to_string()));
+                    Err(format!(
+                        "calls `{sig}`, which neither the script nor the show API defines{}",
+                        crate::diag::did_you_mean(called, &known)
+                    ))
+                }
+                EvalAltResult::ErrorVariableNotFound(name, _) => {
+                    let known: Vec<String> = self
+                        .scope
+                        .iter_raw()
+                        .map(|(n, _, _)| n.to_string())
+                        .collect();
+                    Err(format!(
+                        "`{name}` is not a parameter or a name the guard can use{}",
+                        crate::diag::did_you_mean(name, &known)
+                    ))
+                }
                 EvalAltResult::ErrorTerminated(..) | EvalAltResult::ErrorTooManyOperations(..) => {
                     Err("runs too long (a runaway loop?)".into())
                 }
-                _ => Ok(()),
+                _ => Ok(None),
             },
+        }
+    }
+
+    /// Whether the expression `text` can be valued at load time: it names
+    /// no var and calls no function (only literals, parameters and
+    /// operators).
+    pub fn is_constant(&self, text: &str) -> bool {
+        let Ok(ast) = self
+            .engine
+            .compile_expression_with_scope(&Scope::new(), text)
+        else {
+            return false;
+        };
+        let vars: Vec<String> = self
+            .ctx()
+            .known
+            .vars
+            .iter()
+            .map(|v| v.name.clone())
+            .collect();
+        let mut constant = true;
+        ast.walk(&mut |path: &[rhai::ASTNode]| {
+            match path.last() {
+                Some(rhai::ASTNode::Expr(rhai::Expr::Variable(v, _, _)))
+                    if vars.iter().any(|n| n.as_str() == v.1.as_str()) =>
+                {
+                    constant = false;
+                }
+                Some(rhai::ASTNode::Expr(rhai::Expr::FnCall(call, _)))
+                | Some(rhai::ASTNode::Stmt(rhai::Stmt::FnCall(call, _)))
+                    if call
+                        .name
+                        .chars()
+                        .next()
+                        .is_some_and(|c| c.is_alphabetic() || c == '_') =>
+                {
+                    constant = false;
+                }
+                _ => {}
+            }
+            true
+        });
+        constant
+    }
+
+    /// Evaluates a `set:` value now (the inputs primed, the vars as they
+    /// are).
+    pub fn eval_value(&mut self, expr: &AST) -> Result<Dynamic, String> {
+        self.sync_vars();
+        let r = self
+            .engine
+            .eval_ast_with_scope::<Dynamic>(&mut self.scope, expr);
+        self.ctx().clear_requests();
+        r.map_err(|e| self.describe(&e))
+    }
+
+    /// The vars' values now.
+    pub fn var_values(&self) -> Vec<(String, crate::show::vars::VarValue)> {
+        self.ctx().vars.clone()
+    }
+
+    /// Sets the vars' values (a `set:` block, a reload's carried values).
+    pub fn set_var_values(&mut self, values: Vec<(String, crate::show::vars::VarValue)>) {
+        self.ctx().vars = values;
+        self.sync_vars();
+    }
+
+    /// The scope's vars made the context's values (a script's `set_var`
+    /// changes the context).
+    fn sync_vars(&mut self) {
+        let values = self.ctx().vars.clone();
+        for (name, v) in values {
+            // (A constant of the same name, from the script's top level, is
+            // refused at load; never updated, which would panic.)
+            if self.scope.is_constant(&name) == Some(false) {
+                self.scope.set_value(name, v.to_dynamic());
+            }
         }
     }
 

@@ -46,6 +46,17 @@ pub use error::{GuardError, ScriptError};
 pub use host::ScriptHost;
 pub use sandbox::{Budget, SandboxResolver, engine};
 
+/// Whether the expression `text` calls the function `name` (`name(` with
+/// no letter, digit or `_` before it): what a guard read, from its text.
+pub fn calls(text: &str, name: &str) -> bool {
+    let ident = |c: char| c.is_alphanumeric() || c == '_';
+    text.match_indices(name).any(|(i, _)| {
+        let before = text[..i].chars().next_back();
+        let after = text[i + name.len()..].trim_start();
+        !before.is_some_and(ident) && after.starts_with('(')
+    })
+}
+
 /// What a script sees and asks for during one call.
 #[derive(Debug, Default)]
 pub struct ScriptCtx {
@@ -90,6 +101,12 @@ pub struct ScriptCtx {
     pub logs_dropped: usize,
     /// What the show's files define, for checking the API's arguments.
     pub known: Known,
+    /// The show's vars and their values now (the runtime's memory; guards
+    /// read them from the scope, which [`ScriptHost`] keeps in step).
+    pub vars: Vec<(String, crate::show::vars::VarValue)>,
+    /// `set_var` calls refused (a value that does not fit): said by the
+    /// runtime, once each; the var kept its value.
+    pub var_problems: Vec<String>,
 }
 
 /// What the API's names must be among: the ball colours the pipeline
@@ -102,6 +119,8 @@ pub struct Known {
     /// The show's yes/no parameters and choices: constants too.
     pub flags: Vec<(String, bool)>,
     pub choices: Vec<(String, String)>,
+    /// The show's vars (`var`, `set_var`; guards read them by name).
+    pub vars: Vec<crate::show::vars::VarDef>,
 }
 
 impl ScriptCtx {
@@ -148,4 +167,16 @@ pub const MAX_OPERATIONS: u64 = 200_000;
 
 fn lock(ctx: &Arc<Mutex<ScriptCtx>>) -> MutexGuard<'_, ScriptCtx> {
     ctx.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_guard_calls_a_function_only_by_its_whole_name() {
+        assert!(super::calls("miss_when_lost && ball_lost()", "ball_lost"));
+        assert!(super::calls("!ball_lost ()", "ball_lost"));
+        assert!(!super::calls("was_ball_lost()", "ball_lost"));
+        assert!(!super::calls("miss_when_lost", "ball_lost"));
+        assert!(!super::calls("ball_lost_ok()", "ball_lost"));
+    }
 }

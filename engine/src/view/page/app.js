@@ -110,7 +110,24 @@ function onTick(t) {
     if (j.safe.length > JOINT_SAMPLES) { j.safe.shift(); j.desired.shift(); }
   }
   drawWaiting(t.waiting);
+  drawVars(t.vars);
+  if (t.missed_ticks > 0) $("timing-help").classList.add("shown");
   if (!dirty) { dirty = true; requestAnimationFrame(draw); }
+}
+
+// The show's vars and their values now (its memory: docs/SHOWS.md).
+function drawVars(vars) {
+  const body = $("vars").tBodies[0];
+  if (!vars || !vars.length) {
+    body.replaceChildren(el("tr", "", ""));
+    body.firstChild.append(el("td", "", "the show has no vars"));
+    return;
+  }
+  body.replaceChildren(...vars.map(([name, value]) => {
+    const tr = el("tr");
+    tr.append(el("td", "", name), el("td", "value", value));
+    return tr;
+  }));
 }
 
 function whyNot(s) {
@@ -217,8 +234,8 @@ function onReload(r) {
     if (d.excerpt.length) {
       const pre = el("pre");
       for (const [n, line] of d.excerpt) {
-        const row = el("span", n === d.line ? "hit" : "", String(n).padStart(4) + " | " + line);
-        pre.append(row, "\n");
+        const row = el("span", n === d.line ? "row hit" : "row", String(n).padStart(4) + " | " + line);
+        pre.append(row);
       }
       div.append(pre);
     }
