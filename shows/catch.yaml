@@ -39,7 +39,9 @@ params:
   # within reach (beyond the paper, which used the arm alone).
   twist_max_rad: 0.3
 
+vars: {misses_in_row_count: 0}   # misses since the last catch: the third plays `dismay`
 animations:
+  dismay: ../animations/dismay.yaml
   shrug: ../animations/shrug.yaml
   head_shake: ../animations/head_shake.yaml
   look_down: ../animations/look_down.yaml
@@ -65,10 +67,11 @@ groups:
     states: [missed, missed_behind]
     tags: [miss]
     on:
+      - {event: animation_done, guard: "misses_in_row_count >= 3", to: dismayed, set: {misses_in_row_count: 0}}
       - {event: animation_done, guard: "catch_was_reachable()", to: apologise}
       - {event: animation_done, to: encourage}
   owning_it:
-    states: [apologise, encourage]
+    states: [apologise, encourage, dismayed]
     on:
       - {event: animation_done, to: wait}
   # From the catch to the throw, a ball seen behind the figure is a miss.
@@ -125,6 +128,7 @@ states:
     enter: on_throw
     gaze: user
     tags: [caught]
+    set_on_enter: {misses_in_row_count: 0}
     on:
       - {event: animation_done, to: back}
 
@@ -136,10 +140,12 @@ states:
   # The two misses differ only in what they play (their group says the rest).
   missed:
     enter: on_missed
+    set_on_enter: {misses_in_row_count: "misses_in_row_count + 1"}
     play_one_of: [shrug, head_shake, look_down]
 
   missed_behind:
     enter: on_missed
+    set_on_enter: {misses_in_row_count: "misses_in_row_count + 1"}
     play: [look_behind]
 
   # Turn the palm over for a moment: no ball stays in it.
@@ -153,6 +159,9 @@ states:
     enter: palm_up
     play: [apologise]
     gaze: user
+
+  dismayed:
+    play: [dismay]
 
   # The throw was out of reach: invite another, to the palm.
   encourage:

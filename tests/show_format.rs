@@ -38,6 +38,7 @@ fn a_group_s_transitions_come_before_its_members_own_outermost_first() {
         order,
         [
             (Some("ready"), "catch"),
+            (Some("missing"), "dismayed"),
             (Some("missing"), "apologise"),
             (Some("missing"), "encourage")
         ]
@@ -72,11 +73,15 @@ fn a_group_s_mistakes_are_located() {
     let s = Sandbox::new();
     s.edit(
         "shows/catch.yaml",
-        "    states: [apologise, encourage]",
-        "    states: [apologise, encourage, missed, nobody]",
+        "    states: [apologise, encourage, dismayed]",
+        "    states: [apologise, encourage, dismayed, missed, nobody]",
     );
     let e = load_err(&s);
-    let line = line_of(&s, "shows/catch.yaml", "[apologise, encourage, missed");
+    let line = line_of(
+        &s,
+        "shows/catch.yaml",
+        "[apologise, encourage, dismayed, missed",
+    );
     assert!(
         e.contains(&format!("catch.yaml:{line}:"))
             && e.contains("state `missed` is in two groups, `missing` and `owning_it`"),
@@ -316,6 +321,11 @@ fn a_show_in_the_old_form_still_loads() {
     };
     for (name, st) in &show.states {
         let (mut old, mut now) = (targets(st), targets(&new.states[name]));
+        // The misses' first transition, to `dismayed` after three in a
+        // row, is new (issue 31: vars); the rest is as it was.
+        if ["missed", "missed_behind"].contains(&name.as_str()) {
+            now.retain(|(_, to)| to != &["dismayed".to_string()]);
+        }
         if name == "to_throw" {
             assert_ne!(old, now);
             old.sort();

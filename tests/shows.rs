@@ -733,7 +733,7 @@ mod scenarios {
 
     #[test]
     fn the_shipped_scenarios_pass() {
-        for name in ["catch_and_throw", "catch_miss"] {
+        for name in ["catch_and_throw", "catch_miss", "misses_in_a_row"] {
             let o =
                 skyshow::lab::scenario::run(&repo().join(format!("shows/scenarios/{name}.yaml")))
                     .unwrap();

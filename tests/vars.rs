@@ -14,8 +14,8 @@ fn with_vars(vars: &str, edits: &[(&str, &str, &str)]) -> Sandbox {
     let s = Sandbox::new();
     s.edit(
         "shows/catch.yaml",
-        "\nanimations:\n",
-        &format!("\nvars:\n{vars}\nanimations:\n"),
+        "vars: {misses_in_row_count: 0}",
+        &format!("vars:\n  misses_in_row_count: 0\n{vars}"),
     );
     for (rel, from, to) in edits {
         s.edit(rel, from, to);
@@ -333,7 +333,58 @@ fn a_reload_keeps_vars_by_name_and_says_which() {
     assert!(rt.var_texts().iter().all(|(n, _)| n != "mood"));
     let line = &rt.messages[0].text;
     assert!(
-        line.ends_with("; vars: kept trace_count; new fresh_m; dropped mood; restarted at the initial value seen (kind, range or words changed)"),
+        line.ends_with("; vars: kept misses_in_row_count, trace_count; new fresh_m; dropped mood; restarted at the initial value seen (kind, range or words changed)"),
         "{line}"
     );
+}
+
+/// The shipped catch show with a novice thrower (seed 1): the third miss
+/// in a row plays the bigger reaction, and only the third.
+#[test]
+fn a_novice_sees_the_figure_dismayed_after_three_misses_in_a_row() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("run")
+        .arg(crate::util::repo().join("shows/catch.yaml"))
+        .args([
+            "--fast",
+            "--throws",
+            "20",
+            "--profile",
+            "novice",
+            "--seed",
+            "1",
+        ])
+        .args(["--no-record", "--status-s", "0"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{text}");
+    // The simulator's verdicts and the show's reactions, in order.
+    let mut misses_in_row = 0;
+    let mut dismayed = 0;
+    for line in text.lines() {
+        if line.contains("sim: throw") {
+            if line.contains(" missed ") {
+                misses_in_row += 1;
+            } else if line.contains(" caught ") {
+                misses_in_row = 0;
+            }
+        }
+        if line.contains("missed -> dismayed") || line.contains("missed_behind -> dismayed") {
+            assert_eq!(
+                misses_in_row % 3,
+                0,
+                "dismayed after {misses_in_row} misses:\n{text}"
+            );
+            dismayed += 1;
+        }
+        if line.contains("missed -> apologise") || line.contains("missed -> encourage") {
+            assert_ne!(
+                misses_in_row % 3,
+                0,
+                "no dismay after {misses_in_row} misses:\n{text}"
+            );
+        }
+    }
+    assert!(dismayed >= 1, "no dismay in 20 novice throws:\n{text}");
 }

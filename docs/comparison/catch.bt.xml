@@ -2,7 +2,8 @@
 <!-- The catch show (shows/catch.yaml) as a BehaviorTree.CPP 4 tree, for the
      comparison in docs/SHOWS.md. Not run by skyshow. Every condition and
      action is a C++ node class registered with the factory; the blackboard
-     holds the ball, the prediction and the parameters. A behaviour tree
+     holds the ball, the prediction, the parameters and the misses in a
+     row (set by BehaviorTree.CPP 4's own Script nodes). A behaviour tree
      has no states: the game's phases become a sequence ticked at 30 Hz, and
      "what interrupts what" becomes reactive nodes around it. -->
 <root BTCPP_format="4" main_tree_to_execute="Catch">
@@ -47,6 +48,7 @@
           </Sequence>
         </ReactiveSequence>
         <PlayAnimation name="throw" on_start="OnThrow"/>
+        <Script code="misses_in_row := 0"/>
         <PlayAnimation name="from_throw"/>
       </Sequence>
       <SubTree ID="OwnTheMiss"/>
@@ -56,6 +58,7 @@
   <BehaviorTree ID="OwnTheMiss">
     <Sequence>
       <OnMissed/>
+      <Script code="misses_in_row := misses_in_row + 1"/>
       <Fallback>
         <Sequence>
           <BallBehind/>
@@ -67,6 +70,11 @@
            ReactiveFallback restarts only between ticks of this sequence,
            so each animation node must check for it itself. -->
       <Fallback>
+        <Sequence>
+          <ScriptCondition code="misses_in_row >= 3"/>
+          <Script code="misses_in_row := 0"/>
+          <PlayAnimation name="dismay" interruptible="true"/>
+        </Sequence>
         <Sequence>
           <CatchWasReachable/>
           <PlayAnimation name="apologise" interruptible="true"/>

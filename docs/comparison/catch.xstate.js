@@ -1,7 +1,7 @@
 // The catch show (shows/catch.yaml) as an XState v5 machine, for the
 // comparison in docs/SHOWS.md. Not run by skyshow: guards and actions would
 // be TypeScript functions supplied to `setup({ guards, actions, delays })`.
-import { setup } from "xstate";
+import { assign, setup } from "xstate";
 
 export const catchMachine = setup({
   guards: {
@@ -13,6 +13,11 @@ export const catchMachine = setup({
     belowPlane: ({ context }) => context.ballBelowPlane,
     behind: ({ context }) => context.ballBehind,
     catchWasReachable: ({ context }) => context.catchWasReachable,
+    thirdMissInARow: ({ context }) => context.missesInRow >= 3,
+  },
+  actions: {
+    countMiss: assign({ missesInRow: ({ context }) => context.missesInRow + 1 }),
+    resetMisses: assign({ missesInRow: 0 }),
   },
   delays: {
     // XState has no "relative to the predicted catch": a delay is computed
@@ -24,6 +29,7 @@ export const catchMachine = setup({
 }).createMachine({
   id: "catch",
   initial: "ready",
+  context: { missesInRow: 0 },
   states: {
     ready: {
       initial: "wait",
@@ -37,10 +43,11 @@ export const catchMachine = setup({
           ],
         },
         missing: {
-          entry: "onMissed",
+          entry: ["onMissed", "countMiss"],
           initial: "missed",
           on: {
             ANIMATION_DONE: [
+              { guard: "thirdMissInARow", target: "owningIt.dismayed", actions: "resetMisses" },
               { guard: "catchWasReachable", target: "owningIt.apologise" },
               { target: "owningIt.encourage" },
             ],
@@ -56,6 +63,7 @@ export const catchMachine = setup({
           states: {
             apologise: { entry: "playApologise" },
             encourage: { entry: "playEncourage" },
+            dismayed: { entry: "playDismay" },
           },
         },
       },
@@ -98,7 +106,7 @@ export const catchMachine = setup({
         },
       },
     },
-    throw: { entry: "onThrow", on: { ANIMATION_DONE: "back" } },
+    throw: { entry: ["onThrow", "resetMisses"], on: { ANIMATION_DONE: "back" } },
     back: { entry: "playFromThrow", on: { ANIMATION_DONE: "ready.wait" } },
     emptyHand: { entry: "onMissed", after: { 600: "ready.wait" } },
   },
