@@ -74,11 +74,14 @@ groups:
     states: [apologise, encourage, dismayed]
     on:
       - {event: animation_done, to: wait}
-  # From the catch to the throw, a ball seen behind the figure is a miss.
+  # From the catch to the throw, a ball seen behind the figure is a miss,
+  # and so is a ball the figure believed it held seen leaving the hand (no
+  # throw with an empty hand).
   holding:
     states: [catch, after_the_catch]
     on:
       - {event: ball_behind, to: missed_behind}
+      - {event: ball_dropped, to: missed}
   # After the catch time, so is a ball that flew out of sight.
   after_the_catch:
     states: [settle, to_throw]
@@ -119,8 +122,6 @@ states:
     play: [to_throw]
     gaze: user
     on:
-      # A drop seen late still stops the throw: no throw with an empty hand.
-      - {event: ball_below_plane, to: missed}
       - {event: animation_done, to: throw}
 
   # The figure believes it holds the ball: it throws it back.

@@ -14,6 +14,7 @@ mod estop;
 mod experiments;
 mod flight;
 mod fuzz;
+mod held_ball;
 mod ik;
 mod messages;
 mod oni;

@@ -218,7 +218,9 @@ fn a_reload_names_the_files_that_changed_and_the_version() {
     let yaml = s.show().display().to_string();
     assert_eq!(
         said,
-        format!("show reloaded (version 1: {yaml} changed); staying in `wait`")
+        format!(
+            "show reloaded (version 1: {yaml} changed); staying in `wait`; vars: kept misses_in_row_count"
+        )
     );
     let said = reload(
         "shows/catch.rhai",

@@ -310,9 +310,7 @@ fn a_show_in_the_old_form_still_loads() {
         show.warnings
     );
     // The same transitions as the new form, state by state, in the same
-    // order (the new form writes the shared ones once), but for one:
-    // `to_throw` now tries its groups' `ball_behind` and `ball_lost` before
-    // its own `ball_below_plane` (docs/SHOWS.md).
+    // order (the new form writes the shared ones once).
     let new = Show::load(&repo().join("shows/catch.yaml")).unwrap();
     let targets = |s: &skyshow::show::State| -> Vec<(String, Vec<String>)> {
         s.on.iter()
@@ -322,14 +320,18 @@ fn a_show_in_the_old_form_still_loads() {
     for (name, st) in &show.states {
         let (mut old, mut now) = (targets(st), targets(&new.states[name]));
         // The misses' first transition, to `dismayed` after three in a
-        // row, is new (issue 31: vars); the rest is as it was.
+        // row, is new (issue 31: vars), and so is `holding`'s
+        // `ball_dropped`, which replaced `to_throw`'s `ball_below_plane`
+        // (issue 31: the held ball); the rest is as it was.
         if ["missed", "missed_behind"].contains(&name.as_str()) {
             now.retain(|(_, to)| to != &["dismayed".to_string()]);
         }
+        now.retain(|(trigger, _)| trigger != "Event(\"ball_dropped\")");
         if name == "to_throw" {
-            assert_ne!(old, now);
-            old.sort();
-            now.sort();
+            // (Its groups' `ball_behind` and `ball_lost` came before its own
+            // `ball_below_plane`, the one order the groups changed; with that
+            // transition gone the order is the old one again.)
+            old.retain(|(trigger, _)| trigger != "Event(\"ball_below_plane\")");
         }
         assert_eq!(old, now, "state `{name}`");
     }

@@ -18,7 +18,7 @@ use crate::figure::IkKind;
 use crate::prediction::EstimatorKind;
 
 /// The events the engine raises for transitions.
-pub const EVENTS: [(&str, &str); 7] = [
+pub const EVENTS: [(&str, &str); 8] = [
     (
         "ball_incoming",
         "a throw toward the figure has a predicted catch",
@@ -36,6 +36,10 @@ pub const EVENTS: [(&str, &str); 7] = [
     (
         "throw_ended",
         "the throw's ball is no longer in flight (caught, dropped, lost)",
+    ),
+    (
+        "ball_dropped",
+        "the figure believed its hand held the ball and the camera saw it leave (the figure's own throw is not a drop)",
     ),
     (
         "animation_done",

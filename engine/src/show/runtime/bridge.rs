@@ -80,6 +80,7 @@ impl ShowRuntime {
         c.below_plane = self.cues.ball_below_plane;
         c.behind = self.cues.ball_behind;
         c.lost = self.cues.ball_lost;
+        c.ball_in_hand = self.held;
         c.guest_m = self.guest_m;
         c.throws = i64::from(self.predictor.tracker.throws());
         c.params = self.show.params.clone();

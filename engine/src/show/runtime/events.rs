@@ -5,7 +5,8 @@
 //! clock, positions in metres, world frame): the guest's head, the balls of
 //! the active colours handed to [`Predictor::observe_all`](crate::prediction::Predictor::observe_all),
 //! and from its answer `throw_ended`, `ball_below_plane`, `ball_behind`,
-//! `ball_lost`; then `ball_incoming` once a throw has a predicted catch,
+//! `ball_lost`, and `ball_dropped` when the held ball leaves the hand
+//! (`hand.rs`); then `ball_incoming` once a throw has a predicted catch,
 //! `catch_time` when its time comes, `animation_done` when a clip ended,
 //! and the events a scenario injected. Scenario tests inject throws and
 //! events here too (`skyshow test`).
@@ -26,6 +27,13 @@ impl ShowRuntime {
         finished: &[String],
     ) -> Vec<&'static str> {
         let mut ev = Vec::new();
+        // The palm where the last safe setpoints put it (for a drop).
+        let palm_m = self
+            .show
+            .figure
+            .left_arm
+            .forward(input.commanded.pose())
+            .position_m;
         for o in input.new {
             // A head seen at a non-finite place (a bad depth reading) is
             // not seen.
@@ -44,13 +52,16 @@ impl ShowRuntime {
                 &candidates,
             );
             self.ball_m = det;
+            let mut started = false;
             match out.event {
                 Some(ThrowEvent::Started { .. }) => {
                     self.throws_tracked += 1;
                     self.last_reachable = None;
                     self.incoming_raised = false;
                     self.catch_time_raised = false;
+                    self.catch_armed = true;
                     self.cues = Default::default();
+                    started = true;
                 }
                 Some(ThrowEvent::Ended { .. }) => ev.push("throw_ended"),
                 None => {}
@@ -63,6 +74,12 @@ impl ShowRuntime {
             }
             if out.cues.ball_lost && !self.cues.ball_lost {
                 ev.push("ball_lost");
+            }
+            // A new throw toward the figure is its own ball, not the held one.
+            let in_flight =
+                started || (out.active && self.incoming_raised && !self.catch_time_raised);
+            if self.watch_drop(det, &palm_m, in_flight) && !ev.contains(&"ball_dropped") {
+                ev.push("ball_dropped");
             }
             self.cues = out.cues;
             self.throw_active = out.active;
@@ -105,6 +122,7 @@ impl ShowRuntime {
         });
         self.incoming_raised = false;
         self.catch_time_raised = false;
+        self.catch_armed = true;
         self.cues = Default::default();
         let p = Vector3::new(x_m, y_m, self.show.calibration.plane_z_m);
         self.last_reachable = Some(self.reachable(&p));
@@ -129,6 +147,7 @@ impl ShowRuntime {
             "ball_behind" => self.cues.ball_behind = true,
             "ball_lost" => self.cues.ball_lost = true,
             "throw_ended" => self.throw_active = false,
+            "ball_dropped" => self.held = false,
             _ => {}
         }
         self.injected.push(e);

@@ -3,7 +3,7 @@
 //! Each tick, in order: the prediction stage takes the new observations;
 //! the engine's events are raised (`ball_incoming`, `catch_time`,
 //! `ball_below_plane`, `ball_behind`, `ball_lost`, `throw_ended`,
-//! `animation_done`); the
+//! `ball_dropped`, `animation_done`); the
 //! current state's transitions are tried in order (the first that fires
 //! wins: `exit()`, then the new state's animations, gaze and `enter()`); the
 //! state's `tick()` runs; then the pose is built: the base pose, the arm from
@@ -18,7 +18,8 @@
 //!
 //! This file holds [`ShowRuntime`] and its tick (the order above); the
 //! stages are beside it: `events.rs` (observations to the prediction stage
-//! and the engine's events, scenario injections), `transitions.rs` (trying
+//! and the engine's events, scenario injections), `hand.rs` (whether the
+//! hand holds the ball, and its drop), `transitions.rs` (trying
 //! the transitions, leaving and entering states, the fallback),
 //! `bridge.rs` (the calls into the Rhai script: its inputs, what it asks
 //! for, its errors said once) and `pose.rs` (the pose: base, IK arm with the
@@ -26,6 +27,7 @@
 
 mod bridge;
 mod events;
+mod hand;
 mod pose;
 mod transitions;
 
@@ -167,6 +169,10 @@ pub struct ShowRuntime {
     firing_set: Vec<crate::show::vars::VarSet>,
     /// Refused var values already said (each is said once).
     var_said: std::collections::BTreeSet<String>,
+    /// Whether the figure believes its hand holds the ball (`hand.rs`).
+    held: bool,
+    /// The tracked throw may still become a held ball (once per throw).
+    catch_armed: bool,
 }
 
 impl ShowRuntime {
@@ -231,6 +237,8 @@ impl ShowRuntime {
             fallback_hold_until_s: f64::NEG_INFINITY,
             firing_set: Vec::new(),
             var_said: Default::default(),
+            held: false,
+            catch_armed: false,
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -379,6 +387,8 @@ impl Controller for ShowRuntime {
 
         // The pose: base, IK arm, fingers, animations, gaze.
         let pose = self.compose_pose(now_s, &current);
+        // What the hand holds, from the fingers asked for.
+        self.update_held(&pose);
         let active_colors = if self.colors_changed {
             self.colors_changed = false;
             Some(self.colors.clone())

@@ -160,6 +160,7 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     reader!(e, ctx, "ball_below_plane", |c| c.below_plane);
     reader!(e, ctx, "ball_behind", |c| c.behind);
     reader!(e, ctx, "ball_lost", |c| c.lost);
+    reader!(e, ctx, "ball_in_hand", |c| c.ball_in_hand);
     reader!(e, ctx, "guest_x", |c| c.guest_m.map_or(nan, |b| b.x));
     reader!(e, ctx, "guest_y", |c| c.guest_m.map_or(nan, |b| b.y));
     reader!(e, ctx, "guest_z", |c| c.guest_m.map_or(nan, |b| b.z));
@@ -450,7 +451,7 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
 /// the view may call again to show what a guard read (not `random()`,
 /// whose second call would change the run). Each is registered with
 /// `reader!` (a test checks the two agree).
-pub const READERS: [&str; 24] = [
+pub const READERS: [&str; 25] = [
     "now_s",
     "state_time_s",
     "state",
@@ -470,6 +471,7 @@ pub const READERS: [&str; 24] = [
     "ball_below_plane",
     "ball_behind",
     "ball_lost",
+    "ball_in_hand",
     "guest_x",
     "guest_y",
     "guest_z",

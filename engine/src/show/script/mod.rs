@@ -77,6 +77,8 @@ pub struct ScriptCtx {
     pub below_plane: bool,
     pub behind: bool,
     pub lost: bool,
+    /// The figure believes its hand holds the ball.
+    pub ball_in_hand: bool,
     pub guest_m: Option<Vector3<f64>>,
     pub throws: i64,
     pub params: Vec<(String, f64)>,
