@@ -19,6 +19,7 @@ mod ik;
 mod messages;
 mod oni;
 mod perception;
+mod poses;
 mod prediction;
 mod record;
 mod safety;

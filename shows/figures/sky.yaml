@@ -77,8 +77,12 @@ joints:
   - {name: jaw,      group: face, min_rad: 0.0, max_rad: 0.35, max_velocity_rad_s: 3.0, max_accel_rad_s2: 40.0, rest_rad: 0.0}
   - {name: mouth_corners, group: face, min_rad: -0.3, max_rad: 0.3, max_velocity_rad_s: 2.0, max_accel_rad_s2: 30.0, rest_rad: 0.0}
 
-# Named poses: joints not listed keep their rest value.
+# Named poses: joint angles (joints not listed keep their rest value), or a
+# hand target on the catching plane (`hand_x_m`, `hand_y_m`, world frame).
+# Scripts take them with `pose(name)`, animations with `{t_s, pose: name}`.
 poses:
+  # The hand held out toward the guest on the catching plane, to show the ball.
+  show_ball: {hand_x_m: 0.5, hand_y_m: 0.2}
   # Ready to catch: forearm forward, palm up, at about elbow height.
   ready:
     l_shoulder_flex: 0.55

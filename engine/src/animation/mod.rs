@@ -94,7 +94,22 @@ impl Layer {
     }
 }
 
-/// One keyframe as written.
+/// One keyframe as written: a value, or a named joint pose of the figure
+/// file (`{t_s: 0.5, pose: ready}`: each joint of the track at its angle
+/// in the pose; absolute clips only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct KeyWritten {
+    pub t_s: f64,
+    #[serde(default)]
+    pub value_rad: Option<f64>,
+    #[serde(default)]
+    pub pose: Option<String>,
+    #[serde(default)]
+    pub ease: Ease,
+}
+
+/// One keyframe of one joint, its value known.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KeyFile {
@@ -118,7 +133,7 @@ pub struct ClipFile {
     /// group of the figure file (`left_fingers`: each joint in it), or for
     /// joints separated by commas (`l_index, l_middle`). A joint has one
     /// track at most.
-    pub tracks: BTreeMap<String, Vec<KeyFile>>,
+    pub tracks: BTreeMap<String, Vec<KeyWritten>>,
 }
 
 /// A validated clip.
@@ -259,12 +274,14 @@ impl Clip {
                         ),
                     ));
                 }
-                Self::check_track(&mut diags, &loc, track, keys, &file, figure, j, n == 0);
+                let keys =
+                    Self::resolve_keys(&mut diags, &loc, track, keys, &file, figure, j, n == 0);
+                Self::check_track(&mut diags, &loc, track, &keys, &file, figure, j, n == 0);
                 let layer = Layer::of(figure.joint(j).group);
                 if !layers.contains(&layer) {
                     layers.push(layer);
                 }
-                tracks.push((j, keys.clone()));
+                tracks.push((j, keys));
             }
         }
         if !diags.is_empty() {
@@ -279,6 +296,88 @@ impl Clip {
             layers,
             tracks,
         })
+    }
+
+    /// A track's keyframes as joint `j`'s values: each key's `value_rad`,
+    /// or its `pose`'s angle for the joint (exactly one of the two; a pose
+    /// the figure file names as joint angles, in an absolute clip). Said
+    /// once per track, for its first joint.
+    #[allow(clippy::too_many_arguments)]
+    fn resolve_keys(
+        diags: &mut Diagnostics,
+        loc: &YamlLocator,
+        track: &str,
+        keys: &[KeyWritten],
+        file: &ClipFile,
+        figure: &Figure,
+        j: JointId,
+        first_joint: bool,
+    ) -> Vec<KeyFile> {
+        let mut out = Vec::with_capacity(keys.len());
+        for (k, key) in keys.iter().enumerate() {
+            let mut fail = |key_name: &str, msg: String| {
+                if first_joint {
+                    diags.push(loc.error(yaml_path!["tracks", track, k, key_name], msg));
+                }
+            };
+            let value_rad = match (&key.value_rad, &key.pose) {
+                (Some(v), None) => *v,
+                (None, Some(p)) => match figure.pose(p) {
+                    Some(_) if file.mode != Mode::Absolute => {
+                        fail(
+                            "pose",
+                            format!(
+                                "pose `{p}`: a relative clip adds offsets; a pose is where the joints go (use it in an absolute clip)"
+                            ),
+                        );
+                        0.0
+                    }
+                    Some(pose) => pose.get(j),
+                    None if figure.hand_poses.contains_key(p) => {
+                        fail(
+                            "pose",
+                            format!(
+                                "pose `{p}` is a hand target on the catching plane: an animation moves joints (a script sends the hand there with `pose(\"{p}\")`)"
+                            ),
+                        );
+                        0.0
+                    }
+                    None => {
+                        let names = figure.pose_names();
+                        fail(
+                            "pose",
+                            format!(
+                                "the figure file has no pose `{p}` (it has: {}){}",
+                                names.join(", "),
+                                crate::diag::did_you_mean(p, &names)
+                            ),
+                        );
+                        0.0
+                    }
+                },
+                (Some(_), Some(_)) => {
+                    fail(
+                        "pose",
+                        "a keyframe has `value_rad` or `pose`, not both".to_string(),
+                    );
+                    0.0
+                }
+                (None, None) => {
+                    fail(
+                        "t_s",
+                        "a keyframe needs `value_rad` (or `pose`, a named pose of the figure file)"
+                            .to_string(),
+                    );
+                    0.0
+                }
+            };
+            out.push(KeyFile {
+                t_s: key.t_s,
+                value_rad,
+                ease: key.ease,
+            });
+        }
+        out
     }
 
     /// One track's keyframes (written under `track`) checked for joint

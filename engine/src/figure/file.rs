@@ -135,6 +135,10 @@ pub struct FigureFile {
     /// The palm's top speed when the IK moves it to a target.
     pub positioning_speed_mps: f64,
     pub joints: Vec<JointFile>,
+    /// Named poses: joint angles (joints not listed keep their rest
+    /// value), or a hand target on the catching plane, `{hand_x_m: X,
+    /// hand_y_m: Y}`. Scripts take them with `pose(name)`, animations with
+    /// `{t_s: T, pose: NAME}` keyframes.
     #[serde(default)]
     pub poses: BTreeMap<String, BTreeMap<String, f64>>,
     pub left_arm: ArmFile,

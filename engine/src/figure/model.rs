@@ -134,7 +134,13 @@ pub struct Figure {
     /// joints and `hand_speed_max_mps`.
     pub positioning_speed_mps: f64,
     pub joints: Vec<Joint>,
+    /// The named joint poses (joints not listed at rest).
     pub poses: BTreeMap<String, Pose>,
+    /// The joints each named joint pose lists, with their angles.
+    pub pose_joints: BTreeMap<String, Vec<(JointId, f64)>>,
+    /// The named hand targets on the catching plane (x, y in metres,
+    /// world frame): `{hand_x_m, hand_y_m}` in the file's `poses:`.
+    pub hand_poses: BTreeMap<String, [f64; 2]>,
     pub left_arm: ArmChain,
     pub hand: HandGeometry,
     pub head: HeadGeometry,
@@ -170,6 +176,15 @@ impl Figure {
     /// A named pose from the file.
     pub fn pose(&self, name: &str) -> Option<&Pose> {
         self.poses.get(name)
+    }
+
+    /// Every pose name, joint poses and hand targets (for messages).
+    pub fn pose_names(&self) -> Vec<String> {
+        self.poses
+            .keys()
+            .chain(self.hand_poses.keys())
+            .cloned()
+            .collect()
     }
 
     /// The control period in seconds (1/30 s for Sky).

@@ -186,8 +186,21 @@ pub(super) fn build(
         rad: joints.iter().map(|j| j.rest_rad).collect(),
     };
     let mut poses = BTreeMap::new();
+    let mut pose_joints = BTreeMap::new();
+    let mut hand_poses = BTreeMap::new();
     for (pose_name, values) in &file.poses {
+        // A hand target on the catching plane: `{hand_x_m: X, hand_y_m: Y}`.
+        if values.keys().any(|k| HAND_KEYS.contains(&k.as_str())) {
+            match hand_pose(pose_name, values) {
+                Ok(xy) => {
+                    hand_poses.insert(pose_name.clone(), xy);
+                }
+                Err((key, msg)) => c.fail(yaml_path!["poses", pose_name, key], msg),
+            }
+            continue;
+        }
         let mut pose = rest.clone();
+        let mut named = Vec::new();
         for (joint_name, &v) in values {
             match by_name.get(joint_name) {
                 None => c.fail(
@@ -209,10 +222,12 @@ pub(super) fn build(
                         );
                     }
                     pose.set(id, v);
+                    named.push((id, v));
                 }
             }
         }
         poses.insert(pose_name.clone(), pose);
+        pose_joints.insert(pose_name.clone(), named);
     }
 
     let mut links = Vec::with_capacity(file.left_arm.links.len());
@@ -382,6 +397,8 @@ pub(super) fn build(
         hand_speed_max_mps: file.hand_speed_max_mps,
         positioning_speed_mps: file.positioning_speed_mps,
         poses,
+        pose_joints,
+        hand_poses,
         left_arm: ArmChain {
             root_m: vec3(file.left_arm.root_m),
             links,
@@ -537,4 +554,45 @@ fn build_calibration(
         }
     }
     plan
+}
+
+/// The keys of a hand-target pose.
+const HAND_KEYS: [&str; 2] = ["hand_x_m", "hand_y_m"];
+
+/// The hand target's range on the catching plane (m, world frame): in
+/// front of the figure, within a wide reach either side.
+pub const HAND_POSE_X_M: (f64, f64) = (0.0, 2.0);
+pub const HAND_POSE_Y_M: (f64, f64) = (-1.5, 1.5);
+
+/// A hand-target pose's point, or the key that is wrong and why.
+fn hand_pose(name: &str, values: &BTreeMap<String, f64>) -> Result<[f64; 2], (String, String)> {
+    if let Some(k) = values.keys().find(|k| !HAND_KEYS.contains(&k.as_str())) {
+        return Err((
+            k.clone(),
+            format!(
+                "pose `{name}` is a hand target (`hand_x_m`, `hand_y_m` on the catching plane) and names a joint `{k}` too: a pose is joint angles or a hand target"
+            ),
+        ));
+    }
+    let mut xy = [0.0; 2];
+    for (i, (key, (lo, hi))) in HAND_KEYS
+        .iter()
+        .zip([HAND_POSE_X_M, HAND_POSE_Y_M])
+        .enumerate()
+    {
+        let Some(&v) = values.get(*key) else {
+            return Err((
+                HAND_KEYS[1 - i].to_string(),
+                format!("pose `{name}`: a hand target needs both `hand_x_m` and `hand_y_m`"),
+            ));
+        };
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            return Err((
+                key.to_string(),
+                format!("pose `{name}`: {key} must be from {lo} to {hi} m, got {v}"),
+            ));
+        }
+        xy[i] = v;
+    }
+    Ok(xy)
 }

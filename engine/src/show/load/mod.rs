@@ -298,6 +298,22 @@ impl Show {
                 clips: file.animations.keys().cloned().collect(),
                 joints: figure.joints.iter().map(|j| j.name.clone()).collect(),
                 vars: var_defs.clone(),
+                joint_poses: figure
+                    .pose_joints
+                    .iter()
+                    .map(|(n, js)| {
+                        let named = js
+                            .iter()
+                            .map(|(j, v)| (figure.joint(*j).name.clone(), *v))
+                            .collect();
+                        (n.clone(), named)
+                    })
+                    .collect(),
+                hand_poses: figure
+                    .hand_poses
+                    .iter()
+                    .map(|(n, xy)| (n.clone(), *xy))
+                    .collect(),
             },
         ) {
             Ok(h) => {

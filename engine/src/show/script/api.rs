@@ -52,6 +52,25 @@ impl Known {
         ))
     }
 
+    pub(super) fn pose(&self, name: &str, call: &str) -> Result<(), String> {
+        if self.joint_poses.iter().any(|(n, _)| n == name)
+            || self.hand_poses.iter().any(|(n, _)| n == name)
+        {
+            return Ok(());
+        }
+        let names: Vec<String> = self
+            .joint_poses
+            .iter()
+            .map(|p| p.0.clone())
+            .chain(self.hand_poses.iter().map(|p| p.0.clone()))
+            .collect();
+        Err(format!(
+            "{call}(\"{name}\"): the figure file has no pose `{name}` (it has: {}){}",
+            list_or_none(&names),
+            crate::diag::did_you_mean(name, &names)
+        ))
+    }
+
     pub(super) fn unknown_var(&self, name: &str, call: &str) -> String {
         format!(
             "{call}(\"{name}\"): the show has no var `{name}`{} (vars are declared under `vars:`)",
@@ -413,6 +432,67 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             },
         );
     }
+    {
+        // A named pose of the figure file: joint angles held like
+        // `set_joint` (until `release_pose`), or the hand sent to a point
+        // on the catching plane like `hand_to`.
+        let ctx = ctx.clone();
+        e.register_fn(
+            "pose",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known.pose(&name, "pose")?;
+                if let Some((_, [x, y])) =
+                    c.known.hand_poses.iter().find(|(n, _)| *n == name.as_str())
+                {
+                    let target = Vector3::new(*x, *y, c.plane_z_m);
+                    c.hand_target = Some(Some(target));
+                    return Ok(());
+                }
+                let joints = c
+                    .known
+                    .joint_poses
+                    .iter()
+                    .find(|(n, _)| *n == name.as_str())
+                    .map(|(_, js)| js.clone())
+                    .unwrap_or_default();
+                for (joint, rad) in joints {
+                    match c.set_joints.iter_mut().find(|(n, _)| *n == joint) {
+                        Some(slot) => slot.1 = rad,
+                        None => c.set_joints.push((joint, rad)),
+                    }
+                }
+                Ok(())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "release_pose",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known.pose(&name, "release_pose")?;
+                if c.known.hand_poses.iter().any(|(n, _)| *n == name.as_str()) {
+                    c.hand_target = Some(None);
+                    return Ok(());
+                }
+                let joints: Vec<String> = c
+                    .known
+                    .joint_poses
+                    .iter()
+                    .find(|(n, _)| *n == name.as_str())
+                    .map(|(_, js)| js.iter().map(|j| j.0.clone()).collect())
+                    .unwrap_or_default();
+                for joint in joints {
+                    if !c.release_joints.contains(&joint) {
+                        c.release_joints.push(joint);
+                    }
+                }
+                Ok(())
+            },
+        );
+    }
     e.register_fn("sin", f64::sin);
     e.register_fn("cos", f64::cos);
     // Numbers for a person to read: `fmt(2.4880523)` is "2.49",
@@ -526,8 +606,10 @@ pub(super) fn show_value(v: &Dynamic) -> String {
     v.to_string()
 }
 
-pub(super) const COMMANDS: [&str; 17] = [
+pub(super) const COMMANDS: [&str; 19] = [
     "set_var",
+    "pose",
+    "release_pose",
     "hand_to",
     "hand_to_catch",
     "hand_rest",

@@ -98,6 +98,7 @@ pub(super) fn check_call(
         "set_joint" | "release_joint" => text(0).map_or(Ok(()), |n| known.joint(&n, name)),
         "allow_twist" => number(0).map_or(Ok(()), |(v, why)| twist_problem(v).map_err(|e| e + why.as_str())),
         "gaze" => text(0).map_or(Ok(()), |t| gaze_target(&t).map(|_| ())),
+        "pose" | "release_pose" => text(0).map_or(Ok(()), |n| known.pose(&n, name)),
         "get_var" | "set_var" => match text(0) {
             Some(v) if !known.vars.iter().any(|d| d.name == v) => Err(known.unknown_var(&v, name)),
             _ => Ok(()),

@@ -121,8 +121,12 @@ pub struct Known {
     /// The show's yes/no parameters and choices: constants too.
     pub flags: Vec<(String, bool)>,
     pub choices: Vec<(String, String)>,
-    /// The show's vars (`var`, `set_var`; guards read them by name).
+    /// The show's vars (`get_var`, `set_var`; guards read them by name).
     pub vars: Vec<crate::show::vars::VarDef>,
+    /// The figure's named joint poses (the joints each lists, with their
+    /// angles) and hand targets on the catching plane, for `pose(name)`.
+    pub joint_poses: Vec<(String, Vec<(String, f64)>)>,
+    pub hand_poses: Vec<(String, [f64; 2])>,
 }
 
 impl ScriptCtx {

@@ -284,11 +284,39 @@ function drawPlane() {
       }
     }
   }
+  // Axes through the figure (the world's origin), ticks every 0.1 m,
+  // labelled every 0.5 m, and a 0.5 m scale bar.
   g.strokeStyle = "#99a"; g.lineWidth = 1;
   const [ox, oy] = px(0, 0);
-  g.beginPath(); g.moveTo(ox - 6, oy); g.lineTo(ox + 6, oy); g.moveTo(ox, oy - 6); g.lineTo(ox, oy + 6); g.stroke();
-  g.fillStyle = "#556"; g.font = "11px sans-serif";
-  g.fillText("+x toward the guest ↑", 6, 14);
+  g.beginPath();
+  g.moveTo(ox, c.height); g.lineTo(ox, 0);      // the x axis, up
+  g.moveTo(0, oy); g.lineTo(c.width, oy);       // the y axis, across
+  g.stroke();
+  g.fillStyle = "#556"; g.font = "10px sans-serif";
+  const ticks = (lo, hi, along) => {
+    for (let v = Math.ceil(lo * 10) / 10; v <= hi + 1e-9; v += 0.1) {
+      const major = Math.abs(v * 2 - Math.round(v * 2)) < 1e-6;
+      const n = major ? 5 : 2.5;
+      const [sx, sy] = along === "x" ? px(v, 0) : px(0, v);
+      g.beginPath();
+      if (along === "x") { g.moveTo(sx - n, sy); g.lineTo(sx + n, sy); } else { g.moveTo(sx, sy - n); g.lineTo(sx, sy + n); }
+      g.stroke();
+      if (major && Math.abs(v) > 1e-6) {
+        const label = v.toFixed(1);
+        if (along === "x") g.fillText(label, sx + 7, sy + 3); else g.fillText(label, sx - 8, sy + 14);
+      }
+    }
+  };
+  ticks(x0, x1, "x");
+  ticks(y0, y1, "y");
+  g.font = "11px sans-serif";
+  g.fillText("x (m) toward the guest ↑", Math.min(ox + 8, c.width - 150), 12);
+  g.fillText("← y (m)", 6, Math.max(oy - 6, 12));
+  const bar = 0.5 * scale;
+  g.strokeStyle = "#334"; g.lineWidth = 2;
+  g.beginPath(); g.moveTo(c.width - 10 - bar, c.height - 10); g.lineTo(c.width - 10, c.height - 10); g.stroke();
+  g.fillText("0.5 m", c.width - 10 - bar / 2 - 14, c.height - 14);
+  g.lineWidth = 1;
   if (track.length) {
     g.fillStyle = "#888";
     for (const p of track) { const [sx, sy] = px(p.x, p.y); g.fillRect(sx - 1.5, sy - 1.5, 3, 3); }
@@ -306,9 +334,12 @@ function drawPlane() {
       g.strokeStyle = "#e50"; g.lineWidth = 2.5;
       g.beginPath(); g.moveTo(sx - 7, sy - 7); g.lineTo(sx + 7, sy + 7); g.moveTo(sx + 7, sy - 7); g.lineTo(sx - 7, sy + 7); g.stroke();
     }
-    text($("catch-text"), t.catch
+    const target = t.hand_target_m
+      ? "; hand target (" + fmt(t.hand_target_m[0]) + ", " + fmt(t.hand_target_m[1]) + ", " + fmt(t.hand_target_m[2]) + ") m"
+      : "; no hand target";
+    text($("catch-text"), (t.catch
       ? "predicted catch at (" + fmt(t.catch.x_m) + ", " + fmt(t.catch.y_m) + ") m in " + fmt(t.catch.in_s) + " s" + (t.catch.frozen ? " (frozen)" : "")
-      : "no catch predicted; plane z = " + fmt(info ? info.plane_z_m : null) + " m");
+      : "no catch predicted; plane z = " + fmt(info ? info.plane_z_m : null) + " m") + target);
   }
 }
 
