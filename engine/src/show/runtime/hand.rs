@@ -8,8 +8,8 @@
 //! fingers open (the figure's own throw opens them before the ball leaves
 //! the palm, and a miss behaviour opens them to let go). While it lasts, a
 //! drop is the ball of the active colours seen more than
-//! [`DROP_FROM_PALM_M`] from the palm (where the last safe setpoints put
-//! it, by the figure's forward kinematics) and lower than it:
+//! [`DROP_FROM_PALM_M`] below the palm (where the last safe setpoints put
+//! it, by the figure's forward kinematics):
 //! `ball_dropped` is raised that tick and the belief ends. A ball out of
 //! sight is not seen leaving (the arm swinging back to throw hides it), and
 //! neither is one merely below the catching plane (the tracker's
@@ -26,12 +26,14 @@ use crate::figure::{JointGroup, Pose};
 
 use super::ShowRuntime;
 
-/// How far from the palm, and below it, a ball seen has left the hand
-/// (m): a ball in the hand is within about its radius of the palm's
-/// centre, but the palm is where the setpoints put it, which the hydraulic
-/// arm reaches a little later (0.3 m behind while it swings back to throw),
-/// and the camera sees the ball a frame or two late. A dropped ball falls
-/// this far in about 0.3 s.
+/// How far below the palm a ball seen has left the hand (m): a ball in
+/// the hand is within about its radius of the palm's centre, but the palm
+/// is where the setpoints put it, which the hydraulic arm reaches a little
+/// later (0.3 m behind while it swings back to throw), the camera sees the
+/// ball a frame or two late, and a replay of a take against an edited show
+/// sees the ball where the take's arm carried it (0.4 m below where the
+/// edited show holds the palm). A dropped ball falls this far in about
+/// 0.3 s.
 pub const DROP_FROM_PALM_M: f64 = 0.5;
 
 /// The fraction of their range past which the fingers hold a ball.
@@ -50,11 +52,8 @@ impl ShowRuntime {
         if !self.held {
             return false;
         }
-        let away = seen.is_some_and(|b| {
-            b.iter().all(|v| v.is_finite())
-                && (b - palm_m).norm() > DROP_FROM_PALM_M
-                && b.z < palm_m.z
-        });
+        let away = seen
+            .is_some_and(|b| b.iter().all(|v| v.is_finite()) && b.z < palm_m.z - DROP_FROM_PALM_M);
         let dropped = away && !throw_in_flight;
         if dropped {
             self.held = false;
