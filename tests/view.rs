@@ -262,6 +262,16 @@ fn the_view_serves_its_page_and_streams_the_run_with_reasons_and_reloads() {
                     assert_eq!(t["at"], written.at.as_str());
                     assert!(t["status"]["kind"].is_string(), "{t}");
                 }
+                // The show's vars and their values (issue 31).
+                let vars = m["vars"].as_array().expect("the vars");
+                assert_eq!(vars.len(), show.vars.len(), "{m}");
+                assert_eq!(vars[0][0], "misses_in_row_count", "{m}");
+                assert!(
+                    vars[0][1]
+                        .as_str()
+                        .is_some_and(|v| v.parse::<u32>().is_ok()),
+                    "{m}"
+                );
                 if transition.is_some() && state_after.is_none() {
                     state_after = Some(m["state"].clone());
                 }
