@@ -160,7 +160,9 @@ impl Controller for Console {
                     Ok(_) => {
                         self.running_since_s = now_s;
                         self.disk_broken = None;
-                        self.version += 1;
+                        // The version the swap below brings (the page and
+                        // the console's reload line show the same number).
+                        self.version = self.rt.version + 1;
                     }
                     Err(text) => {
                         let first = text.lines().next().unwrap_or_default().to_string();
@@ -275,7 +277,13 @@ impl Controller for Console {
             for t in &history {
                 v.transition(t);
             }
-            v.tick(input, &self.rt.view(), &out.pose, self.rt.explained.take());
+            v.tick(
+                input,
+                &self.rt.view(),
+                &out.pose,
+                self.rt.explained.take(),
+                self.rt.var_texts(),
+            );
         }
         if let Some(tm) = &mut self.telemetry {
             if self.unix_at_zero_ns == 0 {

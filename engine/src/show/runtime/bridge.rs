@@ -80,6 +80,7 @@ impl ShowRuntime {
         c.below_plane = self.cues.ball_below_plane;
         c.behind = self.cues.ball_behind;
         c.lost = self.cues.ball_lost;
+        c.ball_in_hand = self.held;
         c.guest_m = self.guest_m;
         c.throws = i64::from(self.predictor.tracker.throws());
         c.params = self.show.params.clone();
@@ -156,6 +157,11 @@ impl ShowRuntime {
         }
         for l in logs {
             self.say(now_s, format!("script: {l}"));
+        }
+        let problems = std::mem::take(&mut self.show.script.ctx().var_problems);
+        for p in problems {
+            let text = format!("script: warning: {p}; the var keeps its value (said once)");
+            self.say_var_problem(now_s, p, text);
         }
         let dropped = std::mem::take(&mut self.show.script.ctx().logs_dropped);
         if dropped > 0 {

@@ -3,7 +3,7 @@
 //! Each tick, in order: the prediction stage takes the new observations;
 //! the engine's events are raised (`ball_incoming`, `catch_time`,
 //! `ball_below_plane`, `ball_behind`, `ball_lost`, `throw_ended`,
-//! `animation_done`); the
+//! `ball_dropped`, `animation_done`); the
 //! current state's transitions are tried in order (the first that fires
 //! wins: `exit()`, then the new state's animations, gaze and `enter()`); the
 //! state's `tick()` runs; then the pose is built: the base pose, the arm from
@@ -18,7 +18,8 @@
 //!
 //! This file holds [`ShowRuntime`] and its tick (the order above); the
 //! stages are beside it: `events.rs` (observations to the prediction stage
-//! and the engine's events, scenario injections), `transitions.rs` (trying
+//! and the engine's events, scenario injections), `hand.rs` (whether the
+//! hand holds the ball, and its drop), `transitions.rs` (trying
 //! the transitions, leaving and entering states, the fallback),
 //! `bridge.rs` (the calls into the Rhai script: its inputs, what it asks
 //! for, its errors said once) and `pose.rs` (the pose: base, IK arm with the
@@ -26,6 +27,7 @@
 
 mod bridge;
 mod events;
+mod hand;
 mod pose;
 mod transitions;
 
@@ -70,6 +72,9 @@ pub struct LastTransition {
     pub cues: Vec<&'static str>,
     /// The tags of the state it went to (`miss`, `caught`, ...).
     pub to_tags: Vec<String>,
+    /// The show's vars once it fired (every `set:` of it applied), by
+    /// name, as written for a person.
+    pub vars: Vec<(String, String)>,
 }
 
 /// What the show is looking at and aiming for this tick, for recordings
@@ -146,6 +151,9 @@ pub struct ShowRuntime {
     pub throws_tracked: u64,
     pub script_errors: u64,
     pub transitions: u64,
+    /// The show's version: 0 as started, one more for each accepted
+    /// reload (the number the rehearsal view shows).
+    pub version: u64,
     /// Events injected by a scenario, raised on the next tick.
     injected: Vec<&'static str>,
     /// Procedural animation: joints a script holds at a value.
@@ -157,6 +165,14 @@ pub struct ShowRuntime {
     repeated: Option<Repeated>,
     /// After a script error the show stays in its fallback until then.
     fallback_hold_until_s: f64,
+    /// The `set:` of the transition being fired (taken by `switch`).
+    firing_set: Vec<crate::show::vars::VarSet>,
+    /// Refused var values already said (each is said once).
+    var_said: std::collections::BTreeSet<String>,
+    /// Whether the figure believes its hand holds the ball (`hand.rs`).
+    held: bool,
+    /// The tracked throw may still become a held ball (once per throw).
+    catch_armed: bool,
 }
 
 impl ShowRuntime {
@@ -213,11 +229,16 @@ impl ShowRuntime {
             explained: None,
             script_errors: 0,
             transitions: 0,
+            version: 0,
             injected: Vec::new(),
             procedural: Default::default(),
             figure_changed: None,
             repeated: None,
             fallback_hold_until_s: f64::NEG_INFINITY,
+            firing_set: Vec::new(),
+            var_said: Default::default(),
+            held: false,
+            catch_armed: false,
             show,
         };
         rt.enter(&state, 0.0, "start");
@@ -273,13 +294,22 @@ impl ShowRuntime {
         self.predictor.tracker.estimator().learned()
     }
 
-    pub fn swap(&mut self, show: Show, now_s: f64) {
+    pub fn swap(&mut self, mut show: Show, now_s: f64) {
         let keep = show.states.contains_key(&self.state);
+        self.version += 1;
+        let what = reload_what(self.version, &show.changed);
+        // The vars go on by name (docs/SHOWS.md, "Vars across a reload").
+        let (values, carried) =
+            crate::show::vars::carry_over(&self.show.script.var_values(), &show.vars);
+        show.script.set_var_values(values);
+        let vars = carried
+            .describe()
+            .map_or_else(String::new, |v| format!("; {v}"));
         let note = if keep {
-            format!("show reloaded; staying in `{}`", self.state)
+            format!("show reloaded ({what}); staying in `{}`{vars}", self.state)
         } else {
             format!(
-                "show reloaded; state `{}` is gone, going to the fallback `{}`",
+                "show reloaded ({what}); state `{}` is gone, going to the fallback `{}`{vars}",
                 self.state, show.fallback
             )
         };
@@ -316,6 +346,24 @@ impl ShowRuntime {
     }
 }
 
+/// "version 2: shows/catch.yaml changed": the version a reload brings (the
+/// number the rehearsal view shows) and the files that changed for it.
+fn reload_what(version: u64, changed: &[std::path::PathBuf]) -> String {
+    if changed.is_empty() {
+        return format!("version {version}");
+    }
+    let names: Vec<String> = changed
+        .iter()
+        .take(6)
+        .map(|p| crate::diag::quote_path(p))
+        .collect();
+    let more = match changed.len().saturating_sub(6) {
+        0 => String::new(),
+        n => format!(" and {n} more"),
+    };
+    format!("version {version}: {}{more} changed", names.join(", "))
+}
+
 impl Controller for ShowRuntime {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         let now_s = input.t_ns as f64 * 1e-9;
@@ -339,6 +387,8 @@ impl Controller for ShowRuntime {
 
         // The pose: base, IK arm, fingers, animations, gaze.
         let pose = self.compose_pose(now_s, &current);
+        // What the hand holds, from the fingers asked for.
+        self.update_held(&pose);
         let active_colors = if self.colors_changed {
             self.colors_changed = false;
             Some(self.colors.clone())

@@ -35,8 +35,9 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\"): the show has no animation `{name}` (it has: {})",
-            list_or_none(&self.clips)
+            "{call}(\"{name}\"): the show has no animation `{name}` (it has: {}){}",
+            list_or_none(&self.clips),
+            crate::diag::did_you_mean(name, &self.clips)
         ))
     }
 
@@ -45,9 +46,36 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {})",
-            list_or_none(&self.colors)
+            "{call}(\"{name}\"): the ball pipeline knows no colour `{name}` (it knows: {}){}",
+            list_or_none(&self.colors),
+            crate::diag::did_you_mean(name, &self.colors)
         ))
+    }
+
+    pub(super) fn pose(&self, name: &str, call: &str) -> Result<(), String> {
+        if self.joint_poses.iter().any(|(n, _)| n == name)
+            || self.hand_poses.iter().any(|(n, _)| n == name)
+        {
+            return Ok(());
+        }
+        let names: Vec<String> = self
+            .joint_poses
+            .iter()
+            .map(|p| p.0.clone())
+            .chain(self.hand_poses.iter().map(|p| p.0.clone()))
+            .collect();
+        Err(format!(
+            "{call}(\"{name}\"): the figure file has no pose `{name}` (it has: {}){}",
+            list_or_none(&names),
+            crate::diag::did_you_mean(name, &names)
+        ))
+    }
+
+    pub(super) fn unknown_var(&self, name: &str, call: &str) -> String {
+        format!(
+            "{call}(\"{name}\"): the show has no var `{name}`{} (vars are declared under `vars:`)",
+            crate::diag::did_you_mean(name, self.vars.iter().map(|v| &v.name))
+        )
     }
 
     pub(super) fn joint(&self, name: &str, call: &str) -> Result<(), String> {
@@ -55,7 +83,8 @@ impl Known {
             return Ok(());
         }
         Err(format!(
-            "{call}(\"{name}\", ...): the figure has no such joint"
+            "{call}(\"{name}\", ...): the figure has no such joint{}",
+            crate::diag::did_you_mean(name, &self.joints)
         ))
     }
 }
@@ -150,6 +179,7 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
     reader!(e, ctx, "ball_below_plane", |c| c.below_plane);
     reader!(e, ctx, "ball_behind", |c| c.behind);
     reader!(e, ctx, "ball_lost", |c| c.lost);
+    reader!(e, ctx, "ball_in_hand", |c| c.ball_in_hand);
     reader!(e, ctx, "guest_x", |c| c.guest_m.map_or(nan, |b| b.x));
     reader!(e, ctx, "guest_y", |c| c.guest_m.map_or(nan, |b| b.y));
     reader!(e, ctx, "guest_z", |c| c.guest_m.map_or(nan, |b| b.z));
@@ -168,6 +198,46 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
                     .find(|(n, _)| n.as_str() == name.as_str())
                     .map(|(_, v)| *v)
                     .ok_or_else(|| format!("unknown parameter `{name}`").into())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "get_var",
+            move |name: ImmutableString| -> Result<Dynamic, Box<EvalAltResult>> {
+                let c = lock(&ctx);
+                c.vars
+                    .iter()
+                    .find(|(n, _)| n.as_str() == name.as_str())
+                    .map(|(_, v)| v.to_dynamic())
+                    .ok_or_else(|| c.known.unknown_var(&name, "get_var").into())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "set_var",
+            move |name: ImmutableString, value: Dynamic| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                let Some(def) = c.known.vars.iter().find(|v| v.name == name.as_str()) else {
+                    return Err(c.known.unknown_var(&name, "set_var").into());
+                };
+                // A value that does not fit is refused (the var keeps its
+                // value) and said by the runtime, not a script error.
+                match def.check(&value) {
+                    Ok(v) => {
+                        if let Some(slot) = c.vars.iter_mut().find(|(n, _)| n == name.as_str()) {
+                            slot.1 = v;
+                        }
+                    }
+                    Err(msg) => {
+                        let text = format!("set_var(\"{name}\", ...): {msg}");
+                        c.var_problems.push(text);
+                    }
+                }
+                Ok(())
             },
         );
     }
@@ -362,6 +432,67 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
             },
         );
     }
+    {
+        // A named pose of the figure file: joint angles held like
+        // `set_joint` (until `release_pose`), or the hand sent to a point
+        // on the catching plane like `hand_to`.
+        let ctx = ctx.clone();
+        e.register_fn(
+            "pose",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known.pose(&name, "pose")?;
+                if let Some((_, [x, y])) =
+                    c.known.hand_poses.iter().find(|(n, _)| *n == name.as_str())
+                {
+                    let target = Vector3::new(*x, *y, c.plane_z_m);
+                    c.hand_target = Some(Some(target));
+                    return Ok(());
+                }
+                let joints = c
+                    .known
+                    .joint_poses
+                    .iter()
+                    .find(|(n, _)| *n == name.as_str())
+                    .map(|(_, js)| js.clone())
+                    .unwrap_or_default();
+                for (joint, rad) in joints {
+                    match c.set_joints.iter_mut().find(|(n, _)| *n == joint) {
+                        Some(slot) => slot.1 = rad,
+                        None => c.set_joints.push((joint, rad)),
+                    }
+                }
+                Ok(())
+            },
+        );
+    }
+    {
+        let ctx = ctx.clone();
+        e.register_fn(
+            "release_pose",
+            move |name: ImmutableString| -> Result<(), Box<EvalAltResult>> {
+                let mut c = lock(&ctx);
+                c.known.pose(&name, "release_pose")?;
+                if c.known.hand_poses.iter().any(|(n, _)| *n == name.as_str()) {
+                    c.hand_target = Some(None);
+                    return Ok(());
+                }
+                let joints: Vec<String> = c
+                    .known
+                    .joint_poses
+                    .iter()
+                    .find(|(n, _)| *n == name.as_str())
+                    .map(|(_, js)| js.iter().map(|j| j.0.clone()).collect())
+                    .unwrap_or_default();
+                for joint in joints {
+                    if !c.release_joints.contains(&joint) {
+                        c.release_joints.push(joint);
+                    }
+                }
+                Ok(())
+            },
+        );
+    }
     e.register_fn("sin", f64::sin);
     e.register_fn("cos", f64::cos);
     // Numbers for a person to read: `fmt(2.4880523)` is "2.49",
@@ -400,7 +531,7 @@ pub(super) fn register_api(e: &mut Engine, ctx: &Arc<Mutex<ScriptCtx>>) {
 /// the view may call again to show what a guard read (not `random()`,
 /// whose second call would change the run). Each is registered with
 /// `reader!` (a test checks the two agree).
-pub const READERS: [&str; 24] = [
+pub const READERS: [&str; 25] = [
     "now_s",
     "state_time_s",
     "state",
@@ -420,6 +551,7 @@ pub const READERS: [&str; 24] = [
     "ball_below_plane",
     "ball_behind",
     "ball_lost",
+    "ball_in_hand",
     "guest_x",
     "guest_y",
     "guest_z",
@@ -474,7 +606,10 @@ pub(super) fn show_value(v: &Dynamic) -> String {
     v.to_string()
 }
 
-pub(super) const COMMANDS: [&str; 16] = [
+pub(super) const COMMANDS: [&str; 19] = [
+    "set_var",
+    "pose",
+    "release_pose",
     "hand_to",
     "hand_to_catch",
     "hand_rest",
