@@ -20,15 +20,6 @@ fn errors_after(edits: &[(&str, &str, &str)]) -> (Vec<String>, Sandbox) {
     (err.lines().map(str::to_string).collect(), s)
 }
 
-fn line_of(s: &Sandbox, rel: &str, needle: &str) -> usize {
-    std::fs::read_to_string(s.path(rel))
-        .unwrap()
-        .lines()
-        .position(|l| l.contains(needle))
-        .unwrap_or_else(|| panic!("`{needle}` is not in {rel}"))
-        + 1
-}
-
 #[test]
 fn a_misspelled_target_is_one_error_with_a_suggestion_and_no_unreachable_states() {
     // The rehearsal's own typo: `to_throw` and the states behind it become
@@ -38,7 +29,7 @@ fn a_misspelled_target_is_one_error_with_a_suggestion_and_no_unreachable_states(
         "{after_s: settle_s, to: to_throw}",
         "{after_s: settle_s, to: to_thorw}",
     )]);
-    let line = line_of(&s, "shows/catch.yaml", "to: to_thorw");
+    let line = s.line_of("shows/catch.yaml", "to: to_thorw");
     assert_eq!(e.len(), 1, "{e:?}");
     assert!(
         e[0].contains(&format!("catch.yaml:{line}:"))
@@ -163,8 +154,8 @@ fn errors_come_in_line_order() {
             "    enter: on_wiat",
         ),
     ]);
-    let first = line_of(&s, "shows/catch.yaml", "enter: on_wiat");
-    let second = line_of(&s, "shows/catch.yaml", "to: wiat}");
+    let first = s.line_of("shows/catch.yaml", "enter: on_wiat");
+    let second = s.line_of("shows/catch.yaml", "to: wiat}");
     assert!(first < second);
     assert_eq!(e.len(), 2, "{e:?}");
     assert!(e[0].contains(&format!("catch.yaml:{first}:")), "{e:?}");
@@ -178,7 +169,7 @@ fn an_unreachable_state_is_said_when_it_is_the_only_problem() {
         "      - {event: animation_done, to: back}",
         "      - {event: animation_done, to: wait}",
     )]);
-    let line = line_of(&s, "shows/catch.yaml", "  back:");
+    let line = s.line_of("shows/catch.yaml", "  back:");
     assert_eq!(
         e,
         vec![format!(

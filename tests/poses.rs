@@ -7,22 +7,6 @@ use skyshow::show::runtime::ShowRuntime;
 
 use crate::util::{Sandbox, repo};
 
-fn load_errors(s: &Sandbox) -> Vec<String> {
-    match Show::load(&s.show()) {
-        Ok(_) => panic!("the edit should not load"),
-        Err(d) => d.to_string().lines().map(str::to_string).collect(),
-    }
-}
-
-fn line_of(s: &Sandbox, rel: &str, needle: &str) -> usize {
-    std::fs::read_to_string(s.path(rel))
-        .unwrap()
-        .lines()
-        .position(|l| l.contains(needle))
-        .unwrap()
-        + 1
-}
-
 /// Ticks `rt` from `from` to `to` at 30 Hz, the figure at rest; the last
 /// tick's pose.
 fn run(rt: &mut ShowRuntime, from: u64, to: u64) -> skyshow::figure::Pose {
@@ -53,8 +37,8 @@ fn a_hand_target_pose_is_checked_at_its_place() {
         "show_ball: {hand_x_m: 0.5, hand_y_m: 0.2}",
         "show_ball: {hand_x_m: 0.5, hand_y_m: 7.0}",
     );
-    let e = load_errors(&s);
-    let line = line_of(&s, rel, "hand_y_m: 7.0");
+    let e = s.load_errors();
+    let line = s.line_of(rel, "hand_y_m: 7.0");
     assert!(
         e.iter().any(|l| l.contains(&format!("sky.yaml:{line}:"))
             && l.ends_with("pose `show_ball`: hand_y_m must be from -1.5 to 1.5 m, got 7")),
@@ -66,7 +50,7 @@ fn a_hand_target_pose_is_checked_at_its_place() {
         "show_ball: {hand_x_m: 0.5, hand_y_m: 0.2}",
         "show_ball: {hand_x_m: 0.5, l_elbow_flex: 1.0}",
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter()
             .any(|l| l.contains("a pose is joint angles or a hand target")),
@@ -78,7 +62,7 @@ fn a_hand_target_pose_is_checked_at_its_place() {
         "show_ball: {hand_x_m: 0.5, hand_y_m: 0.2}",
         "show_ball: {hand_x_m: 0.5}",
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter()
             .any(|l| l.contains("a hand target needs both `hand_x_m` and `hand_y_m`")),
@@ -112,8 +96,8 @@ fn a_script_sends_the_hand_to_a_named_target_and_holds_a_named_pose() {
     assert!((pose.get(index) - 0.10).abs() < 1e-9, "{}", pose.get(index));
     // An unknown pose, written out, fails the load at the call.
     s.edit("shows/catch.rhai", "pose(\"ready\")", "pose(\"redy\")");
-    let e = load_errors(&s);
-    let line = line_of(&s, "shows/catch.rhai", "pose(\"redy\")");
+    let e = s.load_errors();
+    let line = s.line_of("shows/catch.rhai", "pose(\"redy\")");
     assert!(
         e.iter()
             .any(|l| l.contains(&format!("catch.rhai:{line}:"))
@@ -149,8 +133,8 @@ fn an_animation_keyframe_takes_a_named_pose() {
                 .replacen("pose: ready", to, 1),
         )
         .unwrap();
-        let e = load_errors(&s);
-        let line = line_of(&s, rel, to);
+        let e = s.load_errors();
+        let line = s.line_of(rel, to);
         assert!(
             e.iter()
                 .any(|l| l.contains(&format!("from_throw.yaml:{line}:")) && l.contains(wanted)),

@@ -34,6 +34,20 @@ fn in_private_network(script: &str) -> Output {
     out
 }
 
+/// A simulated take with `args` (`skyshow record-sim`), in `dir`/seq.
+fn recorded(dir: &Path, args: &[&str]) -> std::path::PathBuf {
+    let seq = dir.join("seq");
+    let rec = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("record-sim")
+        .arg(&seq)
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(rec.status.success(), "{}", text(&rec.stderr));
+    seq
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -160,20 +174,7 @@ fn telemetry_reaches_ros_and_an_estop_message_eases_the_figure_to_rest() {
 #[test]
 fn a_show_runs_on_a_camera_published_over_ros_2() {
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("seq");
-    let rec = Command::new(env!("CARGO_BIN_EXE_skyshow"))
-        .args([
-            "record-sim",
-            seq.to_str().unwrap(),
-            "--throws",
-            "2",
-            "--seed",
-            "2",
-        ])
-        .current_dir(repo())
-        .output()
-        .unwrap();
-    assert!(rec.status.success(), "{}", text(&rec.stderr));
+    let seq = recorded(dir.path(), &["--throws", "2", "--seed", "2"]);
     let peer = dir.path().join("cam.json");
     let out = in_private_network(&format!(
         "python3 \"$PEER\" camera {seq} /camera/camera 13 > {peer} &
@@ -211,13 +212,7 @@ fn a_show_runs_on_a_camera_published_over_ros_2() {
 #[test]
 fn a_vanished_camera_publisher_is_an_outage_and_the_loop_keeps_ticking() {
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("seq");
-    let rec = Command::new(env!("CARGO_BIN_EXE_skyshow"))
-        .args(["record-sim", seq.to_str().unwrap(), "--throws", "1"])
-        .current_dir(repo())
-        .output()
-        .unwrap();
-    assert!(rec.status.success(), "{}", text(&rec.stderr));
+    let seq = recorded(dir.path(), &["--throws", "1"]);
     let out = in_private_network(&format!(
         "python3 \"$PEER\" camera {seq} /camera/camera 3 > /dev/null &
          timeout 60 \"$SKYSHOW\" run shows/catch.yaml --camera ros2 --output log:{log} --max-s 9 --no-reload --no-record --no-realtime
@@ -426,20 +421,7 @@ fn perception_on_the_camera_s_host_drives_the_show_on_another_over_a_link() {
     // host's clock runs 2 s ahead (libfaketime: namespaces share the wall
     // clock), as an unsynchronised host's would.
     let dir = tempfile::tempdir().unwrap();
-    let seq = dir.path().join("seq");
-    let rec = Command::new(env!("CARGO_BIN_EXE_skyshow"))
-        .args([
-            "record-sim",
-            seq.to_str().unwrap(),
-            "--throws",
-            "2",
-            "--seed",
-            "2",
-        ])
-        .current_dir(repo())
-        .output()
-        .unwrap();
-    assert!(rec.status.success(), "{}", text(&rec.stderr));
+    let seq = recorded(dir.path(), &["--throws", "2", "--seed", "2"]);
     let faketime = [
         "/usr/lib/x86_64-linux-gnu/faketime/libfaketime.so.1",
         "/usr/lib/faketime/libfaketime.so.1",

@@ -149,4 +149,23 @@ impl Sandbox {
     pub fn show(&self) -> PathBuf {
         self.path("shows/catch.yaml")
     }
+
+    /// The line (from 1) of `rel` that holds `needle`.
+    pub fn line_of(&self, rel: &str, needle: &str) -> usize {
+        std::fs::read_to_string(self.path(rel))
+            .unwrap()
+            .lines()
+            .position(|l| l.contains(needle))
+            .unwrap_or_else(|| panic!("`{needle}` is not in {rel}"))
+            + 1
+    }
+
+    /// The lines of what is wrong with the (edited) catch show, which must
+    /// not load.
+    pub fn load_errors(&self) -> Vec<String> {
+        match skyshow::show::Show::load(&self.show()) {
+            Ok(_) => panic!("the edit should not load"),
+            Err(d) => d.to_string().lines().map(str::to_string).collect(),
+        }
+    }
 }

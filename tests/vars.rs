@@ -23,22 +23,6 @@ fn with_vars(vars: &str, edits: &[(&str, &str, &str)]) -> Sandbox {
     s
 }
 
-fn load_errors(s: &Sandbox) -> Vec<String> {
-    match Show::load(&s.show()) {
-        Ok(_) => panic!("the edit should not load"),
-        Err(d) => d.to_string().lines().map(str::to_string).collect(),
-    }
-}
-
-fn line_of(s: &Sandbox, needle: &str) -> usize {
-    std::fs::read_to_string(s.show())
-        .unwrap()
-        .lines()
-        .position(|l| l.contains(needle))
-        .unwrap_or_else(|| panic!("`{needle}` is not in the show"))
-        + 1
-}
-
 /// Ticks `rt` `n` times at 30 Hz from tick `from`, the figure at rest.
 fn run(rt: &mut ShowRuntime, from: u64, n: u64) {
     let figure = rt.show.figure.clone();
@@ -68,8 +52,8 @@ fn var(rt: &ShowRuntime, name: &str) -> String {
 #[test]
 fn vars_are_checked_like_parameters_at_their_place() {
     let s = with_vars("  misses: 0\n", &[]);
-    let e = load_errors(&s);
-    let line = line_of(&s, "  misses: 0");
+    let e = s.load_errors();
+    let line = s.line_of("shows/catch.yaml", "  misses: 0");
     assert!(
         e.iter().any(|l| l.contains(&format!(
             "catch.yaml:{line}:3: error: var `misses` has no unit in its name"
@@ -77,7 +61,7 @@ fn vars_are_checked_like_parameters_at_their_place() {
         "{e:?}"
     );
     let s = with_vars("  misses_count: 2.5\n  settle_s: 1\n", &[]);
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter()
             .any(|l| l.contains("var `misses_count` is a count: a whole number, got 2.5")),
@@ -101,8 +85,8 @@ fn a_set_that_can_be_seen_at_load_must_fit_its_var() {
             "      - {event: animation_done, to: back, set: {misses_count: -1}}",
         )],
     );
-    let e = load_errors(&s);
-    let line = line_of(&s, "set: {misses_count: -1}");
+    let e = s.load_errors();
+    let line = s.line_of("shows/catch.yaml", "set: {misses_count: -1}");
     assert_eq!(e.len(), 1, "{e:?}");
     assert!(
         e[0].contains(&format!("catch.yaml:{line}:"))
@@ -118,7 +102,7 @@ fn a_set_that_can_be_seen_at_load_must_fit_its_var() {
             "      - {event: animation_done, to: back, set: {misses_count: \"misses_count > 1\"}}",
         )],
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter()
             .any(|l| l.contains("`misses_count` is a number, and this gives bool")),
@@ -133,7 +117,7 @@ fn a_set_that_can_be_seen_at_load_must_fit_its_var() {
             "      - {event: animation_done, to: back, set: {mises_count: \"misses_cuont + 1\"}}",
         )],
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(e.iter().any(|l| l.ends_with("the show has no var `mises_count`; did you mean `misses_count`? (vars are declared under `vars:`)")), "{e:?}");
     // A var named in a guard, misspelled.
     let s = with_vars(
@@ -144,7 +128,7 @@ fn a_set_that_can_be_seen_at_load_must_fit_its_var() {
             "      - {event: animation_done, guard: \"misses_cuont < 3\", to: back}",
         )],
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter()
             .any(|l| l.ends_with("did you mean `misses_count`?")),
@@ -291,7 +275,7 @@ fn a_script_sets_a_var_and_an_unfit_value_is_refused() {
         "set_var(\"seen\", false)",
         "set_var(\"sen\", false)",
     );
-    let e = load_errors(&s);
+    let e = s.load_errors();
     assert!(
         e.iter().any(|l| l.contains("catch.rhai:")
             && l.ends_with("did you mean `seen`? (vars are declared under `vars:`)")),

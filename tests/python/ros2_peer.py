@@ -208,6 +208,18 @@ def wait_matched(entity, timeout_s):
     return False
 
 
+def take(reader, cls, n, timeout_s):
+    """Up to `n` samples of `cls` from `reader` within `timeout_s`, each with
+    its arrival time (ns, this clock); polled every millisecond."""
+    got, end = [], time.monotonic() + timeout_s
+    while len(got) < n and time.monotonic() < end:
+        for s in reader.take(N=100):
+            if isinstance(s, cls):
+                got.append((s, time.time_ns()))
+        time.sleep(0.001)
+    return got
+
+
 def second_opinion(sample, msgtype):
     """Decodes the sample's CDR bytes with rosbags' own ROS 2 decoder."""
     from rosbags.typesys import Stores, get_typestore
@@ -222,25 +234,19 @@ def joints(n, timeout_s):
     dp = participant()
     reader = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=QOS_READ)
     matched = wait_matched(reader, timeout_s)
-    got, arrived, end = [], [], time.monotonic() + timeout_s
-    while len(got) < n and time.monotonic() < end:
-        for s in reader.take(N=100):
-            if isinstance(s, JointState):
-                got.append(s)
-                arrived.append(time.time_ns())
-        time.sleep(0.001)
+    taken = take(reader, JointState, n, timeout_s)
+    got, arrived = [s for s, _ in taken], [a for _, a in taken]
     out = {"matched": matched, "count": len(got)}
     if got:
+        stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in got]
         # From the tick's stamp to this reader (polled every millisecond).
-        lat = sorted((a - (s.header.stamp.sec * 10**9 + s.header.stamp.nanosec)) / 1e6
-                     for s, a in zip(got, arrived))
+        lat = sorted((a - t) / 1e6 for t, a in zip(stamps, arrived))
         out["latency_ms_p50"] = lat[len(lat) // 2]
         out["latency_ms_p99"] = lat[min(len(lat) - 1, int(len(lat) * 0.99))]
-    if got:
         last = got[-1]
         out["names"] = list(last.name)
         out["positions"] = [list(s.position) for s in got]
-        out["stamps_ns"] = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in got]
+        out["stamps_ns"] = stamps
         check = second_opinion(last, "sensor_msgs/msg/JointState")
         out["rosbags_names"] = list(check.name)
         out["rosbags_positions"] = [float(x) for x in check.position]
@@ -350,12 +356,7 @@ def observations(n, timeout_s):
     dp = participant()
     reader = DataReader(dp, Topic(dp, "rt/skyshow/observations", Detection3DArray), qos=QOS_READ)
     matched = wait_matched(reader, timeout_s)
-    got, end = [], time.monotonic() + timeout_s
-    while len(got) < n and time.monotonic() < end:
-        for s in reader.take(N=100):
-            if isinstance(s, Detection3DArray):
-                got.append(s)
-        time.sleep(0.005)
+    got = [s for s, _ in take(reader, Detection3DArray, n, timeout_s)]
     out = {"matched": matched, "count": len(got),
            "with_balls": sum(1 for s in got if any(d.id != "head" for d in s.detections))}
     if got:

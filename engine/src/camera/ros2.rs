@@ -378,9 +378,11 @@ impl Ros2Camera {
             counts: counts.clone(),
             camera: camera.clone(),
             topics: topics.clone(),
-            clock,
-            tx,
-            notes: notes.clone(),
+            link: Link {
+                clock,
+                tx,
+                notes: notes.clone(),
+            },
             unix_at_zero_ns: 0,
         };
         let flag = stop.clone();
@@ -417,13 +419,18 @@ struct CameraStream {
     counts: Arc<CameraCounts>,
     camera: CameraModel,
     topics: Ros2Topics,
-    clock: Arc<dyn Clock>,
-    tx: Sender<SensorMsg>,
-    notes: Notes,
+    link: Link,
     unix_at_zero_ns: u64,
 }
 
-impl CameraStream {
+/// A source thread's way to the loop: its channel, its clock, its notes.
+struct Link {
+    clock: Arc<dyn Clock>,
+    tx: Sender<SensorMsg>,
+    notes: Notes,
+}
+
+impl Link {
     fn note(&self, text: String) {
         self.notes
             .lock()
@@ -431,14 +438,15 @@ impl CameraStream {
             .push(text);
     }
 
-    /// An observation that says why there is no frame.
-    fn unusable(&self, capture_ns: u64, why: String) -> SensorMsg {
+    /// An observation, now, that says why there is no frame.
+    fn unusable(&self, why: String) -> SensorMsg {
         let now = self.clock.now_ns();
-        let mut o = Observation::new(capture_ns.min(now), now, None);
+        let mut o = Observation::new(now, now, None);
         o.frame_error = Some(why);
         SensorMsg::Observation(Box::new(o))
     }
 
+    /// False once the loop's end is gone.
     fn send(&self, m: SensorMsg) -> bool {
         !matches!(
             self.tx.send_timeout(m, Duration::from_millis(100)),
@@ -446,13 +454,23 @@ impl CameraStream {
         )
     }
 
+    /// Says the clock notes `watch` made since the `said` first.
+    fn say_clock_notes(&self, watch: &StampWatch, said: &mut usize, whose: &str) {
+        for n in &watch.notes[*said..] {
+            self.note(describe_note(n, whose));
+        }
+        *said = watch.notes.len();
+    }
+}
+
+impl CameraStream {
     fn run(
         mut self,
         color: &ros2_client::Subscription<Image>,
         depth: &ros2_client::Subscription<Image>,
         stop: &AtomicBool,
     ) {
-        self.unix_at_zero_ns = unix_now_ns().saturating_sub(self.clock.now_ns());
+        self.unix_at_zero_ns = unix_now_ns().saturating_sub(self.link.clock.now_ns());
         let mut watch = StampWatch::new(STALE_AFTER_NS, FUTURE_BY_NS);
         let mut pairer = Pairer::new(self.camera.fps);
         let mut last_frame = Instant::now();
@@ -460,10 +478,6 @@ impl CameraStream {
         let mut said_notes = 0;
         let cpu_at_start = crate::clock::thread_cpu_ns();
         while !stop.load(Ordering::Relaxed) {
-            self.counts.cpu_ns.store(
-                crate::clock::thread_cpu_ns().saturating_sub(cpu_at_start),
-                Ordering::Relaxed,
-            );
             let mut got = false;
             for (is_color, sub) in [(true, color), (false, depth)] {
                 while let Ok(Some((img, _))) = sub.take() {
@@ -475,14 +489,11 @@ impl CameraStream {
                     };
                     n.fetch_add(1, Ordering::Relaxed);
                     let Some(stamp) = img.header.stamp.to_unix_ns() else {
-                        let m = self.unusable(
-                            self.clock.now_ns(),
-                            format!(
-                                "an image on {} with a malformed stamp",
-                                self.which(is_color)
-                            ),
-                        );
-                        if !self.send(m) {
+                        let m = self.link.unusable(format!(
+                            "an image on {} with a malformed stamp",
+                            self.which(is_color)
+                        ));
+                        if !self.link.send(m) {
                             return;
                         }
                         continue;
@@ -504,11 +515,10 @@ impl CameraStream {
                     };
                     if let Err(why) = converted {
                         self.counts.refused.fetch_add(1, Ordering::Relaxed);
-                        let m = self.unusable(
-                            self.clock.now_ns(),
-                            format!("{} sent {why}", self.which(is_color)),
-                        );
-                        if !self.send(m) {
+                        let m = self
+                            .link
+                            .unusable(format!("{} sent {why}", self.which(is_color)));
+                        if !self.link.send(m) {
                             return;
                         }
                     }
@@ -516,25 +526,27 @@ impl CameraStream {
             }
             while let Some((stamp, color_bgr, depth_raw)) = pairer.take() {
                 last_frame = Instant::now();
+                self.counts.cpu_ns.store(
+                    crate::clock::thread_cpu_ns().saturating_sub(cpu_at_start),
+                    Ordering::Relaxed,
+                );
                 if out {
                     out = false;
-                    self.note(format!(
+                    self.link.note(format!(
                         "ros2 camera: frames again on {} after an outage",
                         self.topics.color
                     ));
                 }
                 let verdict = watch.judge(stamp, unix_now_ns());
-                for n in &watch.notes[said_notes..] {
-                    self.note(describe_note(n, "the camera"));
-                }
-                said_notes = watch.notes.len();
+                self.link
+                    .say_clock_notes(&watch, &mut said_notes, "the camera");
                 let m = match verdict {
                     Verdict::Fresh {
                         capture_unix_ns, ..
                     } => {
                         self.counts.frames.fetch_add(1, Ordering::Relaxed);
                         let capture_ns = capture_unix_ns.saturating_sub(self.unix_at_zero_ns);
-                        let now = self.clock.now_ns();
+                        let now = self.link.clock.now_ns();
                         let mut o = Observation::new(capture_ns.min(now), now, None);
                         o.frame = Some(Arc::new(RgbdFrame {
                             width: self.camera.width,
@@ -546,21 +558,16 @@ impl CameraStream {
                     }
                     Verdict::Stale { age_ns } => {
                         self.counts.stale.fetch_add(1, Ordering::Relaxed);
-                        self.unusable(
-                            self.clock.now_ns(),
-                            format!(
-                                "stale by {:.0} ms, dropped ({} stale, {} from the future so far)",
-                                age_ns as f64 * 1e-6,
-                                watch.stale,
-                                watch.future
-                            ),
-                        )
+                        self.link.unusable(format!(
+                            "stale by {:.0} ms, dropped ({} stale, {} from the future so far)",
+                            age_ns as f64 * 1e-6,
+                            watch.stale,
+                            watch.future
+                        ))
                     }
                     Verdict::Future { ahead_ns } => {
                         self.counts.future.fetch_add(1, Ordering::Relaxed);
-                        self.unusable(
-                            self.clock.now_ns(),
-                            format!(
+                        self.link.unusable(format!(
                                 "stamped {:.0} ms ahead of this clock, dropped ({} stale, {} from the future so far)",
                                 ahead_ns as f64 * 1e-6,
                                 watch.stale,
@@ -569,7 +576,7 @@ impl CameraStream {
                         )
                     }
                 };
-                if !self.send(m) {
+                if !self.link.send(m) {
                     return;
                 }
             }
@@ -581,9 +588,9 @@ impl CameraStream {
                     self.topics.depth,
                     OUTAGE_AFTER.as_secs_f64()
                 );
-                self.note(format!("ros2 camera: {why}"));
-                let m = self.unusable(self.clock.now_ns(), why);
-                if !self.send(m) {
+                self.link.note(format!("ros2 camera: {why}"));
+                let m = self.link.unusable(why);
+                if !self.link.send(m) {
                     return;
                 }
             }
@@ -720,7 +727,12 @@ impl Ros2Observations {
             .name("ros2-observations".into())
             .spawn(move || {
                 let _node = node;
-                stream_observations(&sub, &clock, &tx, &n, &flag, stale_after_ns)
+                let link = Link {
+                    clock,
+                    tx,
+                    notes: n,
+                };
+                stream_observations(&sub, &link, &flag, stale_after_ns)
             })
             .map_err(Ros2CameraError::Thread)?;
         Ok(Ros2Observations {
@@ -743,13 +755,11 @@ impl Drop for Ros2Observations {
 
 fn stream_observations(
     sub: &ros2_client::Subscription<Detection3DArray>,
-    clock: &Arc<dyn Clock>,
-    tx: &Sender<SensorMsg>,
-    notes: &Notes,
+    link: &Link,
     stop: &AtomicBool,
     stale_after_ns: u64,
 ) {
-    let note = |t: String| notes.lock().unwrap_or_else(|e| e.into_inner()).push(t);
+    let clock = &link.clock;
     let unix_at_zero = unix_now_ns().saturating_sub(clock.now_ns());
     let mut watch = StampWatch::new(stale_after_ns, FUTURE_BY_NS);
     let mut said = 0;
@@ -757,18 +767,6 @@ fn stream_observations(
     let mut out = false;
     let mut newest_capture_ns = 0u64;
     let mut out_of_order = 0u64;
-    let unusable = |why: String| {
-        let now = clock.now_ns();
-        let mut o = Observation::new(now, now, None);
-        o.frame_error = Some(why);
-        SensorMsg::Observation(Box::new(o))
-    };
-    let send = |m: SensorMsg| {
-        !matches!(
-            tx.send_timeout(m, Duration::from_millis(100)),
-            Err(channel::SendTimeoutError::Disconnected(_))
-        )
-    };
     while !stop.load(Ordering::Relaxed) {
         let msg = match sub.take() {
             Ok(Some((m, _))) => m,
@@ -779,8 +777,8 @@ fn stream_observations(
                         "no observations on {OBSERVATIONS_TOPIC} for {:.1} s (the perception host is gone?); the show goes on without them",
                         OUTAGE_AFTER.as_secs_f64()
                     );
-                    note(format!("ros2: {why}"));
-                    if !send(unusable(why)) {
+                    link.note(format!("ros2: {why}"));
+                    if !link.send(link.unusable(why)) {
                         return;
                     }
                 }
@@ -791,23 +789,20 @@ fn stream_observations(
         last = Instant::now();
         if out {
             out = false;
-            note(format!("ros2: observations again on {OBSERVATIONS_TOPIC}"));
+            link.note(format!("ros2: observations again on {OBSERVATIONS_TOPIC}"));
         }
         let m = match (msg.header.stamp.to_unix_ns(), observation_balls(&msg)) {
-            (None, _) => unusable("an observation with a malformed stamp".into()),
-            (_, Err(why)) => unusable(format!("an observation refused: {why}")),
+            (None, _) => link.unusable("an observation with a malformed stamp".into()),
+            (_, Err(why)) => link.unusable(format!("an observation refused: {why}")),
             (Some(stamp), Ok((balls, head))) => {
                 let v = watch.judge(stamp, unix_now_ns());
-                for n in &watch.notes[said..] {
-                    note(describe_note(n, "the perception host"));
-                }
-                said = watch.notes.len();
+                link.say_clock_notes(&watch, &mut said, "the perception host");
                 match v {
                     Verdict::Fresh {
                         capture_unix_ns, ..
                     } if capture_unix_ns <= newest_capture_ns => {
                         out_of_order += 1;
-                        unusable(format!(
+                        link.unusable(format!(
                             "an observation out of order (captured before one already taken), dropped ({out_of_order} so far)"
                         ))
                     }
@@ -822,12 +817,12 @@ fn stream_observations(
                         o.head_m = head;
                         SensorMsg::Observation(Box::new(o))
                     }
-                    Verdict::Stale { age_ns } => unusable(format!(
+                    Verdict::Stale { age_ns } => link.unusable(format!(
                         "an observation stale by {:.0} ms, dropped ({} so far)",
                         age_ns as f64 * 1e-6,
                         watch.stale
                     )),
-                    Verdict::Future { ahead_ns } => unusable(format!(
+                    Verdict::Future { ahead_ns } => link.unusable(format!(
                         "an observation {:.0} ms ahead of this clock, dropped ({} so far)",
                         ahead_ns as f64 * 1e-6,
                         watch.future
@@ -835,7 +830,7 @@ fn stream_observations(
                 }
             }
         };
-        if !send(m) {
+        if !link.send(m) {
             return;
         }
     }

@@ -159,13 +159,6 @@ impl Ros2Output {
         })
     }
 
-    fn tick(&self, t_ns: u64, pose: &SafePose) -> Tick {
-        Tick {
-            unix_ns: unix_at(&self.unix_at_zero_ns, t_ns),
-            positions_rad: pose.pose().rad.clone(),
-        }
-    }
-
     /// Ticks dropped because the queue was full, and lost in DDS.
     pub fn counts(&self) -> (u64, u64) {
         (self.outbox.dropped, self.outbox.lost())
@@ -184,8 +177,7 @@ impl FigureOutput for Ros2Output {
                 message: why,
             });
         }
-        let tick = self.tick(t_ns, pose);
-        self.outbox.offer(tick);
+        self.outbox.offer(tick(&self.unix_at_zero_ns, t_ns, pose));
         Ok(())
     }
 
@@ -217,15 +209,18 @@ impl FigureOutput for Ros2Output {
     }
 }
 
-/// The UNIX time of the loop's `t_ns`: the first call fixes the loop's
-/// time 0 on our clock.
-fn unix_at(zero: &AtomicU64, t_ns: u64) -> u64 {
+/// The tick at the loop's `t_ns`, stamped on our UNIX clock: the first
+/// call fixes the loop's time 0 in `zero`.
+fn tick(zero: &AtomicU64, t_ns: u64, pose: &SafePose) -> Tick {
     let mut z = zero.load(Ordering::Relaxed);
     if z == 0 {
         z = crate::ros2::stamps::unix_now_ns().saturating_sub(t_ns);
         zero.store(z, Ordering::Relaxed);
     }
-    z.saturating_add(t_ns)
+    Tick {
+        unix_ns: z.saturating_add(t_ns),
+        positions_rad: pose.pose().rad.clone(),
+    }
 }
 
 /// The watchdog's hold on the ROS 2 output.
@@ -241,10 +236,7 @@ impl Standby for Ros2Standby {
         self.taken_over.store(true, Ordering::Relaxed);
     }
     fn send(&mut self, t_ns: u64, pose: &SafePose) {
-        let _ = self.tx.try_send(Tick {
-            unix_ns: unix_at(&self.unix_at_zero_ns, t_ns),
-            positions_rad: pose.pose().rad.clone(),
-        });
+        let _ = self.tx.try_send(tick(&self.unix_at_zero_ns, t_ns, pose));
     }
     fn end(&mut self) {}
     fn name(&self) -> String {

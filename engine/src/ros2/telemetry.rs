@@ -56,7 +56,7 @@ pub struct Telemetry {
     outbox: Outbox<Sample>,
     last_state: String,
     /// Kept for its publishers' lifetime.
-    _node: Arc<std::sync::Mutex<Node>>,
+    _node: Node,
 }
 
 /// Messages the queue holds: about 4 s of ticks.
@@ -119,7 +119,7 @@ impl Telemetry {
         Ok(Telemetry {
             outbox,
             last_state: String::new(),
-            _node: Arc::new(std::sync::Mutex::new(node)),
+            _node: node,
         })
     }
 
