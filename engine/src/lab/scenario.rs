@@ -120,7 +120,19 @@ pub fn run(path: &Path) -> Result<Outcome, Diagnostics> {
         return Err(c.diags);
     }
     let dir = path.parent().unwrap_or(Path::new("."));
-    let show = Show::load(&dir.join(&file.show))?;
+    let show_path = dir.join(&file.show);
+    if !show_path.is_file() {
+        // A show that is not there is the scenario's mistake, at its key.
+        c.diags.push(c.loc.error(
+            yaml_path!["show"],
+            format!(
+                "the show {} is not a file (`show:` is read from the scenario's folder)",
+                crate::diag::quote_path(&show_path)
+            ),
+        ));
+        return Err(c.diags);
+    }
+    let show = Show::load(&show_path)?;
     let mut d = Diagnostics::default();
     let mut last = -1.0;
     for (i, s) in file.steps.iter().enumerate() {
