@@ -168,6 +168,55 @@ fn a_ball_lying_in_view_does_not_hide_a_thrown_one_of_its_colour() {
     );
 }
 
+/// A ball flying past a ball-sized thing of its colour that was there
+/// from the start (a red ornament on a shelf, a stripe of a sweater on a
+/// chair) and then lost from view (caught, hidden) never hands its track
+/// to the thing: farther from the prediction than the ball can be, a
+/// candidate is a new sighting and must stand in front of the room.
+#[test]
+fn a_track_never_jumps_onto_a_thing_of_its_colour_that_was_there_all_along() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let red = colors(&["red"]);
+    let ornament = Vector3::new(1.25, 0.0, 1.4);
+    // The room with the ornament in it, as the camera first saw it.
+    let mut det = detector();
+    let mut before = SimCamera::new(cam.model.clone(), &f, &Guest::new(1, 2.5), 99);
+    let room = before.render(&scene(&f, &[("red", ornament)]), &f).frame;
+    for _ in 0..3 {
+        det.detect(&room, &red).unwrap();
+    }
+    // A ball at 3 m/s, 20 cm above the ornament, gone once it is over it;
+    // then a second of frames with the ornament alone.
+    let mut flying_found = 0;
+    let mut on_ornament = Vec::new();
+    for k in 0..40 {
+        let x_m = 1.85 - 0.1 * k as f64;
+        let mut balls = vec![("red", ornament)];
+        let flying = Vector3::new(x_m, 0.0, 1.6);
+        if x_m > ornament.x {
+            balls.push(("red", flying));
+        }
+        let frame = cam.render(&scene(&f, &balls), &f).frame;
+        for d in det.detect(&frame, &red).unwrap() {
+            if (d.pos_m - flying).norm() < 0.05 && x_m > ornament.x {
+                flying_found += 1;
+            }
+            if (d.pos_m - ornament).norm() < 0.1 {
+                on_ornament.push(k);
+            }
+        }
+    }
+    assert!(
+        flying_found >= 5,
+        "the flying ball was found in {flying_found} of its 6 frames"
+    );
+    assert!(
+        on_ornament.is_empty(),
+        "the ornament was reported on frames {on_ornament:?}"
+    );
+}
+
 #[test]
 fn false_detections_are_put_down_to_what_lay_there() {
     use skyshow::lab::report::false_detection_source;

@@ -6,9 +6,13 @@
 //! foreground cells whose depths differ by less than [`JOIN_M`] are one
 //! blob. A blob is a person's body when it has a person's size at its
 //! depth: at least [`MIN_HEIGHT_M`] tall (a seated person's upper body),
-//! at most 2.3 m, between 0.2 and 1.6 m wide. It has a head when its top
-//! [`HEAD_BAND_M`] is narrower than the rest of it and no wider than a
-//! head and neck. The head is the top band's centroid, at its median depth
+//! at most 2.3 m, between 0.2 and 1.6 m wide; at the image's left or right
+//! side any sliver at least [`SLIVER_HEIGHT_M`] tall (a person entering or
+//! leaving, cut by the image's bottom when near). It has a
+//! head when its top [`HEAD_BAND_M`] is narrower than the rest of it and no
+//! wider than a head and neck, its widest row near the top is a head's and
+//! the shoulders below are wider, and the head's centre is at a head's
+//! height above the floor ([`HEAD_HEIGHT_M`]). The head is the top band's centroid, at its median depth
 //! plus a head's radius (the camera sees the face, the centre lies behind
 //! it). A body gives no head when the head may be out of view or hidden:
 //! its top at the image's top edge, its top band at a side edge (a
@@ -32,10 +36,25 @@ pub const CELL_PX: usize = 4;
 pub const JOIN_M: f64 = 0.25;
 /// The least height a person shows (a seated one's upper body).
 pub const MIN_HEIGHT_M: f64 = 0.6;
+/// The least height of a body at the image's left or right side (a
+/// sliver of someone entering or leaving): four balls' worth.
+pub const SLIVER_HEIGHT_M: f64 = 0.3;
 /// The head: the blob's top this far down.
 pub const HEAD_BAND_M: f64 = 0.24;
 /// How far behind the face the head's centre lies.
 const HEAD_RADIUS_M: f64 = 0.09;
+/// A head's widest row lies in the blob's top this far down...
+const HEAD_TOP_M: f64 = 0.2;
+/// ...and is at most this wide (a head seen from the side, hair and all).
+const MAX_HEAD_WIDTH_M: f64 = 0.3;
+/// The shoulders: the rows this far below the blob's top...
+const SHOULDERS_M: (f64, f64) = (0.25, 0.55);
+/// ...are at least this much wider than the head.
+const SHOULDER_MARGIN_M: f64 = 0.04;
+/// The heights a head's centre may have above the floor: a seated child's
+/// to a tall person's standing, metres (the camera's pose puts the head in
+/// the world).
+pub const HEAD_HEIGHT_M: (f64, f64) = (0.85, 2.3);
 
 /// A person found in depth.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,7 +132,7 @@ impl PeopleFinder {
             }
             next += 1;
             let blob = self.grow(start, next, gw, gh);
-            match blob_kind(&blob, &self.depth, &self.seen, gw, camera) {
+            match blob_kind(&blob, &self.depth, &self.seen, &self.label, gw, camera) {
                 Blob::Other => self.is_person.push(false),
                 Blob::Body => self.is_person.push(true),
                 Blob::Person(p) => {
@@ -204,6 +223,8 @@ struct Extent<'a> {
     z_m: f64,
     height_m: f64,
     width_m: f64,
+    /// Whether it touches the image's left or right side.
+    at_side: bool,
 }
 
 impl Extent<'_> {
@@ -224,17 +245,25 @@ fn blob_kind(
     cells: &[usize],
     depth: &[f32],
     seen: &[f32],
+    label: &[u32],
     gw: usize,
     camera: &CameraModel,
 ) -> Blob {
     let Some(blob) = extent(cells, depth, gw, camera) else {
         return Blob::Other;
     };
-    let body = (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m);
+    // A person entering or leaving at the image's side shows a sliver of
+    // themselves, cut by the image's bottom too when they are near: a
+    // sliver taller than a few balls is enough there.
+    let body = if blob.at_side {
+        (SLIVER_HEIGHT_M..=2.3).contains(&blob.height_m) && blob.width_m <= 1.6
+    } else {
+        (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m)
+    };
     if !body {
         return Blob::Other;
     }
-    match head(&blob, depth, seen, camera) {
+    match head(&blob, depth, seen, label, camera) {
         Some(p) => Blob::Person(p),
         None => Blob::Body,
     }
@@ -268,6 +297,7 @@ fn extent<'a>(
         z_m,
         height_m: 0.0,
         width_m: 0.0,
+        at_side: left == 0 || right + 1 >= gw,
     };
     e.height_m = e.size_m(bottom - top + 1, camera.fy);
     e.width_m = e.size_m(right - left + 1, camera.fx);
@@ -276,7 +306,13 @@ fn extent<'a>(
 
 /// The head of a body: the top band's centroid, if the band is a head's
 /// and in view.
-fn head(blob: &Extent, depth: &[f32], seen: &[f32], camera: &CameraModel) -> Option<Person> {
+fn head(
+    blob: &Extent,
+    depth: &[f32],
+    seen: &[f32],
+    label: &[u32],
+    camera: &CameraModel,
+) -> Option<Person> {
     let (top, gw, z) = (blob.top, blob.gw, blob.z_m);
     // A blob touching the image's top has its head out of view.
     if top == 0 {
@@ -296,27 +332,77 @@ fn head(blob: &Extent, depth: &[f32], seen: &[f32], camera: &CameraModel) -> Opt
     if !(0.08..=0.4).contains(&band_width_m) || band_width_m > 0.85 * blob.width_m {
         return None;
     }
+    // The blob's rows from its top to its shoulders: each row's leftmost
+    // and rightmost cell (None where the row has none).
+    let rows = rows_of(SHOULDERS_M.1, z, camera).max(band_rows) + 1;
+    let mut spans: Vec<Option<(usize, usize)>> = vec![None; rows];
+    for &c in blob.cells {
+        if let Some(span) = spans.get_mut(blob.row(c) - top) {
+            let x = blob.col(c);
+            *span = Some(span.map_or((x, x), |(lo, hi)| (lo.min(x), hi.max(x))));
+        }
+    }
+    let widest_m = |from_m: f64, to_m: f64| {
+        let (r0, r1) = (rows_of(from_m, z, camera), rows_of(to_m, z, camera).max(1));
+        let cells = spans[r0.min(rows)..r1.min(rows)]
+            .iter()
+            .flatten()
+            .map(|(lo, hi)| hi - lo + 1)
+            .max()
+            .unwrap_or(0);
+        blob.size_m(cells, camera.fx)
+    };
+    // A head sits on shoulders: the blob's widest row in its top
+    // HEAD_TOP_M is a head's, and the rows below it (the shoulders) are
+    // wider. The rounded top of a body whose head is lost to the sensor
+    // (out of range, hidden) is as wide as what lies under it.
+    let head_width_m = widest_m(0.0, HEAD_TOP_M);
+    let shoulder_width_m = widest_m(SHOULDERS_M.0, SHOULDERS_M.1);
+    if head_width_m > MAX_HEAD_WIDTH_M || shoulder_width_m < head_width_m + SHOULDER_MARGIN_M {
+        return None;
+    }
+    // A band cut at its side by something nearer (a leg seen beside its
+    // own torso, a head half behind a pillar) is narrow because it is
+    // hidden, not because it is a head.
+    let nearer = |c: usize| {
+        let d = seen[c];
+        d > 0.0 && f64::from(d) < z - JOIN_M
+    };
+    let (mut cut_left, mut cut_right, mut band_rows_seen) = (0, 0, 0);
+    for (i, span) in spans[..band_rows.max(2).min(rows)].iter().enumerate() {
+        let (Some((lo, hi)), r) = (*span, top + i) else {
+            continue;
+        };
+        band_rows_seen += 1;
+        cut_left += usize::from(lo > 0 && nearer(r * gw + lo - 1));
+        cut_right += usize::from(hi + 1 < gw && nearer(r * gw + hi + 1));
+    }
+    if cut_left * 2 > band_rows_seen || cut_right * 2 > band_rows_seen {
+        return None;
+    }
     // A band at the image's side may be a shoulder whose head is out of
     // view.
     if band_left == 0 || band_right + 1 >= gw {
         return None;
     }
     // The top hidden behind something nearer (legs under a panel, a body
-    // behind a bench): its head is not the top of what shows.
-    let top_cells: Vec<usize> = blob
-        .cells
+    // behind a bench, the legs under a walker's own torso when a stride
+    // puts them farther than JOIN_M from it): its head is not the top of
+    // what shows. The band's upper outline (its cells whose cell above is
+    // not the blob's) is looked at: a head's has the room above it.
+    let outline: Vec<usize> = band
         .iter()
         .copied()
-        .filter(|&c| blob.row(c) == top)
+        .filter(|&c| c >= gw && label[c - gw] != label[c])
         .collect();
-    let hidden = top_cells
+    let hidden = outline
         .iter()
         .filter(|&&c| {
             let above = seen[c - gw];
             above > 0.0 && f64::from(above) < z - JOIN_M
         })
         .count();
-    if hidden * 2 > top_cells.len() {
+    if hidden * 2 > outline.len() {
         return None;
     }
     let mut bz: Vec<f32> = band.iter().map(|&c| depth[c]).collect();
@@ -329,13 +415,23 @@ fn head(blob: &Extent, depth: &[f32], seen: &[f32], camera: &CameraModel) -> Opt
         u * CELL_PX as f64 + (CELL_PX / 2) as f64,
         v * CELL_PX as f64 + (CELL_PX / 2) as f64,
     );
+    let head_m = camera.back_project(u, v, face_z + HEAD_RADIUS_M);
+    // Where a head can be: over a seated child's, under a tall person's.
+    if !(HEAD_HEIGHT_M.0..=HEAD_HEIGHT_M.1).contains(&head_m.z) {
+        return None;
+    }
     Some(Person {
-        head_m: camera.back_project(u, v, face_z + HEAD_RADIUS_M),
+        head_m,
         head_px: (u, v),
         head_half_px: 0.5 * band_width_m * camera.fx / face_z,
         depth_m: z,
         height_m: blob.height_m,
     })
+}
+
+/// Grid rows covering `m` metres at depth `z_m`.
+fn rows_of(m: f64, z_m: f64, camera: &CameraModel) -> usize {
+    ((m * camera.fy / z_m) / CELL_PX as f64).round() as usize
 }
 
 #[cfg(test)]
@@ -448,5 +544,80 @@ mod tests {
         };
         assert_eq!(finder.find(&under(false), &bg, &cam).len(), 1);
         assert!(finder.find(&under(true), &bg, &cam).is_empty());
+    }
+
+    #[test]
+    fn a_top_as_wide_as_its_shoulders_or_too_low_is_no_head() {
+        let cam = test_camera();
+        let mut bg = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
+        let room = frame_with(|_, _| None);
+        bg.update(&room.depth_raw, &room.color_bgr);
+        let px = |m: f64| (m * cam.fx / 2.5) as usize;
+        let mut finder = PeopleFinder::new();
+        // A body whose head the sensor lost (out of range, hidden): its
+        // rounded top, 0.17 m in radius, is as wide as what lies under it
+        // (and narrower than its legs, spread in a stride).
+        let top = 120usize;
+        let r = px(0.17) as f64;
+        let rounded = frame_with(|x, y| {
+            let dy = y.checked_sub(top)? as f64;
+            let half = if dy < r {
+                (r * r - (r - dy).powi(2)).sqrt()
+            } else if dy < px(0.6) as f64 {
+                r
+            } else {
+                px(0.25) as f64
+            };
+            (x.abs_diff(320) as f64 <= half && dy < px(1.1) as f64).then_some(2500)
+        });
+        assert!(finder.find(&rounded, &bg, &cam).is_empty());
+        assert!(
+            finder.worn(320.0, (top + px(0.5)) as f64, 2.5),
+            "it is still a body"
+        );
+        // A person's shape whose head would be 0.6 m above the floor (legs
+        // whose upper body is lost): no head is that low.
+        let low_v = (0..cam.height as usize)
+            .find(|&v| cam.back_project(320.0, v as f64, 2.6).z < 0.6)
+            .expect("the floor is in view");
+        let person_at = |top: usize| {
+            frame_with(move |x, y| {
+                let dy = y.checked_sub(top)?;
+                let half = if dy < px(0.25) { px(0.1) } else { px(0.25) };
+                (x.abs_diff(320) <= half && dy < px(1.1)).then_some(2500)
+            })
+        };
+        assert!(finder.find(&person_at(low_v), &bg, &cam).is_empty());
+        assert_eq!(
+            finder.find(&person_at(top), &bg, &cam).len(),
+            1,
+            "the same shape higher up has its head"
+        );
+    }
+
+    #[test]
+    fn a_sliver_at_the_images_side_is_someone_entering() {
+        let cam = test_camera();
+        let mut bg = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
+        let room = frame_with(|_, _| None);
+        bg.update(&room.depth_raw, &room.color_bgr);
+        let px = |m: f64| (m * cam.fx / 2.5) as usize;
+        let (w, top) = (cam.width as usize, 300usize);
+        // 12 px of someone, 0.4 m of them in view down to the image's
+        // bottom: at the side, their clothing is theirs.
+        let sliver = |x0: usize| {
+            frame_with(move |x, y| {
+                (x >= x0 && x < x0 + 12 && y >= top && y < top + px(0.4)).then_some(2500)
+            })
+        };
+        let mut finder = PeopleFinder::new();
+        assert!(
+            finder.find(&sliver(w - 12), &bg, &cam).is_empty(),
+            "no head on a sliver"
+        );
+        assert!(finder.worn((w - 6) as f64, (top + px(0.2)) as f64, 2.5));
+        // The same sliver inside the image is nobody's.
+        finder.find(&sliver(300), &bg, &cam);
+        assert!(!finder.worn(306.0, (top + px(0.2)) as f64, 2.5));
     }
 }

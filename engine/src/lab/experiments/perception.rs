@@ -99,7 +99,8 @@ pub struct HeadScore {
     /// The distance from a reported head to the nearest true one.
     pub error_cm: Spread,
     /// Frames with a head farther than [`HEAD_NOBODY_M`] from every true
-    /// head: a head where nobody is.
+    /// head inside the image (hidden from depth or not): a head where
+    /// nobody is.
     pub nobody_frames: u64,
     /// Frames on which a walker's head was in view and in depth range, and
     /// those on which a person was found within [`HEAD_RIGHT_M`] of it.
@@ -126,13 +127,16 @@ struct HeadTally {
 
 impl HeadTally {
     /// One frame: the head reported, the people found, the true heads in
-    /// view (the guest's first, if in view).
+    /// view (the guest's first, if in view), and every true head inside
+    /// the image, hidden from depth or not (a reported head is scored
+    /// against the heads that are there, seen or not).
     fn observe(
         &mut self,
         reported: Option<Vector3<f64>>,
         found: &[Vector3<f64>],
         guest: Option<Vector3<f64>>,
         walkers: &[Vector3<f64>],
+        in_image: &[Vector3<f64>],
     ) {
         let near = |truth: &Vector3<f64>| found.iter().any(|f| (f - truth).norm() <= HEAD_RIGHT_M);
         if guest.as_ref().is_some_and(near) {
@@ -146,9 +150,8 @@ impl HeadTally {
         }
         let Some(head) = reported else { return };
         self.reported += 1;
-        let error_m = guest
+        let error_m = in_image
             .iter()
-            .chain(walkers)
             .map(|t| (t - head).norm())
             .fold(f64::INFINITY, f64::min);
         if error_m <= HEAD_RIGHT_M {
@@ -181,6 +184,13 @@ impl HeadTally {
     }
 }
 
+/// Whether a true head lies inside the image, in front of the camera.
+fn in_image(camera: &CameraModel, head_m: &Vector3<f64>) -> bool {
+    camera.project(head_m).is_some_and(|(u, v, _)| {
+        u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64
+    })
+}
+
 /// A true head the camera can see and measure: in the image, inside the
 /// depth sensor's range, and not hidden (a depth reading within a head's
 /// size of it around its centre: a head's silhouette loses readings).
@@ -190,12 +200,9 @@ fn in_view(
     head_m: &Vector3<f64>,
     depth_max_m: f64,
 ) -> bool {
-    let Some((u, v, z)) = camera.project(head_m) else {
+    let Some((u, v, z)) = camera.project(head_m).filter(|_| in_image(camera, head_m)) else {
         return false;
     };
-    if !(u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64) {
-        return false;
-    }
     let (w, h) = (frame.width as usize, frame.height as usize);
     let (u, v) = (u as usize, v as usize);
     let seen = (v.saturating_sub(3)..(v + 4).min(h))
@@ -329,7 +336,11 @@ pub fn run(setup: &PerceptionSetup) -> Result<PerceptionReport, ExperimentError>
             .map(|p| p.head_m)
             .filter(|h| in_view(&model, &rendered.frame, h, depth_max_m))
             .collect();
-        heads.observe(head, &found_heads, guest, &walkers);
+        let in_image: Vec<_> = std::iter::once(snap.guest_head_m)
+            .chain(snap.people.iter().map(|p| p.head_m))
+            .filter(|h| in_image(&model, h))
+            .collect();
+        heads.observe(head, &found_heads, guest, &walkers, &in_image);
         k += 1;
     }
     let (n_all, all) = score.in_range(0.0, f64::INFINITY);

@@ -17,9 +17,10 @@
 //!    pixels nearer than the background model's depth there
 //!    (`super::background`: learnt from the first frames, people in view or
 //!    not, and kept up to date), so furniture, lamps and bins of the ball's
-//!    colour that were there all along are never balls; a ball tracked into
-//!    its window moved there and may lie against the room (a palm, the
-//!    floor); and no sighting, new or tracked, is part of a person in
+//!    colour that were there all along are never balls; a ball found
+//!    near where its track predicts it ([`Room::TrackedNear`]) moved there
+//!    and may lie against the room (a palm, the floor), but a track never
+//!    jumps onto a thing that was there all along; and no sighting, new or tracked, is part of a person in
 //!    front of the room (`super::people`: a stripe of a walker's sweater,
 //!    a bag they carry; the half-resolution search skips those patches
 //!    too, so a striped sweater never crowds the ball out of its
@@ -300,14 +301,20 @@ impl BallDetector {
             if let Some(t) = track.filter(|t| t.lost <= TRACK_PATIENCE) {
                 let steps = f64::from(t.lost + 1);
                 let (pu, pv) = (t.u + t.du * steps, t.v + t.dv * steps);
-                let half = (3.0 * t.radius_px + 1.5 * t.du.hypot(t.dv) * steps).clamp(24.0, 120.0);
+                let motion_px = t.du.hypot(t.dv) * steps;
+                let half = (3.0 * t.radius_px + 1.5 * motion_px).clamp(24.0, 120.0);
+                let room = Room::TrackedNear {
+                    u_px: pu,
+                    v_px: pv,
+                    reach_px: TRACK_REACH_RADII * t.radius_px + 0.5 * motion_px,
+                };
                 detection = self.detect_in(
                     &color,
                     &depth,
                     frame,
                     &ball_color,
                     window(pu, pv, half, w, h),
-                    Room::TrackedHere,
+                    room,
                 )?;
             }
             // A ball at rest is looked past now and then for another one:
@@ -430,14 +437,37 @@ fn hsv_of([b, g, r]: [u8; 3]) -> [u8; 3] {
 }
 
 /// What a candidate must show of the room.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Room {
     /// Stand in front of the background (a new sighting).
     InFront,
-    /// Nothing: the colour's ball was tracked into this window, so it moved
-    /// here; it may now lie against the room (in a palm, on the floor).
-    TrackedHere,
+    /// Near the tracked ball's predicted place (within `reach_px` of
+    /// `(u_px, v_px)`), nothing: the ball moved there and may now lie
+    /// against the room (in a palm, on the floor). Farther off, what the
+    /// window holds is a new sighting and must stand in front of the room:
+    /// a track never jumps onto a thing of its colour that was there all
+    /// along (a sweater on a chair that the ball flew past).
+    TrackedNear { u_px: f64, v_px: f64, reach_px: f64 },
 }
+
+impl Room {
+    /// Whether a candidate at `(u_px, v_px)` may lie against the room.
+    fn may_lie_against_it(self, u_px: f64, v_px: f64) -> bool {
+        match self {
+            Room::InFront => false,
+            Room::TrackedNear {
+                u_px: pu,
+                v_px: pv,
+                reach_px,
+            } => (u_px - pu).hypot(v_px - pv) <= reach_px,
+        }
+    }
+}
+
+/// How far from its predicted place a tracked ball may be found against
+/// the room: this many of its radii, plus half its motion since the last
+/// sighting (a ball whose flight ends in a palm or on the floor slows).
+const TRACK_REACH_RADII: f64 = 3.0;
 
 /// The track after a frame: moved to the detection (with the motion since
 /// the last sighting), or one more frame lost, or dropped.

@@ -131,12 +131,13 @@ impl BallDetector {
             // was there from the start (a lamp, candles on a sill, a bin) is
             // part of the background. A ball being tracked may come to lie
             // against the room (in the palm, on the floor) and stays found.
-            if room == Room::InFront && in_front * 2 < n {
-                continue;
-            }
             let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
             let u = f64::from(win.x) + su / f64::from(n) - 0.5;
             let v = f64::from(win.y) + sv / f64::from(n) - 0.5;
+            let against_room = room.may_lie_against_it(u, v);
+            if !against_room && in_front * 2 < n {
+                continue;
+            }
             // Part of a person in front of the room (a stripe of a
             // sweater, a red bag), new or tracked onto them: not a ball. A
             // ball in flight stands apart from the people behind it.
@@ -165,7 +166,7 @@ impl BallDetector {
             } = cont;
             let radius_fits = (0.5..=1.5).contains(&(r / expected_px));
             if !radius_fits
-                || (room == Room::InFront && level > MAX_LEVEL_RING)
+                || (!against_room && level > MAX_LEVEL_RING)
                 || same > MAX_SAME_SURFACE_RING
                 || (same > MIN_SAME_SURFACE_RING
                     && (same + nearer > MAX_IN_FRONT_RING || ratio < 0.5))
