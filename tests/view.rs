@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 
 use crate::util::{Sandbox, repo};
 
+mod graph;
+
 /// A `skyshow run --view` in the background.
 struct Run {
     child: Child,
@@ -333,6 +335,11 @@ fn the_view_serves_its_page_and_streams_the_run_with_reasons_and_reloads() {
     assert_eq!(fixed["accepted"], true, "{fixed}");
     assert!(fixed["disk"].is_null(), "{fixed}");
     assert_eq!(fixed["version"], 1);
+    // The new graph follows in a hello once the view's layout thread has
+    // laid it out.
+    let hello = until(&mut ws, Duration::from_secs(30), |m| m["type"] == "hello")
+        .expect("a hello with the reloaded show");
+    assert_eq!(hello["info"]["version"], 1, "{hello}");
     let (_, body) = run.get("/api/state");
     let now: serde_json::Value = serde_json::from_str(&body).unwrap();
     assert_eq!(now["info"]["version"], 1);

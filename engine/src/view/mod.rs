@@ -17,7 +17,16 @@
 //! its edges, its figure's joints and limits, the catching plane and its
 //! feasible region; plus the snapshot), `tick`, `transition`, `log`,
 //! `reload`. Their fields are the structs below.
+//!
+//! The graph's layout (`show::layout`: Graphviz's dot, which may take up
+//! to its time limit, or the built-in layout) never runs on the loop's
+//! thread: a reload hands the new show's [`ShowInfo`] over unlaid, and the
+//! view's layout thread (`relayout.rs`) lays it out and gives it to the
+//! hub, which then sends the pages a fresh `hello`. A page that folds a
+//! group asks for `/graph.svg?fold=GROUP,...`, laid out on the server's
+//! blocking threads, one at a time.
 
+mod relayout;
 mod server;
 
 use std::path::Path;
@@ -32,6 +41,7 @@ use serde::Serialize;
 use crate::figure::{Figure, IkKind, Pose};
 use crate::runtime::TickInput;
 use crate::show::Show;
+use crate::show::layout::Graph;
 use crate::show::runtime::{Explained, LastTransition, ShowView, reason_text};
 
 /// The address the view listens on unless told otherwise (loopback: the
@@ -66,9 +76,19 @@ pub struct ShowInfo {
     pub loaded_at_s: f64,
     pub initial: String,
     pub states: Vec<StateInfo>,
-    /// The graph as `skyshow graph --format svg` draws it.
+    /// The show's groups, which the page may fold.
+    pub groups: Vec<String>,
+    /// The graph as `skyshow graph --format svg` draws it (empty until it
+    /// is laid out).
     pub graph_svg: String,
+    /// `dot` or `built-in`: which layout drew it.
+    pub graph_engine: String,
+    /// Why the built-in layout drew it, if it did.
+    pub graph_note: Option<String>,
     pub edges: Vec<EdgeInfo>,
+    /// What the drawing shows, for the layouts with groups folded.
+    #[serde(skip)]
+    pub graph: Arc<Graph>,
     pub joints: Vec<JointInfo>,
     pub plane_z_m: f64,
     pub region: Option<RegionInfo>,
@@ -109,9 +129,40 @@ pub struct RegionInfo {
 
 impl ShowInfo {
     /// The page's picture of `show`, version `version` loaded at
-    /// `loaded_at_s`.
+    /// `loaded_at_s`, its graph laid out (by dot, which may take up to
+    /// its time limit: not for the loop's thread).
     pub fn of(show: &Show, version: u64, loaded_at_s: f64) -> ShowInfo {
-        let layout = show.layout();
+        let mut info = ShowInfo::unlaid(show, version, loaded_at_s);
+        info.lay_out();
+        info
+    }
+
+    /// Lays the graph out (dot, or the built-in layout with a note).
+    pub fn lay_out(&mut self) {
+        let layout = self.graph.layout();
+        self.graph_svg = layout.to_svg();
+        self.graph_engine = layout.engine.name().to_string();
+        self.graph_note = layout.note.clone();
+        self.edges = layout
+            .edges
+            .iter()
+            .map(|e| EdgeInfo {
+                id: e.id,
+                from: e.from.clone(),
+                to: e.to.clone(),
+                at: e.at.clone(),
+            })
+            .collect();
+    }
+
+    /// Whether [`ShowInfo::lay_out`] has run.
+    pub fn laid_out(&self) -> bool {
+        !self.graph_engine.is_empty()
+    }
+
+    /// The page's picture of `show` without its graph's layout: quick
+    /// enough for the loop's thread ([`ShowInfo::lay_out`] on another).
+    pub fn unlaid(show: &Show, version: u64, loaded_at_s: f64) -> ShowInfo {
         let figure: &Figure = &show.figure;
         let map = match show.ik {
             IkKind::Linear => "linear_feasible_map",
@@ -146,17 +197,12 @@ impl ShowInfo {
                     tags: s.tags.clone(),
                 })
                 .collect(),
-            graph_svg: layout.to_svg(),
-            edges: layout
-                .edges
-                .iter()
-                .map(|e| EdgeInfo {
-                    id: e.id,
-                    from: e.from.clone(),
-                    to: e.to.clone(),
-                    at: e.at.clone(),
-                })
-                .collect(),
+            groups: show.groups.keys().cloned().collect(),
+            graph_svg: String::new(),
+            graph_engine: String::new(),
+            graph_note: None,
+            edges: Vec::new(),
+            graph: Arc::new(Graph::of(show)),
             joints: figure
                 .joints
                 .iter()
@@ -272,8 +318,10 @@ enum Update {
     Tick(Box<TickMsg>),
     Transition(TransitionMsg),
     Log(LogMsg),
-    /// A reload; an accepted one brings the new show's picture.
-    Reload(ReloadMsg, Option<Box<ShowInfo>>),
+    /// A reload's status.
+    Reload(ReloadMsg),
+    /// A show's picture, laid out.
+    Info(Box<ShowInfo>),
     Stop,
 }
 
@@ -284,6 +332,8 @@ pub struct View {
     local: std::net::SocketAddr,
     thread: Option<JoinHandle<()>>,
     server: Option<crate::web::Server>,
+    /// The layout thread's in-tray.
+    relayout: Option<relayout::Relayout>,
     last_tick: Option<u64>,
     missed_ticks: u64,
 }
@@ -328,9 +378,14 @@ impl View {
             .token()
             .map(|t| format!("{}={t}", access.cookie_name()));
         let (tx, rx) = bounded(QUEUE);
+        let relayout = relayout::Relayout::start(tx.clone()).map_err(ViewError::Thread)?;
         let (hub, thread) = server::start_hub(rx, info, figure).map_err(ViewError::Thread)?;
         let runtime = crate::web::runtime("skyshow-view-net").map_err(ViewError::Thread)?;
-        let handler = Arc::new(server::ViewHandler { hub, cookie });
+        let handler = Arc::new(server::ViewHandler {
+            hub,
+            cookie,
+            folding: Arc::new(tokio::sync::Semaphore::new(1)),
+        });
         let server = crate::web::Server::start(runtime, listener, access, handler)
             .map_err(ViewError::Thread)?;
         Ok(View {
@@ -339,6 +394,7 @@ impl View {
             local,
             thread: Some(thread),
             server: Some(server),
+            relayout: Some(relayout),
             last_tick: None,
             missed_ticks: 0,
         })
@@ -465,11 +521,21 @@ impl View {
         }));
     }
 
-    /// A reload: accepted (with the new show's picture) or refused, and the
+    /// A reload: accepted (with the new show's picture, laid out here if
+    /// it is not yet, on the view's layout thread) or refused, and the
     /// status after it. The diagnostics' excerpts are read on the view's
     /// thread, not here.
     pub fn reload(&self, status: ReloadMsg, info: Option<ShowInfo>) {
-        self.send(Update::Reload(status, info.map(Box::new)));
+        self.send(Update::Reload(status));
+        match info {
+            Some(info) if info.laid_out() => self.send(Update::Info(Box::new(info))),
+            Some(info) => {
+                if let Some(r) = &self.relayout {
+                    r.lay_out(info);
+                }
+            }
+            None => {}
+        }
     }
 
     /// Stops the view (waits at most `wait` for its thread).
@@ -478,6 +544,8 @@ impl View {
     }
 
     fn stop(&mut self, wait: Duration) {
+        // The layout thread ends after the layout it may be running.
+        self.relayout = None;
         let _ = self.tx.send_timeout(Update::Stop, wait);
         if let Some(t) = self.thread.take() {
             let start = std::time::Instant::now();

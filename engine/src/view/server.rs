@@ -117,20 +117,30 @@ fn apply(hub: &Mutex<Hub>, u: Update) {
             push_capped(&mut h.snapshot.log, l, LOG_LINES);
             m
         }
-        Update::Reload(mut r, info) => {
+        Update::Reload(mut r) => {
             if let Some(d) = &mut r.disk {
                 d.diagnostics = super::diagnostics(&d.text, EXCERPT_LINES);
             }
             let m = message("reload", &r);
             h.snapshot.reload = Some(r);
-            if let Some(info) = info {
-                h.snapshot.info = Some(*info);
-                // A page redraws the graph from a fresh hello (which has
-                // the new reload status too).
-                let hello = Utf8Bytes::from(h.snapshot.hello());
-                h.pages.retain(|p| p.try_send(hello.clone()).is_ok());
-            }
             m
+        }
+        Update::Info(info) => {
+            // A layout finished late for a version already replaced is
+            // not drawn.
+            if h.snapshot
+                .info
+                .as_ref()
+                .is_some_and(|i| i.version > info.version)
+            {
+                return;
+            }
+            h.snapshot.info = Some(*info);
+            // A page redraws the graph from a fresh hello (which has the
+            // latest reload status too).
+            let hello = Utf8Bytes::from(h.snapshot.hello());
+            h.pages.retain(|p| p.try_send(hello.clone()).is_ok());
+            None
         }
         Update::Stop => None,
     };
@@ -188,6 +198,64 @@ pub(super) struct ViewHandler {
     pub hub: Arc<Mutex<Hub>>,
     /// The token's cookie (`name=token`), for a server that has one.
     pub cookie: Option<String>,
+    /// One folded layout at a time (each may run dot for its time limit).
+    pub folding: Arc<tokio::sync::Semaphore>,
+}
+
+/// The most groups a fold request may name.
+const FOLDS: usize = 64;
+
+/// `/graph.svg?fold=A,B`: the running version's graph with groups A and B
+/// folded, laid out on a blocking thread (a second request while one is
+/// laid out is told to try again). The answer says its version
+/// (`x-skyshow-version`), so a page that has since been sent a newer graph
+/// can drop it.
+async fn folded_graph(
+    hub: &Mutex<Hub>,
+    folding: &Arc<tokio::sync::Semaphore>,
+    query: &str,
+) -> Response<Body> {
+    let folds: Vec<String> = query
+        .split('&')
+        .filter_map(|kv| kv.strip_prefix("fold="))
+        .flat_map(|v| v.split(','))
+        .filter(|g| !g.is_empty())
+        .take(FOLDS)
+        .map(str::to_string)
+        .collect();
+    let Some((graph, version)) = lock(hub)
+        .snapshot
+        .info
+        .as_ref()
+        .map(|i| (i.graph.clone(), i.version))
+    else {
+        return web::text(503, "the view has no show yet\n");
+    };
+    let Ok(permit) = folding.clone().try_acquire_owned() else {
+        return web::text(503, "the view is laying out another fold; try again\n");
+    };
+    let job = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        graph
+            .folded(folds.iter().map(String::as_str))
+            .layout()
+            .to_svg()
+    });
+    // The layout is bounded by dot's own limit; this is a second fence.
+    let limit = crate::show::layout::DOT_TIME_LIMIT + std::time::Duration::from_secs(3);
+    match tokio::time::timeout(limit, job).await {
+        Ok(Ok(svg)) => {
+            let mut r = file("image/svg+xml", svg);
+            if let Ok(v) = HeaderValue::from_str(&version.to_string()) {
+                r.headers_mut().insert("x-skyshow-version", v);
+            }
+            r
+        }
+        _ => web::text(
+            503,
+            "the folded graph could not be laid out in time; try again\n",
+        ),
+    }
 }
 
 fn file(kind: &'static str, body: impl Into<Bytes>) -> Response<Body> {
@@ -253,6 +321,10 @@ impl Handler for ViewHandler {
                 "/api/state" => {
                     let body = lock(&self.hub).snapshot.hello();
                     file("application/json", body)
+                }
+                "/graph.svg" if req.uri().query().is_some_and(|q| q.contains("fold=")) => {
+                    let query = req.uri().query().unwrap_or_default().to_string();
+                    folded_graph(&self.hub, &self.folding, &query).await
                 }
                 "/graph.svg" => {
                     let svg = lock(&self.hub)

@@ -49,8 +49,9 @@ pub fn check(a: CheckArgs) -> anyhow::Result<i32> {
 pub enum GraphFormat {
     Dot,
     Mermaid,
-    /// The graph as the rehearsal view draws it (columns from the initial
-    /// state), as a standalone SVG file.
+    /// The graph as the rehearsal view draws it (laid out by Graphviz's
+    /// dot, or by the built-in layout when dot is not usable), as a
+    /// standalone SVG file.
     Svg,
 }
 
@@ -59,19 +60,36 @@ pub struct GraphArgs {
     pub show: PathBuf,
     #[arg(long, default_value = "dot")]
     pub format: GraphFormat,
+    /// With `--format svg`: these groups (comma-separated) drawn folded,
+    /// each as one node, as the rehearsal view draws them.
+    #[arg(long, value_delimiter = ',')]
+    pub fold: Vec<String>,
 }
 
 pub fn graph(a: GraphArgs) -> anyhow::Result<i32> {
     match Show::load(&a.show) {
         Ok(s) => {
-            out!(
-                "{}",
-                match a.format {
-                    GraphFormat::Dot => s.to_dot(),
-                    GraphFormat::Mermaid => s.to_mermaid(),
-                    GraphFormat::Svg => s.to_svg(),
+            let text = match a.format {
+                GraphFormat::Dot => s.to_dot(),
+                GraphFormat::Mermaid => s.to_mermaid(),
+                GraphFormat::Svg => {
+                    if let Some(g) = a.fold.iter().find(|g| !s.groups.contains_key(*g)) {
+                        errln!(
+                            "skyshow graph: --fold {g}: {} has no group `{g}`{}",
+                            a.show.display(),
+                            skyshow::diag::did_you_mean(g, s.groups.keys())
+                        );
+                        return Ok(2);
+                    }
+                    let graph = skyshow::show::layout::Graph::of(&s);
+                    let layout = graph.folded(a.fold.iter().map(String::as_str)).layout();
+                    if let Some(note) = &layout.note {
+                        errln!("skyshow graph: {}: {note}", a.show.display());
+                    }
+                    layout.to_svg()
                 }
-            );
+            };
+            out!("{text}");
             Ok(0)
         }
         Err(d) => {

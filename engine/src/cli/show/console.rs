@@ -179,10 +179,12 @@ impl Controller for Console {
                         }),
                         _ => None,
                     };
+                    // Unlaid: the view's layout thread runs dot, not this
+                    // one (the loop's).
                     let info = event
                         .as_ref()
                         .ok()
-                        .map(|show| skyshow::view::ShowInfo::of(show, self.version, now_s));
+                        .map(|show| skyshow::view::ShowInfo::unlaid(show, self.version, now_s));
                     v.reload(
                         skyshow::view::ReloadMsg {
                             t_s: now_s,

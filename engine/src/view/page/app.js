@@ -19,6 +19,10 @@ let joints = [];      // {name, min, max, safe: [], desired: [], canvas, label}
 let track = [];       // [{t, x, y}]
 let dirty = false;
 let fireTimers = {};
+// The groups the page draws folded (each one node; the server lays the
+// graph out again with them folded: /graph.svg?fold=...).
+const folded = new Set();
+let foldAsked = 0;
 
 function $(id) { return document.getElementById(id); }
 function text(el, s) { if (el) el.textContent = s; }
@@ -63,7 +67,9 @@ function onHello(m) {
   if (info) {
     view.info = info;
     text($("show-name"), info.show + " (" + info.path + ")");
-    $("graph").innerHTML = info.graph_svg;
+    for (const g of [...folded]) if (!(info.groups || []).includes(g)) folded.delete(g);
+    showGraph(info.graph_svg);
+    if (folded.size) askFolded();
     buildJoints(info.joints);
   }
   $("history").replaceChildren();
@@ -72,6 +78,68 @@ function onHello(m) {
   for (const l of (m.log || [])) addLog(l);
   onReload(m.reload);
   if (m.tick) onTick(m.tick);
+}
+
+// The drawing in the page, with what it says about its layout, and the
+// running state and waiting edges marked again.
+function showGraph(svg) {
+  $("graph").innerHTML = svg;
+  const root = $("graph").querySelector("svg");
+  const note = root ? root.getAttribute("data-note") : null;
+  const engine = root ? root.getAttribute("data-engine") : null;
+  text($("graph-note"), note ? note : (engine ? "laid out by Graphviz's " + engine + "; click a group's name to fold it into one node" : ""));
+  $("graph-note").classList.toggle("warn", !!note);
+  if (view.tick) {
+    markActive(view.tick.state);
+    markLive(view.tick.waiting);
+  }
+}
+
+// The nodes that show state `name`: its box, or its folded group's.
+function stateNodes(name) {
+  const out = [];
+  for (const g of $("graph").querySelectorAll(".state")) {
+    if (g.dataset.state === name || (g.dataset.states && g.dataset.states.split(" ").includes(name))) out.push(g);
+  }
+  return out;
+}
+
+function markActive(name) {
+  const svg = $("graph");
+  for (const g of svg.querySelectorAll(".state.active")) g.classList.remove("active");
+  for (const g of stateNodes(name)) g.classList.add("active");
+}
+
+function markLive(w) {
+  const svg = $("graph");
+  for (const e of svg.querySelectorAll(".edge.live")) e.classList.remove("live");
+  if (!w) return;
+  for (const e of svg.querySelectorAll(".edge")) {
+    if (e.dataset.from === w.state) e.classList.add("live");
+  }
+}
+
+// Asks the server for the graph with the folded groups folded.
+function askFolded() {
+  const info = view.info;
+  if (!info) return;
+  const asked = ++foldAsked;
+  const version = info.version;
+  if (!folded.size) { showGraph(info.graph_svg); return; }
+  fetch("/graph.svg?fold=" + [...folded].map(encodeURIComponent).join(","), { cache: "no-store" })
+    .then((r) => r.ok ? r.text().then((svg) => [r.headers.get("x-skyshow-version"), svg]) : r.text().then((t) => { throw new Error(t.trim()); }))
+    .then(([v, svg]) => {
+      // Only the last answer, and only for the version the page shows.
+      if (asked !== foldAsked || !view.info || String(view.info.version) !== v || view.info.version !== version) return;
+      showGraph(svg);
+    })
+    .catch((e) => { text($("graph-note"), "folding: " + e.message); $("graph-note").classList.add("warn"); });
+}
+
+function toggleFold(group) {
+  if (folded.has(group)) folded.delete(group); else folded.add(group);
+  view.folded = [...folded];
+  askFolded();
 }
 
 function buildJoints(list) {
@@ -93,13 +161,9 @@ function onTick(t) {
   text($("state"), t.state);
   text($("clock"), fmt(t.t_s, 1) + " s");
   text($("timing"), "missed ticks " + t.missed_ticks + (t.dropped ? ", view dropped " + t.dropped : "") + ", late " + fmt(t.late_ms, 1) + " ms");
-  const svg = $("graph");
-  const active = svg.querySelector(".state.active");
-  if (!active || active.dataset.state !== t.state) {
-    if (active) active.classList.remove("active");
-    for (const g of svg.querySelectorAll(".state")) {
-      if (g.dataset.state === t.state) g.classList.add("active");
-    }
+  const active = $("graph").querySelector(".state.active");
+  if (!active || (active.dataset.state !== t.state && !(active.dataset.states || "").split(" ").includes(t.state))) {
+    markActive(t.state);
   }
   if (t.ball_m) track.push({ t: t.t_s, x: t.ball_m[0], y: t.ball_m[1] });
   while (track.length && track[0].t < t.t_s - TRACK_S) track.shift();
@@ -165,11 +229,7 @@ function drawWaiting(w) {
   }
   body.replaceChildren(...rows);
   // The edges that wait now, drawn in blue.
-  const svg = $("graph");
-  for (const e of svg.querySelectorAll(".edge.live")) e.classList.remove("live");
-  for (const e of svg.querySelectorAll(".edge")) {
-    if (e.dataset.from === w.state) e.classList.add("live");
-  }
+  markLive(w);
 }
 
 function onTransition(m) {
@@ -185,7 +245,7 @@ function onTransition(m) {
     }
   }
   text($("state"), m.to);
-  for (const g of svg.querySelectorAll(".state")) g.classList.toggle("active", g.dataset.state === m.to);
+  markActive(m.to);
   requestAnimationFrame(() => {
     view.transitionsShown++;
     if (m.wall_unix_ms) {
@@ -293,6 +353,7 @@ function drawPlane() {
   g.moveTo(0, oy); g.lineTo(c.width, oy);       // the y axis, across
   g.stroke();
   g.fillStyle = "#556"; g.font = "10px sans-serif";
+  const labels = [];
   const ticks = (lo, hi, along) => {
     for (let v = Math.ceil(lo * 10) / 10; v <= hi + 1e-9; v += 0.1) {
       const major = Math.abs(v * 2 - Math.round(v * 2)) < 1e-6;
@@ -304,6 +365,7 @@ function drawPlane() {
       if (major && Math.abs(v) > 1e-6) {
         const label = v.toFixed(1);
         if (along === "x") g.fillText(label, sx + 7, sy + 3); else g.fillText(label, sx - 8, sy + 14);
+        labels.push(along + " " + label);
       }
     }
   };
@@ -317,6 +379,8 @@ function drawPlane() {
   g.beginPath(); g.moveTo(c.width - 10 - bar, c.height - 10); g.lineTo(c.width - 10, c.height - 10); g.stroke();
   g.fillText("0.5 m", c.width - 10 - bar / 2 - 14, c.height - 14);
   g.lineWidth = 1;
+  // What was drawn where, for a test to look at the canvas there.
+  view.plane = { origin_px: [ox, oy], bar_px: [c.width - 10 - bar, c.height - 10, c.width - 10, c.height - 10], bar_m: 0.5, scale_px_per_m: scale, tick_labels: labels };
   if (track.length) {
     g.fillStyle = "#888";
     for (const p of track) { const [sx, sy] = px(p.x, p.y); g.fillRect(sx - 1.5, sy - 1.5, 3, 3); }
@@ -371,5 +435,13 @@ function drawJoints() {
     j.label.textContent = j.name + "  " + (n ? fmt(j.safe[n - 1]) : "–") + " rad  [" + fmt(j.min) + ", " + fmt(j.max) + "]" + (held ? "  held back " + fmt(j.desired[n - 1] - j.safe[n - 1]) : "");
   }
 }
+
+// A click on a group's name folds it; a click on a folded group opens it.
+$("graph").addEventListener("click", (ev) => {
+  const fold = ev.target.closest(".group .fold");
+  const node = ev.target.closest(".state.folded");
+  const g = fold ? fold.closest(".group") : node;
+  if (g && g.dataset.group) toggleFold(g.dataset.group);
+});
 
 connect();
