@@ -372,3 +372,91 @@ fn a_novice_sees_the_figure_dismayed_after_three_misses_in_a_row() {
     }
     assert!(dismayed >= 1, "no dismay in 20 novice throws:\n{text}");
 }
+
+#[test]
+fn a_var_nothing_reads_is_a_warning_at_its_declaration() {
+    // Set on entering `throw`, read by nothing.
+    let s = with_vars(
+        "  greeted: false\n",
+        &[(
+            "shows/catch.yaml",
+            "    set_on_enter: {misses_in_row_count: 0}",
+            "    set_on_enter: {misses_in_row_count: 0, greeted: true}",
+        )],
+    );
+    let line = s.line_of("shows/catch.yaml", "  greeted: false");
+    let warnings = |s: &Sandbox| {
+        Show::load(&s.show())
+            .unwrap_or_else(|d| panic!("{d}"))
+            .warnings
+            .to_string()
+    };
+    let w = warnings(&s);
+    let said: Vec<&str> = w.lines().filter(|l| l.contains("var `")).collect();
+    assert_eq!(said.len(), 1, "{w}");
+    assert!(
+        said[0].ends_with(&format!(
+            "catch.yaml:{line}:3: warning: var `greeted` is never read (no guard, script or `set:` value reads it, so its value changes nothing): remove it, or read it"
+        )),
+        "{w}"
+    );
+    // The script setting it does not read it either.
+    s.edit(
+        "shows/catch.rhai",
+        "fn on_wait() {",
+        "fn on_wait() {\n    set_var(\"greeted\", false);",
+    );
+    assert!(warnings(&s).contains("var `greeted` is never read"));
+    // A name one slip from it, where it could be read, is pointed at.
+    s.edit(
+        "shows/catch.rhai",
+        "fn on_wait() {",
+        "fn on_wait() {\n    if greetd { log(\"hello again\"); }",
+    );
+    let w = warnings(&s);
+    assert!(
+        w.contains("var `greeted` is never read")
+            && w.contains(
+                "; `greetd` is written where it could be read: did you mean `greeted` there?"
+            ),
+        "{w}"
+    );
+    // Read by a `set:` value, by the script or by a guard: no warning.
+    for (rel, from, to) in [
+        (
+            "shows/catch.yaml",
+            "greeted: true}",
+            "greeted: \"!greeted\"}",
+        ),
+        (
+            "shows/catch.rhai",
+            "if greetd {",
+            "if get_var(\"greeted\") {",
+        ),
+        (
+            "shows/catch.yaml",
+            "      - {event: animation_done, to: back}",
+            "      - {event: animation_done, guard: \"greeted || true\", to: back}",
+        ),
+    ] {
+        let s = with_vars(
+            "  greeted: false\n",
+            &[(
+                "shows/catch.yaml",
+                "    set_on_enter: {misses_in_row_count: 0}",
+                "    set_on_enter: {misses_in_row_count: 0, greeted: true}",
+            )],
+        );
+        if rel.ends_with(".rhai") {
+            s.edit(
+                rel,
+                "fn on_wait() {",
+                "fn on_wait() {\n    if get_var(\"greeted\") { log(\"hello again\"); }",
+            );
+        } else {
+            s.edit(rel, from, to);
+        }
+        let w = warnings(&s);
+        assert!(!w.contains("var `greeted`"), "{to}: {w}");
+    }
+}

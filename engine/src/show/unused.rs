@@ -1,11 +1,16 @@
-//! What a show declares and never uses: parameters, animations and script
-//! functions, each a warning at its declaration (`skyshow check` prints
-//! them; the show still loads and runs).
+//! What a show declares and never uses: parameters, animations, script
+//! functions and vars no guard, script or `set:` expression reads, each a
+//! warning at its declaration (`skyshow check` prints them, and so do
+//! `run` and a reload; the show still loads and runs).
 //!
 //! Uses are found by name in the text that can use them: the script and
 //! its modules, the guards, the transitions' times, the states' `play`
 //! lists and functions. A name counts as used where it appears as a whole
-//! word (so `param("settle_s")` and `play("shrug")` count).
+//! word (so `param("settle_s")` and `play("shrug")` count). A var counts
+//! as read where a guard, the script (`get_var("x")` or its name) or the
+//! value of a `set:` names it; the var a `set:` or `set_var` sets is not
+//! read by that. A var never read says which name written where it could
+//! be read is one slip from it (did you mean?).
 
 use std::path::Path;
 
@@ -76,6 +81,23 @@ pub(super) fn warnings(
             show_uses.push('\n');
         }
     }
+    // What reads vars besides the guards: the values of every `set:`.
+    let mut set_values = String::new();
+    let sets = file
+        .states
+        .values()
+        .flat_map(|s| s.set_on_enter.values().chain(s.set_on_exit.values()))
+        .chain(
+            file.states
+                .values()
+                .flat_map(|s| &s.on)
+                .chain(file.groups.values().flat_map(|g| &g.on))
+                .flat_map(|t| t.set.values()),
+        );
+    for v in sets {
+        set_values += &v.expression();
+        set_values.push('\n');
+    }
     let script_text: String = scripts
         .iter()
         .map(|(_, t)| t.as_str())
@@ -100,6 +122,40 @@ pub(super) fn warnings(
                 ),
             ));
         }
+    }
+    for name in file.vars.keys() {
+        // `set_var("x", ..)` sets x; it does not read it.
+        let sets_in_script = ["\"", "'"]
+            .iter()
+            .map(|q| appearances(&script_text, &format!("set_var({q}{name}{q}"), usize::MAX))
+            .sum::<usize>();
+        let read = appearances(&show_uses, name, 1) > 0
+            || appearances(&set_values, name, 1) > 0
+            || appearances(&script_text, name, sets_in_script + 1) > sets_in_script;
+        if read {
+            continue;
+        }
+        let words: Vec<&str> = [
+            show_uses.as_str(),
+            set_values.as_str(),
+            script_text.as_str(),
+        ]
+        .into_iter()
+        .flat_map(|t| t.split(|c: char| !(c.is_alphanumeric() || c == '_')))
+        .filter(|w| !w.is_empty() && !file.vars.contains_key(*w))
+        .collect();
+        let slip = match crate::diag::closest(name, &words) {
+            Some(w) => {
+                format!("; `{w}` is written where it could be read: did you mean `{name}` there?")
+            }
+            None => String::new(),
+        };
+        d.push(loc.warning(
+            yaml_path!["vars", name],
+            format!(
+                "var `{name}` is never read (no guard, script or `set:` value reads it, so its value changes nothing): remove it, or read it{slip}"
+            ),
+        ));
     }
     let Some((main_path, main_text)) = scripts.first() else {
         return d;
