@@ -41,7 +41,12 @@ states:
     tick: catch_tick
     gaze: ball
     on:
-      - {after_catch_s: throw_after_catch_s, to: throw}
+      # The figure believes it holds the ball from the catch time
+      # (`ball_in_hand()`): no throw with an empty hand, and a ball seen
+      # leaving the hand before the throw is the next ball's turn.
+      - {event: ball_dropped, to: lost}
+      - {after_catch_s: throw_after_catch_s, guard: "ball_in_hand()", to: throw}
+      - {after_catch_s: throw_after_catch_s, to: lost}
       - {event: throw_ended, to: lost}
 
   # The ball was not caught: no miss animation (II-H), the next ball.

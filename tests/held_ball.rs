@@ -190,3 +190,54 @@ fn the_catch_show_s_drops_are_the_simulator_s_misses() {
     }
     assert!(drops >= 3, "{drops} drops:\n{text}");
 }
+
+/// The shipped juggle show, its fingers' grip in `catch` replaced by
+/// `catch_tick` if given.
+fn juggle_show(catch_tick: Option<&str>) -> (Sandbox, ShowRuntime) {
+    let s = Sandbox::new();
+    if let Some(body) = catch_tick {
+        s.edit(
+            "shows/juggle.rhai",
+            "    catching::follow_and_grip(finger_lead_s);",
+            body,
+        );
+    }
+    let show = Show::load(&s.path("shows/juggle.yaml")).unwrap_or_else(|d| panic!("{d}"));
+    let mut rt = ShowRuntime::new(show, 1);
+    rt.keep_history = true;
+    (s, rt)
+}
+
+#[test]
+fn the_juggle_show_throws_only_a_ball_it_holds() {
+    // Gripped at the catch time: held, and thrown on.
+    let (_s, mut rt) = juggle_show(None);
+    run(&mut rt, 0, 30, None);
+    rt.inject_throw(1.5, 0.49, 0.28);
+    run(&mut rt, 30, 110, None);
+    assert!(
+        rt.history.iter().any(|t| t.from == "catch"
+            && t.to == "throw"
+            && t.guard.as_deref() == Some("ball_in_hand()")),
+        "{:?}",
+        rt.history
+    );
+    // Fingers left open: nothing in the hand at the catch time, so no
+    // throw with an empty hand: the next ball.
+    let (_s, mut rt) = juggle_show(Some("    fingers(0.1);"));
+    run(&mut rt, 0, 30, None);
+    rt.inject_throw(1.5, 0.49, 0.28);
+    run(&mut rt, 30, 110, None);
+    assert!(
+        rt.history.iter().all(|t| t.to != "throw"),
+        "{:?}",
+        rt.history
+    );
+    assert!(
+        rt.history
+            .iter()
+            .any(|t| t.from == "catch" && t.to == "lost"),
+        "{:?}",
+        rt.history
+    );
+}
