@@ -1247,3 +1247,39 @@ fn a_take_of_the_hard_world_replays_bit_for_bit() {
     let kind = std::fs::read(sandbox.path("kind.mcap")).unwrap();
     assert_ne!(hard.len(), kind.len(), "the hard world made no other run");
 }
+
+/// Issue 31, item 6: a live take that cannot replay bit for bit says why.
+/// The run is stopped (SIGSTOP) for 0.6 s while it records, so its loop
+/// misses ticks on any machine; replay then names them.
+#[test]
+fn a_live_take_that_missed_ticks_says_so_when_it_replays_differently() {
+    let sandbox = Sandbox::new();
+    let child = skyshow(&sandbox.path(""))
+        .args(["run", "shows/catch.yaml", "--status-s", "0", "--max-s", "6"])
+        .args(["--record", "stalled.mcap"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let take = sandbox.path("stalled.mcap");
+    wait_for_data(&take);
+    std::thread::sleep(Duration::from_millis(1500));
+    let pid = child.id() as libc::pid_t;
+    // SAFETY: signals to the child this test started and has not reaped.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(600));
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let t = skyshow::record::Take::open(&take).unwrap();
+    let missed: u64 = t.ticks.iter().map(|k| k.skipped_before).sum();
+    assert!(missed > 0, "the stop made the loop miss no tick");
+    let said = text(&replay(&sandbox, &["stalled.mcap"]));
+    assert!(!said.contains("the same as the take"), "{said}");
+    assert!(
+        said.lines().any(|l| l.starts_with(&format!(
+            "skyshow replay: the take missed {missed} ticks while it was recorded (the first before tick "
+        )) && l.contains("the machine was busy): replay makes every tick, so it cannot match the take from there")),
+        "{said}"
+    );
+}
