@@ -257,6 +257,19 @@ fn a_folded_group_is_drawn_as_one_node_with_the_edges_that_leave_it() {
     }
     let svg = folded.to_svg();
     assert!(svg.contains("id=\"group-holding\" data-group=\"holding\" data-states=\""));
+    // A group's transition names every state it leaves, for the page to
+    // mark it waiting in each.
+    let ready = open
+        .edges
+        .iter()
+        .find(|e| e.to == "catch" && e.label.starts_with("ball_incoming"))
+        .expect("ready's ball_incoming");
+    assert_eq!(&ready.members, &show.groups["ready"].states);
+    let members = show.groups["ready"].states.join(" ");
+    assert!(
+        open.to_svg()
+            .contains(&format!("data-members=\"{members}\""))
+    );
 }
 
 /// Runs tests/python/view_layout.py on `shows` (with `env` for skyshow):

@@ -505,6 +505,7 @@ fn read_answer(graph: &Graph, json: &Value) -> Result<Layout, String> {
                 at: g.at.clone(),
                 label: graph.edge_label(d, from_box),
                 title: g.title.clone(),
+                members: graph.edge_members(d),
                 path_px: if d.tail == lead_tail {
                     forward_px.clone()
                 } else {

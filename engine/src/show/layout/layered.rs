@@ -140,6 +140,7 @@ pub(super) fn layout(graph: &Graph) -> Layout {
             at: e.at.clone(),
             label: graph.edge_label(d, false),
             title: e.title.clone(),
+            members: graph.edge_members(d),
             path_px: vec![p0, p1, p2, p3],
             label_px: (mx, my - 7.0),
         });

@@ -16,7 +16,8 @@
 //! note saying why. Either way the drawing carries the same ids:
 //! `state-NAME` and `data-state` for a state, `edge-N` with `data-at`,
 //! `data-from` and `data-to` (the transition's own ends, also when a fold
-//! moves where the edge is drawn) for an edge, `group-NAME` and
+//! moves where the edge is drawn; `data-members`, for a group's
+//! transition, the states it leaves) for an edge, `group-NAME` and
 //! `data-group` for a group's box or its folded node.
 
 mod dot;
@@ -75,6 +76,9 @@ pub struct EdgePath {
     pub label: String,
     /// The trigger with its guard, whole.
     pub title: String,
+    /// For a group's transition: every state it leaves (the group's), so
+    /// the view marks it waiting in each of them.
+    pub members: Vec<String>,
     /// A chain of cubic Béziers: start, then three points per piece, px.
     /// The last point is the arrow's tip.
     pub path_px: Vec<(f64, f64)>,
@@ -352,6 +356,16 @@ impl Graph {
 
     /// An edge's label as drawn: a group's transition drawn from a member
     /// (the layered layout, or a folded group around it) says so.
+    /// The states a group's transition leaves (none for a state's own).
+    pub(crate) fn edge_members(&self, d: &DrawnEdge) -> Vec<String> {
+        self.edges[d.edge]
+            .group
+            .as_deref()
+            .and_then(|g| self.group_index(g))
+            .map(|g| self.groups[g].states.clone())
+            .unwrap_or_default()
+    }
+
     pub(crate) fn edge_label(&self, d: &DrawnEdge, boxes: bool) -> String {
         let e = &self.edges[d.edge];
         match &e.group {

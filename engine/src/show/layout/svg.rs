@@ -86,12 +86,18 @@ impl Layout {
             }
             let _ = writeln!(
                 s,
-                "<g class=\"edge\" id=\"edge-{id}\" data-from=\"{from}\" data-to=\"{to}\" data-at=\"{at}\"><title>{title} ({at})</title>\
+                "<g class=\"edge\" id=\"edge-{id}\" data-from=\"{from}\" data-to=\"{to}\" data-at=\"{at}\"{members}><title>{title} ({at})</title>\
                  <path d=\"{d}\" fill=\"none\" stroke=\"#778\" stroke-width=\"1.4\" marker-end=\"url(#arrow)\"/>\
                  <text class=\"label\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" dominant-baseline=\"central\" font-size=\"{LABEL_FONT_PX}\" fill=\"#445\">{label}</text></g>",
                 e.label_px.0,
                 e.label_px.1,
                 id = e.id,
+                members = if e.members.is_empty() {
+                    String::new()
+                } else {
+                    let m: Vec<String> = e.members.iter().map(|m| xml_escape(m)).collect();
+                    format!(" data-members=\"{}\"", m.join(" "))
+                },
                 from = xml_escape(&e.from),
                 to = xml_escape(&e.to),
                 at = xml_escape(&e.at),

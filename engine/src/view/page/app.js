@@ -115,7 +115,8 @@ function markLive(w) {
   for (const e of svg.querySelectorAll(".edge.live")) e.classList.remove("live");
   if (!w) return;
   for (const e of svg.querySelectorAll(".edge")) {
-    if (e.dataset.from === w.state) e.classList.add("live");
+    // A group's transition waits in each of the group's states.
+    if (e.dataset.from === w.state || (e.dataset.members || "").split(" ").includes(w.state)) e.classList.add("live");
   }
 }
 
