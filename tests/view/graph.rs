@@ -257,6 +257,31 @@ fn a_folded_group_is_drawn_as_one_node_with_the_edges_that_leave_it() {
     }
     let svg = folded.to_svg();
     assert!(svg.contains("id=\"group-holding\" data-group=\"holding\" data-states=\""));
+    // `skyshow graph --fold` draws the same; a group it does not have is
+    // refused with the closest name.
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .args(["graph", "--format", "svg", "--fold", "holding,ready"])
+        .arg(sandbox.show())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout)
+            .matches("class=\"state folded\"")
+            .count(),
+        2
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .args(["graph", "--format", "svg", "--fold", "holdng"])
+        .arg(sandbox.show())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("catch.yaml has no group `holdng`; did you mean `holding`?"),
+        "{said}"
+    );
     // A group's transition names every state it leaves, for the page to
     // mark it waiting in each.
     let ready = open
