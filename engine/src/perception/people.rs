@@ -7,8 +7,8 @@
 //! blob. A blob is a person's body when it has a person's size at its
 //! depth: at least [`MIN_HEIGHT_M`] tall (a seated person's upper body),
 //! at most 2.3 m, between 0.2 and 1.6 m wide; at the image's left or right
-//! side any sliver at least [`SLIVER_HEIGHT_M`] tall (a person entering or
-//! leaving, cut by the image's bottom when near). It has a
+//! side any sliver at least [`SLIVER_HEIGHT_M`] tall that reaches the floor
+//! or the image's bottom (a person entering or leaving). It has a
 //! head when its top [`HEAD_BAND_M`] is narrower than the rest of it and no
 //! wider than a head and neck, its widest row near the top is a head's and
 //! the shoulders below are wider, and the head's centre is at a head's
@@ -39,6 +39,8 @@ pub const MIN_HEIGHT_M: f64 = 0.6;
 /// The least height of a body at the image's left or right side (a
 /// sliver of someone entering or leaving): four balls' worth.
 pub const SLIVER_HEIGHT_M: f64 = 0.3;
+/// A blob whose lowest cell is this near the floor stands on it, metres.
+const GROUNDED_M: f64 = 0.3;
 /// The head: the blob's top this far down.
 pub const HEAD_BAND_M: f64 = 0.24;
 /// How far behind the face the head's centre lies.
@@ -225,6 +227,9 @@ struct Extent<'a> {
     width_m: f64,
     /// Whether it touches the image's left or right side.
     at_side: bool,
+    /// Whether it reaches the image's bottom or down to the floor (within
+    /// [`GROUNDED_M`]): what a person standing shows.
+    grounded: bool,
 }
 
 impl Extent<'_> {
@@ -253,9 +258,10 @@ fn blob_kind(
         return Blob::Other;
     };
     // A person entering or leaving at the image's side shows a sliver of
-    // themselves, cut by the image's bottom too when they are near: a
-    // sliver taller than a few balls is enough there.
-    let body = if blob.at_side {
+    // themselves, standing on the floor or cut by the image's bottom when
+    // they are near: a sliver taller than a few balls is enough there (the
+    // figure's own arm reaching out of the image stands on nothing).
+    let body = if blob.at_side && blob.grounded {
         (SLIVER_HEIGHT_M..=2.3).contains(&blob.height_m) && blob.width_m <= 1.6
     } else {
         (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m)
@@ -298,7 +304,20 @@ fn extent<'a>(
         height_m: 0.0,
         width_m: 0.0,
         at_side: left == 0 || right + 1 >= gw,
+        grounded: false,
     };
+    let gh = depth.len() / gw;
+    let lowest = cells
+        .iter()
+        .copied()
+        .filter(|&c| c / gw == bottom)
+        .min_by(|&a, &b| depth[a].total_cmp(&depth[b]))?;
+    let (u, v) = (
+        (lowest % gw * CELL_PX + CELL_PX / 2) as f64,
+        (bottom * CELL_PX + CELL_PX / 2) as f64,
+    );
+    e.grounded =
+        bottom + 2 >= gh || camera.back_project(u, v, f64::from(depth[lowest])).z <= GROUNDED_M;
     e.height_m = e.size_m(bottom - top + 1, camera.fy);
     e.width_m = e.size_m(right - left + 1, camera.fx);
     Some(e)
@@ -603,21 +622,26 @@ mod tests {
         bg.update(&room.depth_raw, &room.color_bgr);
         let px = |m: f64| (m * cam.fx / 2.5) as usize;
         let (w, top) = (cam.width as usize, 300usize);
-        // 12 px of someone, 0.4 m of them in view down to the image's
-        // bottom: at the side, their clothing is theirs.
-        let sliver = |x0: usize| {
+        // 12 px of someone, from 300 px down to the image's bottom: at the
+        // side, their clothing is theirs.
+        let sliver = |x0: usize, bottom: usize| {
             frame_with(move |x, y| {
-                (x >= x0 && x < x0 + 12 && y >= top && y < top + px(0.4)).then_some(2500)
+                (x >= x0 && x < x0 + 12 && y >= top && y < bottom).then_some(2500)
             })
         };
+        let h = cam.height as usize;
         let mut finder = PeopleFinder::new();
         assert!(
-            finder.find(&sliver(w - 12), &bg, &cam).is_empty(),
+            finder.find(&sliver(w - 12, h), &bg, &cam).is_empty(),
             "no head on a sliver"
         );
         assert!(finder.worn((w - 6) as f64, (top + px(0.2)) as f64, 2.5));
         // The same sliver inside the image is nobody's.
-        finder.find(&sliver(300), &bg, &cam);
+        finder.find(&sliver(300, h), &bg, &cam);
         assert!(!finder.worn(306.0, (top + px(0.2)) as f64, 2.5));
+        // An arm reaching in at the side, 0.4 m of it in the air (the
+        // figure's own, holding a ball): nobody's either.
+        finder.find(&sliver(w - 12, top + px(0.4)), &bg, &cam);
+        assert!(!finder.worn((w - 6) as f64, (top + px(0.2)) as f64, 2.5));
     }
 }

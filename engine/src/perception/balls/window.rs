@@ -134,6 +134,10 @@ impl BallDetector {
             let z_surface = sz / f64::from(n) * self.camera.depth_unit_m;
             let u = f64::from(win.x) + su / f64::from(n) - 0.5;
             let v = f64::from(win.y) + sv / f64::from(n) - 0.5;
+            // Found in a tracked ball's window far from its prediction, it
+            // must be new here as a sighting is (a stripe of a sweater that
+            // lay on a chair all along is not); flush with a surface it may
+            // be (a ball in the closing fingers of a moving hand).
             let against_room = room.may_lie_against_it(u, v);
             if !against_room && in_front * 2 < n {
                 continue;
@@ -166,7 +170,7 @@ impl BallDetector {
             } = cont;
             let radius_fits = (0.5..=1.5).contains(&(r / expected_px));
             if !radius_fits
-                || (!against_room && level > MAX_LEVEL_RING)
+                || (room == Room::InFront && level > MAX_LEVEL_RING)
                 || same > MAX_SAME_SURFACE_RING
                 || (same > MIN_SAME_SURFACE_RING
                     && (same + nearer > MAX_IN_FRONT_RING || ratio < 0.5))
