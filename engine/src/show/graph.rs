@@ -113,7 +113,7 @@ const MERMAID_COMPOSITE: Nesting = Nesting {
 
 /// Text for inside a dot string: quotes and backslashes escaped, line
 /// breaks and control characters dropped.
-fn dot_escape(text: &str) -> String {
+pub(in crate::show) fn dot_escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {

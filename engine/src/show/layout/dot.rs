@@ -89,20 +89,7 @@ pub(super) fn layout(graph: &Graph, limit: Duration) -> Result<Layout, DotError>
 /// (dot reads `\\` in a label as one backslash, and no other escape is
 /// left for it to read), line breaks and control characters dropped.
 pub(super) fn quoted(text: &str) -> String {
-    let mut out = String::with_capacity(text.len() + 2);
-    out.push('"');
-    for c in text.chars() {
-        match c {
-            '"' | '\\' => {
-                out.push('\\');
-                out.push(c);
-            }
-            c if c.is_control() => out.push(' '),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+    format!("\"{}\"", crate::show::graph::dot_escape(text))
 }
 
 /// The group box a bundle leaves from: its edges' common one, if they all
