@@ -241,3 +241,56 @@ fn the_juggle_show_throws_only_a_ball_it_holds() {
         rt.history
     );
 }
+
+/// The juggle show looks for green; the novice throws red, and at seed 1
+/// the first ball falls into the figure's open palm and lies there. Its
+/// throw ends as dropped once it has lain there (before, nothing ended
+/// it: a throw ended on a grip or on the floor, and `--throws 2` never
+/// came).
+#[test]
+fn a_ball_left_lying_in_the_open_palm_ends_its_throw() {
+    use std::time::{Duration, Instant};
+    let dir = Sandbox::new();
+    let out_path = dir.path("out.txt");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+        .arg("run")
+        .arg(repo().join("shows/juggle.yaml"))
+        .args([
+            "--fast",
+            "--throws",
+            "2",
+            "--profile",
+            "novice",
+            "--seed",
+            "1",
+        ])
+        .args(["--no-record", "--status-s", "0"])
+        .stdout(std::fs::File::create(&out_path).unwrap())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // A guard against a run that never ends, not a timing: it takes a few
+    // seconds.
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > Duration::from_secs(300) {
+            child.kill().ok();
+            child.wait().ok();
+            panic!(
+                "the run never ended:\n{}",
+                std::fs::read_to_string(&out_path).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    assert!(status.success(), "{text}");
+    assert!(
+        text.contains("sim: throw 0 missed (Dropped)"),
+        "the first ball's throw did not end as dropped:\n{text}"
+    );
+    assert!(text.contains("throws 2, caught 0, missed 2"), "{text}");
+}

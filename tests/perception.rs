@@ -217,6 +217,53 @@ fn a_track_never_jumps_onto_a_thing_of_its_colour_that_was_there_all_along() {
     );
 }
 
+/// A thing of the ball's colour cut by the image's side cannot show that
+/// it is round and of a ball's size (a stripe of a sleeve coming into
+/// view): it is no new ball. Wholly inside, the same ball is one; and a
+/// ball tracked toward the side is followed until it is half out of view.
+#[test]
+fn a_ball_cut_by_the_image_s_side_is_no_new_sighting_but_a_tracked_one_is_followed_out() {
+    let f = sky();
+    let mut cam = camera(&f);
+    let model = crate::util::camera();
+    let red = colors(&["red"]);
+    let z_m = 2.5;
+    // The ball's centre at pixel column u, on the image's middle row.
+    let at = |u: f64| model.back_project(u, 240.0, z_m);
+    let radius_px = model.fx * 0.035 / z_m;
+    let edge_u = f64::from(model.width) - 1.0;
+    for (u, found) in [
+        (edge_u - 0.4 * radius_px, false),
+        (edge_u - 3.0 * radius_px, true),
+    ] {
+        let mut det = primed(&mut cam, &f);
+        let frame = cam.render(&scene(&f, &[("red", at(u))]), &f).frame;
+        let hits = det.detect(&frame, &red).unwrap();
+        assert_eq!(
+            !hits.is_empty(),
+            found,
+            "a ball {:.1} px inside the side: {hits:?}",
+            edge_u - u
+        );
+    }
+    // Flying to the side, 5 px a frame from well inside the image.
+    let mut det = primed(&mut cam, &f);
+    let mut last_found_u = None;
+    for k in 0..12 {
+        let u = edge_u - 4.0 * radius_px + 5.0 * k as f64;
+        let frame = cam.render(&scene(&f, &[("red", at(u))]), &f).frame;
+        if !det.detect(&frame, &red).unwrap().is_empty() {
+            last_found_u = Some(u);
+        }
+    }
+    let last = last_found_u.expect("the ball was never found");
+    assert!(
+        last >= edge_u - 0.5 * radius_px,
+        "the track was lost {:.1} px inside the side",
+        edge_u - last
+    );
+}
+
 #[test]
 fn false_detections_are_put_down_to_what_lay_there() {
     use skyshow::lab::report::false_detection_source;

@@ -91,6 +91,7 @@ pub fn observe_throws(
         let t_ns = timing.phase_ns + deadline_ns(k, timing.rate_hz);
         world.advance_to(t_ns);
         log.observe(&world.drain_events());
+        log.settle(t_ns as f64 * 1e-9);
         records.extend(log.take_done());
         let snap = world.snapshot();
         // Frames with nothing in the air are not worth rendering.

@@ -84,7 +84,14 @@ pub struct ThrowLog {
     backs_open: BTreeMap<usize, ThrowBack>,
     /// The figure's throws that ended, in order.
     pub throw_backs: Vec<ThrowBack>,
+    /// Open throws whose ball lies in the open palm, untrapped: since when
+    /// (world time, seconds), by ball.
+    in_palm_since_s: BTreeMap<usize, f64>,
 }
+
+/// A thrown ball lying this long in the open palm, the fingers never
+/// closing on it, has come to rest there: its throw ends as dropped.
+pub const PALM_SETTLE_S: f64 = 2.0;
 
 impl ThrowLog {
     /// `plane` in each record is where the ball's own flight (drag
@@ -96,6 +103,7 @@ impl ThrowLog {
             done: Vec::new(),
             backs_open: BTreeMap::new(),
             throw_backs: Vec::new(),
+            in_palm_since_s: BTreeMap::new(),
         }
     }
 
@@ -138,6 +146,8 @@ impl ThrowLog {
                     pos_m,
                     vel_mps,
                 } => {
+                    // Out of the palm: thrown, not lying there.
+                    self.in_palm_since_s.remove(ball);
                     self.backs_open.insert(
                         *ball,
                         ThrowBack {
@@ -150,7 +160,12 @@ impl ThrowLog {
                         },
                     );
                 }
-                WorldEvent::Hand { ball, event, .. } => {
+                WorldEvent::Hand { ball, event, t_s } => {
+                    if *event == ContactEvent::Landed {
+                        self.in_palm_since_s.insert(*ball, *t_s);
+                    } else {
+                        self.in_palm_since_s.remove(ball);
+                    }
                     if let Some(r) = self.open.get_mut(ball) {
                         r.hand = match (r.hand, event) {
                             (_, ContactEvent::Gripped) => HandOutcome::Held,
@@ -169,6 +184,7 @@ impl ThrowLog {
                     }
                 }
                 WorldEvent::Landed { ball, t_s, pos_m } => {
+                    self.in_palm_since_s.remove(ball);
                     if let Some(mut b) = self.backs_open.remove(ball) {
                         b.landing = Some(PlanePoint {
                             t_s: *t_s,
@@ -196,6 +212,25 @@ impl ThrowLog {
                     }
                 }
                 WorldEvent::CrossedPlane { .. } => {}
+            }
+        }
+    }
+
+    /// Ends the throws whose ball has lain in the open palm for
+    /// [`PALM_SETTLE_S`] by `world_t_s` (nothing else would end them: a
+    /// throw ends on a grip or on the floor). Call it after [`Self::observe`]
+    /// with the world's time of the events just fed.
+    pub fn settle(&mut self, world_t_s: f64) {
+        let settled: Vec<usize> = self
+            .in_palm_since_s
+            .iter()
+            .filter(|&(_, &since_s)| world_t_s - since_s >= PALM_SETTLE_S)
+            .map(|(&ball, _)| ball)
+            .collect();
+        for ball in settled {
+            self.in_palm_since_s.remove(&ball);
+            if let Some(r) = self.open.remove(&ball) {
+                self.done.push(r);
             }
         }
     }

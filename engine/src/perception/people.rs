@@ -8,7 +8,9 @@
 //! depth: at least [`MIN_HEIGHT_M`] tall (a seated person's upper body),
 //! at most 2.3 m, between 0.2 and 1.6 m wide; at the image's left or right
 //! side any sliver at least [`SLIVER_HEIGHT_M`] tall that reaches the floor
-//! or the image's bottom (a person entering or leaving). It has a
+//! or the image's bottom, or stands apart from the room (a person entering
+//! or leaving; a moved part of the room, the figure's own arm reaching out
+//! of the image, is held to it at its depth). It has a
 //! head when its top [`HEAD_BAND_M`] is narrower than the rest of it and no
 //! wider than a head and neck, its widest row near the top is a head's and
 //! the shoulders below are wider, and the head's centre is at a head's
@@ -41,6 +43,12 @@ pub const MIN_HEIGHT_M: f64 = 0.6;
 pub const SLIVER_HEIGHT_M: f64 = 0.3;
 /// A blob whose lowest cell is this near the floor stands on it, metres.
 const GROUNDED_M: f64 = 0.3;
+/// A blob's cell beside the room at its depth within this is held to it,
+/// metres (a contact, not a person a step in front of a wall).
+const ATTACHED_M: f32 = 0.08;
+/// Cells held to the room above the floor that make a blob a moved part of
+/// the room.
+const ATTACHED_CELLS: usize = 2;
 /// The head: the blob's top this far down.
 pub const HEAD_BAND_M: f64 = 0.24;
 /// How far behind the face the head's centre lies.
@@ -258,11 +266,16 @@ fn blob_kind(
         return Blob::Other;
     };
     // A person entering or leaving at the image's side shows a sliver of
-    // themselves, standing on the floor or cut by the image's bottom when
-    // they are near: a sliver taller than a few balls is enough there (the
-    // figure's own arm reaching out of the image stands on nothing).
-    let body = if blob.at_side && blob.grounded {
-        (SLIVER_HEIGHT_M..=2.3).contains(&blob.height_m) && blob.width_m <= 1.6
+    // themselves: a sliver taller than a few balls is enough there, unless
+    // it is a moved part of the room, held to it where it is fixed (the
+    // figure's own arm reaching out of the image, at its shoulder). A
+    // person standing on the floor touches the room only there.
+    let sliver = blob.at_side
+        && (blob.grounded || !attached_to_room(cells, depth, seen, gw, camera))
+        && (SLIVER_HEIGHT_M..=2.3).contains(&blob.height_m)
+        && blob.width_m <= 1.6;
+    let body = if sliver {
+        true
     } else {
         (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m)
     };
@@ -273,6 +286,43 @@ fn blob_kind(
         Some(p) => Blob::Person(p),
         None => Blob::Body,
     }
+}
+
+/// Whether the blob is held to the room above the floor: at least
+/// [`ATTACHED_CELLS`] of its cells higher than [`GROUNDED_M`] have a
+/// neighbour that is the room (not foreground) at their depth, within
+/// [`ATTACHED_M`]. A moved part of the room (the figure's arm, a door) is
+/// joined to what it is fixed to; a person in front of a wall stands apart
+/// from it, a sensor's depth step or more.
+fn attached_to_room(
+    cells: &[usize],
+    depth: &[f32],
+    seen: &[f32],
+    gw: usize,
+    camera: &CameraModel,
+) -> bool {
+    let gh = depth.len() / gw;
+    let mut held = 0;
+    for &c in cells {
+        let (x, y, z) = (c % gw, c / gw, depth[c]);
+        let touches = (y.saturating_sub(1)..(y + 2).min(gh))
+            .flat_map(|ny| (x.saturating_sub(1)..(x + 2).min(gw)).map(move |nx| ny * gw + nx))
+            .any(|n| depth[n] == 0.0 && seen[n] > 0.0 && (seen[n] - z).abs() <= ATTACHED_M);
+        if !touches {
+            continue;
+        }
+        let (u, v) = (
+            (x * CELL_PX + CELL_PX / 2) as f64,
+            (y * CELL_PX + CELL_PX / 2) as f64,
+        );
+        if camera.back_project(u, v, f64::from(z)).z > GROUNDED_M {
+            held += 1;
+            if held >= ATTACHED_CELLS {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// The blob's bounds and median depth (None for a speck, or a depth no
@@ -615,7 +665,7 @@ mod tests {
     }
 
     #[test]
-    fn a_sliver_at_the_images_side_is_someone_entering() {
+    fn a_sliver_at_the_images_side_is_someone_entering_unless_held_to_the_room() {
         let cam = test_camera();
         let mut bg = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
         let room = frame_with(|_, _| None);
@@ -639,9 +689,23 @@ mod tests {
         // The same sliver inside the image is nobody's.
         finder.find(&sliver(300, h), &bg, &cam);
         assert!(!finder.worn(306.0, (top + px(0.2)) as f64, 2.5));
-        // An arm reaching in at the side, 0.4 m of it in the air (the
-        // figure's own, holding a ball): nobody's either.
+        // An arm at the side, 0.4 m of it in the air, in front of the wall:
+        // a walker's arm coming into view; theirs.
         finder.find(&sliver(w - 12, top + px(0.4)), &bg, &cam);
+        assert!(finder.worn((w - 6) as f64, (top + px(0.2)) as f64, 2.5));
+        // The same arm held at its shoulder to a body that is part of the
+        // room (the figure's own, reaching out of the image with a ball in
+        // its hand): a moved part of the room, nobody's.
+        let torso = move |x: usize, y: usize| {
+            (x + 12 < w && x + 60 >= w && y + 40 >= top && y < top + px(0.4)).then_some(2500)
+        };
+        let mut bg_figure = DepthBackground::new(cam.width, cam.height, cam.depth_unit_m);
+        let figure_room = frame_with(torso);
+        bg_figure.update(&figure_room.depth_raw, &figure_room.color_bgr);
+        let reaching = frame_with(move |x, y| {
+            torso(x, y).or((x + 12 >= w && y >= top && y < top + px(0.4)).then_some(2500))
+        });
+        finder.find(&reaching, &bg_figure, &cam);
         assert!(!finder.worn((w - 6) as f64, (top + px(0.2)) as f64, 2.5));
     }
 }

@@ -153,6 +153,18 @@ impl BallDetector {
             // The blob must be the size of a ball at that depth: between a
             // quarter of the disc (occluded by the hand) and 1.6 times it.
             let expected_px = self.radius_at(z);
+            // A new sighting is a whole disc: one cut by the image's edge
+            // cannot show it is round and of a ball's size (a stripe of a
+            // sleeve coming into view at the side). A ball flying in is
+            // found a frame later; a tracked one is followed out of view.
+            let (w, h) = (f64::from(self.camera.width), f64::from(self.camera.height));
+            let whole = u >= expected_px
+                && v >= expected_px
+                && u + expected_px <= w - 1.0
+                && v + expected_px <= h - 1.0;
+            if !against_room && !whole {
+                continue;
+            }
             let disc = std::f64::consts::PI * expected_px * expected_px;
             let ratio = f64::from(active) / disc;
             if !(0.25..=1.6).contains(&ratio) {

@@ -39,6 +39,8 @@ mod depth;
 mod draw;
 mod objects;
 
+use objects::Shape;
+
 use std::sync::Arc;
 
 use nalgebra::Vector3;
@@ -233,7 +235,7 @@ impl SimCamera {
                 if hit == 0 {
                     0.0
                 } else {
-                    f64::from(seen) / f64::from(hit)
+                    f64::from(seen) / f64::from(hit) * in_image_fraction(&self.model, &obj.shape)
                 }
             })
             .collect();
@@ -244,11 +246,59 @@ impl SimCamera {
     }
 }
 
+/// How much of a ball's disc lies inside the image (1 for anything but a
+/// sphere): the raster sees only the pixels inside, so a ball mostly past
+/// the image's edge would otherwise count as wholly in view.
+fn in_image_fraction(model: &CameraModel, shape: &Shape) -> f64 {
+    let Shape::Sphere { c, r } = shape else {
+        return 1.0;
+    };
+    let z = f64::from(c[2]);
+    if z <= 1e-6 {
+        return 0.0;
+    }
+    let u = model.fx * f64::from(c[0]) / z + model.cx;
+    let v = model.fy * f64::from(c[1]) / z + model.cy;
+    let r_px = (model.fx * f64::from(*r) / z).max(0.5);
+    let n = r_px.ceil() as i64;
+    let (w, h) = (f64::from(model.width), f64::from(model.height));
+    let (mut inside, mut all) = (0u32, 0u32);
+    for dy in -n..=n {
+        for dx in -n..=n {
+            let (x, y) = (dx as f64, dy as f64);
+            if x * x + y * y > r_px * r_px {
+                continue;
+            }
+            all += 1;
+            let (pu, pv) = (u + x, v + y);
+            inside += u32::from(pu >= -0.5 && pv >= -0.5 && pu < w - 0.5 && pv < h - 0.5);
+        }
+    }
+    if all == 0 {
+        return 0.0;
+    }
+    f64::from(inside) / f64::from(all)
+}
+
 #[cfg(test)]
 mod tests {
     use super::draw::intersect;
     use super::objects::Shape;
     use super::*;
+
+    #[test]
+    fn a_ball_past_the_image_s_edge_is_only_partly_in_view() {
+        let model = crate::perception::camera::test_camera();
+        let at = |u: f64, z: f64| Shape::Sphere {
+            c: [((u - model.cx) * z / model.fx) as f32, 0.0, z as f32],
+            r: 0.035,
+        };
+        let w = f64::from(model.width);
+        assert_eq!(in_image_fraction(&model, &at(320.0, 2.5)), 1.0);
+        let half = in_image_fraction(&model, &at(w - 0.5, 2.5));
+        assert!((0.4..=0.6).contains(&half), "{half}");
+        assert_eq!(in_image_fraction(&model, &at(w + 20.0, 2.5)), 0.0);
+    }
 
     #[test]
     fn rays_hit_spheres_and_capsules_where_expected() {
