@@ -638,3 +638,174 @@ fn a_ball_leaving_a_hand_in_front_of_a_shirt_of_its_colour_is_found_and_the_shir
         assert!(found.is_empty(), "frame {k}: {found:?}");
     }
 }
+
+/// The face detector on a real face (NASA's portrait of Eileen Collins,
+/// tests/data/faces/README.md) put into the real living room of the ONI
+/// recording, scaled to the 20-48 px a face has 2-5 m from the camera.
+mod faces {
+    use super::*;
+    use opencv::core::{Mat, Size};
+    use opencv::prelude::*;
+    use opencv::{imgcodecs, imgproc};
+    use skyshow::perception::CameraModel;
+    use skyshow::perception::people::Person;
+    use skyshow::perception::sequence::Sequence;
+
+    /// The face's box in `astronaut_head.png`.
+    const FACE_PX: (f64, f64, f64) = (22.0, 22.0, 52.0);
+    /// How wide a face is (the cascade's box), metres.
+    const FACE_M: f64 = 0.16;
+    /// Where the head is put in the room (its image's top-left corner).
+    const PLACES: [(usize, usize); 5] = [(300, 120), (100, 200), (450, 60), (200, 40), (380, 220)];
+
+    /// The real living room's frames and camera.
+    fn living_room() -> (Vec<RgbdFrame>, CameraModel) {
+        let sandbox = crate::util::Sandbox::new();
+        let dir = sandbox.path("living_room");
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_skyshow"))
+            .current_dir(repo())
+            .arg("convert")
+            .arg(repo().join("tests/data/oni/living_room.oni"))
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        let seq = Sequence::open(&dir).unwrap();
+        let frames = (0..seq.frames.len())
+            .map(|i| seq.load(i).unwrap())
+            .collect();
+        (frames, seq.camera)
+    }
+
+    /// `room` with the head put at `at`, scaled so that its face is
+    /// `face_px` wide, lit as the room is there, at the depth a face that
+    /// wide has; the face's centre.
+    fn with_face(
+        room: &RgbdFrame,
+        camera: &CameraModel,
+        at: (usize, usize),
+        face_px: f64,
+    ) -> (RgbdFrame, (f64, f64)) {
+        let path = repo().join("tests/data/faces/astronaut_head.png");
+        let head = imgcodecs::imread(&path, imgcodecs::IMREAD_COLOR).unwrap();
+        assert!(!head.empty(), "cannot read {}", path.display());
+        let s = face_px / FACE_PX.2;
+        let mut small = Mat::default();
+        imgproc::resize(
+            &head,
+            &mut small,
+            Size::new(0, 0),
+            s,
+            s,
+            imgproc::INTER_AREA,
+        )
+        .unwrap();
+        let (hw, hh) = (small.cols() as usize, small.rows() as usize);
+        let bytes = small.data_bytes().unwrap().to_vec();
+        let (w, (x0, y0)) = (room.width as usize, at);
+        let mut frame = room.clone();
+        let index = |x: usize, y: usize| ((y0 + y) * w + x0 + x) * 3;
+        let mean = |v: &mut dyn Iterator<Item = u8>| {
+            let (sum, n) = v.fold((0.0, 0.0), |(s, n), b| (s + f64::from(b), n + 1.0));
+            sum / n
+        };
+        let place = mean(
+            &mut (0..hh)
+                .flat_map(|y| (0..hw).flat_map(move |x| (0..3).map(move |c| (x, y, c))))
+                .map(|(x, y, c)| room.color_bgr[index(x, y) + c]),
+        );
+        let light = place / mean(&mut bytes.iter().copied());
+        let z_mm = (camera.fx * FACE_M / face_px / camera.depth_unit_m) as u16;
+        for y in 0..hh {
+            for x in 0..hw {
+                for c in 0..3 {
+                    let b = f64::from(bytes[(y * hw + x) * 3 + c]) * light;
+                    frame.color_bgr[index(x, y) + c] = b.round().clamp(0.0, 255.0) as u8;
+                }
+                frame.depth_raw[(y0 + y) * w + x0 + x] = z_mm;
+            }
+        }
+        let centre = (
+            x0 as f64 + (FACE_PX.0 + FACE_PX.2 / 2.0) * s,
+            y0 as f64 + (FACE_PX.1 + FACE_PX.2 / 2.0) * s,
+        );
+        (frame, centre)
+    }
+
+    /// Whether a new detector's first look (the whole frame, nothing known
+    /// in depth; or around `person`'s head) finds the face within half its
+    /// width of `centre`.
+    fn found(
+        frame: &RgbdFrame,
+        camera: &CameraModel,
+        centre: (f64, f64),
+        face_px: f64,
+        people: &[Person],
+    ) -> bool {
+        let mut heads = HeadDetector::new(Path::new(DEFAULT_CASCADE)).unwrap();
+        heads
+            .detect(frame, camera, people)
+            .unwrap()
+            .is_some_and(|f| {
+                let u = f64::from(f.rect.x) + f64::from(f.rect.width) / 2.0;
+                let v = f64::from(f.rect.y) + f64::from(f.rect.height) / 2.0;
+                (u - centre.0).hypot(v - centre.1) <= face_px / 2.0
+            })
+    }
+
+    #[test]
+    fn a_face_32_to_48_px_wide_is_found_in_the_whole_frame_and_none_in_the_empty_room() {
+        let (frames, camera) = living_room();
+        for (k, room) in frames.iter().enumerate() {
+            let mut heads = HeadDetector::new(Path::new(DEFAULT_CASCADE)).unwrap();
+            assert_eq!(
+                heads.detect(room, &camera, &[]).unwrap(),
+                None,
+                "a face in the empty room's frame {k}"
+            );
+        }
+        let mut missed = Vec::new();
+        // 32 px: a face 2.85 m away (28 px, 3.3 m: found at 3 of the 5
+        // places; smaller ones around a head found in depth, below).
+        for face_px in [32.0, 36.0, 40.0, 48.0] {
+            for at in PLACES {
+                let (frame, centre) = with_face(&frames[0], &camera, at, face_px);
+                if !found(&frame, &camera, centre, face_px, &[]) {
+                    missed.push((face_px, at));
+                }
+            }
+        }
+        assert!(
+            missed.is_empty(),
+            "faces missed (width px, place): {missed:?}"
+        );
+    }
+
+    #[test]
+    fn a_face_20_to_24_px_wide_is_found_around_a_head_found_in_depth() {
+        let (frames, camera) = living_room();
+        let mut missed = Vec::new();
+        for face_px in [20.0, 24.0] {
+            for at in PLACES {
+                let (frame, centre) = with_face(&frames[0], &camera, at, face_px);
+                // The head a person found in depth gives: about a quarter
+                // wider than the face, its centre a little off it.
+                let z_m = camera.fx * FACE_M / face_px;
+                let person = Person {
+                    head_m: camera.back_project(centre.0, centre.1, z_m),
+                    head_px: (centre.0 + 2.0, centre.1 - 3.0),
+                    head_half_px: 0.62 * face_px,
+                    depth_m: z_m,
+                    height_m: 1.7,
+                };
+                if !found(&frame, &camera, centre, face_px, &[person]) {
+                    missed.push((face_px, at));
+                }
+            }
+        }
+        assert!(
+            missed.is_empty(),
+            "faces missed (width px, place): {missed:?}"
+        );
+    }
+}

@@ -9,12 +9,16 @@
 //! (`/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml`,
 //! package `opencv-data`) on the grey image when it sees a face. The face
 //! search looks around the last face and around the heads found in depth,
-//! at full resolution and enlarged so that faces 4-5 m away (20 px) are
-//! found; the whole frame at half resolution, which costs ten times more,
-//! only every [`WHOLE_FRAME_WHEN_LOST_EVERY`] looks when there is nothing to
-//! go on, and every [`WHOLE_FRAME_EVERY`] looks otherwise (a guest who sat
-//! down before the camera started is part of the background: only a face
-//! finds them).
+//! enlarged so that faces 4-5 m away (20 px) are found; the whole frame at
+//! full resolution (faces of 32 px and more, 2.9 m away or nearer), which
+//! costs many times more, only every [`WHOLE_FRAME_WHEN_LOST_EVERY`] looks
+//! when there is nothing to go on, and every [`WHOLE_FRAME_EVERY`] looks
+//! otherwise (a guest who sat down before the camera started is part of
+//! the background: only a face finds them). The grey levels are searched
+//! as the camera gives them: equalising the histogram (of a room, or of
+//! a region around a head) washed small faces out (tests/perception.rs,
+//! `faces`: a real face 20-24 px wide was found around its head at 4 of 10
+//! places equalised, 10 of 10 not).
 //! A face is placed at the median depth of its central pixels.
 //! [`choose_head`] decides which head is the guest's. In the simulator the
 //! head comes from the world's ground truth instead (the rendered head is a
@@ -49,8 +53,8 @@ pub struct FaceHead {
 /// (every 30 looks: 6 s at a look every sixth frame).
 pub const WHOLE_FRAME_EVERY: u32 = 30;
 /// How often the whole frame is searched when nothing at all is known (no
-/// face, nobody in depth): a whole-frame search costs 50-60 ms, so at most
-/// once a second.
+/// face, nobody in depth): a whole-frame search at full resolution costs
+/// 100 ms or more (docs/BENCHMARKS.md), so at most once a second.
 pub const WHOLE_FRAME_WHEN_LOST_EVERY: u32 = 5;
 
 /// Finds a face and its depth.
@@ -58,7 +62,6 @@ pub struct HeadDetector {
     cascade: CascadeClassifier,
     gray: Mat,
     small: Mat,
-    equalized: Mat,
     faces: Vector<Rect>,
     /// The last face found (full-resolution pixels): the next search's region.
     last_face: Option<Rect>,
@@ -81,7 +84,6 @@ impl HeadDetector {
             cascade,
             gray: Mat::default(),
             small: Mat::default(),
-            equalized: Mat::default(),
             faces: Vector::new(),
             last_face: None,
             region_searches: 0,
@@ -90,8 +92,8 @@ impl HeadDetector {
     }
 
     /// The largest face in the region `roi` of the colour image
-    /// (full-resolution pixels), searched at `scale` (0.5: half
-    /// resolution; above 1: enlarged, for faces under the cascade's 24 px).
+    /// (full-resolution pixels), searched at `scale` (above 1: enlarged,
+    /// for faces under the cascade's 24 px).
     fn search(
         &mut self,
         color: &impl MatTraitConst,
@@ -116,13 +118,12 @@ impl HeadDetector {
                 imgproc::INTER_LINEAR
             },
         )?;
-        imgproc::equalize_hist(&self.small, &mut self.equalized)?;
         self.faces.clear();
         if size.width < 24 || size.height < 24 {
             return Ok(None);
         }
         self.cascade.detect_multi_scale(
-            &self.equalized,
+            &self.small,
             &mut self.faces,
             1.15,
             4,
@@ -144,7 +145,7 @@ impl HeadDetector {
     /// The head's centre in the world, if a face with depth is in view:
     /// looked for around the last face, then around the heads `people`
     /// found in depth (at full resolution, enlarged for faces 4-5 m away,
-    /// 20 px across), and over the whole frame at half resolution when
+    /// 20 px across), and over the whole frame at full resolution when
     /// nothing else is known or every [`WHOLE_FRAME_EVERY`] looks.
     pub fn detect(
         &mut self,
@@ -202,7 +203,7 @@ impl HeadDetector {
             }
         }
         if face.is_none() && whole {
-            face = self.search(&color, Rect::new(0, 0, w, h), 0.5)?;
+            face = self.search(&color, Rect::new(0, 0, w, h), 1.0)?;
         }
         self.last_face = face;
         let Some(face) = face else {
