@@ -217,6 +217,77 @@ fn a_track_never_jumps_onto_a_thing_of_its_colour_that_was_there_all_along() {
     );
 }
 
+/// A track never comes to rest on a thing of its colour that was there all
+/// along: not where its ball left the image (at the bottom, past a red
+/// thing lying there), nor where its ball vanished beside one inside the
+/// image (hidden): flush with the room for half a second, it must stand in
+/// front of it again. Before, such a track stayed on the thing for good.
+#[test]
+fn a_track_never_comes_to_rest_on_a_thing_of_its_colour_where_its_ball_left() {
+    let f = sky();
+    let model = crate::util::camera();
+    let red = colors(&["red"]);
+    let z_m = 2.5;
+    let radius_px = model.fx * 0.035 / z_m;
+    let bottom = f64::from(model.height) - 1.0;
+    // (name, the ornament's pixel, the ball's start and motion a frame,
+    // the frame it vanishes at if it does not fall out of the image)
+    let cases = [
+        (
+            "left the image",
+            (320.0, bottom - 1.8 * radius_px),
+            (344.0, 300.0),
+            (0.0, 12.0),
+            None,
+        ),
+        (
+            "vanished beside it",
+            (320.0, 240.0),
+            (200.0, 240.0),
+            (12.0, 0.0),
+            Some(8),
+        ),
+    ];
+    for (case, (ou, ov), (u0, v0), (du, dv), vanish_at) in cases {
+        let ornament = model.back_project(ou, ov, z_m);
+        let mut cam = camera(&f);
+        let mut det = detector();
+        let mut before = SimCamera::new(cam.model.clone(), &f, &Guest::new(1, 2.5), 99);
+        let room = before.render(&scene(&f, &[("red", ornament)]), &f).frame;
+        for _ in 0..3 {
+            det.detect(&room, &red).unwrap();
+        }
+        let mut flying_found = 0;
+        let mut on_ornament = Vec::new();
+        for k in 0..60 {
+            let (u, v) = (u0 + du * k as f64, v0 + dv * k as f64);
+            let flying = model.back_project(u, v, z_m);
+            let mut balls = vec![("red", ornament)];
+            let in_view = v < bottom + radius_px && vanish_at.is_none_or(|at| k < at);
+            if in_view {
+                balls.push(("red", flying));
+            }
+            let frame = cam.render(&scene(&f, &balls), &f).frame;
+            for d in det.detect(&frame, &red).unwrap() {
+                if in_view && (d.pos_m - flying).norm() < 0.05 {
+                    flying_found += 1;
+                } else if (d.pos_m - ornament).norm() < 0.1 && !in_view {
+                    on_ornament.push(k);
+                }
+            }
+        }
+        assert!(
+            flying_found >= 5,
+            "{case}: the ball was found in {flying_found} frames"
+        );
+        // Half a second's grace at most while the track is flush with it.
+        assert!(
+            on_ornament.len() <= 15 && on_ornament.last().is_none_or(|&k| k < 40),
+            "{case}: the ornament was reported on frames {on_ornament:?}"
+        );
+    }
+}
+
 /// A thing of the ball's colour cut by the image's side cannot show that
 /// it is round and of a ball's size (a stripe of a sleeve coming into
 /// view): it is no new ball. Wholly inside, the same ball is one; and a

@@ -19,8 +19,11 @@
 //!    not, and kept up to date), so furniture, lamps and bins of the ball's
 //!    colour that were there all along are never balls; a ball found
 //!    near where its track predicts it ([`Room::TrackedNear`]) moved there
-//!    and may lie against the room (a palm, the floor), but a track never
-//!    jumps onto a thing that was there all along; and no sighting, new or tracked, is part of a person in
+//!    and may lie against the room (a palm, the floor) for half a second
+//!    ([`FLUSH_FRAMES`]) while its prediction is in the image, but a track
+//!    never jumps onto, nor comes to rest on, a thing that was there all
+//!    along; a new sighting is a whole disc inside the image; and no
+//!    sighting, new or tracked, is part of a person in
 //!    front of the room (`super::people`: a stripe of a walker's sweater,
 //!    a bag they carry; the half-resolution search skips those patches
 //!    too, so a striped sweater never crowds the ball out of its
@@ -77,7 +80,19 @@ struct Track {
     lost: u32,
     /// Consecutive frames it moved less than [`STILL_PX`].
     still: u32,
+    /// Consecutive frames it was found only because a track may lie
+    /// against the room (not new here: flush with a thing of its colour
+    /// that was there all along).
+    flush: u32,
 }
+
+/// A track found flush with the room this many frames in a row (half a
+/// second) is lying on a thing of its colour that was there all along, or
+/// is that thing: it must stand in front of the room again to go on. A
+/// ball in closing fingers is flush for a few frames; a track that came to
+/// rest on a stripe of a sweater past which its ball rolled out of view,
+/// or on a floor of its colour at the image's edge, stayed for good before.
+const FLUSH_FRAMES: u32 = 15;
 
 /// Motion per frame below which a ball counts as still: the centroid's
 /// jitter from the sensor's noise is about a pixel (lateral noise 0.8 px,
@@ -153,6 +168,9 @@ pub struct BallDetector {
     depths: Vec<u16>,
     /// Windows searched in the last call (for the benchmark's accounting).
     pub last_full_searches: u32,
+    /// Whether the last detection `detect_in` returned was flush with the
+    /// room (found only because its track may lie against it).
+    last_flush: bool,
     /// Frames seen so far (paces the searches past a ball at rest).
     frames: u32,
     rest_spots: RestSpots,
@@ -209,6 +227,7 @@ impl BallDetector {
             pixels: Vec::new(),
             depths: Vec::new(),
             last_full_searches: 0,
+            last_flush: false,
             frames: 0,
             rest_spots: RestSpots::default(),
             background: DepthBackground::new(camera.width, camera.height, camera.depth_unit_m),
@@ -298,6 +317,7 @@ impl BallDetector {
             };
             let track = self.tracks[ti].1;
             let mut detection = None;
+            let mut flush = false;
             if let Some(t) = track.filter(|t| t.lost <= TRACK_PATIENCE) {
                 let steps = f64::from(t.lost + 1);
                 let (pu, pv) = (t.u + t.du * steps, t.v + t.dv * steps);
@@ -307,6 +327,11 @@ impl BallDetector {
                     u_px: pu,
                     v_px: pv,
                     reach_px: TRACK_REACH_RADII * t.radius_px + 0.5 * motion_px,
+                    // Flush with the room too long, or predicted out of
+                    // the image (its ball has left the view: what lies at
+                    // the edge where it left is the room's), it must stand
+                    // in front of the room.
+                    may_lie: t.flush < FLUSH_FRAMES && inside(pu, pv, t.radius_px, w, h),
                 };
                 detection = self.detect_in(
                     &color,
@@ -316,6 +341,7 @@ impl BallDetector {
                     window(pu, pv, half, w, h),
                     room,
                 )?;
+                flush = detection.is_some() && self.last_flush;
             }
             // A ball at rest is looked past now and then for another one:
             // its place, and those of other balls found at rest, are
@@ -372,9 +398,10 @@ impl BallDetector {
                 // Looking past a ball at rest and finding nothing else keeps it.
                 if found.is_some() {
                     detection = found;
+                    flush = false;
                 }
             }
-            self.tracks[ti].1 = next_track(track, detection.as_ref());
+            self.tracks[ti].1 = next_track(track, detection.as_ref(), flush);
             found.extend(detection);
         }
         Ok(found)
@@ -442,24 +469,40 @@ enum Room {
     /// Stand in front of the background (a new sighting).
     InFront,
     /// Near the tracked ball's predicted place (within `reach_px` of
-    /// `(u_px, v_px)`), nothing: the ball moved there and may now lie
+    /// `(u_px, v_px)`), the track goes on: the ball moved there, may be cut
+    /// by the image's edge as it leaves, and if `may_lie` may now lie
     /// against the room (in a palm, on the floor). Farther off, what the
     /// window holds is a new sighting and must stand in front of the room:
     /// a track never jumps onto a thing of its colour that was there all
     /// along (a sweater on a chair that the ball flew past).
-    TrackedNear { u_px: f64, v_px: f64, reach_px: f64 },
+    TrackedNear {
+        u_px: f64,
+        v_px: f64,
+        reach_px: f64,
+        may_lie: bool,
+    },
 }
 
 impl Room {
-    /// Whether a candidate at `(u_px, v_px)` may lie against the room.
-    fn may_lie_against_it(self, u_px: f64, v_px: f64) -> bool {
+    /// Whether a candidate at `(u_px, v_px)` goes on with the track (is
+    /// not a new sighting).
+    fn continues_track(self, u_px: f64, v_px: f64) -> bool {
         match self {
             Room::InFront => false,
             Room::TrackedNear {
                 u_px: pu,
                 v_px: pv,
                 reach_px,
+                ..
             } => (u_px - pu).hypot(v_px - pv) <= reach_px,
+        }
+    }
+
+    /// Whether a candidate at `(u_px, v_px)` may lie against the room.
+    fn may_lie_against_it(self, u_px: f64, v_px: f64) -> bool {
+        match self {
+            Room::InFront => false,
+            Room::TrackedNear { may_lie, .. } => may_lie && self.continues_track(u_px, v_px),
         }
     }
 }
@@ -471,7 +514,12 @@ const TRACK_REACH_RADII: f64 = 3.0;
 
 /// The track after a frame: moved to the detection (with the motion since
 /// the last sighting), or one more frame lost, or dropped.
-fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option<Track> {
+/// `flush`: the detection was found flush with the room.
+fn next_track(
+    track: Option<Track>,
+    detection: Option<&BallDetection>,
+    flush: bool,
+) -> Option<Track> {
     match (detection, track) {
         (Some(d), Some(t)) if t.lost <= TRACK_PATIENCE => {
             let steps = f64::from(t.lost + 1);
@@ -490,6 +538,7 @@ fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option
                 } else {
                     0
                 },
+                flush: if flush { t.flush + 1 } else { 0 },
             })
         }
         (Some(d), _) => Some(Track {
@@ -500,6 +549,7 @@ fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option
             radius_px: d.radius_px,
             lost: 0,
             still: 0,
+            flush: u32::from(flush),
         }),
         (None, Some(t)) if t.lost < TRACK_PATIENCE => Some(Track {
             lost: t.lost + 1,
@@ -507,6 +557,15 @@ fn next_track(track: Option<Track>, detection: Option<&BallDetection>) -> Option
         }),
         (None, _) => None,
     }
+}
+
+/// Whether a disc of `radius_px` at (u, v) lies wholly inside a `w` x `h`
+/// image.
+fn inside(u: f64, v: f64, radius_px: f64, w: u32, h: u32) -> bool {
+    u >= radius_px
+        && v >= radius_px
+        && u + radius_px <= f64::from(w) - 1.0
+        && v + radius_px <= f64::from(h) - 1.0
 }
 
 /// A square window of half-size `half` around (u, v), clipped to the image;

@@ -157,12 +157,8 @@ impl BallDetector {
             // cannot show it is round and of a ball's size (a stripe of a
             // sleeve coming into view at the side). A ball flying in is
             // found a frame later; a tracked one is followed out of view.
-            let (w, h) = (f64::from(self.camera.width), f64::from(self.camera.height));
-            let whole = u >= expected_px
-                && v >= expected_px
-                && u + expected_px <= w - 1.0
-                && v + expected_px <= h - 1.0;
-            if !against_room && !whole {
+            let whole = super::inside(u, v, expected_px, self.camera.width, self.camera.height);
+            if !room.continues_track(u, v) && !whole {
                 continue;
             }
             let disc = std::f64::consts::PI * expected_px * expected_px;
@@ -190,6 +186,7 @@ impl BallDetector {
                 continue;
             }
             let pos_m = self.camera.back_project(u, v, z);
+            self.last_flush = in_front * 2 < n;
             return Ok(Some(BallDetection {
                 color: ball_color.name.clone(),
                 pos_m,
