@@ -61,6 +61,23 @@ fn primed(cam: &mut SimCamera, f: &Arc<Figure>) -> BallDetector {
     primed_in(cam, f, &skyshow::sim::conditions::Conditions::kind())
 }
 
+/// A detector that has seen the room with a red ball-sized ornament at
+/// `ornament_m` in it three times (its own camera, as in [`primed`]): the
+/// ornament is part of the room.
+fn primed_with_ornament(
+    cam: &SimCamera,
+    f: &Arc<Figure>,
+    ornament_m: Vector3<f64>,
+) -> BallDetector {
+    let mut det = detector();
+    let mut before = SimCamera::new(cam.model.clone(), f, &Guest::new(1, 2.5), 99);
+    let room = before.render(&scene(f, &[("red", ornament_m)]), f).frame;
+    for _ in 0..3 {
+        det.detect(&room, &colors(&["red"])).unwrap();
+    }
+    det
+}
+
 /// [`primed`] in a room under `conditions` (the thrower's shirt).
 fn primed_in(
     cam: &mut SimCamera,
@@ -180,12 +197,7 @@ fn a_track_never_jumps_onto_a_thing_of_its_colour_that_was_there_all_along() {
     let red = colors(&["red"]);
     let ornament = Vector3::new(1.25, 0.0, 1.4);
     // The room with the ornament in it, as the camera first saw it.
-    let mut det = detector();
-    let mut before = SimCamera::new(cam.model.clone(), &f, &Guest::new(1, 2.5), 99);
-    let room = before.render(&scene(&f, &[("red", ornament)]), &f).frame;
-    for _ in 0..3 {
-        det.detect(&room, &red).unwrap();
-    }
+    let mut det = primed_with_ornament(&cam, &f, ornament);
     // A ball at 3 m/s, 20 cm above the ornament, gone once it is over it;
     // then a second of frames with the ornament alone.
     let mut flying_found = 0;
@@ -251,12 +263,7 @@ fn a_track_never_comes_to_rest_on_a_thing_of_its_colour_where_its_ball_left() {
     for (case, (ou, ov), (u0, v0), (du, dv), vanish_at) in cases {
         let ornament = model.back_project(ou, ov, z_m);
         let mut cam = camera(&f);
-        let mut det = detector();
-        let mut before = SimCamera::new(cam.model.clone(), &f, &Guest::new(1, 2.5), 99);
-        let room = before.render(&scene(&f, &[("red", ornament)]), &f).frame;
-        for _ in 0..3 {
-            det.detect(&room, &red).unwrap();
-        }
+        let mut det = primed_with_ornament(&cam, &f, ornament);
         let mut flying_found = 0;
         let mut on_ornament = Vec::new();
         for k in 0..60 {
