@@ -281,7 +281,7 @@ mod runtime {
         fn tick(&mut self, input: &skyshow::runtime::TickInput) -> skyshow::runtime::TickOutput {
             for o in input.new {
                 for t in self.truth.up_to(o.capture_ns) {
-                    self.log.observe(&t.events);
+                    self.log.observe(&t.events, t.snapshot.t_ns as f64 * 1e-9);
                 }
             }
             self.rt.tick(input)

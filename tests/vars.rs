@@ -373,17 +373,22 @@ fn a_novice_sees_the_figure_dismayed_after_three_misses_in_a_row() {
     assert!(dismayed >= 1, "no dismay in 20 novice throws:\n{text}");
 }
 
-#[test]
-fn a_var_nothing_reads_is_a_warning_at_its_declaration() {
-    // Set on entering `throw`, read by nothing.
-    let s = with_vars(
+/// The catch show with a var `greeted`, set on entering `throw` and read
+/// by nothing.
+fn greeted_but_never_read() -> Sandbox {
+    with_vars(
         "  greeted: false\n",
         &[(
             "shows/catch.yaml",
             "    set_on_enter: {misses_in_row_count: 0}",
             "    set_on_enter: {misses_in_row_count: 0, greeted: true}",
         )],
-    );
+    )
+}
+
+#[test]
+fn a_var_nothing_reads_is_a_warning_at_its_declaration() {
+    let s = greeted_but_never_read();
     let line = s.line_of("shows/catch.yaml", "  greeted: false");
     let warnings = |s: &Sandbox| {
         Show::load(&s.show())
@@ -439,14 +444,7 @@ fn a_var_nothing_reads_is_a_warning_at_its_declaration() {
             "      - {event: animation_done, guard: \"greeted || true\", to: back}",
         ),
     ] {
-        let s = with_vars(
-            "  greeted: false\n",
-            &[(
-                "shows/catch.yaml",
-                "    set_on_enter: {misses_in_row_count: 0}",
-                "    set_on_enter: {misses_in_row_count: 0, greeted: true}",
-            )],
-        );
+        let s = greeted_but_never_read();
         if rel.ends_with(".rhai") {
             s.edit(
                 rel,

@@ -149,8 +149,7 @@ impl Controller for Standby {
             // The truth is stamped on the clock, the observation in engine time.
             let stamp_ns = o.capture_ns + input.clock_start_ns;
             for t in self.truth.up_to(stamp_ns) {
-                self.log.observe(&t.events);
-                self.log.settle(t.snapshot.t_ns as f64 * 1e-9);
+                self.log.observe(&t.events, t.snapshot.t_ns as f64 * 1e-9);
                 let in_palm = t.events.iter().any(|e| {
                     matches!(
                         e,

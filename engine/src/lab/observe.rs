@@ -90,8 +90,7 @@ pub fn observe_throws(
     while !(world.finished() && k > 0) {
         let t_ns = timing.phase_ns + deadline_ns(k, timing.rate_hz);
         world.advance_to(t_ns);
-        log.observe(&world.drain_events());
-        log.settle(t_ns as f64 * 1e-9);
+        log.observe(&world.drain_events(), t_ns as f64 * 1e-9);
         records.extend(log.take_done());
         let snap = world.snapshot();
         // Frames with nothing in the air are not worth rendering.

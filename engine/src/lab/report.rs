@@ -107,8 +107,10 @@ impl ThrowLog {
         }
     }
 
-    /// Feeds events in the order they happened.
-    pub fn observe(&mut self, events: &[WorldEvent]) {
+    /// Feeds events in the order they happened, up to the world's time
+    /// `world_t_s`, and ends the throws whose ball has lain in the open
+    /// palm for [`PALM_SETTLE_S`] by then.
+    pub fn observe(&mut self, events: &[WorldEvent], world_t_s: f64) {
         for e in events {
             match e {
                 WorldEvent::Released { ball, t_s, plan } => {
@@ -214,13 +216,13 @@ impl ThrowLog {
                 WorldEvent::CrossedPlane { .. } => {}
             }
         }
+        self.settle(world_t_s);
     }
 
     /// Ends the throws whose ball has lain in the open palm for
     /// [`PALM_SETTLE_S`] by `world_t_s` (nothing else would end them: a
-    /// throw ends on a grip or on the floor). Call it after [`Self::observe`]
-    /// with the world's time of the events just fed.
-    pub fn settle(&mut self, world_t_s: f64) {
+    /// throw ends on a grip or on the floor).
+    fn settle(&mut self, world_t_s: f64) {
         let settled: Vec<usize> = self
             .in_palm_since_s
             .iter()

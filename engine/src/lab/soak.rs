@@ -161,8 +161,7 @@ impl Controller for SoakRun {
         let now_s = input.t_ns as f64 * 1e-9;
         for o in input.new {
             for t in self.truth.up_to(o.capture_ns + input.clock_start_ns) {
-                self.log.observe(&t.events);
-                self.log.settle(t.snapshot.t_ns as f64 * 1e-9);
+                self.log.observe(&t.events, t.snapshot.t_ns as f64 * 1e-9);
             }
         }
         for r in self.log.take_done() {

@@ -271,14 +271,11 @@ fn blob_kind(
     // figure's own arm reaching out of the image, at its shoulder). A
     // person standing on the floor touches the room only there.
     let sliver = blob.at_side
-        && (blob.grounded || !attached_to_room(cells, depth, seen, gw, camera))
         && (SLIVER_HEIGHT_M..=2.3).contains(&blob.height_m)
-        && blob.width_m <= 1.6;
-    let body = if sliver {
-        true
-    } else {
-        (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m)
-    };
+        && blob.width_m <= 1.6
+        && (blob.grounded || !attached_to_room(cells, depth, seen, gw, camera));
+    let body = sliver
+        || (MIN_HEIGHT_M..=2.3).contains(&blob.height_m) && (0.2..=1.6).contains(&blob.width_m);
     if !body {
         return Blob::Other;
     }

@@ -230,8 +230,7 @@ impl Controller for Console {
         if let Some(truth) = &mut self.truth {
             for o in input.new {
                 for t in truth.up_to(o.capture_ns + input.clock_start_ns) {
-                    self.log.observe(&t.events);
-                    self.log.settle(t.snapshot.t_ns as f64 * 1e-9);
+                    self.log.observe(&t.events, t.snapshot.t_ns as f64 * 1e-9);
                     if let Some(rec) = &self.recorder {
                         let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
                         rec.truth(t_ns, t.to_json(t_ns));

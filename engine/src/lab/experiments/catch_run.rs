@@ -111,8 +111,7 @@ impl Controller for CatchRun {
     fn tick(&mut self, input: &TickInput) -> TickOutput {
         for o in input.new {
             for t in self.truth.up_to(o.capture_ns + input.clock_start_ns) {
-                self.log.observe(&t.events);
-                self.log.settle(t.snapshot.t_ns as f64 * 1e-9);
+                self.log.observe(&t.events, t.snapshot.t_ns as f64 * 1e-9);
                 if let Some(r) = &self.recorder {
                     let t_ns = t.capture_ns.saturating_sub(input.clock_start_ns);
                     r.truth(t_ns, t.to_json(t_ns));

@@ -186,9 +186,14 @@ impl HeadTally {
 
 /// Whether a true head lies inside the image, in front of the camera.
 fn in_image(camera: &CameraModel, head_m: &Vector3<f64>) -> bool {
-    camera.project(head_m).is_some_and(|(u, v, _)| {
-        u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64
-    })
+    camera
+        .project(head_m)
+        .is_some_and(|(u, v, _)| pixel_in_image(camera, u, v))
+}
+
+/// Whether the pixel (u, v) lies inside the image.
+fn pixel_in_image(camera: &CameraModel, u: f64, v: f64) -> bool {
+    u >= 0.0 && v >= 0.0 && u < camera.width as f64 && v < camera.height as f64
 }
 
 /// A true head the camera can see and measure: in the image, inside the
@@ -200,7 +205,10 @@ fn in_view(
     head_m: &Vector3<f64>,
     depth_max_m: f64,
 ) -> bool {
-    let Some((u, v, z)) = camera.project(head_m).filter(|_| in_image(camera, head_m)) else {
+    let Some((u, v, z)) = camera
+        .project(head_m)
+        .filter(|&(u, v, _)| pixel_in_image(camera, u, v))
+    else {
         return false;
     };
     let (w, h) = (frame.width as usize, frame.height as usize);

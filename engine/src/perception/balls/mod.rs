@@ -168,9 +168,6 @@ pub struct BallDetector {
     depths: Vec<u16>,
     /// Windows searched in the last call (for the benchmark's accounting).
     pub last_full_searches: u32,
-    /// Whether the last detection `detect_in` returned was flush with the
-    /// room (found only because its track may lie against it).
-    last_flush: bool,
     /// Frames seen so far (paces the searches past a ball at rest).
     frames: u32,
     rest_spots: RestSpots,
@@ -227,7 +224,6 @@ impl BallDetector {
             pixels: Vec::new(),
             depths: Vec::new(),
             last_full_searches: 0,
-            last_flush: false,
             frames: 0,
             rest_spots: RestSpots::default(),
             background: DepthBackground::new(camera.width, camera.height, camera.depth_unit_m),
@@ -333,15 +329,16 @@ impl BallDetector {
                     // in front of the room.
                     may_lie: t.flush < FLUSH_FRAMES && inside(pu, pv, t.radius_px, w, h),
                 };
-                detection = self.detect_in(
+                if let Some(f) = self.detect_in(
                     &color,
                     &depth,
                     frame,
                     &ball_color,
                     window(pu, pv, half, w, h),
                     room,
-                )?;
-                flush = detection.is_some() && self.last_flush;
+                )? {
+                    (detection, flush) = (Some(f.detection), f.flush);
+                }
             }
             // A ball at rest is looked past now and then for another one:
             // its place, and those of other balls found at rest, are
@@ -373,7 +370,7 @@ impl BallDetector {
                 for (away_from_rest, candidates) in [(true, fresh), (false, lying)] {
                     for (cu, cv, r) in candidates {
                         let half = (3.0 * r).max(20.0);
-                        let Some(d) = self.detect_in(
+                        let Some(Found { detection: d, .. }) = self.detect_in(
                             &color,
                             &depth,
                             frame,
@@ -428,14 +425,16 @@ impl BallDetector {
         let flat = Mat::new_rows_cols_with_data::<u8>(h, w * 3, &frame.color_bgr)?;
         let color = flat.reshape(3, h)?;
         let depth = Mat::new_rows_cols_with_data::<u16>(h, w, &frame.depth_raw)?;
-        self.detect_in(
-            &color,
-            &depth,
-            frame,
-            &ball_color,
-            Some(Rect::new(0, 0, w, h)),
-            Room::InFront,
-        )
+        Ok(self
+            .detect_in(
+                &color,
+                &depth,
+                frame,
+                &ball_color,
+                Some(Rect::new(0, 0, w, h)),
+                Room::InFront,
+            )?
+            .map(|f| f.detection))
     }
 }
 
@@ -461,6 +460,13 @@ fn hsv_of([b, g, r]: [u8; 3]) -> [u8; 3] {
         s.round() as u8,
         v.round() as u8,
     ]
+}
+
+/// A window's detection, and whether it was found flush with the room
+/// (not new here: allowed only because its track may lie against it).
+struct Found {
+    detection: BallDetection,
+    flush: bool,
 }
 
 /// What a candidate must show of the room.

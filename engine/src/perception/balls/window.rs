@@ -9,7 +9,7 @@ use opencv::prelude::*;
 
 use super::ring::Ring;
 use super::{
-    BallDetection, BallDetector, DEPTH_EDGE_M, MAX_IN_FRONT_RING, MAX_LEVEL_RING,
+    BallDetection, BallDetector, DEPTH_EDGE_M, Found, MAX_IN_FRONT_RING, MAX_LEVEL_RING,
     MAX_SAME_SURFACE_RING, MIN_DEPTH_PIXELS, MIN_SAME_SURFACE_RING, Room, hsv_of,
 };
 use crate::perception::{BallColor, PerceptionError, RgbdFrame};
@@ -24,7 +24,7 @@ impl BallDetector {
         ball_color: &BallColor,
         win: Option<Rect>,
         room: Room,
-    ) -> Result<Option<BallDetection>, PerceptionError> {
+    ) -> Result<Option<Found>, PerceptionError> {
         let Some(win) = win else { return Ok(None) };
         let color_roi = Mat::roi(color, win)?;
         let depth_roi = Mat::roi(depth, win)?;
@@ -138,8 +138,8 @@ impl BallDetector {
             // must be new here as a sighting is (a stripe of a sweater that
             // lay on a chair all along is not); flush with a surface it may
             // be (a ball in the closing fingers of a moving hand).
-            let against_room = room.may_lie_against_it(u, v);
-            if !against_room && in_front * 2 < n {
+            let flush = in_front * 2 < n;
+            if flush && !room.may_lie_against_it(u, v) {
                 continue;
             }
             // Part of a person in front of the room (a stripe of a
@@ -186,15 +186,15 @@ impl BallDetector {
                 continue;
             }
             let pos_m = self.camera.back_project(u, v, z);
-            self.last_flush = in_front * 2 < n;
-            return Ok(Some(BallDetection {
+            let detection = BallDetection {
                 color: ball_color.name.clone(),
                 pos_m,
                 u_px: u,
                 v_px: v,
                 radius_px: expected_px,
                 depth_pixels: n,
-            }));
+            };
+            return Ok(Some(Found { detection, flush }));
         }
         Ok(None)
     }
